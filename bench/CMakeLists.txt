@@ -1,0 +1,2 @@
+add_executable(bench_sdf bench_sdf.cpp)
+target_link_libraries(bench_sdf PRIVATE softmarch_reference softmarch_optimized benchmark::benchmark)

@@ -1,0 +1,20 @@
+# Every third-party dependency, found once here. scripts/install-deps.sh installs them by name.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(PNG REQUIRED)
+find_package(TBB REQUIRED)
+find_package(Threads REQUIRED)
+find_package(CGAL REQUIRED)          # also brings GMP/MPFR for the exact kernels
+find_package(embree 3 REQUIRED)
+find_package(PkgConfig REQUIRED)
+# Bullet: the float build only (pkg-config "bullet"). Its float64 build ("bullet-float64") has
+# the same symbol names; never link both into one binary.
+pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+if(SOFTMARCH_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  find_package(rapidcheck REQUIRED)
+endif()
+if(SOFTMARCH_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+endif()

@@ -1,0 +1,153 @@
+// Loading conformance cases from JSON, strictly: unknown keys and bad values are errors that name
+// the file and the JSON pointer.
+#include <algorithm>
+#include <filesystem>
+
+#include "conformance/conformance.h"
+#include "conformance/truth.h"
+#include "core/io/text_reader.h"
+#include "core/json_util.h"
+#include "core/scene_json.h"
+
+namespace softmarch::conform {
+
+const char* to_string(Metric m) {
+  switch (m) {
+    case Metric::MaxAbsError: return "max_abs_error";
+    case Metric::SignDisagreements: return "sign_disagreements";
+    case Metric::LipschitzRatio: return "lipschitz_ratio";
+    case Metric::BoundExcess: return "bound_excess";
+    case Metric::BoundsEscapes: return "bounds_escapes";
+  }
+  return "?";
+}
+
+const char* to_string(Status s) {
+  switch (s) {
+    case Status::Pass: return "PASS";
+    case Status::Fail: return "FAIL";
+    case Status::Skip: return "SKIP";
+  }
+  return "?";
+}
+
+namespace {
+
+using json::Object;
+
+Case read_case(const nlohmann::json& j, const std::string& src, const std::string& ptr) {
+  const Object o(j, src, ptr);
+  o.only({"id", "capability", "description", "suites", "inputs", "metric", "against", "tolerance"});
+  Case c;
+  c.file = src;
+  c.id = o.string("id");
+  if (c.id.empty()) o.fail("id", "the id must not be empty");
+  c.capability = o.string("capability");
+  if (c.capability != "sdf") o.fail("capability", "unknown capability \"" + c.capability + "\" (this build runs: sdf)");
+  c.description = o.string("description", "");
+  if (o.has("suites")) {
+    const auto& s = o.raw("suites");
+    if (!s.is_array() || s.empty()) o.fail("suites", "expected a non-empty array of \"quick\" / \"full\"");
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      if (!s[i].is_string() || (s[i] != "quick" && s[i] != "full"))
+        throw InputError(src, 0, o.child("suites") + "/" + std::to_string(i), "expected \"quick\" or \"full\"");
+      c.suites.push_back(s[i].get<std::string>());
+    }
+  } else {
+    c.suites = {"quick", "full"};
+  }
+  const std::string metric = o.string("metric");
+  if (metric == "max_abs_error") c.metric = Metric::MaxAbsError;
+  else if (metric == "sign_disagreements") c.metric = Metric::SignDisagreements;
+  else if (metric == "lipschitz_ratio") c.metric = Metric::LipschitzRatio;
+  else if (metric == "bound_excess") c.metric = Metric::BoundExcess;
+  else if (metric == "bounds_escapes") c.metric = Metric::BoundsEscapes;
+  else
+    o.fail("metric", "unknown metric \"" + metric +
+                         "\" (expected max_abs_error, sign_disagreements, lipschitz_ratio, bound_excess or bounds_escapes)");
+  c.against = o.string("against", "closed_form");
+  if (c.against != "closed_form" && c.against != "cgal") o.fail("against", "expected \"closed_form\" or \"cgal\"");
+
+  if (!o.has("inputs")) o.fail("inputs", "required object is missing");
+  const Object in(o.raw("inputs"), src, o.child("inputs"));
+  in.only({"sdf", "samples", "seed", "region"});
+  if (!in.has("sdf")) in.fail("sdf", "required SDF node is missing");
+  c.sdf = sdf_from_json(in.raw("sdf"), src, in.child("sdf"));
+  if (in.has("samples")) {
+    const Object s(in.raw("samples"), src, in.child("samples"));
+    s.only({"quick", "full"});
+    c.samples["quick"] = static_cast<std::size_t>(s.integer("quick", 20000, 1, 100000000));
+    c.samples["full"] = static_cast<std::size_t>(s.integer("full", static_cast<int>(c.samples["quick"]) * 10, 1, 100000000));
+  } else {
+    c.samples = {{"quick", 20000}, {"full", 200000}};
+  }
+  c.seed = static_cast<std::uint64_t>(in.integer("seed", 1, 0, 2147483647));
+  if (in.has("region")) {
+    const Object r(in.raw("region"), src, in.child("region"));
+    r.only({"min", "max"});
+    Aabb box{r.vec3("min"), r.vec3("max")};
+    if ((box.lo.array() >= box.hi.array()).any()) r.fail("max", "every max must exceed its min");
+    c.region = box;
+  }
+  if ((c.metric == Metric::MaxAbsError && c.against == "closed_form") && !has_closed_form(c.sdf))
+    o.fail("against", "this tree has no closed-form distance (only primitives, with round, onion and transforms)");
+
+  if (!o.has("tolerance")) o.fail("tolerance", "required object {backend: {value, derivation}} is missing");
+  const Object tol(o.raw("tolerance"), src, o.child("tolerance"));
+  for (auto it = tol.self().begin(); it != tol.self().end(); ++it) {
+    const Object t(it.value(), src, tol.child(it.key()));
+    t.only({"value", "plus_surface_error", "surface_error_factor", "band", "derivation"});
+    Tolerance x;
+    x.value = t.number("value");
+    if (x.value < 0) t.fail("value", "a tolerance must be ≥ 0");
+    x.plus_surface_error = t.boolean("plus_surface_error", false);
+    x.band = t.non_negative("band", 0.0);
+    x.surface_error_factor = t.positive("surface_error_factor", 1.0);
+    x.derivation = t.string("derivation");
+    if (x.derivation.empty()) t.fail("derivation", "state how the tolerance was derived");
+    c.tolerance[it.key()] = x;
+  }
+  if (c.tolerance.empty()) o.fail("tolerance", "give at least one backend's tolerance (or \"default\")");
+  return c;
+}
+
+}  // namespace
+
+std::vector<Case> parse_cases(const std::string& text, const std::string& source) {
+  const nlohmann::json j = json::parse(text, source);
+  std::vector<Case> out;
+  if (j.is_object() && j.contains("cases")) {
+    const Object o(j, source, "");
+    o.only({"cases"});
+    const auto& arr = o.raw("cases");
+    if (!arr.is_array()) o.fail("cases", "expected an array of cases");
+    for (std::size_t i = 0; i < arr.size(); ++i) out.push_back(read_case(arr[i], source, "/cases/" + std::to_string(i)));
+  } else {
+    out.push_back(read_case(j, source, ""));
+  }
+  return out;
+}
+
+std::vector<Case> load_cases(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) throw InputError(dir, 0, "the case folder does not exist");
+  if (!fs::is_directory(dir, ec)) throw InputError(dir, 0, "is not a folder of case files");
+  std::vector<std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file() && e.path().extension() == ".json") files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  std::vector<Case> cases;
+  for (const std::string& f : files) {
+    auto cs = parse_cases(io::read_file(f), f);
+    for (auto& c : cs) {
+      for (const Case& prev : cases)
+        if (prev.id == c.id) throw InputError(f, 0, "/id", "duplicate case id \"" + c.id + "\" (also in " + prev.file + ")");
+      cases.push_back(std::move(c));
+    }
+  }
+  if (cases.empty()) throw InputError(dir, 0, "no case files (*.json) found");
+  return cases;
+}
+
+}  // namespace softmarch::conform

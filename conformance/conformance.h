@@ -1,0 +1,97 @@
+// softmarch/conformance/conformance.h — conformance cases, the runner, and its results.
+//
+// A case (a JSON file under fixtures/conformance/, format in docs/conformance.md) names a
+// capability, its inputs, a metric, and for each backend a tolerance with a one-line derivation.
+// The runner executes every selected case on every registered backend of its capability, times
+// it, compares the metric with the tolerance, and records PASS, FAIL or SKIP (with the reason).
+#pragma once
+
+#include <map>
+#include <optional>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include "core/backend.h"
+#include "core/sdf_node.h"
+
+namespace softmarch::conform {
+
+enum class Metric {
+  MaxAbsError,       // max |f_backend − f_truth|; truth "closed_form" or "cgal" (mesh distance)
+  SignDisagreements, // points off the band |f| ≤ band whose sign differs from CGAL's side test
+  LipschitzRatio,    // max |f(a) − f(b)| / (L |a − b|) over random pairs, L the declared bound
+  BoundExcess,       // max (|f(q)| / L − dist(q, zero set)): > 0 means the bound is violated
+  BoundsEscapes,     // zero-set samples outside the declared box + points outside it with f ≤ 0
+};
+const char* to_string(Metric m);
+
+struct Tolerance {
+  double value = 0;              // the metric must be ≤ value (LipschitzRatio: ≤ 1 + value)
+  bool plus_surface_error = false;  // add the backend's stated surface_error (tessellations)
+  double surface_error_factor = 1;  // ... times this (2 for signed comparisons, see docs)
+  double band = 0;               // SignDisagreements: also exclude |f| ≤ band + surface_error
+  std::string derivation;
+};
+
+struct Case {
+  std::string id, capability, description, file;
+  std::vector<std::string> suites;   // "quick", "full"
+  SdfNode sdf;
+  Metric metric = Metric::MaxAbsError;
+  std::string against = "closed_form";  // MaxAbsError: "closed_form" or "cgal"
+  std::map<std::string, std::size_t> samples;  // per suite
+  std::uint64_t seed = 1;
+  std::optional<Aabb> region;  // where to sample; default: the bounds grown by half their size
+  std::map<std::string, Tolerance> tolerance;  // by backend name, or "default"
+};
+
+// Loads every *.json under `dir` (recursively, sorted by path). A file holds one case object or
+// {"cases": [ ... ]}. Throws InputError (file and JSON pointer) on any bad case.
+std::vector<Case> load_cases(const std::string& dir);
+std::vector<Case> parse_cases(const std::string& json_text, const std::string& source);
+
+enum class Status { Pass, Fail, Skip };
+const char* to_string(Status s);
+
+struct Result {
+  std::string case_id, backend, metric, suite;
+  Status status = Status::Skip;
+  double value = 0, tolerance = 0;
+  std::string tolerance_derivation, note;
+  double seconds = 0;
+  std::size_t samples = 0;
+  std::uint64_t seed = 0;
+};
+
+struct RunOptions {
+  std::string suite = "quick";
+  std::optional<std::regex> only;    // case ids to run (std::regex_search)
+  std::string only_text;
+  std::vector<std::string> impls;    // empty: every registered backend
+  bool progress = false;             // print a line per case to stderr
+};
+
+struct RunSummary {
+  std::vector<Result> results;
+  std::size_t pass = 0, fail = 0, skip = 0;
+  double seconds = 0;
+};
+
+// Registers every backend this build has (reference, optimized, cuda when a GPU is there,
+// and the oracles).
+void register_all_backends();
+
+RunSummary run(const std::vector<Case>& cases, const RunOptions& opts);
+
+// One case on one backend (the unit the tests use).
+Result run_case(const Case& c, const SdfBackend& backend, const std::string& suite);
+
+// results.json: {"softmarch": version, "suite", "machine", "backends": [...], "results": [...]}.
+std::string results_json(const RunSummary& s, const RunOptions& opts);
+// The table printed by `softmarch conform`.
+std::string results_table(const RunSummary& s);
+// Writes DIR/results.json and DIR/index.html (a plain table); creates DIR.
+void write_report(const std::string& dir, const RunSummary& s, const RunOptions& opts);
+
+}  // namespace softmarch::conform

@@ -1,0 +1,21 @@
+#include "conformance/conformance.h"
+#include "oracles/cgal/cgal.h"
+#include "optimized/cpu/backend.h"
+#include "reference/sdf/backend.h"
+#if SOFTMARCH_HAVE_CUDA
+#include "optimized/cuda/backend.h"
+#endif
+
+namespace softmarch::conform {
+
+void register_all_backends() {
+  Registry& r = Registry::instance();
+  ref::register_sdf_backend(r);
+  opt::register_sdf_backend(r);
+#if SOFTMARCH_HAVE_CUDA
+  cuda::register_sdf_backend(r);
+#endif
+  cgal::register_sdf_backend(r);
+}
+
+}  // namespace softmarch::conform

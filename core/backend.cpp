@@ -1,0 +1,58 @@
+#include "core/backend.h"
+
+namespace softmarch {
+
+const char* to_string(Capability c) {
+  switch (c) {
+    case Capability::Sdf: return "sdf";
+    case Capability::Delaunay: return "delaunay";
+    case Capability::Tetra: return "tetra";
+    case Capability::Simulate: return "simulate";
+    case Capability::Render: return "render";
+  }
+  return "?";
+}
+
+const char* to_string(BackendRole r) {
+  switch (r) {
+    case BackendRole::Reference: return "reference";
+    case BackendRole::Optimized: return "optimized";
+    case BackendRole::Gpu: return "gpu";
+    case BackendRole::Oracle: return "oracle";
+  }
+  return "?";
+}
+
+const char* to_string(Exactness e) {
+  switch (e) {
+    case Exactness::Exact: return "exact";
+    case Exactness::Bound: return "bound";
+    case Exactness::None: return "none";
+  }
+  return "?";
+}
+
+Registry& Registry::instance() {
+  static Registry r;
+  return r;
+}
+
+void Registry::add(std::unique_ptr<SdfBackend> b) {
+  for (const auto& e : sdf_)
+    if (e->name() == b->name()) return;  // registering twice is harmless
+  sdf_.push_back(std::move(b));
+}
+
+const SdfBackend* Registry::find_sdf(const std::string& name) const {
+  for (const auto& e : sdf_)
+    if (e->name() == name) return e.get();
+  return nullptr;
+}
+
+std::vector<Registry::Row> Registry::table() const {
+  std::vector<Row> rows;
+  for (const auto& b : sdf_) rows.push_back({Capability::Sdf, b->name(), b->role(), b->description(), b->unavailable_reason()});
+  return rows;
+}
+
+}  // namespace softmarch

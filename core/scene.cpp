@@ -1,0 +1,315 @@
+// Scene JSON → Scene. Schema: docs/scene-format.md. Unknown keys are errors (a misspelt key would
+// otherwise silently fall back to a default).
+#include "core/scene.h"
+
+#include <filesystem>
+
+#include "core/io/text_reader.h"
+#include "core/json_util.h"
+#include "core/scene_json.h"
+
+namespace softmarch {
+namespace {
+
+using json::Object;
+using Json = nlohmann::json;
+
+constexpr int kMaxDepth = 64;  // deeper trees are refused rather than risking the stack
+
+Transform read_transform(const Object& o) {
+  Transform t;
+  t.translate = o.vec3("translate", Vec3d::Zero());
+  t.rotate_deg = o.vec3("rotate_deg", Vec3d::Zero());
+  t.scale = o.positive("scale", 1.0);
+  return t;
+}
+
+SdfNode read_node(const Json& j, const std::string& src, const std::string& ptr, int depth);
+
+void read_children(const Object& o, SdfNode& n, std::size_t min_count, std::size_t max_count, int depth) {
+  if (!o.has("children")) o.fail("children", "required array of child nodes is missing");
+  const Json& c = o.raw("children");
+  if (!c.is_array()) o.fail("children", "expected an array of nodes, got " + json::describe(c));
+  if (c.size() < min_count || c.size() > max_count) {
+    const std::string want = min_count == max_count ? std::to_string(min_count)
+                             : max_count > 1000000 ? "at least " + std::to_string(min_count)
+                                                   : std::to_string(min_count) + " to " + std::to_string(max_count);
+    o.fail("children", std::string(to_string(n.kind)) + " takes " + want + " children, got " + std::to_string(c.size()));
+  }
+  for (std::size_t i = 0; i < c.size(); ++i)
+    n.children.push_back(read_node(c[i], o.source(), o.child("children") + "/" + std::to_string(i), depth + 1));
+}
+
+Vec3d unit_normal(const Object& o) {
+  const Vec3d nrm = o.vec3("normal");
+  if (nrm.norm() < 1e-12) o.fail("normal", "the normal must not be zero");
+  return nrm.normalized();
+}
+
+SdfNode read_node(const Json& j, const std::string& src, const std::string& ptr, int depth) {
+  const Object o(j, src, ptr);
+  if (depth > kMaxDepth) o.fail_here("the SDF tree is deeper than " + std::to_string(kMaxDepth) + " levels");
+  SdfNode n;
+  n.pointer = ptr;
+  n.transform = read_transform(o);
+  if (o.has("material")) {
+    const Object m(o.raw("material"), src, o.child("material"));
+    m.only({"color"});
+    n.color = m.color("color", Vec3d(0.8, 0.8, 0.8));
+  }
+  const bool shape = o.has("shape"), op = o.has("op");
+  if (shape == op) o.fail_here("a node needs exactly one of \"shape\" (a primitive) or \"op\" (an operator)");
+  const std::string name = shape ? o.string("shape") : o.string("op");
+  const char* key = shape ? "shape" : "op";
+#define SM_COMMON "shape", "op", "translate", "rotate_deg", "scale", "material"
+  if (shape) {
+    if (name == "sphere") {
+      o.only({SM_COMMON, "radius"});
+      n.kind = SdfKind::Sphere;
+      n.radius = o.positive("radius");
+    } else if (name == "box") {
+      o.only({SM_COMMON, "half_extents"});
+      n.kind = SdfKind::Box;
+      n.half_extents = o.vec3("half_extents");
+      if ((n.half_extents.array() <= 0).any()) o.fail("half_extents", "every half extent must be positive");
+    } else if (name == "round_box") {
+      o.only({SM_COMMON, "half_extents", "radius"});
+      n.kind = SdfKind::RoundBox;
+      n.half_extents = o.vec3("half_extents");
+      if ((n.half_extents.array() <= 0).any()) o.fail("half_extents", "every half extent must be positive");
+      n.radius = o.positive("radius");
+      if (n.radius > n.half_extents.minCoeff()) o.fail("radius", "the edge radius must not exceed the smallest half extent");
+    } else if (name == "plane") {
+      o.only({SM_COMMON, "normal", "offset"});
+      n.kind = SdfKind::Plane;
+      n.normal = unit_normal(o);
+      n.offset = o.number("offset", 0.0);
+    } else if (name == "torus") {
+      o.only({SM_COMMON, "major_radius", "minor_radius"});
+      n.kind = SdfKind::Torus;
+      n.major_radius = o.positive("major_radius");
+      n.minor_radius = o.positive("minor_radius");
+      if (n.minor_radius >= n.major_radius) o.fail("minor_radius", "must be smaller than major_radius (a ring torus)");
+    } else if (name == "capsule") {
+      o.only({SM_COMMON, "a", "b", "radius"});
+      n.kind = SdfKind::Capsule;
+      n.a = o.vec3("a");
+      n.b = o.vec3("b");
+      n.radius = o.positive("radius");
+    } else if (name == "capped_cylinder") {
+      o.only({SM_COMMON, "radius", "half_height"});
+      n.kind = SdfKind::CappedCylinder;
+      n.radius = o.positive("radius");
+      n.half_height = o.positive("half_height");
+    } else if (name == "capped_cone") {
+      o.only({SM_COMMON, "half_height", "radius_bottom", "radius_top"});
+      n.kind = SdfKind::CappedCone;
+      n.half_height = o.positive("half_height");
+      n.radius_bottom = o.non_negative("radius_bottom", -1);
+      n.radius_top = o.non_negative("radius_top", -1);
+      if (n.radius_bottom < 0) o.fail("radius_bottom", "required number ≥ 0 is missing");
+      if (n.radius_top < 0) o.fail("radius_top", "required number ≥ 0 is missing");
+      if (n.radius_bottom + n.radius_top <= 0) o.fail("radius_top", "radius_bottom and radius_top must not both be 0");
+    } else if (name == "ellipsoid") {
+      o.only({SM_COMMON, "radii"});
+      n.kind = SdfKind::Ellipsoid;
+      n.radii = o.vec3("radii");
+      if ((n.radii.array() <= 0).any()) o.fail("radii", "every radius must be positive");
+    } else if (name == "octahedron") {
+      o.only({SM_COMMON, "size"});
+      n.kind = SdfKind::Octahedron;
+      n.size = o.positive("size");
+    } else {
+      o.fail(key, "unknown shape \"" + name +
+                      "\" (expected sphere, box, round_box, plane, torus, capsule, capped_cylinder, capped_cone, "
+                      "ellipsoid or octahedron)");
+    }
+    return n;
+  }
+  constexpr std::size_t kMany = static_cast<std::size_t>(-1);
+  if (name == "union" || name == "intersection") {
+    o.only({SM_COMMON, "children"});
+    n.kind = name == "union" ? SdfKind::Union : SdfKind::Intersection;
+    read_children(o, n, 1, kMany, depth);
+  } else if (name == "subtraction") {
+    o.only({SM_COMMON, "children"});
+    n.kind = SdfKind::Subtraction;
+    read_children(o, n, 2, kMany, depth);
+  } else if (name == "smooth_union" || name == "smooth_subtraction" || name == "smooth_intersection") {
+    o.only({SM_COMMON, "children", "k"});
+    n.kind = name == "smooth_union" ? SdfKind::SmoothUnion
+             : name == "smooth_subtraction" ? SdfKind::SmoothSubtraction
+                                            : SdfKind::SmoothIntersection;
+    n.k = o.positive("k");
+    read_children(o, n, 2, 2, depth);
+  } else if (name == "round") {
+    o.only({SM_COMMON, "children", "radius"});
+    n.kind = SdfKind::Round;
+    n.radius = o.positive("radius");
+    read_children(o, n, 1, 1, depth);
+  } else if (name == "onion") {
+    o.only({SM_COMMON, "children", "thickness"});
+    n.kind = SdfKind::Onion;
+    n.thickness = o.positive("thickness");
+    read_children(o, n, 1, 1, depth);
+  } else if (name == "mask") {
+    o.only({SM_COMMON, "children"});
+    n.kind = SdfKind::Mask;
+    read_children(o, n, 2, 2, depth);
+  } else if (name == "clip") {
+    o.only({SM_COMMON, "children", "normal", "offset"});
+    n.kind = SdfKind::Clip;
+    n.normal = unit_normal(o);
+    n.offset = o.number("offset", 0.0);
+    read_children(o, n, 1, 1, depth);
+  } else {
+    o.fail(key, "unknown op \"" + name +
+                    "\" (expected union, subtraction, intersection, smooth_union, smooth_subtraction, "
+                    "smooth_intersection, round, onion, mask or clip)");
+  }
+#undef SM_COMMON
+  return n;
+}
+
+Camera read_camera(const Object& o) {
+  o.only({"eye", "target", "up", "fov_y_deg", "width", "height"});
+  Camera c;
+  c.eye = o.vec3("eye", c.eye);
+  c.target = o.vec3("target", c.target);
+  c.up = o.vec3("up", c.up);
+  c.fov_y_deg = o.positive("fov_y_deg", c.fov_y_deg);
+  if (c.fov_y_deg >= 180) o.fail("fov_y_deg", "must be below 180 degrees");
+  c.width = o.integer("width", c.width, 1, 16384);
+  c.height = o.integer("height", c.height, 1, 16384);
+  const Vec3d f = c.target - c.eye;
+  if (f.norm() < 1e-12) o.fail("target", "eye and target coincide: the view direction is undefined");
+  if (f.normalized().cross(c.up).norm() < 1e-9) o.fail("up", "up is zero or parallel to the view direction");
+  return c;
+}
+
+Light read_light(const Object& o) {
+  o.only({"type", "direction", "position", "color", "intensity", "shadow", "softness"});
+  Light l;
+  const std::string type = o.string("type", "directional");
+  if (type == "directional") {
+    l.type = Light::Type::Directional;
+    l.direction = o.vec3("direction", l.direction);
+    if (l.direction.norm() < 1e-12) o.fail("direction", "the direction must not be zero");
+    l.direction.normalize();
+    if (o.has("position")) o.fail("position", "a directional light has no position");
+  } else if (type == "point") {
+    l.type = Light::Type::Point;
+    l.position = o.vec3("position");
+    if (o.has("direction")) o.fail("direction", "a point light has no direction");
+  } else {
+    o.fail("type", "unknown light type \"" + type + "\" (expected directional or point)");
+  }
+  l.color = o.color("color", l.color);
+  l.intensity = o.non_negative("intensity", l.intensity);
+  const std::string shadow = o.string("shadow", "none");
+  if (shadow == "none") l.shadow = Light::Shadow::None;
+  else if (shadow == "hard") l.shadow = Light::Shadow::Hard;
+  else if (shadow == "soft") l.shadow = Light::Shadow::Soft;
+  else o.fail("shadow", "unknown shadow \"" + shadow + "\" (expected none, hard or soft)");
+  l.softness = o.positive("softness", l.softness);
+  return l;
+}
+
+RenderSettings read_render(const Object& o) {
+  o.only({"max_steps", "hit_epsilon", "max_distance", "ambient_occlusion", "background", "supersample"});
+  RenderSettings r;
+  r.max_steps = o.integer("max_steps", r.max_steps, 1, 1000000);
+  r.hit_epsilon = o.positive("hit_epsilon", r.hit_epsilon);
+  r.max_distance = o.positive("max_distance", r.max_distance);
+  r.ambient_occlusion = o.boolean("ambient_occlusion", r.ambient_occlusion);
+  r.background = o.color("background", r.background);
+  r.supersample = o.integer("supersample", r.supersample, 1, 16);
+  return r;
+}
+
+Body read_body(const Object& o, const std::string& source) {
+  o.only({"mesh", "translate", "rotate_deg", "scale", "density", "edge_compliance", "volume_compliance", "friction",
+          "young_modulus", "poisson_ratio"});
+  Body b;
+  b.mesh = o.string("mesh");
+  if (b.mesh.empty()) o.fail("mesh", "the mesh path is empty");
+  namespace fs = std::filesystem;
+  const fs::path base = source.empty() ? fs::current_path() : fs::path(source).parent_path();
+  b.mesh_path = fs::path(b.mesh).is_absolute() ? b.mesh : (base / b.mesh).lexically_normal().string();
+  b.translate = o.vec3("translate", b.translate);
+  b.rotate_deg = o.vec3("rotate_deg", b.rotate_deg);
+  b.scale = o.positive("scale", 1.0);
+  b.density = o.positive("density", b.density);
+  b.edge_compliance = o.non_negative("edge_compliance", 0.0);
+  b.volume_compliance = o.non_negative("volume_compliance", 0.0);
+  if (o.has("friction")) {
+    const Object f(o.raw("friction"), o.source(), o.child("friction"));
+    f.only({"static", "dynamic"});
+    b.static_friction = f.non_negative("static", 0.0);
+    b.dynamic_friction = f.non_negative("dynamic", 0.0);
+    if (b.dynamic_friction > b.static_friction)
+      f.fail("dynamic", "dynamic friction must not exceed static friction");
+  }
+  if (o.has("young_modulus")) b.young_modulus = o.positive("young_modulus");
+  if (o.has("poisson_ratio")) {
+    const double nu = o.number("poisson_ratio");
+    if (nu < 0 || nu >= 0.5) o.fail("poisson_ratio", "must be in [0, 0.5)");
+    b.poisson_ratio = nu;
+  }
+  return b;
+}
+
+Physics read_physics(const Object& o) {
+  o.only({"dt", "substeps", "iterations", "gravity", "ground", "damping"});
+  Physics p;
+  p.dt = o.positive("dt", p.dt);
+  p.substeps = o.integer("substeps", p.substeps, 1, 100000);
+  p.iterations = o.integer("iterations", p.iterations, 1, 100000);
+  p.gravity = o.vec3("gravity", p.gravity);
+  if (o.has("ground")) {
+    const Object g(o.raw("ground"), o.source(), o.child("ground"));
+    g.only({"height"});
+    p.ground_height = g.number("height", 0.0);
+  }
+  p.damping = o.non_negative("damping", 0.0);
+  return p;
+}
+
+}  // namespace
+
+Scene parse_scene(const std::string& text, const std::string& source) {
+  const nlohmann::json j = json::parse(text, source);
+  const Object root(j, source, "");
+  root.only({"camera", "lights", "render", "sdf", "bodies", "physics"});
+  Scene s;
+  s.source = source;
+  if (root.has("camera")) s.camera = read_camera(Object(root.raw("camera"), source, "/camera"));
+  if (root.has("lights")) {
+    const nlohmann::json& ls = root.raw("lights");
+    if (!ls.is_array()) root.fail("lights", "expected an array of lights, got " + json::describe(ls));
+    for (std::size_t i = 0; i < ls.size(); ++i)
+      s.lights.push_back(read_light(Object(ls[i], source, "/lights/" + std::to_string(i))));
+  }
+  if (root.has("render")) s.render = read_render(Object(root.raw("render"), source, "/render"));
+  if (root.has("sdf")) s.sdf = read_node(root.raw("sdf"), source, "/sdf", 0);
+  if (root.has("bodies")) {
+    const nlohmann::json& bs = root.raw("bodies");
+    if (!bs.is_array()) root.fail("bodies", "expected an array of bodies, got " + json::describe(bs));
+    for (std::size_t i = 0; i < bs.size(); ++i)
+      s.bodies.push_back(read_body(Object(bs[i], source, "/bodies/" + std::to_string(i)), source));
+  }
+  if (root.has("physics")) s.physics = read_physics(Object(root.raw("physics"), source, "/physics"));
+  return s;
+}
+
+Scene load_scene(const std::string& path) { return parse_scene(io::read_file(path), path); }
+
+SdfNode sdf_from_json(const nlohmann::json& j, const std::string& source, const std::string& pointer) {
+  return read_node(j, source, pointer, 0);
+}
+
+SdfNode parse_sdf_json(const std::string& json_text, const std::string& source, const std::string& pointer) {
+  return read_node(json::parse(json_text, source), source, pointer, 0);
+}
+
+}  // namespace softmarch

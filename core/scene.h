@@ -1,0 +1,85 @@
+// softmarch/core/scene.h — a scene: camera, lights, render settings, the SDF world, soft bodies and
+// physics settings. The JSON schema is documented in docs/scene-format.md; every key is checked
+// and an error names the file and the JSON pointer.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/math.h"
+#include "core/sdf_node.h"
+
+namespace softmarch {
+
+struct Camera {
+  Vec3d eye{0, 2, -6}, target{0, 0.5, 0}, up{0, 1, 0};
+  double fov_y_deg = 45.0;  // vertical field of view, degrees, in (0, 180)
+  int width = 640, height = 360;
+};
+
+struct Light {
+  enum class Type { Directional, Point };
+  enum class Shadow { None, Hard, Soft };
+  Type type = Type::Directional;
+  Vec3d direction{-0.5, -1, -0.3};  // directional: the direction light travels (normalized at load)
+  Vec3d position{0, 5, 0};          // point lights
+  Vec3d color{1, 1, 1};
+  double intensity = 1.0;
+  Shadow shadow = Shadow::None;
+  double softness = 16.0;  // Quilez's k in the soft-shadow estimate: larger is harder
+};
+
+struct RenderSettings {
+  int max_steps = 256;
+  double hit_epsilon = 1e-4;   // metres
+  double max_distance = 100.0; // metres
+  bool ambient_occlusion = false;
+  Vec3d background{0.6, 0.7, 0.9};
+  int supersample = 1;         // samples per pixel along each axis
+};
+
+struct Body {
+  std::string mesh;           // as written in the scene
+  std::string mesh_path;      // resolved against the scene file's folder
+  Vec3d translate = Vec3d::Zero();
+  Vec3d rotate_deg = Vec3d::Zero();
+  double scale = 1.0;
+  double density = 1000.0;          // kg/m³
+  double edge_compliance = 0.0;     // m/N (inverse stiffness of a distance constraint)
+  double volume_compliance = 0.0;   // m³/N... see reference/xpbd for the exact convention
+  double static_friction = 0.0, dynamic_friction = 0.0;
+  std::optional<double> young_modulus;   // Pa, for the Neo-Hookean constraints
+  std::optional<double> poisson_ratio;   // in [0, 0.5)
+};
+
+struct Physics {
+  double dt = 1.0 / 60.0;  // s per frame
+  int substeps = 10;
+  int iterations = 1;
+  Vec3d gravity{0, -9.81, 0};
+  std::optional<double> ground_height;  // a ground plane y = height when present
+  double damping = 0.0;                 // 1/s
+};
+
+struct Scene {
+  Camera camera;
+  std::vector<Light> lights;
+  RenderSettings render;
+  std::optional<SdfNode> sdf;
+  std::vector<Body> bodies;
+  Physics physics;
+  std::string source;  // file it was read from ("" for a string)
+};
+
+// Reads and validates a scene file. Throws InputError with file:line for JSON syntax errors and
+// the JSON pointer for everything else.
+Scene load_scene(const std::string& path);
+// The same from text; `source` names it in messages and resolves relative mesh paths.
+Scene parse_scene(const std::string& text, const std::string& source);
+
+// Parses an SDF node from JSON text (the value of a scene's "sdf" key); `pointer` prefixes
+// messages. Used by the conformance cases.
+SdfNode parse_sdf_json(const std::string& json_text, const std::string& source, const std::string& pointer);
+
+}  // namespace softmarch

@@ -1,0 +1,109 @@
+// softmarch/optimized/cpu/simd.h — 8 float lanes. With SOFTMARCH_SIMD_AVX2 it wraps __m256;
+// otherwise it is a plain array with loops: the readable scalar fallback, built and tested with
+// SIMD switched off (CMake option SOFTMARCH_SIMD=OFF), giving the same bits (same IEEE operations
+// lane by lane, no FMA: the build passes -ffp-contract=off).
+#pragma once
+
+#include <cmath>
+#include <cstring>
+
+#if SOFTMARCH_SIMD_AVX2
+#include <immintrin.h>
+#endif
+
+namespace softmarch::simd {
+
+inline constexpr int kLanes = 8;
+
+#if SOFTMARCH_SIMD_AVX2
+struct F8 {
+  __m256 v;
+  F8() : v(_mm256_setzero_ps()) {}
+  F8(float s) : v(_mm256_set1_ps(s)) {}  // NOLINT: broadcast on purpose
+  explicit F8(__m256 x) : v(x) {}
+  static F8 load(const float* p) { return F8(_mm256_loadu_ps(p)); }
+  void store(float* p) const { _mm256_storeu_ps(p, v); }
+};
+struct M8 {
+  __m256 v;
+};
+inline F8 operator+(F8 a, F8 b) { return F8(_mm256_add_ps(a.v, b.v)); }
+inline F8 operator-(F8 a, F8 b) { return F8(_mm256_sub_ps(a.v, b.v)); }
+inline F8 operator*(F8 a, F8 b) { return F8(_mm256_mul_ps(a.v, b.v)); }
+inline F8 operator/(F8 a, F8 b) { return F8(_mm256_div_ps(a.v, b.v)); }
+inline F8 operator-(F8 a) { return F8(_mm256_xor_ps(a.v, _mm256_set1_ps(-0.0f))); }
+inline F8 min(F8 a, F8 b) { return F8(_mm256_min_ps(a.v, b.v)); }
+inline F8 max(F8 a, F8 b) { return F8(_mm256_max_ps(a.v, b.v)); }
+inline F8 abs(F8 a) { return F8(_mm256_andnot_ps(_mm256_set1_ps(-0.0f), a.v)); }
+inline F8 sqrt(F8 a) { return F8(_mm256_sqrt_ps(a.v)); }
+inline M8 operator<(F8 a, F8 b) { return {_mm256_cmp_ps(a.v, b.v, _CMP_LT_OQ)}; }
+inline M8 operator>(F8 a, F8 b) { return {_mm256_cmp_ps(a.v, b.v, _CMP_GT_OQ)}; }
+inline M8 operator&&(M8 a, M8 b) { return {_mm256_and_ps(a.v, b.v)}; }
+inline F8 select(M8 m, F8 a, F8 b) { return F8(_mm256_blendv_ps(b.v, a.v, m.v)); }
+#else
+struct F8 {
+  float v[kLanes];
+  F8() : v{} {}
+  F8(float s) {  // NOLINT: broadcast on purpose
+    for (float& x : v) x = s;
+  }
+  static F8 load(const float* p) {
+    F8 r;
+    std::memcpy(r.v, p, sizeof r.v);
+    return r;
+  }
+  void store(float* p) const { std::memcpy(p, v, sizeof v); }
+};
+struct M8 {
+  bool v[kLanes];
+};
+#define SM_LANEWISE(expr)               \
+  F8 r;                                 \
+  for (int i = 0; i < kLanes; ++i) r.v[i] = (expr); \
+  return r
+inline F8 operator+(F8 a, F8 b) { SM_LANEWISE(a.v[i] + b.v[i]); }
+inline F8 operator-(F8 a, F8 b) { SM_LANEWISE(a.v[i] - b.v[i]); }
+inline F8 operator*(F8 a, F8 b) { SM_LANEWISE(a.v[i] * b.v[i]); }
+inline F8 operator/(F8 a, F8 b) { SM_LANEWISE(a.v[i] / b.v[i]); }
+inline F8 operator-(F8 a) { SM_LANEWISE(-a.v[i]); }
+// min/max follow the x86 convention min(a, b) = a < b ? a : b, so both builds give the same bits.
+inline F8 min(F8 a, F8 b) { SM_LANEWISE(a.v[i] < b.v[i] ? a.v[i] : b.v[i]); }
+inline F8 max(F8 a, F8 b) { SM_LANEWISE(a.v[i] > b.v[i] ? a.v[i] : b.v[i]); }
+inline F8 abs(F8 a) { SM_LANEWISE(std::fabs(a.v[i])); }
+inline F8 sqrt(F8 a) { SM_LANEWISE(std::sqrt(a.v[i])); }
+inline F8 select(M8 m, F8 a, F8 b) { SM_LANEWISE(m.v[i] ? a.v[i] : b.v[i]); }
+#undef SM_LANEWISE
+inline M8 operator<(F8 a, F8 b) {
+  M8 m;
+  for (int i = 0; i < kLanes; ++i) m.v[i] = a.v[i] < b.v[i];
+  return m;
+}
+inline M8 operator>(F8 a, F8 b) { return b < a; }
+inline M8 operator&&(M8 a, M8 b) {
+  M8 m;
+  for (int i = 0; i < kLanes; ++i) m.v[i] = a.v[i] && b.v[i];
+  return m;
+}
+#endif
+
+inline F8 clamp(F8 x, F8 lo, F8 hi) { return min(max(x, lo), hi); }
+
+}  // namespace softmarch::simd
+
+namespace softmarch::simd {
+// The lane operations under the names the shared interpreter (sdf_interp.h) uses.
+inline F8 vmin(F8 a, F8 b) { return min(a, b); }
+inline F8 vmax(F8 a, F8 b) { return max(a, b); }
+inline F8 vabs(F8 a) { return abs(a); }
+inline F8 vsqrt(F8 a) { return sqrt(a); }
+inline F8 vselect(M8 m, F8 a, F8 b) { return select(m, a, b); }
+#if SOFTMARCH_SIMD_AVX2
+inline M8 vor(M8 a, M8 b) { return {_mm256_or_ps(a.v, b.v)}; }
+#else
+inline M8 vor(M8 a, M8 b) {
+  M8 m;
+  for (int i = 0; i < kLanes; ++i) m.v[i] = a.v[i] || b.v[i];
+  return m;
+}
+#endif
+}  // namespace softmarch::simd

@@ -1,0 +1,5 @@
+find_package(CUDAToolkit REQUIRED)
+add_library(softmarch_cuda STATIC kernel.cu backend.cpp)
+target_link_libraries(softmarch_cuda PUBLIC softmarch_optimized PRIVATE CUDA::cudart softmarch_flags)
+set_target_properties(softmarch_cuda PROPERTIES CUDA_STANDARD 17 CUDA_STANDARD_REQUIRED ON)
+target_compile_options(softmarch_cuda PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr>)

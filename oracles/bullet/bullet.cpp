@@ -1,0 +1,81 @@
+// Point-to-shape distance through Bullet's GJK/EPA pair detector (the narrowphase Bullet uses for
+// convex contacts). The point is a btSphereShape of radius 0, whose margin is 0.
+#include "oracles/bullet/bullet.h"
+
+#include <BulletCollision/CollisionShapes/btBoxShape.h>
+#include <BulletCollision/CollisionShapes/btCapsuleShape.h>
+#include <BulletCollision/CollisionShapes/btCylinderShape.h>
+#include <BulletCollision/CollisionShapes/btSphereShape.h>
+#include <BulletCollision/NarrowPhaseCollision/btGjkEpaPenetrationDepthSolver.h>
+#include <BulletCollision/NarrowPhaseCollision/btGjkPairDetector.h>
+#include <BulletCollision/NarrowPhaseCollision/btPointCollector.h>
+#include <BulletCollision/NarrowPhaseCollision/btVoronoiSimplexSolver.h>
+#include <LinearMath/btScalar.h>
+
+#include <Eigen/Geometry>
+#include <memory>
+
+namespace softmarch::bullet {
+
+std::string version() {
+  return "Bullet " + std::to_string(BT_BULLET_VERSION / 100) + "." + std::to_string(BT_BULLET_VERSION % 100);
+}
+
+namespace {
+btVector3 bt(const Vec3d& v) {
+  return btVector3(static_cast<btScalar>(v.x()), static_cast<btScalar>(v.y()), static_cast<btScalar>(v.z()));
+}
+}  // namespace
+
+std::optional<double> signed_distance(const SdfNode& n, const Vec3d& p) {
+  std::unique_ptr<btConvexShape> shape;
+  // Local frame of the Bullet shape relative to the node's local frame.
+  Mat3d local_rot = Mat3d::Identity();
+  Vec3d local_pos = Vec3d::Zero();
+  double radius_add = 0.0;  // sphere: a point shape at the centre, radius subtracted below
+  switch (n.kind) {
+    case SdfKind::Sphere:
+      // A sphere of radius 0 plus radius_add: btSphereShape carries its radius in its margin,
+      // which GJK handles exactly for spheres.
+      shape = std::make_unique<btSphereShape>(static_cast<btScalar>(n.radius));
+      break;
+    case SdfKind::Box:
+      shape = std::make_unique<btBoxShape>(bt(n.half_extents));
+      shape->setMargin(0);
+      break;
+    case SdfKind::CappedCylinder:
+      shape = std::make_unique<btCylinderShape>(bt(Vec3d(n.radius, n.half_height, n.radius)));
+      shape->setMargin(0);
+      break;
+    case SdfKind::Capsule: {
+      const Vec3d ab = n.b - n.a;
+      const double len = ab.norm();
+      shape = std::make_unique<btCapsuleShape>(static_cast<btScalar>(n.radius), static_cast<btScalar>(len));
+      local_pos = 0.5 * (n.a + n.b);
+      if (len > 0) local_rot = Eigen::Quaterniond::FromTwoVectors(Vec3d::UnitY(), ab / len).toRotationMatrix();
+      break;
+    }
+    default: return std::nullopt;
+  }
+  (void)radius_add;
+  // World placement of the shape: node transform ∘ local frame. Scale is applied to the point.
+  const Transform& t = n.transform;
+  const Mat3d R = t.rotation();
+  const Vec3d p_local = R.transpose() * (p - t.translate) / t.scale;  // in node-local units
+  const Vec3d q = local_rot.transpose() * (p_local - local_pos);     // in the Bullet shape's frame
+
+  btSphereShape point(0);
+  btVoronoiSimplexSolver simplex;
+  btGjkEpaPenetrationDepthSolver epa;
+  btGjkPairDetector gjk(shape.get(), &point, &simplex, &epa);
+  btDiscreteCollisionDetectorInterface::ClosestPointInput in;
+  in.m_transformA.setIdentity();
+  in.m_transformB.setIdentity();
+  in.m_transformB.setOrigin(bt(q));
+  btPointCollector out;
+  gjk.getClosestPoints(in, out, nullptr);
+  if (!out.m_hasResult) return std::nullopt;
+  return t.scale * static_cast<double>(out.m_distance);
+}
+
+}  // namespace softmarch::bullet

@@ -1,0 +1,2 @@
+add_library(softmarch_oracle_embree STATIC embree.cpp)
+target_link_libraries(softmarch_oracle_embree PUBLIC softmarch_core PRIVATE embree)

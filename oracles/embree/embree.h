@@ -1,0 +1,23 @@
+// softmarch/oracles/embree/embree.h — ray hits from Intel Embree 3 (an independent ray tracer).
+#pragma once
+
+#include <span>
+#include <string>
+#include <vector>
+
+#include "core/math.h"
+
+namespace softmarch::embree {
+
+std::string version();  // "Embree 3.13.5"
+
+struct Ray {
+  Vec3d origin, direction;  // direction need not be unit; t is in units of |direction|
+};
+
+// First-hit distances t of `rays` against spheres (centre, radius), through Embree's analytic
+// RTC_GEOMETRY_TYPE_SPHERE_POINT with RTC_SCENE_FLAG_ROBUST; +inf for a miss. Embree works in
+// single precision, so t carries a relative error of a few float ulps of the scene's extent.
+std::vector<double> sphere_hits(std::span<const Vec4d> spheres, std::span<const Ray> rays);
+
+}  // namespace softmarch::embree
