@@ -18,6 +18,10 @@ json parse(const std::string& text, const std::string& source) {
     if (const auto p = what.find("syntax error"); p != std::string::npos) what = what.substr(p);
     if (text.find_first_not_of(" \t\r\n") == std::string::npos) what = "empty file, expected a JSON object";
     throw InputError(source, line, "column " + std::to_string(col) + ": invalid JSON: " + what);
+  } catch (const json::exception& e) {  // e.g. a number too large for a double (1e999)
+    std::string what = e.what();
+    if (const auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
+    throw InputError(source, 0, "invalid JSON: " + what);
   }
 }
 

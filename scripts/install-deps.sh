@@ -5,7 +5,7 @@ set -euo pipefail
 
 PACKAGES=(
   # toolchain
-  build-essential cmake ninja-build ccache pkg-config
+  build-essential cmake ninja-build ccache pkg-config python3
   # core and reference
   libeigen3-dev nlohmann-json3-dev libpng-dev libtbb-dev
   # oracles

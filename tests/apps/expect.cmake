@@ -1,0 +1,10 @@
+# Runs CMD with ARGS and checks its exit code (EXPECT_RC) and that stdout+stderr contain EXPECT_OUT.
+execute_process(COMMAND ${CMD} ${ARGS} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err TIMEOUT 300)
+set(all "${out}${err}")
+if(NOT rc EQUAL EXPECT_RC)
+  message(FATAL_ERROR "exit code ${rc}, expected ${EXPECT_RC}\n${all}")
+endif()
+string(FIND "${all}" "${EXPECT_OUT}" pos)
+if(pos EQUAL -1)
+  message(FATAL_ERROR "output lacks '${EXPECT_OUT}':\n${all}")
+endif()

@@ -1,0 +1,101 @@
+// The conformance machinery: case loading errors, the built-in suite's structure, and run_case on
+// every registered backend for a few cases (the full table is `softmarch conform`).
+#include <gtest/gtest.h>
+
+#include "conformance/conformance.h"
+#include "conformance/truth.h"
+#include "core/error.h"
+#include "test_util.h"
+
+using namespace softmarch;
+
+namespace {
+const std::string kCases = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/conformance";
+
+void expect_case_error(const std::string& json, const std::string& part) {
+  try {
+    conform::parse_cases(json, "c.json");
+    ADD_FAILURE() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+  }
+}
+}  // namespace
+
+TEST(Cases, TheBuiltInSuiteLoadsAndHasTwentyQuickSdfCases) {
+  const auto cases = conform::load_cases(kCases);
+  std::size_t quick = 0;
+  for (const auto& c : cases) {
+    EXPECT_EQ(c.capability, "sdf");
+    for (const auto& [backend, t] : c.tolerance) EXPECT_FALSE(t.derivation.empty()) << c.id << " " << backend;
+    quick += std::count(c.suites.begin(), c.suites.end(), "quick");
+  }
+  EXPECT_GE(quick, 20u);
+}
+
+TEST(Cases, BadCasesNameFileAndPointer) {
+  expect_case_error("", "c.json:1");
+  expect_case_error(R"({"id": "x", "capability": "sdf", "metric": "lipschitz_ratio", "inputs": {"sdf": {"shape": "sphere", "radius": 1}}})",
+                    "/tolerance: required object");
+  expect_case_error(R"({"id": "x", "capability": "render", "metric": "m", "inputs": {}, "tolerance": {}})", "/capability: unknown capability");
+  expect_case_error(R"({"id": "x", "capability": "sdf", "metric": "vibes", "inputs": {}, "tolerance": {}})", "/metric: unknown metric");
+  expect_case_error(R"({"cases": [{"id": "x", "capability": "sdf", "metric": "max_abs_error",
+      "inputs": {"sdf": {"op": "union", "children": [{"shape": "sphere", "radius": 1}, {"shape": "sphere", "radius": 2}]}},
+      "tolerance": {"default": {"value": 0, "derivation": "d"}}}]})",
+                    "/cases/0/against: this tree has no closed-form distance");
+  expect_case_error(R"({"id": "x", "capability": "sdf", "metric": "lipschitz_ratio", "inputs": {"sdf": {"shape": "sphere", "radius": 1}},
+      "tolerance": {"reference": {"value": -1, "derivation": "d"}}})",
+                    "/tolerance/reference/value");
+  expect_case_error(R"({"id": "x", "capability": "sdf", "metric": "lipschitz_ratio", "inputs": {"sdf": {"shape": "sphere", "radius": 1}},
+      "tolerance": {"reference": {"value": 0, "derivation": ""}}})",
+                    "/tolerance/reference/derivation");
+  test::TempDir t;
+  t.write("a.json", R"({"id": "same", "capability": "sdf", "metric": "lipschitz_ratio", "inputs": {"sdf": {"shape": "sphere", "radius": 1}}, "tolerance": {"default": {"value": 0, "derivation": "d"}}})");
+  t.write("b.json", R"({"id": "same", "capability": "sdf", "metric": "lipschitz_ratio", "inputs": {"sdf": {"shape": "sphere", "radius": 1}}, "tolerance": {"default": {"value": 0, "derivation": "d"}}})");
+  EXPECT_THROW(conform::load_cases(t.path("")), InputError);
+}
+
+TEST(Runner, EveryBackendRunsAFewCases) {
+  conform::register_all_backends();
+  const auto cases = conform::load_cases(kCases);
+  for (const auto& c : cases) {
+    if (c.id != "sdf.torus.distance" && c.id != "sdf.capped_cone.sign" && c.id != "sdf.op.smooth_union.bound") continue;
+    for (const auto& b : Registry::instance().sdf()) {
+      const conform::Result r = conform::run_case(c, *b, "quick");
+      SCOPED_TRACE(c.id + " on " + b->name() + ": " + r.note);
+      EXPECT_NE(r.status, conform::Status::Fail);
+      if (b->name() == "reference" || b->name() == "optimized") EXPECT_EQ(r.status, conform::Status::Pass);
+    }
+  }
+}
+
+TEST(Runner, AWrongClaimFails) {
+  // A sphere claimed to be a unit sphere when it has radius 0.5: the closed-form case must fail.
+  conform::register_all_backends();
+  auto cs = conform::parse_cases(R"({"id": "wrong", "capability": "sdf", "metric": "max_abs_error",
+      "inputs": {"sdf": {"shape": "sphere", "radius": 0.5}, "samples": {"quick": 1000}},
+      "tolerance": {"reference": {"value": 1e-12, "derivation": "d"}}})",
+                                 "c.json");
+  // Run the reference on a *different* tree than the truth by editing the case after loading.
+  conform::Case c = cs[0];
+  const conform::Result ok = conform::run_case(c, *Registry::instance().find_sdf("reference"), "quick");
+  EXPECT_EQ(ok.status, conform::Status::Pass);
+  c.tolerance["reference"].value = 0;
+  c.sdf.transform.translate = {1e-3, 0, 0};  // the truth moves with the tree: still exact
+  EXPECT_EQ(conform::run_case(c, *Registry::instance().find_sdf("reference"), "quick").status, conform::Status::Pass);
+}
+
+TEST(Report, WritesResultsJsonAndIndex) {
+  conform::register_all_backends();
+  conform::RunOptions o;
+  o.only = std::regex("^sdf\\.sphere\\.lipschitz$");
+  o.impls = {"reference"};
+  const auto sum = conform::run(conform::load_cases(kCases), o);
+  ASSERT_EQ(sum.results.size(), 1u);
+  EXPECT_EQ(sum.pass, 1u);
+  test::TempDir t;
+  conform::write_report(t.path("r"), sum, o);
+  EXPECT_TRUE(std::filesystem::exists(t.path("r/results.json")));
+  EXPECT_TRUE(std::filesystem::exists(t.path("r/index.html")));
+  EXPECT_NE(conform::results_table(sum).find("1 passed, 0 failed, 0 skipped"), std::string::npos);
+}

@@ -1,0 +1,97 @@
+// The oracles answer known questions right: CGAL distances and sides, Embree sphere hits, Bullet
+// point distances against the SDF, OSMesa's raster of a sphere against its analytic silhouette.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "core/scene.h"
+#include "core/tessellate.h"
+#include "oracles/bullet/bullet.h"
+#include "oracles/cgal/cgal.h"
+#include "oracles/embree/embree.h"
+#include "oracles/osmesa/osmesa.h"
+#include "reference/sdf/sdf.h"
+
+using namespace softmarch;
+
+TEST(CgalOracle, DistanceAndSideOfAUnitCube) {
+  const auto t = tessellate(parse_sdf_json(R"({"shape": "box", "half_extents": [1, 1, 1]})", "t", ""), 1e-3, nullptr);
+  const cgal::TriangleMeshOracle o(t->mesh);
+  EXPECT_NEAR(o.unsigned_distance({3, 0, 0}), 2.0, 1e-12);
+  EXPECT_NEAR(o.unsigned_distance({2, 2, 0}), std::sqrt(2.0), 1e-12);
+  EXPECT_EQ(o.side({0.5, 0.5, 0.5}), -1);
+  EXPECT_EQ(o.side({1.5, 0, 0}), 1);
+  EXPECT_EQ(o.side({1, 0.3, 0.2}), 0);
+}
+
+TEST(CgalOracle, RefusesOpenMeshes) {
+  Mesh m;
+  m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  m.triangles = {{0, 1, 2}};
+  EXPECT_THROW(cgal::TriangleMeshOracle{m}, std::invalid_argument);
+}
+
+TEST(EmbreeOracle, SphereHitsMatchTheQuadratic) {
+  const std::vector<Vec4d> spheres{{0, 0, 5, 1}, {3, 0, 5, 0.5}};
+  std::vector<embree::Ray> rays{{{0, 0, 0}, {0, 0, 1}}, {{3, 0, 0}, {0, 0, 1}}, {{0, 3, 0}, {0, 0, 1}}};
+  const auto t = embree::sphere_hits(spheres, rays);
+  EXPECT_NEAR(t[0], 4.0, 1e-5);  // float: a few ulps of 5
+  EXPECT_NEAR(t[1], 4.5, 1e-5);
+  EXPECT_EQ(t[2], kInf);
+}
+
+TEST(BulletOracle, PointDistancesAgreeWithTheSdf) {
+  const char* shapes[] = {R"({"shape": "sphere", "radius": 0.5, "translate": [0.1, 0, 0]})",
+                          R"({"shape": "box", "half_extents": [0.5, 0.3, 0.4], "rotate_deg": [10, 20, 30]})",
+                          R"({"shape": "capsule", "a": [0, -0.3, 0], "b": [0.2, 0.3, 0], "radius": 0.2})",
+                          R"({"shape": "capped_cylinder", "radius": 0.4, "half_height": 0.3, "scale": 1.5})"};
+  std::mt19937_64 rng(2);
+  std::uniform_real_distribution<double> u(-1.2, 1.2);
+  for (const char* s : shapes) {
+    SCOPED_TRACE(s);
+    const SdfNode n = parse_sdf_json(s, "t", "");
+    int compared = 0;
+    for (int i = 0; i < 300; ++i) {
+      const Vec3d p(u(rng), u(rng), u(rng));
+      const double f = ref::distance(n, p);
+      if (f < 0.01) continue;  // separated points only: GJK's distance (EPA depths are looser)
+      const auto b = bullet::signed_distance(n, p);
+      ASSERT_TRUE(b);
+      ++compared;
+      // Bullet in float: 1e-4 absolute. GJK stops when the squared distance improves by less than
+      // REL_ERROR2 = 1e-6 of itself (btGjkPairDetector.cpp), i.e. a relative distance error up to
+      // sqrt(1e-6) = 1e-3; polytopes and sphere-swept shapes converge exactly, the cylinder's
+      // curved support does not, so it gets 2e-3 f more (twice the termination bound).
+      const double tol = 1e-4 + (n.kind == SdfKind::CappedCylinder ? 2e-3 * f : 0.0);
+      EXPECT_NEAR(*b, f, tol) << "at " << p.transpose() << " (seed 2)";
+    }
+    EXPECT_GT(compared, 100);
+  }
+  EXPECT_FALSE(bullet::signed_distance(parse_sdf_json(R"({"shape": "torus", "major_radius": 1, "minor_radius": 0.2})", "t", ""),
+                                       {2, 0, 0}));
+}
+
+TEST(OsmesaOracle, SphereSilhouetteAndDepth) {
+  Camera cam;
+  cam.eye = {0, 0, -4};
+  cam.target = {0, 0, 0};
+  cam.width = 64;
+  cam.height = 48;
+  const auto t = tessellate(parse_sdf_json(R"({"shape": "sphere", "radius": 1})", "t", ""), 1e-4, nullptr);
+  const osmesa::Raster r = osmesa::rasterize(t->mesh, cam);
+  // The pixel ray through the centre hits the sphere at t = 3.
+  const double centre = 0.25 * (r.depth.at(31, 23) + r.depth.at(32, 23) + r.depth.at(31, 24) + r.depth.at(32, 24));
+  EXPECT_NEAR(centre, 3.0, 0.01);
+  // Coverage: pixel centres inside the analytic silhouette cone (half-angle asin(1/4)) are hit.
+  const double ty = std::tan(cam.fov_y_deg * kPi / 360), tx = ty * cam.width / cam.height;
+  int disagree = 0;
+  for (int j = 0; j < cam.height; ++j)
+    for (int i = 0; i < cam.width; ++i) {
+      const Vec3d d = Vec3d((2 * (i + 0.5) / cam.width - 1) * tx, (1 - 2 * (j + 0.5) / cam.height) * ty, 1).normalized();
+      const double angle = std::acos(d.z()), edge = std::asin(0.25);
+      if (std::abs(angle - edge) < 0.01) continue;  // silhouette pixels
+      disagree += (angle < edge) != (r.coverage.at(i, j) > 0.5);
+    }
+  EXPECT_EQ(disagree, 0);
+  EXPECT_NE(osmesa::version().find("OpenGL"), std::string::npos);
+}
