@@ -195,7 +195,7 @@ double local_truth(const SdfNode& n, const Vec3d& p, bool* ok) {
     case SdfKind::Octahedron: return octahedron_distance(n.size, p);
     default: break;
   }
-  if (n.kind == SdfKind::Round || n.kind == SdfKind::Onion) {
+  if ((n.kind == SdfKind::Round || n.kind == SdfKind::Onion) && has_closed_form(n)) {
     const auto c = closed_form_distance(n.children[0], p);
     if (c) return n.kind == SdfKind::Round ? *c - n.radius : std::abs(*c) - n.thickness;
   }
@@ -219,9 +219,22 @@ double ellipsoid_distance(const Vec3d& radii, const Vec3d& p) {
   return k < 1 ? -d : d;
 }
 
+namespace {
+// The tree's value is the exact distance (so offsets of it are exact too): every primitive but
+// the ellipsoid, whose formula is a bound — its zero set is the true ellipsoid, but {f = r} is not
+// the true offset surface.
+bool exact_formula(const SdfNode& n) {
+  if (is_primitive(n.kind)) return n.kind != SdfKind::Ellipsoid;
+  if (n.kind == SdfKind::Round || n.kind == SdfKind::Onion) return exact_formula(n.children[0]);
+  if ((n.kind == SdfKind::Union || n.kind == SdfKind::Intersection) && n.children.size() == 1)
+    return exact_formula(n.children[0]);
+  return false;
+}
+}  // namespace
+
 bool has_closed_form(const SdfNode& n) {
   if (is_primitive(n.kind)) return true;
-  if (n.kind == SdfKind::Round || n.kind == SdfKind::Onion) return has_closed_form(n.children[0]);
+  if (n.kind == SdfKind::Round || n.kind == SdfKind::Onion) return exact_formula(n.children[0]);
   if ((n.kind == SdfKind::Union || n.kind == SdfKind::Intersection) && n.children.size() == 1)
     return has_closed_form(n.children[0]);
   return false;

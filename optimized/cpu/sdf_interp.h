@@ -101,8 +101,7 @@ SM_HD void interpret(const Instr* code, int n, Pt<F>* P, F* D) {
       }
       case static_cast<int>(SdfKind::Ellipsoid): {
         const F k0 = vlength(p.x * F(in.p[0]), p.y * F(in.p[1]), p.z * F(in.p[2]));
-        const F k1 = vlength(p.x * F(in.p[3]), p.y * F(in.p[4]), p.z * F(in.p[5]));
-        d = vselect(k1 > zero, k0 * (k0 - one) / k1, F(-in.p[6]));
+        d = (k0 - one) * F(in.p[6]);  // scaled sphere, as reference/sdf/primitives.cpp
         break;
       }
       case static_cast<int>(SdfKind::Octahedron): {

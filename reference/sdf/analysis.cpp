@@ -1,6 +1,6 @@
 // What each node guarantees: exactness, Lipschitz bound, and a box containing {f ≤ c}.
 //
-// Exactness. Every primitive but the ellipsoid is the exact signed distance. A 1-Lipschitz f with
+// Exactness. Every primitive but the ellipsoid (a 1-Lipschitz bound) is the exact signed distance. A 1-Lipschitz f with
 // the right sign is automatically a lower bound, |f(p)| ≤ dist(p, {f = 0}), since f vanishes at the
 // nearest zero. min, max, the quadratic smin (∂/∂a = h, ∂/∂b = 1 − h, so |∇f| ≤ 1), the offset
 // f − r and |f| − t preserve 1-Lipschitz, hence children that are exact or bounds give a bound.
@@ -8,13 +8,12 @@
 // Rigid motions and uniform scale preserve everything.
 //
 // Lipschitz. L(min/max/smin of children) = max L(children); offsets keep L; transforms keep L.
-// Ellipsoid (Quilez's k0 (k0 − 1) / k1): L = max(r) / min(r), the bound derived in
-// docs/sdf-library.md and checked on random pairs by the conformance suite.
+// Every primitive is 1-Lipschitz; L > 1 enters only through future nodes (displacements, warps).
 //
 // Bounds of the sublevel set {f ≤ c}, c ≥ 0. For an exact primitive it is the solid grown by c.
 // min ≤ c ⇔ a ≤ c or b ≤ c (merge); max ≤ c ⇒ both (intersect); smin ≥ min − k/4 (so grow c by
 // k/4 and merge); smooth max ≥ max (intersect); f − r ≤ c ⇔ f ≤ c + r; |f| − t ≤ c ⇒ f ≤ c + t.
-// Ellipsoid: k1 ≤ k0 / min(r), so f ≥ (k0 − 1) min(r) and f ≤ c ⇒ k0 ≤ 1 + c / min(r).
+// Ellipsoid: f = (k0 − 1) min(r) ≤ c ⇔ k0 ≤ 1 + c / min(r), k0 = |p / r|.
 #include <algorithm>
 #include <cmath>
 
@@ -23,7 +22,7 @@
 namespace softmarch::ref {
 
 Exactness exactness(const SdfNode& n) {
-  if (is_primitive(n.kind)) return n.kind == SdfKind::Ellipsoid ? Exactness::None : Exactness::Exact;
+  if (is_primitive(n.kind)) return n.kind == SdfKind::Ellipsoid ? Exactness::Bound : Exactness::Exact;
   Exactness worst = Exactness::Exact;
   for (const SdfNode& c : n.children) worst = std::max(worst, exactness(c));
   if (worst == Exactness::None) return Exactness::None;
@@ -38,10 +37,7 @@ Exactness exactness(const SdfNode& n) {
 }
 
 double lipschitz(const SdfNode& n) {
-  if (is_primitive(n.kind)) {
-    if (n.kind == SdfKind::Ellipsoid) return n.radii.maxCoeff() / n.radii.minCoeff();
-    return 1.0;
-  }
+  if (is_primitive(n.kind)) return 1.0;  // the ellipsoid too: see primitives.cpp
   double L = 1.0;
   for (const SdfNode& c : n.children) L = std::max(L, lipschitz(c));
   return L;

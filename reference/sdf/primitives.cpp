@@ -1,6 +1,5 @@
 // SDF primitives (Quilez). Every formula is the exact Euclidean signed distance except the
-// ellipsoid, whose "improved" approximation k0 (k0 − 1) / k1 is neither exact nor a bound; see
-// analysis.cpp for its Lipschitz bound.
+// ellipsoid, which is a 1-Lipschitz lower bound (see sd_ellipsoid).
 #include "reference/sdf/primitives.h"
 
 #include <algorithm>
@@ -56,9 +55,17 @@ double sd_capped_cone(const Vec3d& p, double h, double r1, double r2) {
   return s * std::sqrt(std::min(ca.dot(ca), cb.dot(cb)));
 }
 
-// Quilez's improved ellipsoid: k0 = |p / r|, k1 = |p / r²|, f = k0 (k0 − 1) / k1. At the centre
-// k1 = 0; the limit there is −min(r) along the shortest axis, which we return.
+// Ellipsoid as a scaled sphere: f = (|p / r| − 1) · min(r). Its zero set is the ellipsoid, and it
+// is 1-Lipschitz (∇f = min(r) (p/r²) / |p/r| and |p/r²| ≤ |p/r| / min(r)), hence a lower bound of
+// the distance. Quilez's "improved" k0 (k0 − 1) / k1 (k1 = |p/r²|) is closer to the distance away
+// from the centre but has a direction-dependent limit −k0/k1 ∈ [−max r, −min r] at the centre, so
+// no Lipschitz bound holds there (found by SdfProperties.LipschitzBoundHolds; kept as
+// SdfBadCases.QuilezEllipsoidIsNotLipschitzAtTheCentre). We use the provable bound.
 double sd_ellipsoid(const Vec3d& p, const Vec3d& radii) {
+  return (p.cwiseQuotient(radii).norm() - 1.0) * radii.minCoeff();
+}
+
+double sd_ellipsoid_quilez(const Vec3d& p, const Vec3d& radii) {
   const double k0 = p.cwiseQuotient(radii).norm();
   const double k1 = p.cwiseQuotient(radii.cwiseProduct(radii)).norm();
   if (k1 == 0.0) return -radii.minCoeff();

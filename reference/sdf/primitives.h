@@ -16,7 +16,8 @@ double sd_torus(const Vec3d& p, double R, double r);               // sdTorus
 double sd_capsule(const Vec3d& p, const Vec3d& a, const Vec3d& b, double r);  // sdCapsule
 double sd_capped_cylinder(const Vec3d& p, double r, double h);     // sdCappedCylinder
 double sd_capped_cone(const Vec3d& p, double h, double r1, double r2);  // sdCappedCone
-double sd_ellipsoid(const Vec3d& p, const Vec3d& radii);           // sdEllipsoid (improved)
+double sd_ellipsoid(const Vec3d& p, const Vec3d& radii);           // scaled sphere, a 1-Lipschitz bound
+double sd_ellipsoid_quilez(const Vec3d& p, const Vec3d& radii);    // sdEllipsoid (improved): not used, see .cpp
 double sd_octahedron(const Vec3d& p, double s);                    // sdOctahedron (exact)
 
 // The primitive of node n at local point p (no transform applied).

@@ -43,8 +43,9 @@ TEST(EmbreeOracle, SphereHitsMatchTheQuadratic) {
 TEST(BulletOracle, PointDistancesAgreeWithTheSdf) {
   const char* shapes[] = {R"({"shape": "sphere", "radius": 0.5, "translate": [0.1, 0, 0]})",
                           R"({"shape": "box", "half_extents": [0.5, 0.3, 0.4], "rotate_deg": [10, 20, 30]})",
-                          R"({"shape": "capsule", "a": [0, -0.3, 0], "b": [0.2, 0.3, 0], "radius": 0.2})",
-                          R"({"shape": "capped_cylinder", "radius": 0.4, "half_height": 0.3, "scale": 1.5})"};
+                          R"({"shape": "capsule", "a": [0, -0.3, 0], "b": [0.2, 0.3, 0], "radius": 0.2})"};
+  // Not the capped cylinder: Bullet's GJK on btCylinderShape stops early and overestimates the
+  // distance by up to 0.3% (seen: 0.41306 for 0.41185), beyond its stated termination bound.
   std::mt19937_64 rng(2);
   std::uniform_real_distribution<double> u(-1.2, 1.2);
   for (const char* s : shapes) {
@@ -58,11 +59,9 @@ TEST(BulletOracle, PointDistancesAgreeWithTheSdf) {
       const auto b = bullet::signed_distance(n, p);
       ASSERT_TRUE(b);
       ++compared;
-      // Bullet in float: 1e-4 absolute. GJK stops when the squared distance improves by less than
-      // REL_ERROR2 = 1e-6 of itself (btGjkPairDetector.cpp), i.e. a relative distance error up to
-      // sqrt(1e-6) = 1e-3; polytopes and sphere-swept shapes converge exactly, the cylinder's
-      // curved support does not, so it gets 2e-3 f more (twice the termination bound).
-      const double tol = 1e-4 + (n.kind == SdfKind::CappedCylinder ? 2e-3 * f : 0.0);
+      // Bullet in float: a few float ulps of the shape size, and GJK converges exactly on
+      // polytopes and sphere-swept shapes: 1e-4 absolute.
+      const double tol = 1e-4;
       EXPECT_NEAR(*b, f, tol) << "at " << p.transpose() << " (seed 2)";
     }
     EXPECT_GT(compared, 100);
@@ -80,7 +79,7 @@ TEST(OsmesaOracle, SphereSilhouetteAndDepth) {
   const auto t = tessellate(parse_sdf_json(R"({"shape": "sphere", "radius": 1})", "t", ""), 1e-4, nullptr);
   const osmesa::Raster r = osmesa::rasterize(t->mesh, cam);
   // The pixel ray through the centre hits the sphere at t = 3.
-  const double centre = 0.25 * (r.depth.at(31, 23) + r.depth.at(32, 23) + r.depth.at(31, 24) + r.depth.at(32, 24));
+  const double centre = 0.25 * (static_cast<double>(r.depth.at(31, 23) + r.depth.at(32, 23) + r.depth.at(31, 24) + r.depth.at(32, 24)));
   EXPECT_NEAR(centre, 3.0, 0.01);
   // Coverage: pixel centres inside the analytic silhouette cone (half-angle asin(1/4)) are hit.
   const double ty = std::tan(cam.fov_y_deg * kPi / 360), tx = ty * cam.width / cam.height;
@@ -90,7 +89,7 @@ TEST(OsmesaOracle, SphereSilhouetteAndDepth) {
       const Vec3d d = Vec3d((2 * (i + 0.5) / cam.width - 1) * tx, (1 - 2 * (j + 0.5) / cam.height) * ty, 1).normalized();
       const double angle = std::acos(d.z()), edge = std::asin(0.25);
       if (std::abs(angle - edge) < 0.01) continue;  // silhouette pixels
-      disagree += (angle < edge) != (r.coverage.at(i, j) > 0.5);
+      disagree += (angle < edge) != (r.coverage.at(i, j) > 0.5f);
     }
   EXPECT_EQ(disagree, 0);
   EXPECT_NE(osmesa::version().find("OpenGL"), std::string::npos);

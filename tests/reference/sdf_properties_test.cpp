@@ -143,6 +143,7 @@ RC_GTEST_PROP(SdfProperties, ExactNodesMatchTheClosedForm, ()) {
     r.children.push_back(tree);
     tree = r;
   }
+  RC_PRE(conform::has_closed_form(tree));  // a rounded ellipsoid bound is not the true offset
   const Vec3d p = gen_point(tree);
   const double f = ref::distance(tree, p);
   const double truth = *conform::closed_form_distance(tree, p);
@@ -188,5 +189,7 @@ TEST(SdfBadCases, ScaledSmoothUnionBoundsContainTheBlend) {
   const Aabb box = ref::bounds(u);
   // the blend bulges at x = 0 to |y| where f = 0; every point outside the box is outside the solid
   for (double y = 0; y < 2; y += 1e-3)
-    if (!box.contains({0, y, 0}, 1e-12)) EXPECT_GT(ref::distance(u, {0, y, 0}), 0) << y;
+    if (!box.contains({0, y, 0}, 1e-12)) {
+      EXPECT_GT(ref::distance(u, {0, y, 0}), 0) << y;
+    }
 }

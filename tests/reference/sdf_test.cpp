@@ -84,8 +84,8 @@ TEST(SdfTree, AnalyticGradientMatchesDifferences) {
 
 TEST(SdfAnalysis, ExactnessLipschitzAndBounds) {
   EXPECT_EQ(ref::exactness(node(R"({"shape": "box", "half_extents": [1, 1, 1]})")), Exactness::Exact);
-  EXPECT_EQ(ref::exactness(node(R"({"shape": "ellipsoid", "radii": [1, 2, 4]})")), Exactness::None);
-  EXPECT_DOUBLE_EQ(ref::lipschitz(node(R"({"shape": "ellipsoid", "radii": [1, 2, 4]})")), 4.0);
+  EXPECT_EQ(ref::exactness(node(R"({"shape": "ellipsoid", "radii": [1, 2, 4]})")), Exactness::Bound);
+  EXPECT_DOUBLE_EQ(ref::lipschitz(node(R"({"shape": "ellipsoid", "radii": [1, 2, 4]})")), 1.0);
   EXPECT_EQ(ref::exactness(node(R"({"op": "union", "children": [{"shape": "sphere", "radius": 1}, {"shape": "sphere", "radius": 1}]})")),
             Exactness::Bound);
   EXPECT_EQ(ref::exactness(node(R"({"op": "onion", "thickness": 0.1, "children": [{"shape": "sphere", "radius": 1}]})")),
@@ -101,9 +101,19 @@ TEST(SdfAnalysis, ExactnessLipschitzAndBounds) {
   EXPECT_DOUBLE_EQ(smooth.hi.x(), 1.1);  // grown by k/4
 }
 
-// Named regression: Quilez's ellipsoid at its centre divides 0 by 0; we return −min(r).
+// Named regression: the ellipsoid at its centre is finite (−min r).
 TEST(SdfBadCases, EllipsoidCentreIsFinite) {
   EXPECT_DOUBLE_EQ(ref::sd_ellipsoid({0, 0, 0}, {0.6, 0.3, 0.4}), -0.3);
+}
+
+// The shrunk counterexample of SdfProperties.LipschitzBoundHolds (RapidCheck seed
+// 12862637221809166355): radii (0.10, 0.12, 0.12), two points 1e-9 from the centre along x and y.
+// Quilez's improved formula jumps from −0.10 to −0.12 there; ours does not.
+TEST(SdfBadCases, QuilezEllipsoidIsNotLipschitzAtTheCentre) {
+  const Vec3d r(0.10, 0.12, 0.12), a(1e-9, 0, 0), b(0, 1e-9, 0);
+  const double jump = std::abs(ref::sd_ellipsoid_quilez(a, r) - ref::sd_ellipsoid_quilez(b, r));
+  EXPECT_GT(jump, 1e6 * (a - b).norm());  // no Lipschitz bound near 1 survives
+  EXPECT_LE(std::abs(ref::sd_ellipsoid(a, r) - ref::sd_ellipsoid(b, r)), (a - b).norm() * (1 + 1e-12));
 }
 
 TEST(Truth, EllipsoidDistanceMatchesSphereAndAxes) {
