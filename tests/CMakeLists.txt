@@ -13,7 +13,7 @@ function(softmarch_test name)
 endfunction()
 
 softmarch_test(test_core
-  SOURCES core/io_test.cpp core/scene_test.cpp core/mesh_test.cpp core/tessellate_test.cpp
+  SOURCES core/io_test.cpp core/scene_test.cpp core/mesh_test.cpp core/tessellate_test.cpp core/fixtures_test.cpp
   LIBS softmarch_core)
 softmarch_test(test_reference
   SOURCES reference/sdf_test.cpp reference/sdf_properties_test.cpp
