@@ -39,6 +39,27 @@ int node_index(TextReader& in, std::size_t col, long long base, std::size_t nv) 
   return static_cast<int>(i - base);
 }
 
+// n element lines "<index> <node 1> ... <node N> [more columns]" (cols values each), indices
+// consecutive from the file's base; nothing may follow them.
+template <std::size_t N>
+std::vector<std::array<int, N>> read_elements(TextReader& in, long long n, std::size_t cols, long long base, std::size_t nv,
+                                              const std::string& what, const std::string& plural) {
+  std::vector<std::array<int, N>> out;
+  out.reserve(static_cast<std::size_t>(std::min<long long>(n, 1 << 24)));
+  for (long long i = 0; i < n; ++i) {
+    in.expect_line(what + " " + std::to_string(i + 1) + " of " + std::to_string(n));
+    if (in.tokens().size() != cols)
+      in.fail("expected " + std::to_string(cols) + " values, got " + std::to_string(in.tokens().size()));
+    const long long idx = in.integer(0, "index");
+    if (idx != base + i) in.fail("expected " + what + " index " + std::to_string(base + i) + ", got " + std::to_string(idx));
+    std::array<int, N> e{};
+    for (std::size_t k = 0; k < N; ++k) e[k] = node_index(in, 1 + k, base, nv);
+    out.push_back(e);
+  }
+  if (in.next_line()) in.fail("more " + plural + " than the header's " + std::to_string(n));
+  return out;
+}
+
 }  // namespace
 
 TetMesh read_tetgen(const std::string& base_or_node_path) {
@@ -83,20 +104,8 @@ TetMesh read_tetgen(const std::string& base_or_node_path) {
     const long long npt = in.tokens().size() > 1 ? in.integer(1, "nodes per tetrahedron") : 4;
     const long long nattr = in.tokens().size() > 2 ? count_field(in, 2, "#attributes", 1000) : 0;
     if (npt != 4 && npt != 10) in.fail("nodes per tetrahedron must be 4 or 10, got " + std::to_string(npt));
-    const std::size_t cols = static_cast<std::size_t>(1 + npt + nattr);
-    mesh.tets.reserve(static_cast<std::size_t>(std::min<long long>(n, 1 << 24)));
-    for (long long i = 0; i < n; ++i) {
-      in.expect_line("tetrahedron " + std::to_string(i + 1) + " of " + std::to_string(n));
-      if (in.tokens().size() != cols)
-        in.fail("expected " + std::to_string(cols) + " values, got " + std::to_string(in.tokens().size()));
-      const long long idx = in.integer(0, "tetrahedron index");
-      if (idx != index_base + i)
-        in.fail("expected tetrahedron index " + std::to_string(index_base + i) + ", got " + std::to_string(idx));
-      std::array<int, 4> t{};
-      for (std::size_t k = 0; k < 4; ++k) t[k] = node_index(in, 1 + k, index_base, mesh.vertices.size());
-      mesh.tets.push_back(t);
-    }
-    if (in.next_line()) in.fail("more tetrahedra than the header's " + std::to_string(n));
+    mesh.tets = read_elements<4>(in, n, static_cast<std::size_t>(1 + npt + nattr), index_base, mesh.vertices.size(),
+                                 "tetrahedron", "tetrahedra");
   }
 
   if (std::filesystem::exists(base + ".face")) {  // optional
@@ -105,19 +114,8 @@ TetMesh read_tetgen(const std::string& base_or_node_path) {
     if (in.tokens().size() < 1 || in.tokens().size() > 2) in.fail("expected a header of 1 or 2 integers");
     const long long n = count_field(in, 0, "#faces");
     const long long nmark = in.tokens().size() > 1 ? count_field(in, 1, "#boundary markers", 1) : 0;
-    const std::size_t cols = static_cast<std::size_t>(4 + nmark);
-    for (long long i = 0; i < n; ++i) {
-      in.expect_line("face " + std::to_string(i + 1) + " of " + std::to_string(n));
-      if (in.tokens().size() != cols)
-        in.fail("expected " + std::to_string(cols) + " values, got " + std::to_string(in.tokens().size()));
-      const long long idx = in.integer(0, "face index");
-      if (idx != index_base + i)
-        in.fail("expected face index " + std::to_string(index_base + i) + ", got " + std::to_string(idx));
-      std::array<int, 3> f{};
-      for (std::size_t k = 0; k < 3; ++k) f[k] = node_index(in, 1 + k, index_base, mesh.vertices.size());
-      mesh.faces.push_back(f);
-    }
-    if (in.next_line()) in.fail("more faces than the header's " + std::to_string(n));
+    mesh.faces = read_elements<3>(in, n, static_cast<std::size_t>(4 + nmark), index_base, mesh.vertices.size(), "face",
+                                  "faces");
   }
   return mesh;
 }
