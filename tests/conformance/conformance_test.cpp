@@ -64,7 +64,9 @@ TEST(Runner, EveryBackendRunsAFewCases) {
       const conform::Result r = conform::run_case(c, *b, "quick");
       SCOPED_TRACE(c.id + " on " + b->name() + ": " + r.note);
       EXPECT_NE(r.status, conform::Status::Fail);
-      if (b->name() == "reference" || b->name() == "optimized") EXPECT_EQ(r.status, conform::Status::Pass);
+      if (b->name() == "reference" || b->name() == "optimized") {
+        EXPECT_EQ(r.status, conform::Status::Pass);
+      }
     }
   }
 }

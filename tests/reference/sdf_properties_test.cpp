@@ -1,6 +1,6 @@
 // RapidCheck properties over random SDF trees of depth ≤ 4, with query points aimed at the
-// features where SDF code goes wrong: box corners and edges (bounds corners of the leaves),
-// blend regions (between two leaves), and near the zero set. Failures print the shrunk tree and
+// features where SDF code goes wrong: box corners and edges (the corners, edges and faces of the
+// leaves' world boxes) and blend regions (between two leaves). Failures print the shrunk tree and
 // RapidCheck's seed (rerun with RC_PARAMS="seed=N").
 #include <gtest/gtest.h>
 #include <rapidcheck.h>
@@ -65,32 +65,49 @@ SdfNode gen_tree(int depth) {
   return n;
 }
 
-void leaves(const SdfNode& n, std::vector<const SdfNode*>& out) {
-  if (is_primitive(n.kind)) out.push_back(&n);
-  for (const auto& c : n.children) leaves(c, out);
+// The world-space boxes of the leaves: each leaf's own box (ref::bounds includes its transform)
+// carried out through its ancestors' transforms, corner by corner.
+void leaf_boxes(const SdfNode& n, std::vector<const Transform*>& chain, std::vector<Aabb>& out) {
+  if (is_primitive(n.kind)) {
+    const Aabb local = ref::bounds(n);
+    if (!local.bounded() || local.empty()) return;
+    Aabb world;
+    for (int k = 0; k < 8; ++k) {
+      Vec3d c((k & 1) ? local.hi.x() : local.lo.x(), (k & 2) ? local.hi.y() : local.lo.y(), (k & 4) ? local.hi.z() : local.lo.z());
+      for (auto it = chain.rbegin(); it != chain.rend(); ++it) c = (*it)->translate + (*it)->rotation() * ((*it)->scale * c);
+      world.extend(c);
+    }
+    out.push_back(world);
+    return;
+  }
+  chain.push_back(&n.transform);
+  for (const auto& c : n.children) leaf_boxes(c, chain, out);
+  chain.pop_back();
 }
 
-// A query aimed at a feature: a corner or edge of a leaf's box (in the leaf's own frame, so only
-// right for leaves at the root; elsewhere it is still a valid random point), a blend region, or
-// anywhere in the root's box.
+// A query aimed at a feature: a corner, an edge midpoint or a face centre of a leaf's world box
+// (box corners and edges for boxes; extremal points for the others), the midpoint between two
+// leaves (where smooth operators blend), or anywhere in the root's box grown by 40%; plus noise
+// of 1e-5 to 1e-2.
 Vec3d gen_point(const SdfNode& tree) {
-  std::vector<const SdfNode*> ls;
-  leaves(tree, ls);
+  std::vector<Aabb> boxes;
+  std::vector<const Transform*> chain;
+  leaf_boxes(tree, chain, boxes);
   Aabb root = ref::bounds(tree);
   if (!root.bounded() || root.empty()) root = {Vec3d::Constant(-2), Vec3d::Constant(2)};
   const Vec3d noise = vec(-100, 100, 1e-5) * std::pow(10.0, *rc::gen::inRange(0, 4));
-  const int mode = *rc::gen::inRange(0, 3);
+  const int mode = boxes.empty() ? 2 : *rc::gen::inRange(0, 3);
   if (mode == 0) {
-    const Aabb b = ref::bounds(*ls[*rc::gen::inRange<std::size_t>(0, ls.size())]);
-    const Aabb box = b.bounded() && !b.empty() ? b : root;
+    const Aabb& box = boxes[*rc::gen::inRange<std::size_t>(0, boxes.size())];
     Vec3d q;
-    for (int k = 0; k < 3; ++k) q[k] = *rc::gen::inRange(0, 3) == 0 ? box.center()[k] : (*rc::gen::arbitrary<bool>() ? box.lo[k] : box.hi[k]);
+    for (int k = 0; k < 3; ++k)
+      q[k] = *rc::gen::inRange(0, 3) == 0 ? box.center()[k] : (*rc::gen::arbitrary<bool>() ? box.lo[k] : box.hi[k]);
     return q + noise;
   }
   if (mode == 1) {
-    const Aabb a = ref::bounds(*ls[*rc::gen::inRange<std::size_t>(0, ls.size())]);
-    const Aabb b = ref::bounds(*ls[*rc::gen::inRange<std::size_t>(0, ls.size())]);
-    if (a.bounded() && b.bounded() && !a.empty() && !b.empty()) return 0.5 * (a.center() + b.center()) + noise;
+    const Aabb& a = boxes[*rc::gen::inRange<std::size_t>(0, boxes.size())];
+    const Aabb& b = boxes[*rc::gen::inRange<std::size_t>(0, boxes.size())];
+    return 0.5 * (a.center() + b.center()) + noise;
   }
   const Vec3d t(unit(0, 1000, 1e-3), unit(0, 1000, 1e-3), unit(0, 1000, 1e-3));
   return root.lo + t.cwiseProduct(root.extent()) * 1.4 - 0.2 * root.extent() + noise;
@@ -109,6 +126,7 @@ std::string show(const SdfNode& n, int indent = 0) {
 
 RC_GTEST_PROP(SdfProperties, LipschitzBoundHolds, ()) {
   const SdfNode tree = gen_tree(*rc::gen::inRange(0, 5));
+  RC_LOG() << show(tree);
   const Vec3d a = gen_point(tree);
   const Vec3d b = a + vec(-100, 100, 1e-3) * std::pow(10.0, -*rc::gen::inRange(0, 3));
   RC_PRE((a - b).norm() > 1e-6);
@@ -121,6 +139,7 @@ RC_GTEST_PROP(SdfProperties, LipschitzBoundHolds, ()) {
 
 RC_GTEST_PROP(SdfProperties, BoundsContainTheSolid, ()) {
   const SdfNode tree = gen_tree(*rc::gen::inRange(0, 5));
+  RC_LOG() << show(tree);
   const Aabb box = ref::bounds(tree);
   const Vec3d p = gen_point(tree);
   if (!box.contains(p, 1e-9)) {
@@ -160,6 +179,7 @@ RC_GTEST_PROP(SdfProperties, BoundNodesNeverExceedTheDistanceToTheirZeroSet, ())
   // For a bound (1-Lipschitz) tree, |f(q)| ≤ |q − s| for every point s of the zero set; we find
   // zero-set points by bisection along segments from q to points of the other sign.
   const SdfNode tree = gen_tree(*rc::gen::inRange(1, 5));
+  RC_LOG() << show(tree);
   RC_PRE(ref::exactness(tree) != Exactness::None);
   const Vec3d q = gen_point(tree);
   const double fq = ref::distance(tree, q);
