@@ -4,6 +4,7 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(PNG REQUIRED)
 find_package(TBB REQUIRED)
 find_package(Threads REQUIRED)
+set(CGAL_DO_NOT_WARN_ABOUT_CMAKE_BUILD_TYPE TRUE)  # Debug builds (coverage) are deliberate
 find_package(CGAL REQUIRED)          # also brings GMP/MPFR for the exact kernels
 find_package(embree 3 REQUIRED)
 find_package(PkgConfig REQUIRED)

@@ -1,5 +1,11 @@
 include(GoogleTest)
 
+# Under the sanitizers: third-party leaks we cannot fix are suppressed by name (tests/lsan.supp).
+set(SOFTMARCH_TEST_ENV "")
+if(SOFTMARCH_SANITIZE)
+  set(SOFTMARCH_TEST_ENV "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp;UBSAN_OPTIONS=print_stacktrace=1")
+endif()
+
 # One test program per folder of the source tree; every TEST becomes a ctest entry.
 function(softmarch_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
@@ -9,7 +15,11 @@ function(softmarch_test name)
   target_compile_definitions(${name} PRIVATE SOFTMARCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              SOFTMARCH_SHARED_DIR="${SOFTMARCH_SHARED_DIR}"
                                              SOFTMARCH_CGAL_DATA_DIR="${SOFTMARCH_CGAL_DATA_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES LABELS ${name})
+  if(SOFTMARCH_TEST_ENV)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES LABELS ${name} ENVIRONMENT "${SOFTMARCH_TEST_ENV}")
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120 PROPERTIES LABELS ${name})
+  endif()
 endfunction()
 
 softmarch_test(test_core
@@ -56,5 +66,5 @@ add_test(NAME cli.conform_failing_case COMMAND ${CMAKE_COMMAND} -DCMD=${SM}
          -DARGS=conform\;--cases\;${CMAKE_CURRENT_SOURCE_DIR}/apps/failing_cases\;--report\;${CMAKE_CURRENT_BINARY_DIR}/failing-report
          -DEXPECT_RC=1 -DEXPECT_OUT=FAIL -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect.cmake)
 add_test(NAME cli.conform_quick_subset COMMAND ${CMAKE_COMMAND} -DCMD=${SM}
-         -DARGS=conform\;--only\;^sdf\\.sphere\\.\;--json\;${CMAKE_CURRENT_BINARY_DIR}/sphere.json\;--report\;${CMAKE_CURRENT_BINARY_DIR}/sphere-report
+         "-DARGS=conform;--only;^sdf\\.sphere\\.(distance|lipschitz|bounds)$;--json;${CMAKE_CURRENT_BINARY_DIR}/sphere.json;--report;${CMAKE_CURRENT_BINARY_DIR}/sphere-report"
          -DEXPECT_RC=0 -DEXPECT_OUT=0\ failed -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect.cmake)

@@ -24,7 +24,10 @@ struct Context {
       throw std::runtime_error("OSMesa: OSMesaMakeCurrent failed");
     }
   }
-  ~Context() { OSMesaDestroyContext(ctx); }
+  ~Context() {
+    OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0);  // unbind first, or Mesa keeps the framebuffer
+    OSMesaDestroyContext(ctx);
+  }
   Context(const Context&) = delete;
   Context& operator=(const Context&) = delete;
 };
