@@ -74,6 +74,24 @@ TEST(SdfProgram, BitwiseIdenticalForAnyThreadCount) {
   EXPECT_EQ(0, std::memcmp(outs[0].data(), outs[2].data(), outs[0].size() * sizeof(double)));
 }
 
+TEST(SdfProgram, LanesGiveTheBitsOfTheScalarInterpreter) {
+  // The 8-lane path (AVX2, or the scalar fallback when SIMD is off) against the same interpreter
+  // instantiated for plain float, one point at a time (the code CUDA runs): every IEEE operation
+  // used is correctly rounded and min/max/select follow one convention, so the bits must agree.
+  const opt::SdfProgram prog(every_node_tree());
+  const auto p = points(4096, 9);
+  std::vector<double> lanes(p.size());
+  prog.distance(p, lanes);
+  std::vector<opt::Pt<float>> P(static_cast<std::size_t>(prog.point_registers()));
+  std::vector<float> D(static_cast<std::size_t>(prog.distance_registers()));
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    P[0] = {static_cast<float>(p[i].x()), static_cast<float>(p[i].y()), static_cast<float>(p[i].z())};
+    opt::interpret<float, bool>(prog.code().data(), static_cast<int>(prog.code().size()), P.data(), D.data());
+    const float scalar = D[static_cast<std::size_t>(prog.root())];
+    ASSERT_EQ(static_cast<float>(lanes[i]), scalar) << "point " << i << " " << p[i].transpose() << " (seed 9)";
+  }
+}
+
 RC_GTEST_PROP(SdfProgram, AgreesWithReferenceOnRandomPrimitives, ()) {
   SdfNode n;
   n.kind = static_cast<SdfKind>(*rc::gen::inRange(0, 10));
