@@ -15,6 +15,7 @@
 #include "oracles/bullet/bullet.h"
 #include "oracles/cgal/cgal.h"
 #include "oracles/embree/embree.h"
+#include "oracles/osmesa/osmesa.h"
 
 namespace {
 
@@ -35,7 +36,7 @@ commands:
   bench      run the benchmarks (run time against error)              [not built yet]
   report     build the HTML report from results.json                  [not built yet]
 
-  --version  print the versions of softmarch and of the oracle libraries
+  --version  print the versions of softmarch and of the oracle libraries (CGAL, Embree, Bullet, OSMesa)
   --help     this text
 
 exit codes: 0 success, 1 a conformance or comparison failure, 2 bad input or usage.
@@ -188,7 +189,12 @@ int run(int argc, char** argv) {
   }
   if (cmd == "--version") {
     std::cout << "softmarch 0.1.0\n  " << softmarch::cgal::version() << "\n  " << softmarch::embree::version() << "\n  "
-              << softmarch::bullet::version() << " (float)\n";
+              << softmarch::bullet::version() << " (float)\n  ";
+    try {
+      std::cout << "OSMesa: " << softmarch::osmesa::version() << "\n";
+    } catch (const std::exception& e) {
+      std::cout << "OSMesa: unavailable (" << e.what() << ")\n";
+    }
     return 0;
   }
   if (cmd == "conform") return cmd_conform(args);
