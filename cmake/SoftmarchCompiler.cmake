@@ -24,7 +24,10 @@ target_compile_options(softmarch_flags INTERFACE
 
 if(SOFTMARCH_SANITIZE)
   target_compile_options(softmarch_flags INTERFACE
-    $<$<COMPILE_LANGUAGE:CXX>:-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all>)
+    $<$<COMPILE_LANGUAGE:CXX>:-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all>
+    # GCC 12 with -fsanitize=address and -O2 reports false -Wmaybe-uninitialized inside libstdc++
+    # (std::regex's std::function states); the plain build keeps the warning on.
+    $<$<COMPILE_LANGUAGE:CXX>:-Wno-maybe-uninitialized>)
   target_link_options(softmarch_flags INTERFACE -fsanitize=address,undefined)
 endif()
 
