@@ -36,8 +36,15 @@ if(SOFTMARCH_COVERAGE)
   target_link_options(softmarch_flags INTERFACE --coverage)
 endif()
 
+# Eigen's alignment is pinned to 16 bytes in every translation unit. Only optimized/cpu is built
+# with -mavx2, and Eigen would otherwise align fixed-size types such as Vector4d to 32 bytes there
+# and to 16 elsewhere: the same inline functions with two layouts (an ODR violation that Eigen's
+# alignment assertion caught in the Debug build).
+target_compile_definitions(softmarch_flags INTERFACE EIGEN_MAX_ALIGN_BYTES=16)
+
 # SIMD: the optimized code picks AVX2 (8 float lanes) when SOFTMARCH_SIMD is on; otherwise its
-# scalar fallback (the same lane abstraction, plain loops) is compiled.
+# scalar fallback (the same lane abstraction, plain loops) is compiled. Linked PRIVATE by
+# softmarch_optimized only, so -mavx2 never reaches another target.
 add_library(softmarch_simd INTERFACE)
 if(SOFTMARCH_SIMD)
   target_compile_definitions(softmarch_simd INTERFACE SOFTMARCH_SIMD_AVX2=1)

@@ -18,5 +18,6 @@ if(SOFTMARCH_COVERAGE)
     COMMAND ${LCOV} --summary coverage.reference.info
     COMMAND ${CMAKE_COMMAND} -E echo "HTML report: ${CMAKE_BINARY_DIR}/coverage/index.html"
     WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
+    VERBATIM  # the shell must not expand the lcov patterns
     USES_TERMINAL)
 endif()

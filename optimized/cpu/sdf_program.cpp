@@ -64,7 +64,7 @@ int SdfProgram::compile(const SdfNode& n, int point_reg) {
         break;
       }
       case SdfKind::Ellipsoid:
-        for (int i = 0; i < 3; ++i) in.p[i] = f(1.0 / n.radii[i]), in.p[3 + i] = f(1.0 / (n.radii[i] * n.radii[i]));
+        for (int i = 0; i < 3; ++i) in.p[i] = f(1.0 / n.radii[i]);
         in.p[6] = f(n.radii.minCoeff());
         break;
       case SdfKind::Octahedron: in.p[0] = f(n.size); break;
