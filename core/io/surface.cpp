@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdlib>
+#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <iomanip>
@@ -26,34 +28,37 @@ std::string lower_extension(const std::string& path) {
   return ext;
 }
 
-// The 1-based line of the k-th vertex record of a text OFF or OBJ file, or 0 when unknown.
-std::size_t vertex_line(const std::string& text, const std::string& ext, std::size_t k) {
+// The 1-based line of the k-th vertex (kind 'v') or face (kind 'f') record of a text OFF or OBJ
+// file, or 0 when unknown (binary formats, PLY, STL).
+std::size_t record_line(const std::string& text, const std::string& ext, char kind, std::size_t k) {
   std::istringstream in(text);
   std::string line;
-  std::size_t n = 0, seen = 0;
-  bool off_header = false, off_counts = false;
+  std::size_t n = 0, seen = 0, data = 0, nv = 0;
+  bool header = false, counts = false;
   while (std::getline(in, line)) {
     ++n;
-    std::size_t a = line.find_first_not_of(" \t\r");
+    const std::size_t a = line.find_first_not_of(" \t\r");
     if (a == std::string::npos || line[a] == '#') continue;
     if (ext == ".obj") {
-      if (line.compare(a, 2, "v ") == 0 || line.compare(a, 2, "v\t") == 0) {
-        if (seen++ == k) return n;
-      }
+      if (line[a] == kind && a + 1 < line.size() && (line[a + 1] == ' ' || line[a + 1] == '\t') && seen++ == k) return n;
     } else if (ext == ".off") {
-      if (!off_header) {
-        off_header = true;
+      if (!header) {  // "OFF" alone, or "OFF nv nf ne" on one line
+        header = true;
         if (line.compare(a, 3, "OFF") == 0) {
-          if (line.find_first_not_of(" \t\r", a + 3) == std::string::npos) continue;
+          const std::size_t b = line.find_first_not_of(" \t\r", a + 3);
+          if (b == std::string::npos) continue;
+          nv = std::strtoull(line.c_str() + b, nullptr, 10);
+          counts = true;
+          continue;
         }
-        off_counts = true;
+      }
+      if (!counts) {
+        counts = true;
+        nv = std::strtoull(line.c_str() + a, nullptr, 10);
         continue;
       }
-      if (!off_counts) {
-        off_counts = true;
-        continue;
-      }
-      if (seen++ == k) return n;
+      if ((kind == 'v' && data == k) || (kind == 'f' && data == nv + k)) return n;
+      ++data;
     } else {
       return 0;
     }
@@ -104,6 +109,30 @@ Mesh read_surface(const std::string& path) {
         }
       }
     }
+    if (ext == ".obj") {
+      // Find the first bad "v" or "f" record (OBJ indices are 1-based; negative ones are relative).
+      TextReader in(path);
+      long long nv = 0;
+      while (in.next_line()) {
+        const auto& t = in.tokens();
+        if (t[0] == "v") {
+          in.real(1, "x"), in.real(2, "y"), in.real(3, "z");
+          ++nv;
+        } else if (t[0] == "f") {
+          if (t.size() < 4) in.fail("a face needs at least 3 corners");
+          for (std::size_t j = 1; j < t.size(); ++j) {
+            const std::string_view corner = t[j].substr(0, t[j].find('/'));
+            long long v = 0;
+            const auto [ptr, ec] = std::from_chars(corner.data(), corner.data() + corner.size(), v);
+            if (ec != std::errc() || ptr != corner.data() + corner.size())
+              in.fail("expected a vertex index, got '" + std::string(t[j]) + "'");
+            const long long abs_index = v < 0 ? nv + v + 1 : v;
+            if (abs_index < 1 || abs_index > nv)
+              in.fail("vertex index " + std::to_string(v) + " out of range: " + std::to_string(nv) + " vertices defined so far");
+          }
+        }
+      }
+    }
     throw InputError(path, 0, "CGAL could not read it as " + ext + " (truncated, wrong counts or malformed)");
   }
 
@@ -113,16 +142,16 @@ Mesh read_surface(const std::string& path) {
     const Point& p = points[i];
     const Vec3d v(p.x(), p.y(), p.z());
     if (!all_finite(v))
-      throw InputError(path, vertex_line(text, ext, i), "vertex " + std::to_string(i) + " has a NaN or infinite coordinate");
+      throw InputError(path, record_line(text, ext, 'v', i), "vertex " + std::to_string(i) + " has a NaN or infinite coordinate");
     mesh.vertices.push_back(v);
   }
   for (std::size_t f = 0; f < polygons.size(); ++f) {
     const auto& poly = polygons[f];
     if (poly.size() < 3)
-      throw InputError(path, 0, "face " + std::to_string(f) + " has " + std::to_string(poly.size()) + " corners, expected at least 3");
+      throw InputError(path, record_line(text, ext, 'f', f), "face " + std::to_string(f) + " has " + std::to_string(poly.size()) + " corners, expected at least 3");
     for (std::size_t v : poly)
       if (v >= points.size())
-        throw InputError(path, 0, "face " + std::to_string(f) + " refers to vertex " + std::to_string(v) + ", but there are " +
+        throw InputError(path, record_line(text, ext, 'f', f), "face " + std::to_string(f) + " refers to vertex " + std::to_string(v) + ", but there are " +
                                       std::to_string(points.size()) + " vertices");
     for (std::size_t j = 1; j + 1 < poly.size(); ++j)
       mesh.triangles.push_back({static_cast<int>(poly[0]), static_cast<int>(poly[j]), static_cast<int>(poly[j + 1])});

@@ -166,8 +166,11 @@ TEST(Surface, BadInputs) {
                      {"nan.off"});
   expect_input_error([&] { io::read_surface(t.write("r.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n")); }, {"r.off"});
   expect_input_error([&] { io::read_surface(t.write("nf.off", "OFF\n3 0 0\n0 0 0\n1 0 0\n0 1 0\n")); }, {"nf.off"});
-  expect_input_error([&] { io::read_surface(t.write("o.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")); }, {"o.obj"});
-  expect_input_error([&] { io::read_surface(t.write("n.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n")); }, {"n.obj"});
+  expect_input_error([&] { io::read_surface(t.write("o.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")); },
+                     {"o.obj:4", "vertex index 9 out of range"});
+  expect_input_error([&] { io::read_surface(t.write("n.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n")); }, {"n.obj:2", "y"});
+  expect_input_error([&] { io::read_surface(t.write("s.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/2\n")); },
+                     {"s.obj:4", "expected at least 3"});
   expect_input_error([&] { io::read_surface(t.write("e.obj", "# nothing\n")); }, {"e.obj"});
   expect_input_error([&] { io::read_surface(t.write("b.stl", std::string(84, '\0') + "xx")); }, {"b.stl"});
   expect_input_error([&] { io::read_surface(t.write("t.ply", "ply\nformat ascii 1.0\nelement vertex 3\n")); }, {"t.ply"});
