@@ -32,11 +32,9 @@ std::optional<double> signed_distance(const SdfNode& n, const Vec3d& p) {
   // Local frame of the Bullet shape relative to the node's local frame.
   Mat3d local_rot = Mat3d::Identity();
   Vec3d local_pos = Vec3d::Zero();
-  double radius_add = 0.0;  // sphere: a point shape at the centre, radius subtracted below
   switch (n.kind) {
     case SdfKind::Sphere:
-      // A sphere of radius 0 plus radius_add: btSphereShape carries its radius in its margin,
-      // which GJK handles exactly for spheres.
+      // btSphereShape carries its radius in its margin, which GJK handles exactly.
       shape = std::make_unique<btSphereShape>(static_cast<btScalar>(n.radius));
       break;
     case SdfKind::Box:
@@ -57,7 +55,6 @@ std::optional<double> signed_distance(const SdfNode& n, const Vec3d& p) {
     }
     default: return std::nullopt;
   }
-  (void)radius_add;
   // World placement of the shape: node transform ∘ local frame. Scale is applied to the point.
   const Transform& t = n.transform;
   const Mat3d R = t.rotation();
