@@ -7,6 +7,7 @@
 #pragma once
 
 #include <map>
+#include <memory>
 #include <optional>
 #include <regex>
 #include <string>
@@ -84,8 +85,22 @@ void register_all_backends();
 
 RunSummary run(const std::vector<Case>& cases, const RunOptions& opts);
 
-// One case on one backend (the unit the tests use).
-Result run_case(const Case& c, const SdfBackend& backend, const std::string& suite);
+// What one case prepares once and shares between its backends: the samples, the generator's
+// state after sampling, and the truth (closed-form values, or the CGAL mesh's signed distances
+// and sides). Built by the first run_case that is given it.
+class CaseContext {
+ public:
+  CaseContext();
+  ~CaseContext();
+  CaseContext(const CaseContext&) = delete;
+  CaseContext& operator=(const CaseContext&) = delete;
+  struct Impl;
+  std::unique_ptr<Impl> impl;
+};
+
+// One case on one backend (the unit the tests use). `shared`, when given, must belong to this
+// case and suite; results are the same with or without it.
+Result run_case(const Case& c, const SdfBackend& backend, const std::string& suite, CaseContext* shared = nullptr);
 
 // results.json: {"softmarch": version, "suite", "machine", "backends": [...], "results": [...]}.
 std::string results_json(const RunSummary& s, const RunOptions& opts);

@@ -125,13 +125,65 @@ Evaluated eval(const SdfField& field, const std::vector<Vec3d>& pts) {
 
 }  // namespace
 
-Result run_case_unguarded(const Case& c, const SdfBackend& backend, const std::string& suite, Result& r);
+struct CaseContext::Impl {
+  bool prepared = false;
+  std::string sampling_error, truth_skip;
+  Sampling sampling;
+  std::mt19937_64 rng_after_sampling;
+  double truth_h = 0;          // Hausdorff bound of the truth mesh (0 without one)
+  std::vector<double> truth;   // per query: closed form, or the mesh's signed distance
+  std::vector<int> sides;      // per query: CGAL's side of the truth mesh (sign cases)
+};
 
-Result run_case(const Case& c, const SdfBackend& backend, const std::string& suite) {
+CaseContext::CaseContext() : impl(std::make_unique<Impl>()) {}
+CaseContext::~CaseContext() = default;
+
+namespace {
+
+void prepare(CaseContext::Impl& ctx, const Case& c, std::size_t n) {
+  ctx.prepared = true;
+  std::mt19937_64 rng(c.seed);
+  try {
+    ctx.sampling = make_sampling(c, n, rng);
+  } catch (const std::exception& e) {
+    ctx.sampling_error = e.what();
+    return;
+  }
+  ctx.rng_after_sampling = rng;
+  const auto& q = ctx.sampling.queries;
+  const bool mesh_truth =
+      c.metric == Metric::SignDisagreements || (c.metric == Metric::MaxAbsError && c.against == "cgal");
+  if (mesh_truth) {  // a CGAL mesh stands for the true surface
+    std::string why;
+    auto t = tessellate(c.sdf, kTruthMeshRelativeError, &why);
+    if (!t) {
+      ctx.truth_skip = "no tessellation for the truth: " + why;
+      return;
+    }
+    ctx.truth_h = t->hausdorff_bound;
+    const cgal::TriangleMeshOracle mesh(t->mesh);
+    ctx.sides.resize(q.size());
+    for (std::size_t i = 0; i < q.size(); ++i) ctx.sides[i] = mesh.side(q[i]);
+    if (c.metric == Metric::MaxAbsError) {
+      ctx.truth.resize(q.size());
+      for (std::size_t i = 0; i < q.size(); ++i) ctx.truth[i] = ctx.sides[i] * mesh.unsigned_distance(q[i]);
+    }
+  } else if (has_closed_form(c.sdf) && (c.metric == Metric::MaxAbsError || c.metric == Metric::BoundExcess)) {
+    ctx.truth.resize(q.size());
+    for (std::size_t i = 0; i < q.size(); ++i) ctx.truth[i] = *closed_form_distance(c.sdf, q[i]);
+  }
+}
+
+}  // namespace
+
+Result run_case_unguarded(const Case& c, const SdfBackend& backend, const std::string& suite, Result& r,
+                          CaseContext* shared);
+
+Result run_case(const Case& c, const SdfBackend& backend, const std::string& suite, CaseContext* shared) {
   Result r;
   const auto t0 = std::chrono::steady_clock::now();
   try {
-    return run_case_unguarded(c, backend, suite, r);
+    return run_case_unguarded(c, backend, suite, r, shared);
   } catch (const std::exception& e) {
     // A backend or oracle that throws fails the case; the run goes on.
     r.status = Status::Fail;
@@ -141,13 +193,14 @@ Result run_case(const Case& c, const SdfBackend& backend, const std::string& sui
   }
 }
 
-Result run_case_unguarded(const Case& c, const SdfBackend& backend, const std::string& suite, Result& r) {
+Result run_case_unguarded(const Case& c, const SdfBackend& backend, const std::string& suite, Result& r,
+                          CaseContext* shared) {
   r.case_id = c.id;
   r.backend = backend.name();
   r.metric = to_string(c.metric);
   r.suite = suite;
   r.seed = c.seed;
-  const auto t0 = std::chrono::steady_clock::now();
+  auto t0 = std::chrono::steady_clock::now();
   auto done = [&](Status st, std::string note) {
     r.status = st;
     r.note = std::move(note);
@@ -172,25 +225,18 @@ Result run_case_unguarded(const Case& c, const SdfBackend& backend, const std::s
 
   const std::size_t n = c.samples.count(suite) ? c.samples.at(suite) : 20000;
   r.samples = n;
-  std::mt19937_64 rng(c.seed);
-  Sampling s;
-  try {
-    s = make_sampling(c, n, rng);
-  } catch (const std::exception& e) {
-    return done(Status::Fail, std::string("cannot sample the case: ") + e.what());
+  CaseContext local;
+  CaseContext::Impl& ctx = *(shared ? shared : &local)->impl;
+  if (!ctx.prepared) {
+    prepare(ctx, c, n);
+    t0 = std::chrono::steady_clock::now();  // the time column is the backend's own work
   }
+  if (!ctx.sampling_error.empty()) return done(Status::Fail, "cannot sample the case: " + ctx.sampling_error);
+  if (!ctx.truth_skip.empty()) return done(Status::Skip, ctx.truth_skip);
+  const Sampling& s = ctx.sampling;
+  std::mt19937_64 rng = ctx.rng_after_sampling;
   const std::string seed_note = " (seed " + std::to_string(c.seed) + ")";
-
-  // A CGAL mesh standing for the true surface, when the metric needs one.
-  std::unique_ptr<cgal::TriangleMeshOracle> truth_mesh;
-  double truth_h = 0;
-  if (c.metric == Metric::SignDisagreements || (c.metric == Metric::MaxAbsError && c.against == "cgal")) {
-    std::string twhy;
-    auto t = tessellate(c.sdf, kTruthMeshRelativeError, &twhy);
-    if (!t) return done(Status::Skip, "no tessellation for the truth: " + twhy);
-    truth_h = t->hausdorff_bound;
-    truth_mesh = std::make_unique<cgal::TriangleMeshOracle>(t->mesh);
-  }
+  const double truth_h = ctx.truth_h;
 
   const Evaluated e = eval(*field, s.queries);
   if (e.nan) return done(Status::Fail, "non-finite distance at " + point_str(e.nan_at) + seed_note);
@@ -205,13 +251,7 @@ Result run_case_unguarded(const Case& c, const SdfBackend& backend, const std::s
       if (c.against == "cgal") limit += 2 * truth_h;
       std::size_t worst = 0;
       for (std::size_t i = 0; i < s.queries.size(); ++i) {
-        double truth;
-        if (c.against == "closed_form") {
-          truth = *closed_form_distance(c.sdf, s.queries[i]);
-        } else {
-          truth = truth_mesh->side(s.queries[i]) * truth_mesh->unsigned_distance(s.queries[i]);
-        }
-        const double err = std::abs(e.f[i] - truth);
+        const double err = std::abs(e.f[i] - ctx.truth[i]);
         if (err > value) value = err, worst = i;
       }
       note = "worst at " + point_str(s.queries[worst]);
@@ -222,7 +262,7 @@ Result run_case_unguarded(const Case& c, const SdfBackend& backend, const std::s
       std::size_t checked = 0, bad = 0, first = 0;
       for (std::size_t i = 0; i < s.queries.size(); ++i) {
         if (std::abs(e.f[i]) <= band) continue;
-        const int side = truth_mesh->side(s.queries[i]);
+        const int side = ctx.sides[i];
         if (side == 0) continue;
         ++checked;
         if ((e.f[i] < 0) != (side < 0)) {
@@ -260,7 +300,7 @@ Result run_case_unguarded(const Case& c, const SdfBackend& backend, const std::s
       for (std::size_t i = 0; i < s.queries.size(); ++i) {
         double dist;
         if (exact_truth) {
-          dist = std::abs(*closed_form_distance(c.sdf, s.queries[i]));
+          dist = std::abs(ctx.truth[i]);
         } else {  // an upper bound of the distance to the zero set: the nearest zero sample
           dist = kInf;
           for (const Vec3d& z : s.zero) dist = std::min(dist, (s.queries[i] - z).squaredNorm());
@@ -323,9 +363,10 @@ RunSummary run(const std::vector<Case>& cases, const RunOptions& opts) {
     if (opts.only && !std::regex_search(c.id, *opts.only)) continue;
     ++k;
     if (opts.progress) std::cerr << "\r[" << k << "/" << total << "] " << c.id << "            " << std::flush;
+    CaseContext shared;  // samples and truth, computed once for all backends of this case
     for (const auto& b : backends) {
       if (!opts.impls.empty() && std::find(opts.impls.begin(), opts.impls.end(), b->name()) == opts.impls.end()) continue;
-      Result r = run_case(c, *b, opts.suite);
+      Result r = run_case(c, *b, opts.suite, &shared);
       (r.status == Status::Pass ? sum.pass : r.status == Status::Fail ? sum.fail : sum.skip)++;
       sum.results.push_back(std::move(r));
     }
