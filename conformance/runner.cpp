@@ -140,6 +140,11 @@ CaseContext::~CaseContext() = default;
 
 namespace {
 
+// Whether the case's truth is the CGAL mesh of its tessellation (sign cases, distance vs cgal).
+bool needs_mesh_truth(const Case& c) {
+  return c.metric == Metric::SignDisagreements || (c.metric == Metric::MaxAbsError && c.against == "cgal");
+}
+
 void prepare(CaseContext::Impl& ctx, const Case& c, std::size_t n) {
   ctx.prepared = true;
   std::mt19937_64 rng(c.seed);
@@ -151,9 +156,7 @@ void prepare(CaseContext::Impl& ctx, const Case& c, std::size_t n) {
   }
   ctx.rng_after_sampling = rng;
   const auto& q = ctx.sampling.queries;
-  const bool mesh_truth =
-      c.metric == Metric::SignDisagreements || (c.metric == Metric::MaxAbsError && c.against == "cgal");
-  if (mesh_truth) {  // a CGAL mesh stands for the true surface
+  if (needs_mesh_truth(c)) {  // a CGAL mesh stands for the true surface
     std::string why;
     auto t = tessellate(c.sdf, kTruthMeshRelativeError, &why);
     if (!t) {
@@ -174,25 +177,7 @@ void prepare(CaseContext::Impl& ctx, const Case& c, std::size_t n) {
   }
 }
 
-}  // namespace
-
-Result run_case_unguarded(const Case& c, const SdfBackend& backend, const std::string& suite, Result& r,
-                          CaseContext* shared);
-
-Result run_case(const Case& c, const SdfBackend& backend, const std::string& suite, CaseContext* shared) {
-  Result r;
-  const auto t0 = std::chrono::steady_clock::now();
-  try {
-    return run_case_unguarded(c, backend, suite, r, shared);
-  } catch (const std::exception& e) {
-    // A backend or oracle that throws fails the case; the run goes on.
-    r.status = Status::Fail;
-    r.note = std::string("error: ") + e.what() + " (seed " + std::to_string(c.seed) + ")";
-    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return r;
-  }
-}
-
+// The body of run_case; run_case turns its exceptions into a FAIL.
 Result run_case_unguarded(const Case& c, const SdfBackend& backend, const std::string& suite, Result& r,
                           CaseContext* shared) {
   r.case_id = c.id;
@@ -208,7 +193,7 @@ Result run_case_unguarded(const Case& c, const SdfBackend& backend, const std::s
     return r;
   };
   if (const std::string why = backend.unavailable_reason(); !why.empty()) return done(Status::Skip, why);
-  if ((c.metric == Metric::SignDisagreements || (c.metric == Metric::MaxAbsError && c.against == "cgal")) &&
+  if (needs_mesh_truth(c) &&
       backend.name() == "cgal")
     return done(Status::Skip, "the truth of this case is the cgal oracle itself");
   auto tol_it = c.tolerance.find(backend.name());
@@ -342,6 +327,23 @@ Result run_case_unguarded(const Case& c, const SdfBackend& backend, const std::s
   const bool pass = value <= limit;
   return done(pass ? Status::Pass : Status::Fail, note + (pass ? "" : seed_note));
 }
+
+}  // namespace
+
+Result run_case(const Case& c, const SdfBackend& backend, const std::string& suite, CaseContext* shared) {
+  Result r;
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    return run_case_unguarded(c, backend, suite, r, shared);
+  } catch (const std::exception& e) {
+    // A backend or oracle that throws fails the case; the run goes on.
+    r.status = Status::Fail;
+    r.note = std::string("error: ") + e.what() + " (seed " + std::to_string(c.seed) + ")";
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return r;
+  }
+}
+
 
 RunSummary run(const std::vector<Case>& cases, const RunOptions& opts) {
   RunSummary sum;
