@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "apps/commands.h"
 #include "conformance/conformance.h"
 #include "core/error.h"
 #include "core/io/formats.h"
@@ -31,7 +32,7 @@ commands:
   render     sphere-trace a scene to PNG (and PFM depth)              [not built yet]
   simulate   step the soft bodies of a scene, write diagnostics       [not built yet]
   tetra      closed surface mesh -> tetrahedral mesh                  [not built yet]
-  delaunay   points -> Delaunay tetrahedralization (TetGen .ele)      [not built yet]
+  delaunay   points -> Delaunay tetrahedralization (TetGen .ele)
   diff       compare two images or depth maps, write a heat map       [not built yet]
   bench      run the benchmarks (run time against error)              [not built yet]
   report     build the HTML report from results.json                  [not built yet]
@@ -78,8 +79,6 @@ const std::map<std::string, Planned> kPlanned = {
                   "Steps the scene's XPBD soft bodies; writes DIR/diagnostics.csv and DIR/final.node.", "XPBD soft bodies"}},
     {"tetra", {"softmarch tetra SURFACE -o OUT [--impl ...] [--interior-resolution N] [--min-quality Q]",
                "Tetrahedralizes a closed surface mesh; writes OUT.node/.ele/.face/.vtk and a quality summary.", "tetrahedralization"}},
-    {"delaunay", {"softmarch delaunay POINTS.xyz -o OUT.ele [--impl reference|optimized|cgal]",
-                  "Delaunay tetrahedralization of a point set, indices in input order.", "tetrahedralization"}},
     {"diff", {"softmarch diff A B", "Compares two images or depth maps, prints the metrics, writes a heat map.", "sphere tracing"}},
     {"bench", {"softmarch bench [--only REGEX]", "Runs the Google Benchmark programs and the run-time-vs-error sweeps.", "benchmarks"}},
     {"report", {"softmarch report RESULTS.json -o DIR", "Builds the HTML report (golden images, plots) from results.json.", "report"}},
@@ -198,6 +197,7 @@ int run(int argc, char** argv) {
     return 0;
   }
   if (cmd == "conform") return cmd_conform(args);
+  if (cmd == "delaunay") return softmarch::app::cmd_delaunay(args);
   if (auto it = kPlanned.find(cmd); it != kPlanned.end()) {
     const bool help = !args.empty() && (args[0] == "--help" || args[0] == "-h");
     std::ostream& out = help ? std::cout : std::cerr;

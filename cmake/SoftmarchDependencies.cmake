@@ -6,6 +6,7 @@ find_package(TBB REQUIRED)
 find_package(Threads REQUIRED)
 set(CGAL_DO_NOT_WARN_ABOUT_CMAKE_BUILD_TYPE TRUE)  # Debug builds (coverage) are deliberate
 find_package(CGAL REQUIRED)          # also brings GMP/MPFR for the exact kernels
+include(CGAL_TBB_support)            # CGAL::TBB_support, for the parallel Delaunay oracle
 find_package(embree 3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 # Bullet: the float build only (pkg-config "bullet"). Its float64 build ("bullet-float64") has

@@ -1,6 +1,7 @@
 #include "conformance/conformance.h"
 #include "oracles/cgal/cgal.h"
 #include "optimized/cpu/backend.h"
+#include "reference/delaunay/delaunay.h"
 #include "reference/sdf/backend.h"
 #if SOFTMARCH_HAVE_CUDA
 #include "optimized/cuda/backend.h"
@@ -16,6 +17,8 @@ void register_all_backends() {
   cuda::register_sdf_backend(r);
 #endif
   cgal::register_sdf_backend(r);
+  ref::register_delaunay_backend(r);
+  cgal::register_delaunay_backend(r);
 }
 
 }  // namespace softmarch::conform

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "core/delaunay.h"
 #include "core/math.h"
 #include "core/sdf_node.h"
 
@@ -64,6 +65,18 @@ class SdfBackend {
   virtual std::unique_ptr<SdfField> compile(const SdfNode& tree, std::string* why) const = 0;
 };
 
+// The delaunay capability (core/delaunay.h): triangulate() returns a Delaunay tetrahedralization
+// of the distinct input points, or throws InputError for bad coordinates.
+class DelaunayBackend {
+ public:
+  virtual ~DelaunayBackend() = default;
+  virtual std::string name() const = 0;
+  virtual BackendRole role() const = 0;
+  virtual std::string description() const = 0;
+  virtual std::string unavailable_reason() const { return {}; }
+  virtual DelaunayResult triangulate(std::span<const Vec3d> points, const DelaunayOptions& opts) const = 0;
+};
+
 // The table of capability × backend. Backends register once, explicitly (no static-init tricks
 // that a static library's linker would drop); see conformance/register_all.cpp.
 class Registry {
@@ -72,6 +85,9 @@ class Registry {
   void add(std::unique_ptr<SdfBackend> b);
   const std::vector<std::unique_ptr<SdfBackend>>& sdf() const { return sdf_; }
   const SdfBackend* find_sdf(const std::string& name) const;
+  void add(std::unique_ptr<DelaunayBackend> b);
+  const std::vector<std::unique_ptr<DelaunayBackend>>& delaunay() const { return delaunay_; }
+  const DelaunayBackend* find_delaunay(const std::string& name) const;
 
   struct Row {
     Capability capability;
@@ -85,6 +101,7 @@ class Registry {
 
  private:
   std::vector<std::unique_ptr<SdfBackend>> sdf_;
+  std::vector<std::unique_ptr<DelaunayBackend>> delaunay_;
 };
 
 }  // namespace softmarch

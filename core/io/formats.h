@@ -26,7 +26,9 @@ void write_obj(const std::string& path, const Mesh& mesh);
 // TetGen: BASE.node and BASE.ele (and BASE.face when present). Input may be 0- or 1-based (taken
 // from the first index in .node, as TetGen does); output is always 0-based.
 TetMesh read_tetgen(const std::string& base_or_node_path);
-void write_tetgen(const std::string& base, const TetMesh& mesh);  // BASE.node, BASE.ele, BASE.face
+void write_tetgen(const std::string& base, const TetMesh& mesh);
+// PATH (a TetGen .ele, 0-based, no attributes) alone: tets indexing a point file kept elsewhere.
+void write_ele(const std::string& path, const std::vector<std::array<int, 4>>& tets);  // BASE.node, BASE.ele, BASE.face
 
 // Legacy VTK (ASCII, version 2.0): tets as an unstructured grid, triangles as polydata.
 void write_vtk(const std::string& path, const TetMesh& mesh);

@@ -120,6 +120,16 @@ TetMesh read_tetgen(const std::string& base_or_node_path) {
   return mesh;
 }
 
+void write_ele(const std::string& path, const std::vector<std::array<int, 4>>& tets) {
+  std::ostringstream ele;
+  ele << tets.size() << " 4 0\n";
+  for (std::size_t i = 0; i < tets.size(); ++i) {
+    const auto& t = tets[i];
+    ele << i << ' ' << t[0] << ' ' << t[1] << ' ' << t[2] << ' ' << t[3] << '\n';
+  }
+  write_file_atomic(path, ele.str());
+}
+
 void write_tetgen(const std::string& base_in, const TetMesh& mesh) {
   const std::string base = strip_extension(base_in);
   std::ostringstream node, ele, face;

@@ -40,4 +40,27 @@ class TriangleMeshOracle {
 // of the primitive (core/tessellate.h), with the tessellation's Hausdorff bound as surface_error.
 void register_sdf_backend(Registry& r);
 
+// Registers the delaunay backends `cgal` (Delaunay_triangulation_3, Epick: exact predicates by
+// static filters, interval arithmetic and exact fallback; spatially sorted insertion) and
+// `cgal-parallel` (the same with Parallel_tag on TBB, DelaunayOptions::threads workers).
+void register_delaunay_backend(Registry& r);
+
+// Independent checks of any backend's Delaunay output, with CGAL's exact predicates. Every count
+// must be 0 and the volumes equal within `volume_tolerance` for the output to be valid.
+struct DelaunayValidity {
+  std::size_t tets = 0;
+  std::size_t bad_indices = 0;         // out of range, repeated in a tet, or not a first occurrence
+  std::size_t not_positive = 0;        // orientation ≤ 0 (exact)
+  std::size_t non_manifold_faces = 0;  // a triangle in more than two tets, or twice the same way
+  std::size_t empty_sphere_violations = 0;  // an input point strictly inside a tet's circumsphere
+  std::size_t unused_points = 0;            // distinct input points in no tet
+  long euler = 0;                           // V − E + F − T; 1 for a triangulated ball
+  double tet_volume = 0, hull_volume = 0, volume_tolerance = 0;
+  bool global_sphere_check = false;  // every point against every tet (small inputs), else local
+  bool dimension_matches = true;     // no tets exactly when the distinct points are coplanar
+  std::size_t errors() const;        // the number of failed checks (0: valid)
+  std::string summary() const;       // one line
+};
+DelaunayValidity check_delaunay(std::span<const Vec3d> points, const DelaunayResult& result);
+
 }  // namespace softmarch::cgal
