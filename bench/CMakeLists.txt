@@ -1,2 +1,4 @@
 add_executable(bench_sdf bench_sdf.cpp)
 target_link_libraries(bench_sdf PRIVATE softmarch_reference softmarch_optimized benchmark::benchmark)
+add_executable(bench_delaunay bench_delaunay.cpp)
+target_link_libraries(bench_delaunay PRIVATE softmarch_conformance benchmark::benchmark)

@@ -1,6 +1,7 @@
 #include "conformance/conformance.h"
 #include "oracles/cgal/cgal.h"
 #include "optimized/cpu/backend.h"
+#include "optimized/cpu/delaunay.h"
 #include "reference/delaunay/delaunay.h"
 #include "reference/sdf/backend.h"
 #if SOFTMARCH_HAVE_CUDA
@@ -18,6 +19,7 @@ void register_all_backends() {
 #endif
   cgal::register_sdf_backend(r);
   ref::register_delaunay_backend(r);
+  opt::register_delaunay_backend(r);
   cgal::register_delaunay_backend(r);
 }
 
