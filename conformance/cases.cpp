@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "conformance/conformance.h"
+#include "conformance/point_sets.h"
 #include "conformance/truth.h"
 #include "core/io/text_reader.h"
 #include "core/json_util.h"
@@ -18,6 +19,9 @@ const char* to_string(Metric m) {
     case Metric::LipschitzRatio: return "lipschitz_ratio";
     case Metric::BoundExcess: return "bound_excess";
     case Metric::BoundsEscapes: return "bounds_escapes";
+    case Metric::DelaunayInvalid: return "delaunay_invalid";
+    case Metric::TetSetDifference: return "tet_set_difference";
+    case Metric::ShuffleDifference: return "shuffle_difference";
   }
   return "?";
 }
@@ -35,6 +39,25 @@ namespace {
 
 using json::Object;
 
+void read_tolerances(const Object& o, const std::string& src, Case& c) {
+  if (!o.has("tolerance")) o.fail("tolerance", "required object {backend: {value, derivation}} is missing");
+  const Object tol(o.raw("tolerance"), src, o.child("tolerance"));
+  for (auto it = tol.self().begin(); it != tol.self().end(); ++it) {
+    const Object t(it.value(), src, tol.child(it.key()));
+    t.only({"value", "plus_surface_error", "surface_error_factor", "band", "derivation"});
+    Tolerance x;
+    x.value = t.number("value");
+    if (x.value < 0) t.fail("value", "a tolerance must be ≥ 0");
+    x.plus_surface_error = t.boolean("plus_surface_error", false);
+    x.band = t.non_negative("band", 0.0);
+    x.surface_error_factor = t.positive("surface_error_factor", 1.0);
+    x.derivation = t.string("derivation");
+    if (x.derivation.empty()) t.fail("derivation", "state how the tolerance was derived");
+    c.tolerance[it.key()] = x;
+  }
+  if (c.tolerance.empty()) o.fail("tolerance", "give at least one backend's tolerance (or \"default\")");
+}
+
 Case read_case(const nlohmann::json& j, const std::string& src, const std::string& ptr) {
   const Object o(j, src, ptr);
   o.only({"id", "capability", "description", "suites", "inputs", "metric", "against", "tolerance"});
@@ -43,7 +66,9 @@ Case read_case(const nlohmann::json& j, const std::string& src, const std::strin
   c.id = o.string("id");
   if (c.id.empty()) o.fail("id", "the id must not be empty");
   c.capability = o.string("capability");
-  if (c.capability != "sdf") o.fail("capability", "unknown capability \"" + c.capability + "\" (this build runs: sdf)");
+  if (c.capability != "sdf" && c.capability != "delaunay")
+    o.fail("capability", "unknown capability \"" + c.capability + "\" (this build runs: sdf, delaunay)");
+  const bool dt = c.capability == "delaunay";
   c.description = o.string("description", "");
   if (o.has("suites")) {
     const auto& s = o.raw("suites");
@@ -62,14 +87,39 @@ Case read_case(const nlohmann::json& j, const std::string& src, const std::strin
   else if (metric == "lipschitz_ratio") c.metric = Metric::LipschitzRatio;
   else if (metric == "bound_excess") c.metric = Metric::BoundExcess;
   else if (metric == "bounds_escapes") c.metric = Metric::BoundsEscapes;
+  else if (metric == "delaunay_invalid") c.metric = Metric::DelaunayInvalid;
+  else if (metric == "tet_set_difference") c.metric = Metric::TetSetDifference;
+  else if (metric == "shuffle_difference") c.metric = Metric::ShuffleDifference;
   else
     o.fail("metric", "unknown metric \"" + metric +
-                         "\" (expected max_abs_error, sign_disagreements, lipschitz_ratio, bound_excess or bounds_escapes)");
-  c.against = o.string("against", "closed_form");
-  if (c.against != "closed_form" && c.against != "cgal") o.fail("against", "expected \"closed_form\" or \"cgal\"");
-
+                         "\" (expected max_abs_error, sign_disagreements, lipschitz_ratio, bound_excess, bounds_escapes, "
+                         "delaunay_invalid, tet_set_difference or shuffle_difference)");
+  const bool dt_metric = c.metric == Metric::DelaunayInvalid || c.metric == Metric::TetSetDifference ||
+                         c.metric == Metric::ShuffleDifference;
+  if (dt != dt_metric) o.fail("metric", "metric \"" + metric + "\" does not apply to capability \"" + c.capability + "\"");
+  c.against = o.string("against", dt ? "reference" : "closed_form");
+  if (dt ? (c.against != "reference" && c.against != "cgal") : (c.against != "closed_form" && c.against != "cgal"))
+    o.fail("against", dt ? "expected \"reference\" or \"cgal\"" : "expected \"closed_form\" or \"cgal\"");
   if (!o.has("inputs")) o.fail("inputs", "required object is missing");
   const Object in(o.raw("inputs"), src, o.child("inputs"));
+  if (dt) {
+    in.only({"points", "n", "seed"});
+    c.point_kind = in.string("points");
+    const auto& kinds = point_set_kinds();
+    if (std::find(kinds.begin(), kinds.end(), c.point_kind) == kinds.end()) {
+      std::string all;
+      for (const auto& k : kinds) all += (all.empty() ? "" : ", ") + k;
+      in.fail("points", "unknown point set \"" + c.point_kind + "\" (expected one of: " + all + ")");
+    }
+    if (!in.has("n")) in.fail("n", "required object {quick, full} is missing");
+    const Object s(in.raw("n"), src, in.child("n"));
+    s.only({"quick", "full"});
+    c.samples["quick"] = static_cast<std::size_t>(s.integer("quick", 1000, 1, 10000000));
+    c.samples["full"] = static_cast<std::size_t>(s.integer("full", static_cast<int>(c.samples["quick"]), 1, 10000000));
+    c.seed = static_cast<std::uint64_t>(in.integer("seed", 1, 0, 2147483647));
+    read_tolerances(o, src, c);
+    return c;
+  }
   in.only({"sdf", "samples", "seed", "region"});
   if (!in.has("sdf")) in.fail("sdf", "required SDF node is missing");
   c.sdf = sdf_from_json(in.raw("sdf"), src, in.child("sdf"));
@@ -92,22 +142,7 @@ Case read_case(const nlohmann::json& j, const std::string& src, const std::strin
   if ((c.metric == Metric::MaxAbsError && c.against == "closed_form") && !has_closed_form(c.sdf))
     o.fail("against", "this tree has no closed-form distance (only primitives, with round, onion and transforms)");
 
-  if (!o.has("tolerance")) o.fail("tolerance", "required object {backend: {value, derivation}} is missing");
-  const Object tol(o.raw("tolerance"), src, o.child("tolerance"));
-  for (auto it = tol.self().begin(); it != tol.self().end(); ++it) {
-    const Object t(it.value(), src, tol.child(it.key()));
-    t.only({"value", "plus_surface_error", "surface_error_factor", "band", "derivation"});
-    Tolerance x;
-    x.value = t.number("value");
-    if (x.value < 0) t.fail("value", "a tolerance must be ≥ 0");
-    x.plus_surface_error = t.boolean("plus_surface_error", false);
-    x.band = t.non_negative("band", 0.0);
-    x.surface_error_factor = t.positive("surface_error_factor", 1.0);
-    x.derivation = t.string("derivation");
-    if (x.derivation.empty()) t.fail("derivation", "state how the tolerance was derived");
-    c.tolerance[it.key()] = x;
-  }
-  if (c.tolerance.empty()) o.fail("tolerance", "give at least one backend's tolerance (or \"default\")");
+  read_tolerances(o, src, c);
   return c;
 }
 

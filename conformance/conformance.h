@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/backend.h"
+#include "core/delaunay.h"
 #include "core/sdf_node.h"
 
 namespace softmarch::conform {
@@ -24,6 +25,10 @@ enum class Metric {
   LipschitzRatio,    // max |f(a) − f(b)| / (L |a − b|) over random pairs, L the declared bound
   BoundExcess,       // max (|f(q)| / L − dist(q, zero set)): > 0 means the bound is violated
   BoundsEscapes,     // zero-set samples outside the declared box + points outside it with f ≤ 0
+  // delaunay:
+  DelaunayInvalid,   // failed checks of oracles/cgal check_delaunay (orientation, empty spheres, ...)
+  TetSetDifference,  // |A △ B| of the canonical tet sets, against "reference" or "cgal"
+  ShuffleDifference, // |A △ B| between the input and a shuffled copy (indices mapped back)
 };
 const char* to_string(Metric m);
 
@@ -40,7 +45,9 @@ struct Case {
   std::vector<std::string> suites;   // "quick", "full"
   SdfNode sdf;
   Metric metric = Metric::MaxAbsError;
-  std::string against = "closed_form";  // MaxAbsError: "closed_form" or "cgal"
+  std::string against = "closed_form";  // MaxAbsError: "closed_form" or "cgal"; TetSetDifference:
+                                        // "reference" or "cgal"
+  std::string point_kind;               // delaunay: conformance/point_sets.h; samples = its n
   std::map<std::string, std::size_t> samples;  // per suite
   std::uint64_t seed = 1;
   std::optional<Aabb> region;  // where to sample; default: the bounds grown by half their size
@@ -101,6 +108,16 @@ class CaseContext {
 // One case on one backend (the unit the tests use). `shared`, when given, must belong to this
 // case and suite; results are the same with or without it.
 Result run_case(const Case& c, const SdfBackend& backend, const std::string& suite, CaseContext* shared = nullptr);
+
+// One delaunay case on one backend. `shared` holds the point set and the results other backends
+// are compared with, computed once per case.
+struct DelaunayContext {
+  bool ready = false;
+  std::vector<Vec3d> points;
+  std::map<std::string, std::vector<std::array<int, 4>>> canonical;  // by backend name
+};
+Result run_delaunay_case(const Case& c, const DelaunayBackend& backend, const std::string& suite,
+                         DelaunayContext* shared = nullptr);
 
 // results.json: {"softmarch": version, "suite", "machine", "backends": [...], "results": [...]}.
 std::string results_json(const RunSummary& s, const RunOptions& opts);

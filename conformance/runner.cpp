@@ -321,6 +321,10 @@ Result run_case_unguarded(const Case& c, const SdfBackend& backend, const std::s
              std::to_string(solid_out) + " of " + std::to_string(far.size()) + " points outside the box with f <= 0";
       break;
     }
+    case Metric::DelaunayInvalid:
+    case Metric::TetSetDifference:
+    case Metric::ShuffleDifference:
+      return done(Status::Skip, "a delaunay metric on an sdf backend (run_delaunay_case runs these)");
   }
   r.value = value;
   r.tolerance = limit;
@@ -349,12 +353,18 @@ RunSummary run(const std::vector<Case>& cases, const RunOptions& opts) {
   RunSummary sum;
   const auto t0 = std::chrono::steady_clock::now();
   const auto& backends = Registry::instance().sdf();
+  const auto& dt_backends = Registry::instance().delaunay();
   for (const std::string& name : opts.impls)
-    if (!Registry::instance().find_sdf(name)) {
+    if (!Registry::instance().find_sdf(name) && !Registry::instance().find_delaunay(name)) {
       std::string known;
       for (const auto& b : backends) known += (known.empty() ? "" : ", ") + b->name();
+      for (const auto& b : dt_backends)
+        if (!Registry::instance().find_sdf(b->name())) known += ", " + b->name();
       throw UsageError("--impl: unknown backend '" + name + "' (this build has: " + known + ")");
     }
+  auto selected = [&](const std::string& name) {
+    return opts.impls.empty() || std::find(opts.impls.begin(), opts.impls.end(), name) != opts.impls.end();
+  };
   std::size_t k = 0, total = 0;
   for (const Case& c : cases)
     if (std::find(c.suites.begin(), c.suites.end(), opts.suite) != c.suites.end() &&
@@ -365,9 +375,19 @@ RunSummary run(const std::vector<Case>& cases, const RunOptions& opts) {
     if (opts.only && !std::regex_search(c.id, *opts.only)) continue;
     ++k;
     if (opts.progress) std::cerr << "\r[" << k << "/" << total << "] " << c.id << "            " << std::flush;
+    if (c.capability == "delaunay") {
+      DelaunayContext shared;
+      for (const auto& b : dt_backends) {
+        if (!selected(b->name())) continue;
+        Result r = run_delaunay_case(c, *b, opts.suite, &shared);
+        (r.status == Status::Pass ? sum.pass : r.status == Status::Fail ? sum.fail : sum.skip)++;
+        sum.results.push_back(std::move(r));
+      }
+      continue;
+    }
     CaseContext shared;  // samples and truth, computed once for all backends of this case
     for (const auto& b : backends) {
-      if (!opts.impls.empty() && std::find(opts.impls.begin(), opts.impls.end(), b->name()) == opts.impls.end()) continue;
+      if (!selected(b->name())) continue;
       Result r = run_case(c, *b, opts.suite, &shared);
       (r.status == Status::Pass ? sum.pass : r.status == Status::Fail ? sum.fail : sum.skip)++;
       sum.results.push_back(std::move(r));

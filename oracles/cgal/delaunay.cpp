@@ -128,7 +128,7 @@ std::string DelaunayValidity::summary() const {
 //  3. each triangle in at most two tets, and then with opposite orientations — with 1 and 2 and
 //     the volume equality (5) the tets tile the convex hull without overlap;
 //  4. empty spheres (exact CGAL::side_of_bounded_sphere; points on a sphere are allowed): every
-//     point against every tet when #points·#tets ≤ 2·10^7, otherwise across every interior face
+//     point against every tet when #points·#tets ≤ 2·10^6, otherwise across every interior face
 //     (the vertex opposite in the neighbour), which implies the global property for a
 //     triangulation of the hull (Delaunay's lemma);
 //  5. Σ tet volumes = the volume of CGAL's convex_hull_3, within the bound of double evaluation:
@@ -218,7 +218,7 @@ DelaunayValidity check_delaunay(std::span<const Vec3d> points, const DelaunayRes
     return CGAL::side_of_bounded_sphere(P(points[t[0]]), P(points[t[1]]), P(points[t[2]]), P(points[t[3]]),
                                         P(points[q])) == CGAL::ON_BOUNDED_SIDE;
   };
-  if (static_cast<double>(d.first.size()) * static_cast<double>(good.size()) <= 2e7) {
+  if (static_cast<double>(d.first.size()) * static_cast<double>(good.size()) <= 2e6) {
     v.global_sphere_check = true;
     for (const auto& t : good)
       for (int q : d.first)
