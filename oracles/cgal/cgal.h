@@ -63,4 +63,11 @@ struct DelaunayValidity {
 };
 DelaunayValidity check_delaunay(std::span<const Vec3d> points, const DelaunayResult& result);
 
+// CGAL's exact signs, for cross-checking softmarch's predicates: CGAL::orientation(a, b, c, d)
+// (+1 when d is on the positive side of abc, softmarch's orient3d convention) and
+// CGAL::side_of_oriented_sphere(a, b, c, d, e) (+1 when e is on the positive side, which for a
+// positively oriented abcd is the inside).
+int orientation_sign(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d);
+int oriented_sphere_sign(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d, const Vec3d& e);
+
 }  // namespace softmarch::cgal

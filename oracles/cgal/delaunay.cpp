@@ -106,6 +106,14 @@ void register_delaunay_backend(Registry& r) {
   r.add(std::make_unique<CgalDelaunay>(true));
 }
 
+int orientation_sign(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) {
+  return static_cast<int>(CGAL::orientation(P(a), P(b), P(c), P(d)));
+}
+
+int oriented_sphere_sign(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d, const Vec3d& e) {
+  return static_cast<int>(CGAL::side_of_oriented_sphere(P(a), P(b), P(c), P(d), P(e)));
+}
+
 std::size_t DelaunayValidity::errors() const {
   return (bad_indices > 0) + (not_positive > 0) + (non_manifold_faces > 0) + (empty_sphere_violations > 0) +
          (unused_points > 0) + (tets > 0 && euler != 1) + !dimension_matches +
