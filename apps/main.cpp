@@ -31,7 +31,7 @@ commands:
   conform    run the conformance suite: every case on every backend, a table and a report
   render     sphere-trace a scene to PNG (and PFM depth)              [not built yet]
   simulate   step the soft bodies of a scene, write diagnostics       [not built yet]
-  tetra      closed surface mesh -> tetrahedral mesh                  [not built yet]
+  tetra      closed surface mesh -> tetrahedral mesh
   delaunay   points -> Delaunay tetrahedralization (TetGen .ele)
   diff       compare two images or depth maps, write a heat map       [not built yet]
   bench      run the benchmarks (run time against error)              [not built yet]
@@ -77,8 +77,6 @@ const std::map<std::string, Planned> kPlanned = {
                 "Sphere-traces the scene's SDF world with its camera and lights.", "sphere tracing"}},
     {"simulate", {"softmarch simulate SCENE --frames N [--impl reference|optimized|bullet] --out DIR [--vtk]",
                   "Steps the scene's XPBD soft bodies; writes DIR/diagnostics.csv and DIR/final.node.", "XPBD soft bodies"}},
-    {"tetra", {"softmarch tetra SURFACE -o OUT [--impl ...] [--interior-resolution N] [--min-quality Q]",
-               "Tetrahedralizes a closed surface mesh; writes OUT.node/.ele/.face/.vtk and a quality summary.", "tetrahedralization"}},
     {"diff", {"softmarch diff A B", "Compares two images or depth maps, prints the metrics, writes a heat map.", "sphere tracing"}},
     {"bench", {"softmarch bench [--only REGEX]", "Runs the Google Benchmark programs and the run-time-vs-error sweeps.", "benchmarks"}},
     {"report", {"softmarch report RESULTS.json -o DIR", "Builds the HTML report (golden images, plots) from results.json.", "report"}},
@@ -198,6 +196,7 @@ int run(int argc, char** argv) {
   }
   if (cmd == "conform") return cmd_conform(args);
   if (cmd == "delaunay") return softmarch::app::cmd_delaunay(args);
+  if (cmd == "tetra") return softmarch::app::cmd_tetra(args);
   if (auto it = kPlanned.find(cmd); it != kPlanned.end()) {
     const bool help = !args.empty() && (args[0] == "--help" || args[0] == "-h");
     std::ostream& out = help ? std::cout : std::cerr;

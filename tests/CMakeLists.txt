@@ -46,7 +46,7 @@ add_test(NAME cli.no_args COMMAND ${SM})
 set_tests_properties(cli.no_args PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli.conform_help COMMAND ${SM} conform --help)
 set_tests_properties(cli.conform_help PROPERTIES PASS_REGULAR_EXPRESSION "--suite quick\\|full")
-foreach(cmd render simulate tetra diff bench report)
+foreach(cmd render simulate diff bench report)
   add_test(NAME cli.${cmd}_not_built COMMAND ${CMAKE_COMMAND} -DCMD=${SM} -DARGS=${cmd}\;--help -DEXPECT_RC=2
            -DEXPECT_OUT=not\ built\ yet -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect.cmake)
 endforeach()

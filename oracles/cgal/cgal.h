@@ -63,6 +63,11 @@ struct DelaunayValidity {
 };
 DelaunayValidity check_delaunay(std::span<const Vec3d> points, const DelaunayResult& result);
 
+// The number of pairs of triangles of `mesh` that intersect other than in a shared edge or vertex
+// (CGAL::Polygon_mesh_processing::self_intersections, exact predicates); *first gets the first
+// pair's triangle indices. Throws std::invalid_argument when the triangles are not a manifold.
+std::size_t self_intersections(const Mesh& mesh, std::pair<int, int>* first = nullptr);
+
 // CGAL's exact signs, for cross-checking softmarch's predicates: CGAL::orientation(a, b, c, d)
 // (+1 when d is on the positive side of abc, softmarch's orient3d convention) and
 // CGAL::side_of_oriented_sphere(a, b, c, d, e) (+1 when e is on the positive side, which for a

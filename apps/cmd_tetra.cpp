@@ -1,0 +1,101 @@
+// softmarch tetra: a closed surface mesh to a tet mesh (TetGen .node/.ele/.face and VTK).
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+
+#include "apps/commands.h"
+#include "conformance/conformance.h"
+#include "core/error.h"
+#include "core/io/formats.h"
+#include "oracles/cgal/cgal.h"
+#include "reference/tetra/tetra.h"
+
+namespace softmarch::app {
+
+namespace {
+const char* kHelp = R"(usage: softmarch tetra SURFACE -o OUT [--impl NAME] [--interior-resolution N] [--min-quality Q]
+
+Tetrahedralizes the closed surface in SURFACE (OFF, OBJ, PLY or STL): its vertices plus the inside
+centres of a grid with N cells along the longest side, Delaunay (by backend NAME), the tets whose
+centroid is outside removed (3-ray vote, generalized winding number on ties), boundary slivers with
+radius ratio < Q peeled. Writes OUT.node, OUT.ele, OUT.face (TetGen, 0-based) and OUT.vtk, and
+prints the quality summary. The surface must be closed, manifold, consistently oriented and free of
+self-intersections (checked, CGAL for the last); duplicate vertices are merged, unused ones dropped
+and an inward orientation flipped, and the summary says so.
+
+  -o OUT                     output base name (required; an extension is dropped)
+  --impl NAME                the delaunay backend: reference | optimized | cgal | cgal-parallel
+                             (default optimized)
+  --interior-resolution N    grid cells along the longest side, 0 for none (default 10)
+  --min-quality Q            radius ratio below which boundary tets are peeled, in [0, 1) (default 0.05)
+
+exit codes: 0 success, 2 bad input or usage (nothing is written then).
+)";
+}  // namespace
+
+int cmd_tetra(const std::vector<std::string>& args) {
+  std::string input, output, impl = "optimized";
+  ref::TetraOptions opts;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= args.size()) throw UsageError(a + " needs a value (see softmarch tetra --help)");
+      return args[++i];
+    };
+    if (a == "--help" || a == "-h") {
+      std::cout << kHelp;
+      return 0;
+    } else if (a == "-o") {
+      output = value();
+    } else if (a == "--impl") {
+      impl = value();
+    } else if (a == "--interior-resolution") {
+      opts.interior_resolution = parse_int(a, value(), 0, 400);
+    } else if (a == "--min-quality") {
+      opts.min_quality = parse_double(a, value(), 0, 0.999);
+    } else if (!a.empty() && a[0] == '-') {
+      throw UsageError("tetra: unknown option '" + a + "' (see softmarch tetra --help)");
+    } else if (input.empty()) {
+      input = a;
+    } else {
+      throw UsageError("tetra: one input file expected, got '" + input + "' and '" + a + "'");
+    }
+  }
+  if (input.empty()) throw UsageError("tetra: SURFACE is required (see softmarch tetra --help)");
+  if (output.empty()) throw UsageError("tetra: -o OUT is required");
+  conform::register_all_backends();
+  const DelaunayBackend* backend = Registry::instance().find_delaunay(impl);
+  if (!backend) {
+    std::string names;
+    for (const auto& b : Registry::instance().delaunay()) names += (names.empty() ? "" : ", ") + b->name();
+    throw UsageError("--impl: unknown delaunay backend '" + impl + "' (have: " + names + ")");
+  }
+  const Mesh raw = io::read_surface(input);
+  ref::TetraReport report;
+  const Mesh surface = ref::prepare_surface(raw, input, &report.repairs);
+  std::pair<int, int> pair{-1, -1};
+  std::size_t crossings = 0;
+  try {
+    crossings = cgal::self_intersections(surface, &pair);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(input, 0, e.what());
+  }
+  if (crossings > 0)
+    throw InputError(input, 0, "the surface intersects itself: " + std::to_string(crossings) + " pairs of triangles, first " +
+                                   std::to_string(pair.first) + " and " + std::to_string(pair.second) +
+                                   " (numbered after merging duplicate vertices)");
+  const auto t0 = std::chrono::steady_clock::now();
+  const TetMesh mesh = ref::tetrahedralize(surface, opts, *backend, &report);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::cout << report.summary();
+  std::printf("time: %.3f s (delaunay: %s)\n", seconds, impl.c_str());
+  io::write_tetgen(output, mesh);
+  std::string base = output;
+  if (const auto dot = base.find_last_of('.'); dot != std::string::npos && base.find('/', dot) == std::string::npos)
+    base = base.substr(0, dot);
+  io::write_vtk(base + ".vtk", mesh);
+  std::printf("wrote %s.node, %s.ele, %s.face, %s.vtk\n", base.c_str(), base.c_str(), base.c_str(), base.c_str());
+  return 0;
+}
+
+}  // namespace softmarch::app
