@@ -10,8 +10,8 @@
 //      crossings beyond the point (parity), vote 2 of 3; a ray that passes within rounding of a
 //      triangle edge abstains, and when the vote is not decided the generalized winding number
 //      (Jacobson et al. 2013) decides. One ray alone is wrong whenever it grazes an edge.
-//   5. sliver peeling: a boundary tet with radius ratio < min_quality is removed unless that would
-//      leave one of its vertices in no tet; repeated until nothing changes;
+//   5. sliver peeling: a boundary tet on the surface with radius ratio < min_quality is removed by a
+//      move that keeps the boundary manifold and every vertex used; repeated until nothing changes;
 //   6. compaction: used vertices in input order (surface first), boundary faces outward.
 //
 // This is not constrained Delaunay: surface triangles are not forced into the mesh, so where the
@@ -110,10 +110,12 @@ class Bins {
   std::vector<std::vector<int>> bins_;
 };
 
+}  // namespace
+
 // Step 4's inside test.
-class InsideTest {
+class InsideTest::Impl {
  public:
-  explicit InsideTest(const Mesh& m) : m_(m) {
+  explicit Impl(const Mesh& m) : m_(m) {
     const int cells = std::clamp(static_cast<int>(std::sqrt(static_cast<double>(m.triangles.size()) / 4)), 1, 256);
     for (int a = 0; a < 3; ++a) rays_.emplace_back(m, a, cells);
   }
@@ -162,6 +164,12 @@ class InsideTest {
   const Mesh& m_;
   std::vector<Bins> rays_;
 };
+
+InsideTest::InsideTest(const Mesh& surface) : impl_(std::make_unique<Impl>(surface)) {}
+InsideTest::~InsideTest() = default;
+bool InsideTest::inside(const Vec3d& p) const { return impl_->inside(p); }
+
+namespace {
 
 using Face = std::array<int, 3>;
 Face sorted(Face f) {
@@ -329,13 +337,13 @@ TetMesh tetrahedralize(const Mesh& surface, const TetraOptions& opts, const Dela
   rep.surface_triangles = surface.triangles.size();
   rep.surface_volume = surface.signed_volume();
   const InsideTest inside(surface);
+  const Bins near(surface, -1, std::clamp(static_cast<int>(std::cbrt(static_cast<double>(surface.triangles.size()))), 1, 64));
   // 2. Interior grid points.
   std::vector<Vec3d> pts = surface.vertices;
   if (opts.interior_resolution > 0) {
     const Aabb box = surface.bounds();
     const double h = box.extent().maxCoeff() / opts.interior_resolution;
     const int cells = std::clamp(static_cast<int>(box.extent().maxCoeff() / h) + 1, 1, 512);
-    const Bins near(surface, -1, std::clamp(static_cast<int>(std::cbrt(static_cast<double>(surface.triangles.size()))), 1, 64));
     int n[3];
     for (int k = 0; k < 3; ++k) n[k] = std::max(1, static_cast<int>(std::floor(box.extent()[k] / h)));
     (void)cells;
@@ -395,6 +403,13 @@ TetMesh tetrahedralize(const Mesh& surface, const TetraOptions& opts, const Dela
       bool orphan = false;
       for (int x : v) orphan |= uses[x] == 1;
       if (nb == 0 || nb > 2 || orphan) continue;
+      // Only slivers lying on the surface (centroid within a tenth of their longest edge from it):
+      // the thin tets that span the inside from one side to the other are slivers too, and
+      // peeling them would dig pits deep into the body.
+      double longest = 0;
+      for (int i = 0; i < 4; ++i)
+        for (int k = i + 1; k < 4; ++k) longest = std::max(longest, (pts[v[i]] - pts[v[k]]).norm());
+      if (!near.within(0.25 * (pts[v[0]] + pts[v[1]] + pts[v[2]] + pts[v[3]]), 0.1 * longest)) continue;
       if (nb == 1) {
         const int i = static_cast<int>(std::find(on, on + 4, 1) - on);
         if (vertex_on_boundary[v[i]] > 0) continue;

@@ -1,6 +1,7 @@
 // softmarch/reference/tetra/tetra.h — closed surface mesh → tetrahedral mesh for simulation.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -54,6 +55,20 @@ TetMesh tetrahedralize(const Mesh& surface, const TetraOptions& opts, const Dela
 // Generalized winding number of a closed triangle mesh at p (Jacobson, Kavan & Sorkine-Hornung
 // 2013): Σ solid angles / 4π, by Van Oosterom & Strackee's formula; 1 inside, 0 outside.
 double winding_number(const Mesh& surface, const Vec3d& p);
+
+// Is p inside the closed surface? Rays along +x, +y and +z count crossings (parity) and vote 2 of
+// 3; a ray within rounding of a triangle's edge abstains; an undecided vote goes to the
+// generalized winding number. Keeps a reference to `surface`.
+class InsideTest {
+ public:
+  explicit InsideTest(const Mesh& surface);
+  ~InsideTest();
+  bool inside(const Vec3d& p) const;
+
+ private:
+  class Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 // Quality of one tet: radius ratio 3·r_in/R_circ and its smallest and largest dihedral angles.
 struct TetQuality {
