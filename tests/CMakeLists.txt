@@ -68,3 +68,31 @@ add_test(NAME cli.conform_failing_case COMMAND ${CMAKE_COMMAND} -DCMD=${SM}
 add_test(NAME cli.conform_quick_subset COMMAND ${CMAKE_COMMAND} -DCMD=${SM}
          "-DARGS=conform;--only;^sdf\\.sphere\\.(distance|lipschitz|bounds)$;--json;${CMAKE_CURRENT_BINARY_DIR}/sphere.json;--report;${CMAKE_CURRENT_BINARY_DIR}/sphere-report"
          -DEXPECT_RC=0 -DEXPECT_OUT=0\ failed -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect.cmake)
+
+# softmarch delaunay and softmarch tetra.
+set(DT ${CMAKE_CURRENT_SOURCE_DIR}/apps/delaunay)
+set(TT ${CMAKE_CURRENT_SOURCE_DIR}/apps/tetra)
+set(OUT ${CMAKE_CURRENT_BINARY_DIR}/cli_out)
+file(MAKE_DIRECTORY ${OUT})
+function(softmarch_cli name rc expect)
+  add_test(NAME cli.${name} COMMAND ${CMAKE_COMMAND} -DCMD=${SM} "-DARGS=${ARGN}" -DEXPECT_RC=${rc}
+           "-DEXPECT_OUT=${expect}" -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect.cmake)
+endfunction()
+foreach(impl reference optimized cgal cgal-parallel)
+  softmarch_cli(delaunay_cube_${impl} 0 "check (CGAL exact predicates): valid"
+                delaunay ${DT}/cube.xyz -o ${OUT}/cube_${impl}.ele --impl ${impl} --check)
+endforeach()
+softmarch_cli(delaunay_duplicates 0 "10 points, 9 distinct (1 duplicates merged)" delaunay ${DT}/cube.xyz -o ${OUT}/cube.ele)
+softmarch_cli(delaunay_coplanar 2 "span only 2 dimension(s): no tetrahedron exists" delaunay ${DT}/coplanar.xyz -o ${OUT}/c.ele)
+softmarch_cli(delaunay_nan 2 "nan.xyz:4" delaunay ${DT}/nan.xyz -o ${OUT}/n.ele)
+softmarch_cli(delaunay_huge 2 "point 3: z = 1e+40 is outside the range" delaunay ${DT}/huge.xyz -o ${OUT}/h.ele)
+softmarch_cli(delaunay_no_output 2 "-o OUT.ele is required" delaunay ${DT}/cube.xyz)
+softmarch_cli(delaunay_bad_impl 2 "unknown delaunay backend 'fast'" delaunay ${DT}/cube.xyz -o ${OUT}/x.ele --impl fast)
+softmarch_cli(delaunay_missing 2 "no-such.xyz" delaunay ${DT}/no-such.xyz -o ${OUT}/x.ele)
+softmarch_cli(delaunay_help 0 "indices refer to the input points in input order" delaunay --help)
+softmarch_cli(tetra_cube 0 "volume 1 = 1 x the surface's" tetra ${TT}/cube.off -o ${OUT}/cube --interior-resolution 3)
+softmarch_cli(tetra_open 2 "the surface is not closed" tetra ${TT}/open_cube.off -o ${OUT}/open)
+softmarch_cli(tetra_crossing 2 "the surface intersects itself" tetra ${TT}/crossing.off -o ${OUT}/crossing)
+softmarch_cli(tetra_bad_quality 2 "--min-quality: expected a number in" tetra ${TT}/cube.off -o ${OUT}/q --min-quality 2)
+softmarch_cli(tetra_bad_resolution 2 "--interior-resolution: expected an integer" tetra ${TT}/cube.off -o ${OUT}/q --interior-resolution x)
+softmarch_cli(tetra_help 0 "OUT.node, OUT.ele, OUT.face" tetra --help)

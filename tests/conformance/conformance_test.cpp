@@ -22,15 +22,50 @@ void expect_case_error(const std::string& json, const std::string& part) {
 }
 }  // namespace
 
-TEST(Cases, TheBuiltInSuiteLoadsAndHasTwentyQuickSdfCases) {
+TEST(Cases, TheBuiltInSuiteLoadsAndHasSdfAndDelaunayCases) {
   const auto cases = conform::load_cases(kCases);
-  std::size_t quick = 0;
+  std::size_t quick_sdf = 0, delaunay = 0;
   for (const auto& c : cases) {
-    EXPECT_EQ(c.capability, "sdf");
+    EXPECT_TRUE(c.capability == "sdf" || c.capability == "delaunay") << c.id;
     for (const auto& [backend, t] : c.tolerance) EXPECT_FALSE(t.derivation.empty()) << c.id << " " << backend;
-    quick += std::count(c.suites.begin(), c.suites.end(), "quick");
+    if (c.capability == "sdf") quick_sdf += std::count(c.suites.begin(), c.suites.end(), "quick");
+    delaunay += c.capability == "delaunay";
   }
-  EXPECT_GE(quick, 20u);
+  EXPECT_GE(quick_sdf, 20u);
+  EXPECT_GE(delaunay, 30u);
+}
+
+TEST(Cases, BadDelaunayCasesNamePointer) {
+  expect_case_error(R"({"id": "x", "capability": "delaunay", "metric": "delaunay_invalid", "inputs": {"points": "grid"},
+                        "tolerance": {"default": {"value": 0, "derivation": "d"}}})", "/inputs/n: required object");
+  expect_case_error(R"({"id": "x", "capability": "delaunay", "metric": "delaunay_invalid", "inputs": {"points": "cloud", "n": {"quick": 5}},
+                        "tolerance": {"default": {"value": 0, "derivation": "d"}}})", "/inputs/points: unknown point set");
+  expect_case_error(R"({"id": "x", "capability": "delaunay", "metric": "max_abs_error", "inputs": {"points": "grid", "n": {"quick": 5}},
+                        "tolerance": {"default": {"value": 0, "derivation": "d"}}})", "/metric: metric \"max_abs_error\" does not apply");
+  expect_case_error(R"({"id": "x", "capability": "delaunay", "metric": "tet_set_difference", "against": "tetgen",
+                        "inputs": {"points": "grid", "n": {"quick": 5}}, "tolerance": {"default": {"value": 0, "derivation": "d"}}})",
+                    "/against: expected \"reference\" or \"cgal\"");
+}
+
+TEST(DelaunayRunner, EveryBackendPassesAValidityCaseAndAWrongToleranceFails) {
+  conform::register_all_backends();
+  const auto cases = conform::parse_cases(R"({"id": "t", "capability": "delaunay", "metric": "tet_set_difference",
+      "inputs": {"points": "uniform", "n": {"quick": 300}, "seed": 4},
+      "tolerance": {"optimized": {"value": 0, "derivation": "d"}, "cgal": {"value": 0, "derivation": "d"}}})", "t.json");
+  ASSERT_EQ(cases.size(), 1u);
+  for (const auto& b : Registry::instance().delaunay()) {
+    const conform::Result r = conform::run_delaunay_case(cases[0], *b, "quick");
+    if (b->name() == "optimized" || b->name() == "cgal") EXPECT_EQ(r.status, conform::Status::Pass) << b->name() << r.note;
+    else EXPECT_EQ(r.status, conform::Status::Skip) << b->name();
+  }
+  // On random integer points CGAL breaks ties by another rule (lexicographic, ours by input index;
+  // on a grid listed in lexicographic order the two coincide): asking for equality must fail.
+  const auto grid = conform::parse_cases(R"({"id": "g", "capability": "delaunay", "metric": "tet_set_difference",
+      "against": "cgal", "inputs": {"points": "integer_box", "n": {"quick": 200}},
+      "tolerance": {"reference": {"value": 0, "derivation": "wrong on purpose"}}})", "g.json");
+  const conform::Result r = conform::run_delaunay_case(grid[0], *Registry::instance().find_delaunay("reference"), "quick");
+  EXPECT_EQ(r.status, conform::Status::Fail) << r.note;
+  EXPECT_GT(r.value, 0);
 }
 
 TEST(Cases, BadCasesNameFileAndPointer) {
