@@ -18,7 +18,7 @@ std::string g17(double x) {
 }
 }  // namespace
 
-DistinctPoints distinct_points(std::span<const Vec3d> points) {
+void check_coordinates(std::span<const Vec3d> points) {
   const std::size_t n = points.size();
   if (n > static_cast<std::size_t>(std::numeric_limits<int>::max() / 8))
     throw InputError("points", 0, "too many points (" + std::to_string(n) + ")");
@@ -33,6 +33,11 @@ DistinctPoints distinct_points(std::span<const Vec3d> points) {
         throw InputError("points", 0, "point " + std::to_string(i) + ": " + axis + " = " + g17(x) +
                                        " is outside the range the exact predicates support (0 or 1e-30 <= |x| <= 1e30)");
     }
+}
+
+DistinctPoints distinct_points(std::span<const Vec3d> points) {
+  check_coordinates(points);
+  const std::size_t n = points.size();
   // Sort indices lexicographically by coordinates (ties by index), so equal points are adjacent
   // and the first of each run is the first occurrence.
   std::vector<int> order(n);

@@ -49,6 +49,8 @@ struct DistinctPoints {
 // in which the exact predicates stay exact: |x| ≤ 1e30 and x = 0 or |x| ≥ 1e-30 (products of five
 // coordinate differences must neither overflow nor underflow).
 DistinctPoints distinct_points(std::span<const Vec3d> points);
+// The coordinate checks of distinct_points alone (same errors).
+void check_coordinates(std::span<const Vec3d> points);
 
 // A canonical form for comparing tet sets: each tet rotated by an even permutation so that its
 // smallest index comes first and then the next smallest second (orientation kept), then sorted.

@@ -6,3 +6,8 @@ target_link_libraries(softmarch_optimized PUBLIC softmarch_core softmarch_refere
 if(SOFTMARCH_HAVE_CUDA)
   add_subdirectory(cuda)
 endif()
+# The Delaunay inner loops (filters inlined into the cavity search) gain from -O3's inlining and
+# unrolling over the default -O2 (measured in bench_delaunay; docs/delaunay.md).
+# -O3 also makes GCC 12 warn about a null dereference inside std::vector's construction it
+# inlines there (a false positive: the pointers come from the vector itself).
+set_source_files_properties(cpu/delaunay.cpp PROPERTIES COMPILE_OPTIONS "-O3;-Wno-null-dereference")

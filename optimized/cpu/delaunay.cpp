@@ -8,7 +8,8 @@
 //   * storage: two flat arrays of 4 ints per tet, vertices and neighbour links; a link encodes
 //     (neighbour << 2 | the shared face's slot in the neighbour), so re-linking after an insertion
 //     needs no search, and deleted slots are reused at once;
-//   * predicates: the double filters of predicates.h inline, the exact stage only when they fail;
+//   * predicates: the double filters of predicates.h inline, the exact stage only when they fail,
+//     and that stage in 128-bit integers when the input lies on a lattice (integer mode, below);
 //   * buffers: the cavity stack, its boundary and the edge table that links the new tets are
 //     allocated once and reused; conflict marks are one byte per tet, cleared per insertion.
 // Sequential. A parallel version (Marot, Pellerin & Remacle 2019; CGAL's Parallel_tag) is future
@@ -16,6 +17,9 @@
 #include "optimized/cpu/delaunay.h"
 
 #include <algorithm>
+#include <bit>
+#include <cmath>
+#include <limits>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
@@ -26,6 +30,10 @@
 #include <random>
 #include <string>
 #include <vector>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 
 #include "core/error.h"
 #include "reference/delaunay/predicates.h"
@@ -87,11 +95,42 @@ class Triangulation {
   }
   int orient(const Tet4& w) {
     ++stats.orient_calls;
+    if (const int f = pred::orient3d_semistatic(P(w[0]), P(w[1]), P(w[2]), P(w[3]))) return f;
     const int s = pred::orient3d_filter(P(w[0]), P(w[1]), P(w[2]), P(w[3]));
     if (s != 0) return s;
     ++stats.orient_exact;
-    return pred::orient3d_exact(P(w[0]), P(w[1]), P(w[2]), P(w[3]));
+    return orient_exact(w[0], w[1], w[2], w[3]);
   }
+  int orient_exact(int a, int b, int c, int d) const {
+    if (!ip_.empty()) return pred::orient3d_int(ip_[a], ip_[b], ip_[c], ip_[d]);
+    return pred::orient3d_exact(P(a), P(b), P(c), P(d));
+  }
+
+ public:
+  // Integer mode: when every coordinate is an integer times one power of two 2^e and below 2^20
+  // in units of 2^e, the exact stage runs on those integers (pred::orient3d_int, insphere_int).
+  void use_lattice_if_possible() {
+    int e = std::numeric_limits<int>::max();
+    double largest = 0;
+    for (const Vec3d& p : p_)
+      for (int k = 0; k < 3; ++k) {
+        const double x = p[k];
+        if (x == 0) continue;
+        int ex = 0;
+        const double m = std::frexp(x, &ex);  // x = m · 2^ex, 0.5 ≤ |m| < 1
+        const auto mant = static_cast<std::uint64_t>(std::abs(std::ldexp(m, 53)));
+        e = std::min(e, ex - 53 + std::countr_zero(mant));
+        largest = std::max(largest, std::abs(x));
+      }
+    if (e == std::numeric_limits<int>::max()) e = 0;
+    if (!(std::ldexp(largest, -e) < 0x1p20)) return;
+    ip_.resize(p_.size());
+    for (std::size_t i = 0; i < p_.size(); ++i)
+      for (int k = 0; k < 3; ++k) ip_[i][k] = static_cast<std::int32_t>(std::ldexp(p_[i][k], -e));
+  }
+  bool lattice() const { return !ip_.empty(); }
+
+ private:
   bool conflict(int t, int q);
   int locate(int q);
   int alloc() {
@@ -126,6 +165,7 @@ class Triangulation {
   }
 
   std::vector<Vec3d> p_;   // points in insertion order
+  std::vector<pred::IntPoint> ip_;  // the same as integers, in integer mode (else empty)
   std::vector<int> rank_;  // their input indices: the perturbation ranks and the output ids
   // A tet: its vertices (kInfinite for ∞), positively oriented, and n[i] = (neighbour << 2) |
   // slot, the tet across the face opposite v[i]. 32 bytes: two per cache line, one miss per visit.
@@ -212,15 +252,23 @@ bool Triangulation::conflict(int t, int q) {
   const int j = inf_slot(v);
   if (j < 0) {
     ++stats.insphere_calls;
+    if (const int f = pred::insphere_semistatic(P(v[0]), P(v[1]), P(v[2]), P(v[3]), P(q))) return f > 0;
     const int s = pred::insphere_filter(P(v[0]), P(v[1]), P(v[2]), P(v[3]), P(q));
     if (s != 0) return s > 0;
     ++stats.insphere_exact;
-    const Vec3d* pts[5] = {&P(v[0]), &P(v[1]), &P(v[2]), &P(v[3]), &P(q)};
-    const std::int64_t rank[5] = {rank_[v[0]], rank_[v[1]], rank_[v[2]], rank_[v[3]], rank_[q]};
-    bool tie = false;
-    const int r = pred::insphere_sos(pts, rank, &tie);
-    stats.insphere_ties += tie;
-    return r > 0;
+    const int id[5] = {v[0], v[1], v[2], v[3], q};
+    const int e = !ip_.empty() ? pred::insphere_int(ip_[id[0]], ip_[id[1]], ip_[id[2]], ip_[id[3]], ip_[id[4]])
+                               : pred::insphere_exact(P(id[0]), P(id[1]), P(id[2]), P(id[3]), P(id[4]));
+    if (e != 0) return e > 0;
+    ++stats.insphere_ties;
+    const std::int64_t rank[5] = {rank_[id[0]], rank_[id[1]], rank_[id[2]], rank_[id[3]], rank_[id[4]]};
+    return pred::resolve_tie(rank, [&](int skip) {
+             int w[4], k = 0;
+             for (int m = 0; m < 5; ++m)
+               if (m != skip) w[k++] = id[m];
+             if (const int f = pred::orient3d_filter(P(w[0]), P(w[1]), P(w[2]), P(w[3]))) return f;
+             return orient_exact(w[0], w[1], w[2], w[3]);
+           }) > 0;
   }
   Tet4 w = v;
   w[j] = q;
@@ -382,34 +430,54 @@ std::vector<std::array<int, 4>> Triangulation::finish() {
 
 }  // namespace
 
-std::vector<int> brio_hilbert_order(std::span<const Vec3d> points, std::vector<int> ids, std::uint64_t seed) {
-  if (ids.empty()) return ids;
+namespace {
+
+struct Keyed {
+  std::uint64_t key;
+  int id;
+};
+
+// Hilbert keys of points[ids] on a 2^16 grid over their bounding box, in parallel.
+std::vector<Keyed> hilbert_keys(std::span<const Vec3d> points, const std::vector<int>& ids) {
   Aabb box;
   for (int i : ids) box.extend(points[i]);
   const int bits = 16;
   const double cells = static_cast<double>((1u << bits) - 1);
   const Vec3d lo = box.lo, ext = box.hi - box.lo;
-  // Keys in id order (sequential reads of the points), then the shuffle moves (key, id) pairs.
-  std::vector<std::pair<std::uint64_t, int>> keyed(ids.size());
-  for (std::size_t k = 0; k < ids.size(); ++k) {
-    const Vec3d& p = points[ids[k]];
-    std::uint32_t x[3];
-    for (int a = 0; a < 3; ++a)
-      x[a] = ext[a] > 0 ? static_cast<std::uint32_t>((p[a] - lo[a]) / ext[a] * cells) : 0u;
-    keyed[k] = {hilbert_key(x, bits), ids[k]};
-  }
+  std::vector<Keyed> keyed(ids.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, ids.size(), 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t k = r.begin(); k < r.end(); ++k) {
+      const Vec3d& p = points[ids[k]];
+      std::uint32_t x[3];
+      for (int a = 0; a < 3; ++a) x[a] = ext[a] > 0 ? static_cast<std::uint32_t>((p[a] - lo[a]) / ext[a] * cells) : 0u;
+      keyed[k] = {hilbert_key(x, bits), ids[k]};
+    }
+  });
+  return keyed;
+}
+
+// BRIO rounds: shuffle, then the last half, the quarter before it, ... down to a first round of
+// ≤ 1000 points, each sorted by Hilbert key (ties by index: deterministic for any thread count).
+std::vector<int> brio_rounds(std::vector<Keyed> keyed, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::shuffle(keyed.begin(), keyed.end(), rng);
-  // Rounds: the last half, the quarter before it, ... down to a first round of ≤ 1000 points;
-  // each sorted by Hilbert key (ties by index, so the order is deterministic).
+  auto by_key = [](const Keyed& x, const Keyed& y) { return x.key != y.key ? x.key < y.key : x.id < y.id; };
   std::size_t end = keyed.size();
   while (end > 0) {
     const std::size_t begin = end > 1000 ? end / 2 : 0;
-    std::sort(keyed.begin() + static_cast<std::ptrdiff_t>(begin), keyed.begin() + static_cast<std::ptrdiff_t>(end));
+    tbb::parallel_sort(keyed.begin() + static_cast<std::ptrdiff_t>(begin), keyed.begin() + static_cast<std::ptrdiff_t>(end), by_key);
     end = begin;
   }
-  for (std::size_t k = 0; k < keyed.size(); ++k) ids[k] = keyed[k].second;
+  std::vector<int> ids(keyed.size());
+  for (std::size_t k = 0; k < keyed.size(); ++k) ids[k] = keyed[k].id;
   return ids;
+}
+
+}  // namespace
+
+std::vector<int> brio_hilbert_order(std::span<const Vec3d> points, std::vector<int> ids, std::uint64_t seed) {
+  if (ids.empty()) return ids;
+  return brio_rounds(hilbert_keys(points, ids), seed);
 }
 
 DelaunayResult delaunay(std::span<const Vec3d> points, const DelaunayOptions&) {
@@ -417,13 +485,33 @@ DelaunayResult delaunay(std::span<const Vec3d> points, const DelaunayOptions&) {
   r.input_points = points.size();
   std::vector<int> order;
   {
-    DistinctPoints d = distinct_points(points);
-    r.distinct_points = d.first.size();
-    order = brio_hilbert_order(points, std::move(d.first), 0x5eedu);
+    // Duplicates, found by one parallel sort on (Hilbert key, x, y, z, index): equal points have
+    // equal keys, so they end up adjacent with their first occurrence leading. This replaces
+    // distinct_points' lexicographic sort and gives the keys BRIO needs.
+    check_coordinates(points);
+    std::vector<int> all(points.size());
+    std::iota(all.begin(), all.end(), 0);
+    std::vector<Keyed> keyed = hilbert_keys(points, all);
+    all = {};
+    tbb::parallel_sort(keyed.begin(), keyed.end(), [&](const Keyed& x, const Keyed& y) {
+      if (x.key != y.key) return x.key < y.key;
+      const Vec3d &p = points[x.id], &q = points[y.id];
+      if (p.x() != q.x()) return p.x() < q.x();
+      if (p.y() != q.y()) return p.y() < q.y();
+      if (p.z() != q.z()) return p.z() < q.z();
+      return x.id < y.id;
+    });
+    std::size_t m = 0;
+    for (std::size_t k = 0; k < keyed.size(); ++k)
+      if (k == 0 || points[keyed[k].id] != points[keyed[m - 1].id]) keyed[m++] = keyed[k];
+    keyed.resize(m);
+    r.distinct_points = m;
+    order = brio_rounds(std::move(keyed), 0x5eedu);
   }
   std::vector<Vec3d> p(order.size());
   for (std::size_t k = 0; k < order.size(); ++k) p[k] = points[order[k]];
   Triangulation tri(std::move(p), std::move(order));
+  tri.use_lattice_if_possible();
   if (!tri.start(&r.dimension)) return r;
   // start() made the first tet of local points 0, 1, c and d (the first point off the line and
   // the first off the plane); those it passed over, all before d, go in first, then the rest.

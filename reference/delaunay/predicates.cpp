@@ -158,17 +158,13 @@ int insphere_sos(const Vec3d* const p[5], const std::int64_t rank[5], bool* was_
   const int s = insphere(*p[0], *p[1], *p[2], *p[3], *p[4]);
   if (was_tie) *was_tie = (s == 0);
   if (s != 0) return s;
-  int order[5] = {0, 1, 2, 3, 4};
-  std::sort(order, order + 5, [&](int i, int j) { return rank[i] > rank[j]; });
-  for (int i : order) {
+  return resolve_tie(rank, [&](int i) {
     const Vec3d* q[4];
     int k = 0;
     for (int j = 0; j < 5; ++j)
       if (j != i) q[k++] = p[j];
-    const int o = orient3d(*q[0], *q[1], *q[2], *q[3]);
-    if (o != 0) return (i % 2 == 0) ? -o : o;
-  }
-  return 0;  // all five points coplanar: only reached when p[0..3] is itself flat
+    return orient3d(*q[0], *q[1], *q[2], *q[3]);
+  });
 }
 
 }  // namespace softmarch::pred

@@ -17,8 +17,11 @@
 // sphere through a,b,c,d and that tet is positively oriented (the sign flips with the orientation).
 #pragma once
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
+#include <utility>
 
 #include "core/math.h"
 
@@ -76,6 +79,40 @@ inline int insphere_filter(const Vec3d& a, const Vec3d& b, const Vec3d& c, const
   return det > bound ? 1 : det < -bound ? -1 : 0;
 }
 
+// A cheaper first filter (the optimized backend's): the same determinant with a bound from the
+// largest coordinate difference m instead of the permanent. Every product in the permanent is at
+// most m^k, so perm ≤ 6 m³ (orient) and perm ≤ 4 · 3m² · 6m³ = 72 m^5 (insphere); the m^k are
+// computed with ≤ 4 roundings, covered by the factor 1 + 8ε. Looser, so it fails more often; the
+// caller then tries the permanent filter above before the exact stage.
+inline int insphere_semistatic(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d, const Vec3d& e) {
+  const double bx = b.x() - a.x(), by = b.y() - a.y(), bz = b.z() - a.z();
+  const double cx = c.x() - a.x(), cy = c.y() - a.y(), cz = c.z() - a.z();
+  const double dx = d.x() - a.x(), dy = d.y() - a.y(), dz = d.z() - a.z();
+  const double ex = e.x() - a.x(), ey = e.y() - a.y(), ez = e.z() - a.z();
+  const double bc = bx * cy - cx * by, bd = bx * dy - dx * by, be = bx * ey - ex * by;
+  const double cd = cx * dy - dx * cy, ce = cx * ey - ex * cy, de = dx * ey - ex * dy;
+  const double cde = cz * de - dz * ce + ez * cd, bde = bz * de - dz * be + ez * bd;
+  const double bce = bz * ce - cz * be + ez * bc, bcd = bz * cd - cz * bd + dz * bc;
+  const double lb = bx * bx + by * by + bz * bz, lc = cx * cx + cy * cy + cz * cz;
+  const double ld = dx * dx + dy * dy + dz * dz, le = ex * ex + ey * ey + ez * ez;
+  const double det = lb * cde - lc * bde + ld * bce - le * bcd;
+  double m = std::max({std::abs(bx), std::abs(by), std::abs(bz), std::abs(cx), std::abs(cy), std::abs(cz)});
+  m = std::max({m, std::abs(dx), std::abs(dy), std::abs(dz), std::abs(ex), std::abs(ey), std::abs(ez)});
+  const double m2 = m * m;
+  const double bound = (72.0 * kInsphereBound * (1.0 + 8.0 * kEpsilon)) * (m2 * m2 * m);
+  return det > bound ? 1 : det < -bound ? -1 : 0;
+}
+inline int orient3d_semistatic(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) {
+  const double ux = b.x() - a.x(), uy = b.y() - a.y(), uz = b.z() - a.z();
+  const double vx = c.x() - a.x(), vy = c.y() - a.y(), vz = c.z() - a.z();
+  const double wx = d.x() - a.x(), wy = d.y() - a.y(), wz = d.z() - a.z();
+  const double det = ux * (vy * wz - vz * wy) - uy * (vx * wz - vz * wx) + uz * (vx * wy - vy * wx);
+  double m = std::max({std::abs(ux), std::abs(uy), std::abs(uz), std::abs(vx), std::abs(vy), std::abs(vz)});
+  m = std::max({m, std::abs(wx), std::abs(wy), std::abs(wz)});
+  const double bound = (6.0 * kOrientBound * (1.0 + 8.0 * kEpsilon)) * (m * m * m);
+  return det > bound ? 1 : det < -bound ? -1 : 0;
+}
+
 inline int orient3d(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) {
   const int s = orient3d_filter(a, b, c, d);
   return s != 0 ? s : orient3d_exact(a, b, c, d);
@@ -83,6 +120,51 @@ inline int orient3d(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d&
 inline int insphere(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d, const Vec3d& e) {
   const int s = insphere_filter(a, b, c, d, e);
   return s != 0 ? s : insphere_exact(a, b, c, d, e);
+}
+
+// Exact signs for points with integer coordinates |x| < 2^20 (so differences < 2^21): the same
+// determinants in 64- and 128-bit integer arithmetic, which cannot overflow at that size
+// (orient: 6·2^63 < 2^127; insphere: lifts < 3·2^42 times 3×3 minors < 6·2^63, four terms < 2^112).
+// The optimized backend uses them when every input coordinate is such an integer times one power
+// of two (integer lattices, voxel grids, quantized input) — an exact fast path, not a filter.
+using IntPoint = std::array<std::int32_t, 3>;
+__extension__ typedef __int128 Int128;  // GCC/Clang's 128-bit integer (__extension__: no -Wpedantic)
+inline int orient3d_int(const IntPoint& a, const IntPoint& b, const IntPoint& c, const IntPoint& d) {
+  const std::int64_t ux = b[0] - a[0], uy = b[1] - a[1], uz = b[2] - a[2];
+  const std::int64_t vx = c[0] - a[0], vy = c[1] - a[1], vz = c[2] - a[2];
+  const std::int64_t wx = d[0] - a[0], wy = d[1] - a[1], wz = d[2] - a[2];
+  const Int128 det = static_cast<Int128>(ux) * (vy * wz - vz * wy) - static_cast<Int128>(uy) * (vx * wz - vz * wx) +
+                     static_cast<Int128>(uz) * (vx * wy - vy * wx);
+  return (det > 0) - (det < 0);
+}
+inline int insphere_int(const IntPoint& a, const IntPoint& b, const IntPoint& c, const IntPoint& d, const IntPoint& e) {
+  const std::int64_t bx = b[0] - a[0], by = b[1] - a[1], bz = b[2] - a[2];
+  const std::int64_t cx = c[0] - a[0], cy = c[1] - a[1], cz = c[2] - a[2];
+  const std::int64_t dx = d[0] - a[0], dy = d[1] - a[1], dz = d[2] - a[2];
+  const std::int64_t ex = e[0] - a[0], ey = e[1] - a[1], ez = e[2] - a[2];
+  const std::int64_t bc = bx * cy - cx * by, bd = bx * dy - dx * by, be = bx * ey - ex * by;
+  const std::int64_t cd = cx * dy - dx * cy, ce = cx * ey - ex * cy, de = dx * ey - ex * dy;
+  using I = Int128;
+  const I cde = I(cz) * de - I(dz) * ce + I(ez) * cd, bde = I(bz) * de - I(dz) * be + I(ez) * bd;
+  const I bce = I(bz) * ce - I(cz) * be + I(ez) * bc, bcd = I(bz) * cd - I(cz) * bd + I(dz) * bc;
+  const I lb = bx * bx + by * by + bz * bz, lc = cx * cx + cy * cy + cz * cz;
+  const I ld = dx * dx + dy * dy + dz * dz, le = ex * ex + ey * ey + ez * ez;
+  const I det = lb * cde - lc * bde + ld * bce - le * bcd;
+  return (det > 0) - (det < 0);
+}
+
+// The perturbation's decision once the exact insphere sign is known to be 0 (see insphere_sos):
+// orient_without(i) is the exact orient3d of the five points without p[i], in their order.
+template <class OrientWithout>
+int resolve_tie(const std::int64_t rank[5], OrientWithout&& orient_without) {
+  int order[5] = {0, 1, 2, 3, 4};
+  for (int i = 1; i < 5; ++i)  // insertion sort by decreasing rank
+    for (int j = i; j > 0 && rank[order[j]] > rank[order[j - 1]]; --j) std::swap(order[j], order[j - 1]);
+  for (int i : order) {
+    const int o = orient_without(i);
+    if (o != 0) return (i % 2 == 0) ? -o : o;
+  }
+  return 0;  // all five points coplanar: only reached when p[0..3] is itself flat
 }
 
 // The sign of insphere(p[0..4]) under symbolic perturbation (Edelsbrunner & Mücke 1990, "Simulation

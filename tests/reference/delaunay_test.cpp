@@ -79,6 +79,24 @@ TEST(Predicates, FilterAgreesWithExactOnRandomInput) {
   }
 }
 
+TEST(Predicates, IntegerStageAgreesWithExpansionsUpToTwoToTheTwenty) {
+  std::mt19937_64 rng(13);
+  for (const int range : {3, 1 << 10, (1 << 20) - 1}) {
+    std::uniform_int_distribution<int> u(-range, range);
+    for (int i = 0; i < 20000; ++i) {
+      pred::IntPoint q[5];
+      Vec3d d[5];
+      for (int k = 0; k < 5; ++k) {
+        q[k] = {u(rng), u(rng), u(rng)};
+        d[k] = Vec3d(q[k][0], q[k][1], q[k][2]);
+      }
+      ASSERT_EQ(pred::orient3d_int(q[0], q[1], q[2], q[3]), pred::orient3d_exact(d[0], d[1], d[2], d[3])) << range << " " << i;
+      ASSERT_EQ(pred::insphere_int(q[0], q[1], q[2], q[3], q[4]), pred::insphere_exact(d[0], d[1], d[2], d[3], d[4]))
+          << "seed 13, range " << range << ", i " << i;
+    }
+  }
+}
+
 TEST(Predicates, PerturbationDecidesEveryTieAndIsAntisymmetric) {
   // The 8 corners of a cube: every 5 are cospherical. The perturbed sign is never 0, and an odd
   // permutation of the tet (with its ranks) flips it, like the unperturbed determinant.
