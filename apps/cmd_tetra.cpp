@@ -14,6 +14,7 @@ namespace softmarch::app {
 
 namespace {
 const char* kHelp = R"(usage: softmarch tetra SURFACE -o OUT [--impl NAME] [--interior-resolution N] [--min-quality Q]
+                       [--fill-holes N]
 
 Tetrahedralizes the closed surface in SURFACE (OFF, OBJ, PLY or STL): its vertices plus the inside
 centres of a grid with N cells along the longest side, Delaunay (by backend NAME), the tets whose
@@ -28,6 +29,8 @@ and an inward orientation flipped, and the summary says so.
                              (default optimized)
   --interior-resolution N    grid cells along the longest side, 0 for none (default 10)
   --min-quality Q            radius ratio below which boundary tets are peeled, in [0, 1) (default 0.05)
+  --fill-holes N             close holes of up to N edges with fans of triangles (default 0: refuse
+                             a surface with holes); the summary lists the holes filled
 
 exit codes: 0 success, 2 bad input or usage (nothing is written then).
 )";
@@ -36,6 +39,7 @@ exit codes: 0 success, 2 bad input or usage (nothing is written then).
 int cmd_tetra(const std::vector<std::string>& args) {
   std::string input, output, impl = "optimized";
   ref::TetraOptions opts;
+  int fill_holes = 0;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     auto value = [&]() -> std::string {
@@ -51,6 +55,8 @@ int cmd_tetra(const std::vector<std::string>& args) {
       impl = value();
     } else if (a == "--interior-resolution") {
       opts.interior_resolution = parse_int(a, value(), 0, 400);
+    } else if (a == "--fill-holes") {
+      fill_holes = parse_int(a, value(), 0, 1000);
     } else if (a == "--min-quality") {
       opts.min_quality = parse_double(a, value(), 0, 0.999);
     } else if (!a.empty() && a[0] == '-') {
@@ -72,7 +78,7 @@ int cmd_tetra(const std::vector<std::string>& args) {
   }
   const Mesh raw = io::read_surface(input);
   ref::TetraReport report;
-  const Mesh surface = ref::prepare_surface(raw, input, &report.repairs);
+  const Mesh surface = ref::prepare_surface(raw, input, &report.repairs, fill_holes);
   std::pair<int, int> pair{-1, -1};
   std::size_t crossings = 0;
   try {

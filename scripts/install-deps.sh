@@ -16,6 +16,7 @@ PACKAGES=(
   libosmesa6-dev                                    # OSMesa (llvmpipe)
   # tests, coverage, benchmarks, plots
   libgtest-dev libgmock-dev librapidcheck-dev lcov libbenchmark-dev gnuplot-nox
+  tetgen                                            # the peer in scripts/bench-tetra.sh (TetGen -pq)
 )
 
 SUDO=""

@@ -224,7 +224,7 @@ TetQuality tet_quality(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec
   return q;
 }
 
-Mesh prepare_surface(const Mesh& in, const std::string& source, std::vector<std::string>* repairs) {
+Mesh prepare_surface(const Mesh& in, const std::string& source, std::vector<std::string>* repairs, int fill_holes) {
   in.validate(source);
   if (in.triangles.empty()) throw InputError(source, 0, "the surface has no triangles");
   // Exact duplicate vertices (STL files repeat every corner) are merged into their first copy.
@@ -257,6 +257,43 @@ Mesh prepare_surface(const Mesh& in, const std::string& source, std::vector<std:
       throw InputError(source, 0, "triangle " + std::to_string(t) + " has zero area");
     m.triangles.push_back(f);
   }
+  // Holes: a loop of edges each used by one triangle. The loop runs opposite to those triangles'
+  // edges; its fan from the first vertex, in the loop's direction, closes it consistently.
+  if (fill_holes > 0) {
+    std::map<std::pair<int, int>, int> directed;  // directed edge -> uses
+    for (const auto& f : m.triangles)
+      for (int k = 0; k < 3; ++k) ++directed[{f[k], f[(k + 1) % 3]}];
+    std::map<int, int> next;  // along the hole: b -> a for each boundary edge a -> b
+    bool simple = true;
+    for (const auto& [e, c] : directed)
+      if (!directed.count({e.second, e.first})) {
+        if (next.count(e.second)) simple = false;
+        next[e.second] = e.first;
+      }
+    std::vector<std::size_t> filled;
+    while (simple && !next.empty()) {
+      std::vector<int> loop{next.begin()->first};
+      while (true) {
+        auto it = next.find(loop.back());
+        if (it == next.end()) {
+          simple = false;
+          break;
+        }
+        if (it->second == loop.front()) break;
+        loop.push_back(it->second);
+        if (loop.size() > static_cast<std::size_t>(fill_holes)) break;
+      }
+      if (!simple || loop.size() > static_cast<std::size_t>(fill_holes)) break;
+      for (int v : loop) next.erase(v);
+      for (std::size_t k = 1; k + 1 < loop.size(); ++k) m.triangles.push_back({loop[0], loop[k], loop[k + 1]});
+      filled.push_back(loop.size());
+    }
+    if (!filled.empty() && repairs) {
+      std::string sizes;
+      for (std::size_t n : filled) sizes += (sizes.empty() ? "" : ", ") + std::to_string(n);
+      repairs->push_back("filled " + std::to_string(filled.size()) + " hole(s) of " + sizes + " edges with fans");
+    }
+  }
   // Edges: exactly two triangles each, traversed in opposite directions.
   std::map<std::pair<int, int>, std::vector<std::pair<int, int>>> edges;  // (lo, hi) -> (tri, +1/−1)
   for (std::size_t t = 0; t < m.triangles.size(); ++t)
@@ -267,7 +304,10 @@ Mesh prepare_surface(const Mesh& in, const std::string& source, std::vector<std:
   for (const auto& [e, uses] : edges) {
     const std::string name = "edge (" + std::to_string(e.first) + ", " + std::to_string(e.second) + ") of triangle " +
                              std::to_string(uses[0].first);
-    if (uses.size() == 1) throw InputError(source, 0, name + " has no other triangle: the surface is not closed");
+    if (uses.size() == 1)
+      throw InputError(source, 0, name + " has no other triangle: the surface is not closed" +
+                                      (fill_holes > 0 ? " (a hole of more than " + std::to_string(fill_holes) + " edges)"
+                                                      : " (--fill-holes N closes holes of up to N edges)"));
     if (uses.size() > 2)
       throw InputError(source, 0, name + " is shared by " + std::to_string(uses.size()) + " triangles: not a manifold");
     if (uses[0].second == uses[1].second)
@@ -361,9 +401,11 @@ TetMesh tetrahedralize(const Mesh& surface, const TetraOptions& opts, const Dela
   const DelaunayResult dt = delaunay.triangulate(pts, {});
   if (dt.dimension < 3) throw InputError("surface", 0, "the surface's vertices are coplanar");
   rep.delaunay_tets = dt.tets.size();
-  // 4. Keep the tets whose centroid is inside.
+  // 4. Keep the tets whose centroid is inside. In canonical order: backends list the same tets in
+  // different orders, and the peeling below visits tets in order, so this makes the result the
+  // same for every backend that returns the same tet set.
   std::vector<std::array<int, 4>> tets;
-  for (const auto& t : dt.tets) {
+  for (const auto& t : canonical_tets(dt.tets)) {
     const Vec3d c = 0.25 * (pts[t[0]] + pts[t[1]] + pts[t[2]] + pts[t[3]]);
     if (inside.inside(c)) tets.push_back(t);
   }

@@ -43,7 +43,10 @@ struct TetraReport {
 // merged; unreferenced vertices dropped; an inward (negative-volume) orientation flipped. Throws
 // InputError(source, ...) naming the first offending triangle or edge otherwise. Self-intersection
 // is checked by the caller with CGAL (cgal::self_intersections), which the reference cannot include.
-Mesh prepare_surface(const Mesh& surface, const std::string& source, std::vector<std::string>* repairs);
+// fill_holes > 0 also closes each hole bounded by at most that many edges with a fan of triangles
+// from its first vertex (recorded as a repair); larger holes are still errors.
+Mesh prepare_surface(const Mesh& surface, const std::string& source, std::vector<std::string>* repairs,
+                     int fill_holes = 0);
 
 // The pipeline (tetra.cpp): surface vertices + interior grid points → Delaunay (the given backend)
 // → drop tets whose centroid has generalized winding number < 1/2 → peel boundary slivers →

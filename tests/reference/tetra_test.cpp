@@ -82,6 +82,26 @@ TEST(PrepareSurface, RefusesOpenNonManifoldAndInconsistentSurfaces) {
   EXPECT_NE(error_of(flat).find("zero area"), std::string::npos) << error_of(flat);
 }
 
+TEST(PrepareSurface, FillsSmallHolesOnlyWhenAsked) {
+  Mesh open = cube_mesh();
+  open.triangles.pop_back();  // a triangular hole
+  EXPECT_NE(error_of(open).find("--fill-holes N closes holes"), std::string::npos) << error_of(open);
+  std::vector<std::string> repairs;
+  const Mesh closed = ref::prepare_surface(open, "s.off", &repairs, 3);
+  EXPECT_NEAR(closed.signed_volume(), 1.0, 1e-15);
+  ASSERT_EQ(repairs.size(), 1u);
+  EXPECT_NE(repairs[0].find("filled 1 hole(s) of 3 edges"), std::string::npos) << repairs[0];
+  Mesh square = cube_mesh();  // a square hole (two triangles gone) is more than 3 edges
+  square.triangles.erase(square.triangles.begin(), square.triangles.begin() + 2);
+  try {
+    ref::prepare_surface(square, "s.off", nullptr, 3);
+    ADD_FAILURE() << "a 4-edge hole was accepted with --fill-holes 3";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("a hole of more than 3 edges"), std::string::npos) << e.what();
+  }
+  EXPECT_NEAR(ref::prepare_surface(square, "s.off", nullptr, 4).signed_volume(), 1.0, 1e-15);
+}
+
 TEST(PrepareSurface, RepairsAreMadeAndReported) {
   Mesh m = cube_mesh();
   for (auto& f : m.triangles) std::swap(f[1], f[2]);  // inward
@@ -192,6 +212,15 @@ TEST(Tetrahedralize, RefusesSelfIntersectingAndNonManifoldDemoMeshes) {
   const Mesh camel = ref::prepare_surface(io::read_surface(cgal_mesh("camel.off")), "camel.off", nullptr);
   EXPECT_GT(cgal::self_intersections(camel), 0u);
   EXPECT_NE(error_of(io::read_surface(cgal_mesh("cow.off"))).find("not a manifold"), std::string::npos);
+}
+
+TEST(Tetrahedralize, SameTetsWhicheverDelaunayTwinOnTheElephant) {
+  if (!std::filesystem::exists(cgal_mesh("elephant.off"))) GTEST_SKIP() << "libcgal-demo data not unpacked (scripts/fetch-fixtures.sh)";
+  const Mesh s = ref::prepare_surface(io::read_surface(cgal_mesh("elephant.off")), "elephant.off", nullptr);
+  const TetMesh a = ref::tetrahedralize(s, {}, backend("reference"), nullptr);
+  const TetMesh b = ref::tetrahedralize(s, {}, backend("optimized"), nullptr);
+  EXPECT_EQ(a.vertices, b.vertices);
+  EXPECT_EQ(a.tets, b.tets);  // the same tets in the same order: the output is backend-independent
 }
 
 TEST(Tetrahedralize, SameTetsWithEveryExactDelaunayBackendOnTheCube) {
