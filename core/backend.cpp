@@ -32,6 +32,31 @@ const char* to_string(Exactness e) {
   return "?";
 }
 
+namespace {
+class FunctionDelaunay final : public DelaunayBackend {
+ public:
+  FunctionDelaunay(std::string name, BackendRole role, std::string description, DelaunayFunction fn)
+      : name_(std::move(name)), role_(role), description_(std::move(description)), fn_(std::move(fn)) {}
+  std::string name() const override { return name_; }
+  BackendRole role() const override { return role_; }
+  std::string description() const override { return description_; }
+  DelaunayResult triangulate(std::span<const Vec3d> points, const DelaunayOptions& opts) const override {
+    return fn_(points, opts);
+  }
+
+ private:
+  std::string name_;
+  BackendRole role_;
+  std::string description_;
+  DelaunayFunction fn_;
+};
+}  // namespace
+
+std::unique_ptr<DelaunayBackend> make_delaunay_backend(std::string name, BackendRole role, std::string description,
+                                                       DelaunayFunction fn) {
+  return std::make_unique<FunctionDelaunay>(std::move(name), role, std::move(description), std::move(fn));
+}
+
 Registry& Registry::instance() {
   static Registry r;
   return r;

@@ -77,6 +77,12 @@ class DelaunayBackend {
   virtual DelaunayResult triangulate(std::span<const Vec3d> points, const DelaunayOptions& opts) const = 0;
 };
 
+// A delaunay backend that is one function (every backend so far): name, role, description, and
+// the function that triangulates.
+using DelaunayFunction = std::function<DelaunayResult(std::span<const Vec3d>, const DelaunayOptions&)>;
+std::unique_ptr<DelaunayBackend> make_delaunay_backend(std::string name, BackendRole role, std::string description,
+                                                       DelaunayFunction fn);
+
 // The table of capability × backend. Backends register once, explicitly (no static-init tricks
 // that a static library's linker would drop); see conformance/register_all.cpp.
 class Registry {

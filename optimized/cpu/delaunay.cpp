@@ -522,20 +522,11 @@ DelaunayResult delaunay(std::span<const Vec3d> points, const DelaunayOptions&) {
   return r;
 }
 
-namespace {
-class OptimizedDelaunay final : public DelaunayBackend {
- public:
-  std::string name() const override { return "optimized"; }
-  BackendRole role() const override { return BackendRole::Optimized; }
-  std::string description() const override {
-    return "Bowyer-Watson in BRIO/Hilbert order, flat tets, filtered exact predicates, same perturbation as reference";
-  }
-  DelaunayResult triangulate(std::span<const Vec3d> points, const DelaunayOptions& opts) const override {
-    return delaunay(points, opts);
-  }
-};
-}  // namespace
-
-void register_delaunay_backend(Registry& r) { r.add(std::make_unique<OptimizedDelaunay>()); }
+void register_delaunay_backend(Registry& r) {
+  r.add(make_delaunay_backend(
+      "optimized", BackendRole::Optimized,
+      "Bowyer-Watson in BRIO/Hilbert order, flat tets, filtered exact predicates, same perturbation as reference",
+      [](std::span<const Vec3d> p, const DelaunayOptions& o) { return delaunay(p, o); }));
+}
 
 }  // namespace softmarch::opt

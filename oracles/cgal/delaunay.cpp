@@ -58,24 +58,6 @@ DelaunayResult run_cgal(std::span<const Vec3d> points, int threads) {
   return r;
 }
 
-class CgalDelaunay final : public DelaunayBackend {
- public:
-  explicit CgalDelaunay(bool parallel) : parallel_(parallel) {}
-  std::string name() const override { return parallel_ ? "cgal-parallel" : "cgal"; }
-  BackendRole role() const override { return BackendRole::Oracle; }
-  std::string description() const override {
-    return version() + " Delaunay_triangulation_3 (Epick, exact predicates" +
-           (parallel_ ? ", Parallel_tag on TBB)" : ", sequential)");
-  }
-  DelaunayResult triangulate(std::span<const Vec3d> points, const DelaunayOptions& opts) const override {
-    return parallel_ ? run_cgal<CGAL::Parallel_tag>(points, opts.threads)
-                     : run_cgal<CGAL::Sequential_tag>(points, opts.threads);
-  }
-
- private:
-  bool parallel_;
-};
-
 Point P(const Vec3d& p) { return Point(p.x(), p.y(), p.z()); }
 
 // The permanent of det[u; w; z] expanded along u: the magnitude its rounding error scales with.
@@ -102,8 +84,16 @@ int affine_dimension(const std::vector<Point>& p) {
 }  // namespace
 
 void register_delaunay_backend(Registry& r) {
-  r.add(std::make_unique<CgalDelaunay>(false));
-  r.add(std::make_unique<CgalDelaunay>(true));
+  r.add(make_delaunay_backend("cgal", BackendRole::Oracle,
+                              version() + " Delaunay_triangulation_3 (Epick, exact predicates, sequential)",
+                              [](std::span<const Vec3d> p, const DelaunayOptions& o) {
+                                return run_cgal<CGAL::Sequential_tag>(p, o.threads);
+                              }));
+  r.add(make_delaunay_backend("cgal-parallel", BackendRole::Oracle,
+                              version() + " Delaunay_triangulation_3 (Epick, exact predicates, Parallel_tag on TBB)",
+                              [](std::span<const Vec3d> p, const DelaunayOptions& o) {
+                                return run_cgal<CGAL::Parallel_tag>(p, o.threads);
+                              }));
 }
 
 int orientation_sign(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) {

@@ -284,20 +284,11 @@ DelaunayResult delaunay(std::span<const Vec3d> points, const DelaunayOptions&) {
   return tri.finish(std::move(r));
 }
 
-namespace {
-class ReferenceDelaunay final : public DelaunayBackend {
- public:
-  std::string name() const override { return "reference"; }
-  BackendRole role() const override { return BackendRole::Reference; }
-  std::string description() const override {
-    return "Bowyer-Watson in input order, visibility walk, exact predicates with symbolic perturbation (double)";
-  }
-  DelaunayResult triangulate(std::span<const Vec3d> points, const DelaunayOptions& opts) const override {
-    return delaunay(points, opts);
-  }
-};
-}  // namespace
-
-void register_delaunay_backend(Registry& r) { r.add(std::make_unique<ReferenceDelaunay>()); }
+void register_delaunay_backend(Registry& r) {
+  r.add(make_delaunay_backend(
+      "reference", BackendRole::Reference,
+      "Bowyer-Watson in input order, visibility walk, exact predicates with symbolic perturbation (double)",
+      [](std::span<const Vec3d> p, const DelaunayOptions& o) { return delaunay(p, o); }));
+}
 
 }  // namespace softmarch::ref

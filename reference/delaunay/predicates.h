@@ -37,8 +37,14 @@ inline constexpr double kEpsilon = 0x1p-53;  // half an ulp of 1: the unit round
 inline constexpr double kOrientBound = (7.0 + 56.0 * kEpsilon) * kEpsilon;      // o3derrboundA
 inline constexpr double kInsphereBound = (16.0 + 224.0 * kEpsilon) * kEpsilon;  // isperrboundA
 
-// Filter stage: the sign when the double evaluation is certain, 0 when it is not.
-inline int orient3d_filter(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) {
+// The determinants in double, in the order of operations the error bounds below assume, and the
+// magnitudes those bounds scale with: the permanent (the same expansion with every term made
+// positive) and the largest |coordinate difference| m.
+struct Evaluated {
+  double det, perm, m;
+};
+
+inline Evaluated orient3d_eval(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) {
   const double ux = b.x() - a.x(), uy = b.y() - a.y(), uz = b.z() - a.z();
   const double vx = c.x() - a.x(), vy = c.y() - a.y(), vz = c.z() - a.z();
   const double wx = d.x() - a.x(), wy = d.y() - a.y(), wz = d.z() - a.z();
@@ -46,11 +52,12 @@ inline int orient3d_filter(const Vec3d& a, const Vec3d& b, const Vec3d& c, const
   const double det = ux * (m1a - m1b) - uy * (m2a - m2b) + uz * (m3a - m3b);
   const double perm = std::abs(ux) * (std::abs(m1a) + std::abs(m1b)) + std::abs(uy) * (std::abs(m2a) + std::abs(m2b)) +
                       std::abs(uz) * (std::abs(m3a) + std::abs(m3b));
-  const double bound = kOrientBound * perm;
-  return det > bound ? 1 : det < -bound ? -1 : 0;
+  const double m = std::max({std::abs(ux), std::abs(uy), std::abs(uz), std::abs(vx), std::abs(vy), std::abs(vz),
+                             std::abs(wx), std::abs(wy), std::abs(wz)});
+  return {det, perm, m};
 }
 
-inline int insphere_filter(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d, const Vec3d& e) {
+inline Evaluated insphere_eval(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d, const Vec3d& e) {
   // Rows relative to a: b' c' d' e' and their lifts L = |p'|². With D(x,y,z) = det[x;y;z],
   // insphere = L_b D(c',d',e') − L_c D(b',d',e') + L_d D(b',c',e') − L_e D(b',c',d')
   // (minus the 4×4 determinant of the rows (p', |p'|²), expanded along the lift column).
@@ -75,42 +82,35 @@ inline int insphere_filter(const Vec3d& a, const Vec3d& b, const Vec3d& c, const
   const double ld = dx * dx + dy * dy + dz * dz, le = ex * ex + ey * ey + ez * ez;
   const double det = lb * cde - lc * bde + ld * bce - le * bcd;
   const double perm = lb * pcde + lc * pbde + ld * pbce + le * pbcd;
-  const double bound = kInsphereBound * perm;
-  return det > bound ? 1 : det < -bound ? -1 : 0;
+  const double m = std::max({std::abs(bx), std::abs(by), std::abs(bz), std::abs(cx), std::abs(cy), std::abs(cz),
+                             std::abs(dx), std::abs(dy), std::abs(dz), std::abs(ex), std::abs(ey), std::abs(ez)});
+  return {det, perm, m};
 }
 
-// A cheaper first filter (the optimized backend's): the same determinant with a bound from the
-// largest coordinate difference m instead of the permanent. Every product in the permanent is at
-// most m^k, so perm ≤ 6 m³ (orient) and perm ≤ 4 · 3m² · 6m³ = 72 m^5 (insphere); the m^k are
-// computed with ≤ 4 roundings, covered by the factor 1 + 8ε. Looser, so it fails more often; the
-// caller then tries the permanent filter above before the exact stage.
-inline int insphere_semistatic(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d, const Vec3d& e) {
-  const double bx = b.x() - a.x(), by = b.y() - a.y(), bz = b.z() - a.z();
-  const double cx = c.x() - a.x(), cy = c.y() - a.y(), cz = c.z() - a.z();
-  const double dx = d.x() - a.x(), dy = d.y() - a.y(), dz = d.z() - a.z();
-  const double ex = e.x() - a.x(), ey = e.y() - a.y(), ez = e.z() - a.z();
-  const double bc = bx * cy - cx * by, bd = bx * dy - dx * by, be = bx * ey - ex * by;
-  const double cd = cx * dy - dx * cy, ce = cx * ey - ex * cy, de = dx * ey - ex * dy;
-  const double cde = cz * de - dz * ce + ez * cd, bde = bz * de - dz * be + ez * bd;
-  const double bce = bz * ce - cz * be + ez * bc, bcd = bz * cd - cz * bd + dz * bc;
-  const double lb = bx * bx + by * by + bz * bz, lc = cx * cx + cy * cy + cz * cz;
-  const double ld = dx * dx + dy * dy + dz * dz, le = ex * ex + ey * ey + ez * ez;
-  const double det = lb * cde - lc * bde + ld * bce - le * bcd;
-  double m = std::max({std::abs(bx), std::abs(by), std::abs(bz), std::abs(cx), std::abs(cy), std::abs(cz)});
-  m = std::max({m, std::abs(dx), std::abs(dy), std::abs(dz), std::abs(ex), std::abs(ey), std::abs(ez)});
-  const double m2 = m * m;
-  const double bound = (72.0 * kInsphereBound * (1.0 + 8.0 * kEpsilon)) * (m2 * m2 * m);
-  return det > bound ? 1 : det < -bound ? -1 : 0;
+inline int sign_beyond(double det, double bound) { return det > bound ? 1 : det < -bound ? -1 : 0; }
+
+// Filter stage: the sign when the double evaluation is certain, 0 when it is not.
+inline int orient3d_filter(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) {
+  const Evaluated v = orient3d_eval(a, b, c, d);
+  return sign_beyond(v.det, kOrientBound * v.perm);
 }
+inline int insphere_filter(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d, const Vec3d& e) {
+  const Evaluated v = insphere_eval(a, b, c, d, e);
+  return sign_beyond(v.det, kInsphereBound * v.perm);
+}
+
+// A looser bound from m alone (the optimized backend tries it first, with the permanent filter
+// and then the exact stage behind it): every product in the permanent is at most m^k, so
+// perm ≤ 6 m³ (orient) and perm ≤ 4 · 3m² · 6m³ = 72 m^5 (insphere); the powers of m take ≤ 4
+// roundings, covered by the factor 1 + 8ε. The compiler drops the unused permanent when inlined.
 inline int orient3d_semistatic(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) {
-  const double ux = b.x() - a.x(), uy = b.y() - a.y(), uz = b.z() - a.z();
-  const double vx = c.x() - a.x(), vy = c.y() - a.y(), vz = c.z() - a.z();
-  const double wx = d.x() - a.x(), wy = d.y() - a.y(), wz = d.z() - a.z();
-  const double det = ux * (vy * wz - vz * wy) - uy * (vx * wz - vz * wx) + uz * (vx * wy - vy * wx);
-  double m = std::max({std::abs(ux), std::abs(uy), std::abs(uz), std::abs(vx), std::abs(vy), std::abs(vz)});
-  m = std::max({m, std::abs(wx), std::abs(wy), std::abs(wz)});
-  const double bound = (6.0 * kOrientBound * (1.0 + 8.0 * kEpsilon)) * (m * m * m);
-  return det > bound ? 1 : det < -bound ? -1 : 0;
+  const Evaluated v = orient3d_eval(a, b, c, d);
+  return sign_beyond(v.det, (6.0 * kOrientBound * (1.0 + 8.0 * kEpsilon)) * (v.m * v.m * v.m));
+}
+inline int insphere_semistatic(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d, const Vec3d& e) {
+  const Evaluated v = insphere_eval(a, b, c, d, e);
+  const double m2 = v.m * v.m;
+  return sign_beyond(v.det, (72.0 * kInsphereBound * (1.0 + 8.0 * kEpsilon)) * (m2 * m2 * v.m));
 }
 
 inline int orient3d(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) {

@@ -172,6 +172,33 @@ bool InsideTest::inside(const Vec3d& p) const { return impl_->inside(p); }
 namespace {
 
 using Face = std::array<int, 3>;
+
+// Do the triangles tris[ts[...]] around one vertex form one fan (each reachable from the first
+// across shared edges)? Two sheets meeting at the vertex do not.
+bool one_fan(const std::vector<Face>& tris, const std::vector<int>& ts) {
+  if (ts.empty()) return true;
+  std::vector<char> seen(ts.size(), 0);
+  std::vector<std::size_t> stack{0};
+  seen[0] = 1;
+  std::size_t reached = 1;
+  while (!stack.empty()) {
+    const std::size_t i = stack.back();
+    stack.pop_back();
+    for (std::size_t j = 0; j < ts.size(); ++j) {
+      if (seen[j]) continue;
+      int shared = 0;
+      for (int a : tris[ts[i]])
+        for (int b : tris[ts[j]]) shared += (a == b);
+      if (shared == 2) {
+        seen[j] = 1;
+        ++reached;
+        stack.push_back(j);
+      }
+    }
+  }
+  return reached == ts.size();
+}
+
 Face sorted(Face f) {
   std::sort(f.begin(), f.end());
   return f;
@@ -318,30 +345,9 @@ Mesh prepare_surface(const Mesh& in, const std::string& source, std::vector<std:
   std::vector<std::vector<int>> around(m.vertices.size());
   for (std::size_t t = 0; t < m.triangles.size(); ++t)
     for (int v : m.triangles[t]) around[v].push_back(static_cast<int>(t));
-  for (std::size_t v = 0; v < around.size(); ++v) {
-    const auto& ts = around[v];
-    std::vector<char> seen(ts.size(), 0);
-    std::vector<std::size_t> stack{0};
-    seen[0] = 1;
-    std::size_t reached = 1;
-    while (!stack.empty()) {
-      const std::size_t i = stack.back();
-      stack.pop_back();
-      for (std::size_t j = 0; j < ts.size(); ++j) {
-        if (seen[j]) continue;
-        int shared = 0;
-        for (int a : m.triangles[ts[i]])
-          for (int b : m.triangles[ts[j]]) shared += (a == b);
-        if (shared == 2) {
-          seen[j] = 1;
-          ++reached;
-          stack.push_back(j);
-        }
-      }
-    }
-    if (reached != ts.size())
+  for (std::size_t v = 0; v < around.size(); ++v)
+    if (!one_fan(m.triangles, around[v]))
       throw InputError(source, 0, "vertex " + std::to_string(v) + " joins separate sheets of triangles: not a manifold");
-  }
   const double vol = m.signed_volume();
   if (vol == 0) throw InputError(source, 0, "the surface encloses no volume");
   if (vol < 0) {
@@ -537,25 +543,7 @@ TetMesh tetrahedralize(const Mesh& surface, const TetraOptions& opts, const Dela
     }
   }
   for (const auto& [e, c] : edge_count) rep.non_manifold_edges += (c != 2);
-  for (const auto& ts : fan) {
-    if (ts.empty()) continue;
-    std::vector<char> seen(ts.size(), 0);
-    std::vector<std::size_t> stack{0};
-    seen[0] = 1;
-    std::size_t reached = 1;
-    while (!stack.empty()) {
-      const std::size_t i = stack.back();
-      stack.pop_back();
-      for (std::size_t j = 0; j < ts.size(); ++j) {
-        if (seen[j]) continue;
-        int shared = 0;
-        for (int a : mesh.faces[ts[i]])
-          for (int b : mesh.faces[ts[j]]) shared += (a == b);
-        if (shared == 2) seen[j] = 1, ++reached, stack.push_back(j);
-      }
-    }
-    rep.non_manifold_vertices += (reached != ts.size());
-  }
+  for (const auto& ts : fan) rep.non_manifold_vertices += !one_fan(mesh.faces, ts);
   // Components: union-find over tets sharing a face.
   std::vector<int> parent(mesh.tets.size());
   for (std::size_t i = 0; i < parent.size(); ++i) parent[i] = static_cast<int>(i);
