@@ -49,37 +49,27 @@ double parse_double(const std::string& option, const std::string& value, double 
   return v;
 }
 
-int cmd_delaunay(const std::vector<std::string>& args) {
-  std::string input, output, impl = "optimized";
-  DelaunayOptions opts;
-  bool check = false;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= args.size()) throw UsageError(a + " needs a value (see softmarch delaunay --help)");
-      return args[++i];
-    };
-    if (a == "--help" || a == "-h") {
-      std::cout << kHelp;
-      return 0;
-    } else if (a == "-o") {
-      output = value();
-    } else if (a == "--impl") {
-      impl = value();
-    } else if (a == "--threads") {
-      opts.threads = parse_int(a, value(), 1, 1024);
-    } else if (a == "--check") {
-      check = true;
-    } else if (!a.empty() && a[0] == '-') {
-      throw UsageError("delaunay: unknown option '" + a + "' (see softmarch delaunay --help)");
-    } else if (input.empty()) {
-      input = a;
-    } else {
-      throw UsageError("delaunay: one input file expected, got '" + input + "' and '" + a + "'");
-    }
-  }
-  if (input.empty()) throw UsageError("delaunay: POINTS.xyz is required (see softmarch delaunay --help)");
-  if (output.empty()) throw UsageError("delaunay: -o OUT.ele is required");
+std::string ArgList::value() {
+  if (i_ + 1 >= static_cast<long>(args_.size()))
+    throw UsageError(arg() + " needs a value (see softmarch " + command_ + " --help)");
+  return args_[static_cast<std::size_t>(++i_)];
+}
+
+int ArgList::int_value(int lo, int hi) {
+  const std::string option = arg();
+  return parse_int(option, value(), lo, hi);
+}
+
+double ArgList::double_value(double lo, double hi) {
+  const std::string option = arg();
+  return parse_double(option, value(), lo, hi);
+}
+
+void ArgList::unknown() const {
+  throw UsageError(command_ + ": unknown option '" + arg() + "' (see softmarch " + command_ + " --help)");
+}
+
+const DelaunayBackend& delaunay_backend(const std::string& impl) {
   conform::register_all_backends();
   const DelaunayBackend* backend = Registry::instance().find_delaunay(impl);
   if (!backend) {
@@ -89,6 +79,37 @@ int cmd_delaunay(const std::vector<std::string>& args) {
   }
   if (const std::string why = backend->unavailable_reason(); !why.empty())
     throw UsageError("--impl " + impl + " cannot run here: " + why);
+  return *backend;
+}
+
+int cmd_delaunay(const std::vector<std::string>& args) {
+  std::string input, output, impl = "optimized";
+  DelaunayOptions opts;
+  bool check = false;
+  ArgList a(args, "delaunay");
+  while (a.next()) {
+    if (a.is("--help") || a.is("-h")) {
+      std::cout << kHelp;
+      return 0;
+    } else if (a.is("-o")) {
+      output = a.value();
+    } else if (a.is("--impl")) {
+      impl = a.value();
+    } else if (a.is("--threads")) {
+      opts.threads = a.int_value(1, 1024);
+    } else if (a.is("--check")) {
+      check = true;
+    } else if (!a.positional()) {
+      a.unknown();
+    } else if (input.empty()) {
+      input = a.arg();
+    } else {
+      throw UsageError("delaunay: one input file expected, got '" + input + "' and '" + a.arg() + "'");
+    }
+  }
+  if (input.empty()) throw UsageError("delaunay: POINTS.xyz is required (see softmarch delaunay --help)");
+  if (output.empty()) throw UsageError("delaunay: -o OUT.ele is required");
+  const DelaunayBackend* backend = &delaunay_backend(impl);
   const std::vector<Vec3d> points = io::read_xyz(input);
   DelaunayResult r;
   const auto t0 = std::chrono::steady_clock::now();

@@ -40,42 +40,32 @@ int cmd_tetra(const std::vector<std::string>& args) {
   std::string input, output, impl = "optimized";
   ref::TetraOptions opts;
   int fill_holes = 0;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= args.size()) throw UsageError(a + " needs a value (see softmarch tetra --help)");
-      return args[++i];
-    };
-    if (a == "--help" || a == "-h") {
+  ArgList a(args, "tetra");
+  while (a.next()) {
+    if (a.is("--help") || a.is("-h")) {
       std::cout << kHelp;
       return 0;
-    } else if (a == "-o") {
-      output = value();
-    } else if (a == "--impl") {
-      impl = value();
-    } else if (a == "--interior-resolution") {
-      opts.interior_resolution = parse_int(a, value(), 0, 400);
-    } else if (a == "--fill-holes") {
-      fill_holes = parse_int(a, value(), 0, 1000);
-    } else if (a == "--min-quality") {
-      opts.min_quality = parse_double(a, value(), 0, 0.999);
-    } else if (!a.empty() && a[0] == '-') {
-      throw UsageError("tetra: unknown option '" + a + "' (see softmarch tetra --help)");
+    } else if (a.is("-o")) {
+      output = a.value();
+    } else if (a.is("--impl")) {
+      impl = a.value();
+    } else if (a.is("--interior-resolution")) {
+      opts.interior_resolution = a.int_value(0, 400);
+    } else if (a.is("--fill-holes")) {
+      fill_holes = a.int_value(0, 1000);
+    } else if (a.is("--min-quality")) {
+      opts.min_quality = a.double_value(0, 0.999);
+    } else if (!a.positional()) {
+      a.unknown();
     } else if (input.empty()) {
-      input = a;
+      input = a.arg();
     } else {
-      throw UsageError("tetra: one input file expected, got '" + input + "' and '" + a + "'");
+      throw UsageError("tetra: one input file expected, got '" + input + "' and '" + a.arg() + "'");
     }
   }
   if (input.empty()) throw UsageError("tetra: SURFACE is required (see softmarch tetra --help)");
   if (output.empty()) throw UsageError("tetra: -o OUT is required");
-  conform::register_all_backends();
-  const DelaunayBackend* backend = Registry::instance().find_delaunay(impl);
-  if (!backend) {
-    std::string names;
-    for (const auto& b : Registry::instance().delaunay()) names += (names.empty() ? "" : ", ") + b->name();
-    throw UsageError("--impl: unknown delaunay backend '" + impl + "' (have: " + names + ")");
-  }
+  const DelaunayBackend* backend = &delaunay_backend(impl);
   const Mesh raw = io::read_surface(input);
   ref::TetraReport report;
   const Mesh surface = ref::prepare_surface(raw, input, &report.repairs, fill_holes);
