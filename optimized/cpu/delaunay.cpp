@@ -189,9 +189,12 @@ class Triangulation {
   std::vector<Boundary> boundary_;
   std::vector<int> made_;
   // Open-addressing table edge -> encoded face of a new tet, valid while stamp_ matches.
-  std::vector<std::uint64_t> hkey_;
-  std::vector<int> hval_;
-  std::vector<std::uint32_t> hstamp_;
+  struct Slot {
+    std::uint64_t key = 0;
+    int value = 0;
+    std::uint32_t stamp = 0;
+  };
+  std::vector<Slot> table_;
   std::uint32_t stamp_ = 0;
 };
 
@@ -353,10 +356,8 @@ void Triangulation::insert(int q) {
   // The edge table: at least 4× the 3·#boundary half-edges it will hold.
   std::size_t cap = 64;
   while (cap < 12 * boundary_.size()) cap <<= 1;
-  if (hkey_.size() < cap) {
-    hkey_.assign(cap, 0);
-    hval_.assign(cap, 0);
-    hstamp_.assign(cap, 0);
+  if (table_.size() < cap) {
+    table_.assign(cap, Slot{});
     stamp_ = 0;
   }
   ++stamp_;
@@ -374,24 +375,26 @@ void Triangulation::insert(int q) {
     V(t) = b.v;
     N(t)[b.slot] = b.outside;
     N(b.outside >> 2)[b.outside & 3] = (t << 2) | b.slot;
+    // The other three faces contain q and an edge of the boundary face: the slots other than s and
+    // b.slot (a table instead of a search).
+    static constexpr std::int8_t kEdge[4][4][2] = {
+        {{-1, -1}, {2, 3}, {1, 3}, {1, 2}}, {{2, 3}, {-1, -1}, {0, 3}, {0, 2}},
+        {{1, 3}, {0, 3}, {-1, -1}, {0, 1}}, {{1, 2}, {0, 2}, {0, 1}, {-1, -1}}};
     for (int s = 0; s < 4; ++s) {
       if (s == b.slot) continue;
-      std::uint32_t e0 = 0, e1 = 0;
-      int m = 0;
-      for (int x = 0; x < 4; ++x)
-        if (x != s && x != b.slot) (m++ == 0 ? e0 : e1) = static_cast<std::uint32_t>(b.v[x]);
+      std::uint32_t e0 = static_cast<std::uint32_t>(b.v[kEdge[b.slot][s][0]]);
+      std::uint32_t e1 = static_cast<std::uint32_t>(b.v[kEdge[b.slot][s][1]]);
       if (e0 > e1) std::swap(e0, e1);
       const std::uint64_t key = (static_cast<std::uint64_t>(e0) << 32) | e1;
       std::size_t h = static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> 40) & mask;
       while (true) {
-        if (hstamp_[h] != stamp_) {
-          hstamp_[h] = stamp_;
-          hkey_[h] = key;
-          hval_[h] = (t << 2) | s;
+        Slot& e = table_[h];
+        if (e.stamp != stamp_) {
+          e = {key, (t << 2) | s, stamp_};
           break;
         }
-        if (hkey_[h] == key) {
-          const int other = hval_[h];
+        if (e.key == key) {
+          const int other = e.value;
           N(t)[s] = other;
           N(other >> 2)[other & 3] = (t << 2) | s;
           break;

@@ -2,7 +2,7 @@
 // reference: Bowyer–Watson insertion (Bowyer 1981; Watson 1981) with walking point location, as the
 // seed did after Lin & Liu 2009; double precision, exact predicates, deliberately simple.
 //
-// For each point q, in input order:
+// For each point q, in a random order (fixed seed; see delaunay() below):
 //   1. locate: walk from the last tet created towards q, crossing a face whenever q lies strictly
 //      beyond it, until q is inside (or on) the current tet, or the walk leaves the convex hull;
 //   2. cavity: the tets whose circumsphere contains q ("in conflict"), grown from the located tet
@@ -27,11 +27,12 @@
 //     unique Delaunay tetrahedralization of the perturbed points: the same tet set for the same
 //     input whatever the insertion order (the optimized backend inserts in Hilbert order and gets
 //     the same tets). Duplicates are merged first (distinct_points), and insertion starts with the
-//     first four affinely independent points, so collinear or coplanar prefixes are fine.
+//     first four affinely independent points of the order, so collinear or coplanar runs are fine.
 #include "reference/delaunay/delaunay.h"
 
 #include <algorithm>
 #include <map>
+#include <random>
 #include <string>
 #include <utility>
 #include <vector>
@@ -276,10 +277,18 @@ DelaunayResult delaunay(std::span<const Vec3d> points, const DelaunayOptions&) {
   DelaunayResult r;
   r.input_points = points.size();
   r.distinct_points = d.first.size();
+  // Randomized incremental construction (Clarkson & Shor 1989; Guibas, Knuth & Sharir 1992): in
+  // a random order the expected number of tets created is O(n) whatever the input, while input
+  // sorted along an axis (a grid listed row by row) made cavities of hundreds of tets per point
+  // (measured: 205 on a 30³ grid, against 4.2 shuffled). The seed is fixed; the result does not
+  // depend on it (the perturbed tetrahedralization is unique).
+  std::vector<int> order = d.first;
+  std::mt19937_64 rng(1);
+  std::shuffle(order.begin(), order.end(), rng);
   Triangulation tri(points);
   std::array<int, 4> used{};
-  if (!tri.start(d.first, used, &r.dimension)) return r;
-  for (int q : d.first)
+  if (!tri.start(order, used, &r.dimension)) return r;
+  for (int q : order)
     if (std::find(used.begin(), used.end(), q) == used.end()) tri.insert(q);
   return tri.finish(std::move(r));
 }
@@ -287,7 +296,7 @@ DelaunayResult delaunay(std::span<const Vec3d> points, const DelaunayOptions&) {
 void register_delaunay_backend(Registry& r) {
   r.add(make_delaunay_backend(
       "reference", BackendRole::Reference,
-      "Bowyer-Watson in input order, visibility walk, exact predicates with symbolic perturbation (double)",
+      "Bowyer-Watson in a fixed random order, visibility walk, exact predicates with symbolic perturbation (double)",
       [](std::span<const Vec3d> p, const DelaunayOptions& o) { return delaunay(p, o); }));
 }
 
