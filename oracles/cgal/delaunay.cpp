@@ -194,15 +194,12 @@ DelaunayValidity check_delaunay(std::span<const Vec3d> points, const DelaunayRes
   }
   std::vector<std::pair<int, int>> interior;  // (tet, tet) across each interior face
   std::vector<std::array<int, 3>> interior_face;
-  std::vector<std::array<int, 3>> boundary;
   for (const auto& [f, occ] : faces) {
     if (occ.size() > 2 || (occ.size() == 2 && (occ[0] & 1) == (occ[1] & 1))) {
       ++v.non_manifold_faces;
     } else if (occ.size() == 2) {
       interior.emplace_back(occ[0] / 2, occ[1] / 2);
       interior_face.push_back(f);
-    } else {
-      boundary.push_back(f);
     }
   }
   std::size_t nv = 0;
@@ -266,7 +263,6 @@ DelaunayValidity check_delaunay(std::span<const Vec3d> points, const DelaunayRes
     }
   }
   v.dimension_matches = (dim == 3) == !result.tets.empty();
-  (void)boundary;
   return v;
 }
 

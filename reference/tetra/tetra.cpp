@@ -389,10 +389,8 @@ TetMesh tetrahedralize(const Mesh& surface, const TetraOptions& opts, const Dela
   if (opts.interior_resolution > 0) {
     const Aabb box = surface.bounds();
     const double h = box.extent().maxCoeff() / opts.interior_resolution;
-    const int cells = std::clamp(static_cast<int>(box.extent().maxCoeff() / h) + 1, 1, 512);
     int n[3];
     for (int k = 0; k < 3; ++k) n[k] = std::max(1, static_cast<int>(std::floor(box.extent()[k] / h)));
-    (void)cells;
     for (int i = 0; i < n[0]; ++i)
       for (int j = 0; j < n[1]; ++j)
         for (int k = 0; k < n[2]; ++k) {
