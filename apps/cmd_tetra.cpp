@@ -14,7 +14,7 @@ namespace softmarch::app {
 
 namespace {
 const char* kHelp = R"(usage: softmarch tetra SURFACE -o OUT [--impl NAME] [--interior-resolution N] [--min-quality Q]
-                       [--fill-holes N]
+                       [--fill-holes N] [--surface-vertices N]
 
 Tetrahedralizes the closed surface in SURFACE (OFF, OBJ, PLY or STL): its vertices plus the inside
 centres of a grid with N cells along the longest side, Delaunay (by backend NAME), the tets whose
@@ -31,6 +31,8 @@ and an inward orientation flipped, and the summary says so.
   --min-quality Q            radius ratio below which boundary tets are peeled, in [0, 1) (default 0.05)
   --fill-holes N             close holes of up to N edges with fans of triangles (default 0: refuse
                              a surface with holes); the summary lists the holes filled
+  --surface-vertices N       first simplify the surface to about N vertices (CGAL edge collapse,
+                             Lindstrom-Turk), e.g. to make a coarse simulation mesh; N >= 4
 
 exit codes: 0 success, 2 bad input or usage (nothing is written then).
 )";
@@ -39,7 +41,7 @@ exit codes: 0 success, 2 bad input or usage (nothing is written then).
 int cmd_tetra(const std::vector<std::string>& args) {
   std::string input, output, impl = "optimized";
   ref::TetraOptions opts;
-  int fill_holes = 0;
+  int fill_holes = 0, surface_vertices = 0;
   ArgList a(args, "tetra");
   while (a.next()) {
     if (a.is("--help") || a.is("-h")) {
@@ -53,6 +55,8 @@ int cmd_tetra(const std::vector<std::string>& args) {
       opts.interior_resolution = a.int_value(0, 400);
     } else if (a.is("--fill-holes")) {
       fill_holes = a.int_value(0, 1000);
+    } else if (a.is("--surface-vertices")) {
+      surface_vertices = a.int_value(4, 100000000);
     } else if (a.is("--min-quality")) {
       opts.min_quality = a.double_value(0, 0.999);
     } else if (!a.positional()) {
@@ -68,7 +72,17 @@ int cmd_tetra(const std::vector<std::string>& args) {
   const DelaunayBackend* backend = &delaunay_backend(impl);
   const Mesh raw = io::read_surface(input);
   ref::TetraReport report;
-  const Mesh surface = ref::prepare_surface(raw, input, &report.repairs, fill_holes);
+  Mesh surface = ref::prepare_surface(raw, input, &report.repairs, fill_holes);
+  if (surface_vertices > 0 && static_cast<int>(surface.vertices.size()) > surface_vertices) {
+    const std::size_t before = surface.vertices.size();
+    try {
+      surface = cgal::simplify_surface(surface, surface_vertices);
+    } catch (const std::invalid_argument& e) {
+      throw InputError(input, 0, std::string("cannot simplify: ") + e.what());
+    }
+    report.repairs.push_back("simplified from " + std::to_string(before) + " to " + std::to_string(surface.vertices.size()) +
+                             " vertices (CGAL edge collapse, Lindstrom-Turk)");
+  }
   std::pair<int, int> pair{-1, -1};
   std::size_t crossings = 0;
   try {

@@ -10,6 +10,7 @@ namespace softmarch::app {
 
 int cmd_delaunay(const std::vector<std::string>& args);
 int cmd_tetra(const std::vector<std::string>& args);
+int cmd_simulate(const std::vector<std::string>& args);
 
 // The option loop the commands share: while (a.next()) { if (a.is("-o")) out = a.value(); ... }.
 class ArgList {
@@ -32,6 +33,8 @@ class ArgList {
 
 // The delaunay backend called `impl`, or UsageError listing the ones this build has.
 const DelaunayBackend& delaunay_backend(const std::string& impl);
+// The simulate backend called `impl` (UsageError when unknown or unavailable here).
+const SimulateBackend& simulate_backend(const std::string& impl);
 
 // Progress and summaries go to stdout; `--threads` and friends parse through these.
 int parse_int(const std::string& option, const std::string& value, int lo, int hi);

@@ -30,7 +30,7 @@ usage: softmarch <command> [options]      softmarch <command> --help
 commands:
   conform    run the conformance suite: every case on every backend, a table and a report
   render     sphere-trace a scene to PNG (and PFM depth)              [not built yet]
-  simulate   step the soft bodies of a scene, write diagnostics       [not built yet]
+  simulate   step the soft bodies of a scene, write diagnostics
   tetra      closed surface mesh -> tetrahedral mesh
   delaunay   points -> Delaunay tetrahedralization (TetGen .ele)
   diff       compare two images or depth maps, write a heat map       [not built yet]
@@ -75,8 +75,6 @@ struct Planned {
 const std::map<std::string, Planned> kPlanned = {
     {"render", {"softmarch render SCENE -o OUT.png [--impl reference|optimized|embree|osmesa] [--depth OUT.pfm] [--width W --height H] [--stats]",
                 "Sphere-traces the scene's SDF world with its camera and lights.", "sphere tracing"}},
-    {"simulate", {"softmarch simulate SCENE --frames N [--impl reference|optimized|bullet] --out DIR [--vtk]",
-                  "Steps the scene's XPBD soft bodies; writes DIR/diagnostics.csv and DIR/final.node.", "XPBD soft bodies"}},
     {"diff", {"softmarch diff A B", "Compares two images or depth maps, prints the metrics, writes a heat map.", "sphere tracing"}},
     {"bench", {"softmarch bench [--only REGEX]", "Runs the Google Benchmark programs and the run-time-vs-error sweeps.", "benchmarks"}},
     {"report", {"softmarch report RESULTS.json -o DIR", "Builds the HTML report (golden images, plots) from results.json.", "report"}},
@@ -197,6 +195,7 @@ int run(int argc, char** argv) {
   if (cmd == "conform") return cmd_conform(args);
   if (cmd == "delaunay") return softmarch::app::cmd_delaunay(args);
   if (cmd == "tetra") return softmarch::app::cmd_tetra(args);
+  if (cmd == "simulate") return softmarch::app::cmd_simulate(args);
   if (auto it = kPlanned.find(cmd); it != kPlanned.end()) {
     const bool help = !args.empty() && (args[0] == "--help" || args[0] == "-h");
     std::ostream& out = help ? std::cout : std::cerr;

@@ -4,6 +4,7 @@
 #include "optimized/cpu/delaunay.h"
 #include "reference/delaunay/delaunay.h"
 #include "reference/sdf/backend.h"
+#include "reference/xpbd/xpbd.h"
 #if SOFTMARCH_HAVE_CUDA
 #include "optimized/cuda/backend.h"
 #endif
@@ -21,6 +22,7 @@ void register_all_backends() {
   ref::register_delaunay_backend(r);
   opt::register_delaunay_backend(r);
   cgal::register_delaunay_backend(r);
+  ref::register_simulate_backend(r);
 }
 
 }  // namespace softmarch::conform

@@ -86,11 +86,25 @@ const DelaunayBackend* Registry::find_delaunay(const std::string& name) const {
   return nullptr;
 }
 
+void Registry::add(std::unique_ptr<SimulateBackend> b) {
+  for (const auto& e : simulate_)
+    if (e->name() == b->name()) return;
+  simulate_.push_back(std::move(b));
+}
+
+const SimulateBackend* Registry::find_simulate(const std::string& name) const {
+  for (const auto& e : simulate_)
+    if (e->name() == name) return e.get();
+  return nullptr;
+}
+
 std::vector<Registry::Row> Registry::table() const {
   std::vector<Row> rows;
   for (const auto& b : sdf_) rows.push_back({Capability::Sdf, b->name(), b->role(), b->description(), b->unavailable_reason()});
   for (const auto& b : delaunay_)
     rows.push_back({Capability::Delaunay, b->name(), b->role(), b->description(), b->unavailable_reason()});
+  for (const auto& b : simulate_)
+    rows.push_back({Capability::Simulate, b->name(), b->role(), b->description(), b->unavailable_reason()});
   return rows;
 }
 

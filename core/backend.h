@@ -17,6 +17,7 @@
 #include "core/delaunay.h"
 #include "core/math.h"
 #include "core/sdf_node.h"
+#include "core/xpbd.h"
 
 namespace softmarch {
 
@@ -83,6 +84,18 @@ using DelaunayFunction = std::function<DelaunayResult(std::span<const Vec3d>, co
 std::unique_ptr<DelaunayBackend> make_delaunay_backend(std::string name, BackendRole role, std::string description,
                                                        DelaunayFunction fn);
 
+// The simulate capability (core/xpbd.h): create() makes a Simulation of a world.
+class SimulateBackend {
+ public:
+  virtual ~SimulateBackend() = default;
+  virtual std::string name() const = 0;
+  virtual BackendRole role() const = 0;
+  virtual std::string description() const = 0;
+  virtual std::string unavailable_reason() const { return {}; }
+  // nullptr and *why set when this backend cannot simulate the world (a feature it lacks).
+  virtual std::unique_ptr<Simulation> create(const SoftBodyWorld& world, std::string* why) const = 0;
+};
+
 // The table of capability × backend. Backends register once, explicitly (no static-init tricks
 // that a static library's linker would drop); see conformance/register_all.cpp.
 class Registry {
@@ -94,6 +107,9 @@ class Registry {
   void add(std::unique_ptr<DelaunayBackend> b);
   const std::vector<std::unique_ptr<DelaunayBackend>>& delaunay() const { return delaunay_; }
   const DelaunayBackend* find_delaunay(const std::string& name) const;
+  void add(std::unique_ptr<SimulateBackend> b);
+  const std::vector<std::unique_ptr<SimulateBackend>>& simulate() const { return simulate_; }
+  const SimulateBackend* find_simulate(const std::string& name) const;
 
   struct Row {
     Capability capability;
@@ -108,6 +124,7 @@ class Registry {
  private:
   std::vector<std::unique_ptr<SdfBackend>> sdf_;
   std::vector<std::unique_ptr<DelaunayBackend>> delaunay_;
+  std::vector<std::unique_ptr<SimulateBackend>> simulate_;
 };
 
 }  // namespace softmarch

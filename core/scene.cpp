@@ -228,7 +228,7 @@ RenderSettings read_render(const Object& o) {
 }
 
 Body read_body(const Object& o, const std::string& source) {
-  o.only({"mesh", "translate", "rotate_deg", "scale", "density", "edge_compliance", "volume_compliance", "friction",
+  o.only({"mesh", "translate", "rotate_deg", "scale", "velocity", "density", "edge_compliance", "volume_compliance", "friction",
           "young_modulus", "poisson_ratio"});
   Body b;
   b.mesh = o.string("mesh");
@@ -239,6 +239,7 @@ Body read_body(const Object& o, const std::string& source) {
   b.translate = o.vec3("translate", b.translate);
   b.rotate_deg = o.vec3("rotate_deg", b.rotate_deg);
   b.scale = o.positive("scale", 1.0);
+  b.velocity = o.vec3("velocity", b.velocity);
   b.density = o.positive("density", b.density);
   b.edge_compliance = o.non_negative("edge_compliance", 0.0);
   b.volume_compliance = o.non_negative("volume_compliance", 0.0);
@@ -256,6 +257,9 @@ Body read_body(const Object& o, const std::string& source) {
     if (nu < 0 || nu >= 0.5) o.fail("poisson_ratio", "must be in [0, 0.5)");
     b.poisson_ratio = nu;
   }
+  if (b.young_modulus.has_value() != b.poisson_ratio.has_value())
+    o.fail(b.young_modulus ? "young_modulus" : "poisson_ratio",
+           "young_modulus and poisson_ratio go together: give both for a Neo-Hookean body, or neither");
   return b;
 }
 

@@ -45,6 +45,7 @@ struct Body {
   Vec3d translate = Vec3d::Zero();
   Vec3d rotate_deg = Vec3d::Zero();
   double scale = 1.0;
+  Vec3d velocity = Vec3d::Zero();   // m/s, the initial velocity of every vertex
   double density = 1000.0;          // kg/m³
   double edge_compliance = 0.0;     // m/N (inverse stiffness of a distance constraint)
   double volume_compliance = 0.0;   // m³/N... see reference/xpbd for the exact convention

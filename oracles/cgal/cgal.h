@@ -68,6 +68,11 @@ DelaunayValidity check_delaunay(std::span<const Vec3d> points, const DelaunayRes
 // pair's triangle indices. Throws std::invalid_argument when the triangles are not a manifold.
 std::size_t self_intersections(const Mesh& mesh, std::pair<int, int>* first = nullptr);
 
+// A closed manifold surface simplified to about `target_vertices` vertices by CGAL's edge
+// collapse (Lindstrom–Turk cost and placement); the input is returned unchanged when it has fewer.
+// Throws std::invalid_argument when the triangles are not a closed manifold.
+Mesh simplify_surface(const Mesh& mesh, int target_vertices);
+
 // CGAL's exact signs, for cross-checking softmarch's predicates: CGAL::orientation(a, b, c, d)
 // (+1 when d is on the positive side of abc, softmarch's orient3d convention) and
 // CGAL::side_of_oriented_sphere(a, b, c, d, e) (+1 when e is on the positive side, which for a

@@ -1,0 +1,176 @@
+// softmarch simulate: step a scene's soft bodies, write the per-frame diagnostics and the final state.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#include "apps/commands.h"
+#include "conformance/conformance.h"
+#include "core/error.h"
+#include "core/io/formats.h"
+#include "core/scene.h"
+#include "core/xpbd.h"
+
+namespace softmarch::app {
+
+namespace {
+const char* kHelp = R"(usage: softmarch simulate SCENE --frames N --out DIR [--impl NAME] [--vtk] [--vtk-every K]
+
+Steps the XPBD soft bodies of the scene (its "bodies" and "physics" keys, and its "sdf" world as a
+collider) for N frames of physics.dt each, and writes
+  DIR/diagnostics.csv   a header, then one row per frame (frame 0 is the initial state): time,
+                        kinetic, potential (gravity), elastic and total energy, volume_ratio (all
+                        tets, current over rest), max_abs_volume_error (max over tets |V-V0|/V0),
+                        max_edge_strain, inverted_tets, contacts, non_finite, momentum x y z
+  DIR/final.node        positions after the last frame, bodies in scene order, vertices in input
+                        order (with final.ele and final.face: the tets and surfaces, global indices)
+  DIR/surface_NNNNN.vtk and DIR/surface.vtk.series   with --vtk: the bodies' surfaces every K frames
+                        (ParaView opens the .series file as a time series)
+
+  --frames N      frames to simulate, N >= 1 (required)
+  --out DIR       output folder, created when missing (required)
+  --impl NAME     the simulate backend (default reference); `softmarch conform --list` lists them
+  --vtk           write the surface series
+  --vtk-every K   every K-th frame only (default 1)
+
+A frame with a NaN or infinite position stops the run: the diagnostics up to that frame are written,
+the frame is named on stderr, and the exit code is 1.
+exit codes: 0 success, 1 numerical failure, 2 bad input or usage (nothing is written then).
+)";
+
+Mesh surfaces(const SoftBodyWorld& w, const std::vector<Vec3d>& x) {
+  Mesh m;
+  m.vertices = x;
+  for (const auto& b : w.bodies) m.triangles.insert(m.triangles.end(), b.surface.begin(), b.surface.end());
+  return m;
+}
+}  // namespace
+
+const SimulateBackend& simulate_backend(const std::string& impl) {
+  conform::register_all_backends();
+  if (const SimulateBackend* b = Registry::instance().find_simulate(impl)) {
+    if (const std::string why = b->unavailable_reason(); !why.empty())
+      throw UsageError("--impl " + impl + ": unavailable here: " + why);
+    return *b;
+  }
+  std::string names;
+  for (const auto& b : Registry::instance().simulate()) names += (names.empty() ? "" : ", ") + b->name();
+  throw UsageError("--impl: unknown simulate backend '" + impl + "' (this build has: " + names + ")");
+}
+
+int cmd_simulate(const std::vector<std::string>& args) {
+  std::string scene_path, out_dir, impl = "reference";
+  int frames = 0, vtk_every = 1;
+  bool vtk = false;
+  ArgList a(args, "simulate");
+  while (a.next()) {
+    if (a.is("--help") || a.is("-h")) {
+      std::cout << kHelp;
+      return 0;
+    } else if (a.is("--frames")) {
+      frames = a.int_value(1, 100000000);
+    } else if (a.is("--out")) {
+      out_dir = a.value();
+    } else if (a.is("--impl")) {
+      impl = a.value();
+    } else if (a.is("--vtk")) {
+      vtk = true;
+    } else if (a.is("--vtk-every")) {
+      vtk_every = a.int_value(1, 100000000);
+    } else if (!a.positional()) {
+      a.unknown();
+    } else if (scene_path.empty()) {
+      scene_path = a.arg();
+    } else {
+      throw UsageError("simulate: one scene only (got '" + scene_path + "' and '" + a.arg() + "')");
+    }
+  }
+  if (scene_path.empty()) throw UsageError("simulate: a SCENE is required (see softmarch simulate --help)");
+  if (frames == 0) throw UsageError("simulate: --frames N is required");
+  if (out_dir.empty()) throw UsageError("simulate: --out DIR is required");
+  const SimulateBackend& backend = simulate_backend(impl);
+
+  const Scene scene = load_scene(scene_path);
+  if (scene.bodies.empty()) throw InputError(scene_path, 0, "/bodies", "the scene has no soft bodies to simulate");
+  const SoftBodyWorld world = build_world(scene);
+  std::string why;
+  std::unique_ptr<Simulation> sim = backend.create(world, &why);
+  if (!sim) throw UsageError("--impl " + impl + " cannot simulate this scene: " + why);
+
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec) throw InputError(out_dir, 0, "cannot create the output folder: " + ec.message());
+
+  const bool progress = isatty(STDERR_FILENO) != 0;
+  std::string csv = diagnostics_csv_header();
+  std::ostringstream series;
+  series << "{\n  \"file-series-version\": \"1.0\",\n  \"files\": [\n";
+  bool first_vtk = true;
+  auto write_frame_vtk = [&](int f, const SimState& s) {
+    char name[64];
+    std::snprintf(name, sizeof name, "surface_%05d.vtk", f);
+    io::write_vtk((fs::path(out_dir) / name).string(), surfaces(world, s.x));
+    series << (first_vtk ? "" : ",\n") << "    {\"name\": \"" << name << "\", \"time\": " << f * world.physics.dt << "}";
+    first_vtk = false;
+  };
+  SimState s = sim->state();
+  FrameDiagnostics d = diagnose(world, s, 0, 0.0);
+  csv += diagnostics_csv_row(d);
+  if (vtk) write_frame_vtk(0, s);
+  FrameDiagnostics worst = d;
+  int failed_frame = -1;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int f = 1; f <= frames; ++f) {
+    sim->step_frame();
+    s = sim->state();
+    d = diagnose(world, s, f, f * world.physics.dt);
+    csv += diagnostics_csv_row(d);
+    worst.max_abs_volume_error = std::max(worst.max_abs_volume_error, d.max_abs_volume_error);
+    worst.max_edge_strain = std::max(worst.max_edge_strain, d.max_edge_strain);
+    worst.inverted_tets = std::max(worst.inverted_tets, d.inverted_tets);
+    worst.contacts = std::max(worst.contacts, d.contacts);
+    if (vtk && f % vtk_every == 0) write_frame_vtk(f, s);
+    if (progress && (f % 10 == 0 || f == frames)) std::fprintf(stderr, "\rframe %d/%d", f, frames);
+    if (d.non_finite > 0) {
+      failed_frame = f;
+      break;
+    }
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (progress) std::fprintf(stderr, "\n");
+  io::write_file_atomic((fs::path(out_dir) / "diagnostics.csv").string(), csv);
+  if (vtk) {
+    series << "\n  ]\n}\n";
+    io::write_file_atomic((fs::path(out_dir) / "surface.vtk.series").string(), series.str());
+  }
+  TetMesh final_mesh;
+  final_mesh.vertices = s.x;
+  final_mesh.tets = world.tets;
+  for (const auto& b : world.bodies) final_mesh.faces.insert(final_mesh.faces.end(), b.surface.begin(), b.surface.end());
+  if (failed_frame < 0) io::write_tetgen((fs::path(out_dir) / "final").string(), final_mesh);
+
+  const int done = failed_frame < 0 ? frames : failed_frame;
+  std::printf("simulate: %zu bodies, %zu particles, %zu edges, %zu tets; %d frames x %d substeps x %d iterations, "
+              "backend %s\n",
+              world.bodies.size(), world.x.size(), world.edges.size(), world.tets.size(), done,
+              world.physics.substeps, world.physics.iterations, impl.c_str());
+  std::printf("  time %.3f s (%.3f ms per frame)\n", seconds, 1e3 * seconds / done);
+  std::printf("  last frame: volume ratio %.6f, kinetic energy %.6g J, contacts %d, inverted tets %d\n", d.volume_ratio,
+              d.kinetic_energy, d.contacts, d.inverted_tets);
+  std::printf("  worst over the run: |V-V0|/V0 %.3g, edge strain %.3g, inverted tets %d\n", worst.max_abs_volume_error,
+              worst.max_edge_strain, worst.inverted_tets);
+  std::printf("  wrote %s/diagnostics.csv%s\n", out_dir.c_str(), failed_frame < 0 ? ", final.node, final.ele, final.face" : "");
+  if (failed_frame >= 0) {
+    std::fprintf(stderr, "simulate: numerical failure: %d particles have non-finite positions or velocities at frame %d "
+                         "(t = %g s); the diagnostics up to that frame are written, final.node is not\n",
+                 d.non_finite, failed_frame, failed_frame * world.physics.dt);
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace softmarch::app

@@ -1,0 +1,205 @@
+#include "core/xpbd.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <map>
+
+#include "core/error.h"
+#include "core/io/formats.h"
+
+namespace softmarch {
+
+namespace {
+
+double triple(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) {
+  return (b - a).cross(c - a).dot(d - a) / 6.0;
+}
+
+Mat3d shape_matrix(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2, const Vec3d& x3) {
+  Mat3d m;
+  m.col(0) = x1 - x0;
+  m.col(1) = x2 - x0;
+  m.col(2) = x3 - x0;
+  return m;
+}
+
+}  // namespace
+
+void add_body(SoftBodyWorld& w, const TetMesh& mesh, const Body& body, const std::string& where) {
+  if (mesh.tets.empty()) throw InputError(body.mesh, 0, where, "the tet mesh has no tets");
+  const int base = static_cast<int>(w.x.size());
+  const int n = static_cast<int>(mesh.vertices.size());
+  SoftBodyRange r;
+  r.vertex_begin = base;
+  r.vertex_end = base + n;
+  r.tet_begin = static_cast<int>(w.tets.size());
+  r.edge_begin = static_cast<int>(w.edges.size());
+  r.static_friction = body.static_friction;
+  r.dynamic_friction = body.dynamic_friction;
+
+  // Placement, as for SDF nodes: x_world = translate + R (scale x_local).
+  Transform placement;
+  placement.translate = body.translate;
+  placement.rotate_deg = body.rotate_deg;
+  placement.scale = body.scale;
+  const Mat3d R = placement.rotation();
+  std::vector<double> mass(static_cast<std::size_t>(n), 0.0);
+  for (const Vec3d& p : mesh.vertices) {
+    w.x.push_back(body.translate + R * (body.scale * p));
+    w.v.push_back(body.velocity);
+  }
+
+  const bool nh = body.young_modulus.has_value();
+  double mu = 0, lambda_snh = 0;
+  if (nh) {
+    // Lamé parameters of (E, ν), then λ' = λ + μ (Smith et al. 2018, eq. 13): the stable
+    // Neo-Hookean energy with λ' linearizes to linear elasticity with μ and λ.
+    const double E = *body.young_modulus, nu = *body.poisson_ratio;
+    mu = E / (2 * (1 + nu));
+    const double lambda = E * nu / ((1 + nu) * (1 - 2 * nu));
+    lambda_snh = lambda + mu;
+  }
+
+  std::vector<std::pair<int, int>> edge_list;
+  for (std::size_t t = 0; t < mesh.tets.size(); ++t) {
+    std::array<int, 4> g{};
+    for (int k = 0; k < 4; ++k) g[static_cast<std::size_t>(k)] = base + mesh.tets[t][static_cast<std::size_t>(k)];
+    const double V0 = triple(w.x[static_cast<std::size_t>(g[0])], w.x[static_cast<std::size_t>(g[1])],
+                             w.x[static_cast<std::size_t>(g[2])], w.x[static_cast<std::size_t>(g[3])]);
+    if (!(V0 > 0))
+      throw InputError(body.mesh, 0, where,
+                       "tet " + std::to_string(t) + " has rest volume " + std::to_string(V0) +
+                           " m^3 after placement; tets must be positively oriented and not flat");
+    w.tets.push_back(g);
+    w.tet_rest_volume.push_back(V0);
+    w.volume_compliance.push_back(nh ? -1.0 : body.volume_compliance);
+    const Mat3d Dm = shape_matrix(w.x[static_cast<std::size_t>(g[0])], w.x[static_cast<std::size_t>(g[1])],
+                                  w.x[static_cast<std::size_t>(g[2])], w.x[static_cast<std::size_t>(g[3])]);
+    w.tet_inv_rest.push_back(Dm.inverse());
+    w.nh_mu.push_back(mu);
+    w.nh_lambda.push_back(lambda_snh);
+    // Mass lumping: density · V0 / 4 to each corner.
+    for (int k = 0; k < 4; ++k) mass[static_cast<std::size_t>(mesh.tets[t][static_cast<std::size_t>(k)])] += body.density * V0 / 4;
+    for (int a = 0; a < 4; ++a)
+      for (int b = a + 1; b < 4; ++b) {
+        const int i = g[static_cast<std::size_t>(a)], j = g[static_cast<std::size_t>(b)];
+        edge_list.emplace_back(std::min(i, j), std::max(i, j));
+      }
+  }
+  for (int i = 0; i < n; ++i) {
+    if (!(mass[static_cast<std::size_t>(i)] > 0))
+      throw InputError(body.mesh, 0, where, "vertex " + std::to_string(i) + " is in no tet, so it has no mass");
+    w.inv_mass.push_back(1.0 / mass[static_cast<std::size_t>(i)]);
+  }
+  // One distance constraint per unique edge, in sorted order (deterministic).
+  std::sort(edge_list.begin(), edge_list.end());
+  edge_list.erase(std::unique(edge_list.begin(), edge_list.end()), edge_list.end());
+  for (const auto& [i, j] : edge_list) {
+    w.edges.push_back({i, j});
+    w.edge_rest.push_back((w.x[static_cast<std::size_t>(i)] - w.x[static_cast<std::size_t>(j)]).norm());
+    w.edge_compliance.push_back(nh ? -1.0 : body.edge_compliance);
+  }
+  // Boundary triangles: tet faces that appear once, outward. For a positive tet (a, b, c, d) the
+  // outward faces are (a, c, b), (a, b, d), (b, c, d), (a, d, c).
+  std::map<std::array<int, 3>, std::pair<int, std::array<int, 3>>> faces;
+  for (std::size_t t = static_cast<std::size_t>(r.tet_begin); t < w.tets.size(); ++t) {
+    const auto& q = w.tets[t];
+    const std::array<std::array<int, 3>, 4> f{{{q[0], q[2], q[1]}, {q[0], q[1], q[3]}, {q[1], q[2], q[3]}, {q[0], q[3], q[2]}}};
+    for (const auto& tri : f) {
+      std::array<int, 3> key = tri;
+      std::sort(key.begin(), key.end());
+      auto [it, fresh] = faces.try_emplace(key, 0, tri);
+      it->second.first++;
+    }
+  }
+  for (const auto& [key, val] : faces)
+    if (val.first == 1) r.surface.push_back(val.second);
+  r.tet_end = static_cast<int>(w.tets.size());
+  r.edge_end = static_cast<int>(w.edges.size());
+  w.bodies.push_back(std::move(r));
+}
+
+SoftBodyWorld build_world(const Scene& scene) {
+  SoftBodyWorld w;
+  w.physics = scene.physics;
+  w.sdf = scene.sdf;
+  for (std::size_t b = 0; b < scene.bodies.size(); ++b) {
+    const Body& body = scene.bodies[b];
+    const std::string where = "/bodies/" + std::to_string(b) + "/mesh";
+    TetMesh mesh;
+    try {
+      mesh = io::read_tetgen(body.mesh_path);
+    } catch (const InputError& e) {
+      // Say which body asked for the file, and keep the reader's file:line.
+      throw InputError(scene.source, 0, where, std::string(e.what()));
+    }
+    add_body(w, mesh, body, where);
+  }
+  return w;
+}
+
+FrameDiagnostics diagnose(const SoftBodyWorld& w, const SimState& s, int frame, double time) {
+  FrameDiagnostics d;
+  d.frame = frame;
+  d.time = time;
+  d.contacts = s.contacts;
+  const Vec3d& g = w.physics.gravity;
+  for (std::size_t i = 0; i < s.x.size(); ++i) {
+    if (!all_finite(s.x[i]) || !all_finite(s.v[i])) {
+      ++d.non_finite;
+      continue;
+    }
+    if (w.physics.ground_height)
+      d.max_ground_penetration = std::max(d.max_ground_penetration, *w.physics.ground_height - s.x[i].y());
+    if (w.inv_mass[i] == 0) continue;
+    const double m = 1.0 / w.inv_mass[i];
+    d.kinetic_energy += 0.5 * m * s.v[i].squaredNorm();
+    d.potential_energy -= m * g.dot(s.x[i]);
+    d.momentum += m * s.v[i];
+  }
+  for (std::size_t e = 0; e < w.edges.size(); ++e) {
+    const double l = (s.x[static_cast<std::size_t>(w.edges[e][0])] - s.x[static_cast<std::size_t>(w.edges[e][1])]).norm();
+    const double C = l - w.edge_rest[e];
+    d.max_edge_strain = std::max(d.max_edge_strain, std::abs(C) / w.edge_rest[e]);
+    if (w.edge_compliance[e] > 0) d.elastic_energy += C * C / (2 * w.edge_compliance[e]);
+  }
+  double vol = 0, vol0 = 0;
+  for (std::size_t t = 0; t < w.tets.size(); ++t) {
+    const auto& q = w.tets[t];
+    const Vec3d &x0 = s.x[static_cast<std::size_t>(q[0])], &x1 = s.x[static_cast<std::size_t>(q[1])],
+                &x2 = s.x[static_cast<std::size_t>(q[2])], &x3 = s.x[static_cast<std::size_t>(q[3])];
+    const double V = triple(x0, x1, x2, x3), V0 = w.tet_rest_volume[t];
+    vol += V;
+    vol0 += V0;
+    d.max_abs_volume_error = std::max(d.max_abs_volume_error, std::abs(V - V0) / V0);
+    if (!(V > 0)) ++d.inverted_tets;
+    if (w.volume_compliance[t] > 0) d.elastic_energy += (V - V0) * (V - V0) / (2 * w.volume_compliance[t]);
+    if (w.nh_mu[t] > 0) {
+      const Mat3d F = shape_matrix(x0, x1, x2, x3) * w.tet_inv_rest[t];
+      const double mu = w.nh_mu[t], lam = w.nh_lambda[t], gamma = 1 + mu / lam;
+      const double J = F.determinant();
+      // V0 · Ψ with Ψ = μ/2 (tr FᵀF − 3) + λ'/2 (J − γ)², less its rest value μ²/(2λ').
+      d.elastic_energy += V0 * (0.5 * mu * (F.squaredNorm() - 3) + 0.5 * lam * (J - gamma) * (J - gamma) -
+                                0.5 * mu * mu / lam);
+    }
+  }
+  if (vol0 > 0) d.volume_ratio = vol / vol0;
+  return d;
+}
+
+std::string diagnostics_csv_header() {
+  return "frame,time,kinetic_energy,potential_energy,elastic_energy,total_energy,volume_ratio,max_abs_volume_error,"
+         "max_edge_strain,inverted_tets,contacts,max_ground_penetration,non_finite,momentum_x,momentum_y,momentum_z\n";
+}
+
+std::string diagnostics_csv_row(const FrameDiagnostics& d) {
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.12g,%.9g,%.9g,%d,%d,%.9g,%d,%.9g,%.9g,%.9g\n", d.frame, d.time,
+                d.kinetic_energy, d.potential_energy, d.elastic_energy,
+                d.kinetic_energy + d.potential_energy + d.elastic_energy, d.volume_ratio, d.max_abs_volume_error,
+                d.max_edge_strain, d.inverted_tets, d.contacts, d.max_ground_penetration, d.non_finite, d.momentum.x(), d.momentum.y(),
+                d.momentum.z());
+  return buf;
+}
+
+}  // namespace softmarch

@@ -1,0 +1,102 @@
+// softmarch/core/xpbd.h — the simulate capability's vocabulary: a soft-body world as flat arrays
+// (every body of a scene concatenated), the per-frame diagnostics every backend is judged by, and
+// the Simulation interface the backends implement.
+//
+// Conventions (one place, used by every backend; reference/xpbd/xpbd.cpp derives them):
+// - mass lumped: each tet gives density · V0 / 4 to each of its vertices; inv_mass = 1/m, 0 pins.
+// - distance constraint C = |x_a − x_b| − l0; its compliance α is in m/N (U = C²/(2α)).
+// - volume constraint C = V − V0 with ∇C = (1/6)·cross products (not the seed's 6(V − V0)); its
+//   compliance is in m⁵/N: U = (V − V0)²/(2α), so α = 1/k with k in J/m⁶ = N/m⁵. The seed's
+//   6(V − V0) with undivided gradients is the same constraint scaled by 6: its α_seed is α·36.
+// - Neo-Hookean (Macklin & Müller 2021) per tet, when a body has Young's modulus: deviatoric
+//   C_D = ‖F‖_F with α_D = 1/(μ V0), hydrostatic C_H = det F − γ with α_H = 1/(λ' V0),
+//   γ = 1 + μ/λ', λ' = λ + μ (Smith et al. 2018's reparameterization, so small strains follow
+//   Lamé's μ and λ of E and ν).
+#pragma once
+
+#include <array>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/math.h"
+#include "core/mesh.h"
+#include "core/scene.h"
+#include "core/sdf_node.h"
+
+namespace softmarch {
+
+struct SoftBodyRange {
+  int vertex_begin = 0, vertex_end = 0;  // [begin, end) into the particle arrays
+  int tet_begin = 0, tet_end = 0;
+  int edge_begin = 0, edge_end = 0;
+  double static_friction = 0, dynamic_friction = 0;
+  std::vector<std::array<int, 3>> surface;  // boundary triangles, global vertex indices, outward
+};
+
+// Everything a backend needs to step a world. Built from a scene by build_world(), or by hand in
+// tests (a chain of particles and edges needs no tets).
+struct SoftBodyWorld {
+  // Particles: #N each.
+  std::vector<Vec3d> x;         // initial positions, m
+  std::vector<Vec3d> v;         // initial velocities, m/s
+  std::vector<double> inv_mass; // 1/kg; 0 for a pinned particle
+  // Distance constraints: #E each.
+  std::vector<std::array<int, 2>> edges;
+  std::vector<double> edge_rest, edge_compliance;  // m, m/N
+  // Tets: #T each. Volume constraints where volume_compliance ≥ 0 (negative: none); the
+  // Neo-Hookean pair where nh_mu > 0.
+  std::vector<std::array<int, 4>> tets;
+  std::vector<double> tet_rest_volume;  // m³, > 0
+  std::vector<double> volume_compliance;  // see the header comment; < 0 turns the constraint off
+  std::vector<Mat3d> tet_inv_rest;        // D_m⁻¹, D_m = [x1−x0, x2−x0, x3−x0] at rest
+  std::vector<double> nh_mu, nh_lambda;   // Pa (μ and λ' = λ + μ); 0: no Neo-Hookean pair
+  std::vector<SoftBodyRange> bodies;
+  Physics physics;
+  std::optional<SdfNode> sdf;  // the SDF world particles collide with (absent: none)
+};
+
+// Loads every body's tet mesh (TetGen .node/.ele, vertices in input order), places it, lumps the
+// masses, makes one distance constraint per unique tet edge and the tet constraints. Throws
+// InputError naming the body (JSON pointer) and the file for a missing or bad mesh, a tet of
+// non-positive rest volume, or a vertex in no tet.
+SoftBodyWorld build_world(const Scene& scene);
+// The same for one tet mesh already in memory (tests): placement taken from `body`.
+void add_body(SoftBodyWorld& world, const TetMesh& mesh, const Body& body, const std::string& where);
+
+// The state a backend reports after a frame.
+struct SimState {
+  std::vector<Vec3d> x, v;
+  int contacts = 0;  // particles in contact (ground or SDF) in any substep of the frame
+};
+
+struct FrameDiagnostics {
+  int frame = 0;
+  double time = 0;
+  double kinetic_energy = 0;    // J: ½ Σ m |v|²
+  double potential_energy = 0;  // J: −Σ m g·x (gravity only, zero at the origin)
+  double elastic_energy = 0;    // J: Σ C²/(2α) over the compliant (α > 0) constraints
+  double volume_ratio = 1;      // Σ V / Σ V0 over every tet of every body
+  double max_abs_volume_error = 0;  // max over tets of |V − V0| / V0
+  double max_edge_strain = 0;       // max over edges of |l − l0| / l0
+  int inverted_tets = 0;            // V ≤ 0
+  int contacts = 0;
+  double max_ground_penetration = 0;  // m: max over particles of (ground height − y), 0 without ground
+  int non_finite = 0;  // particles whose position or velocity is NaN or infinite
+  Vec3d momentum = Vec3d::Zero();  // kg m/s: Σ m v over unpinned particles
+};
+
+FrameDiagnostics diagnose(const SoftBodyWorld& world, const SimState& state, int frame, double time);
+// The CSV header and one row (the columns of FrameDiagnostics in order).
+std::string diagnostics_csv_header();
+std::string diagnostics_csv_row(const FrameDiagnostics& d);
+
+class Simulation {
+ public:
+  virtual ~Simulation() = default;
+  virtual void step_frame() = 0;   // advances physics.dt
+  virtual SimState state() const = 0;
+};
+
+}  // namespace softmarch

@@ -1,0 +1,277 @@
+// softmarch/reference/xpbd/xpbd.cpp — XPBD for tetrahedral soft bodies, the reference.
+//
+// Sources:
+//   [M16] Macklin, Müller, Chentanez, "XPBD: Position-Based Simulation of Compliant Constrained
+//         Dynamics", MIG 2016 — eq. (18) for Δλ, Algorithm 1 for the loop.
+//   [M19] Macklin et al., "Small Steps in Physics Simulation", SCA 2019 — substeps with one
+//         iteration each (λ reset per substep).
+//   [M20] Müller et al., "Detailed Rigid Body Simulation with Extended Position Based Dynamics",
+//         SCA 2020 — §3.5 contacts and static friction as position constraints, §3.6 dynamic
+//         friction and restitution in a velocity pass, Algorithm 2.
+//   [M21] Macklin & Müller, "A Constraint-based Formulation of Stable Neo-Hookean Materials",
+//         MIG 2021 — §4 the hydrostatic and deviatoric constraints.
+//   [S18] Smith, de Goes, Kim, "Stable Neo-Hookean Flesh Simulation", TOG 2018 — eq. 13, λ' = λ + μ.
+//
+// The loop, per frame of length dt, with h = dt / substeps (Algorithm 2 of [M20] without rigid
+// bodies):
+//   for each substep:
+//     1. predict:     v += h g;  x_prev = x;  x += h v          (pinned particles, w = 0, stay)
+//     2. λ = 0 for every constraint                              ([M16] Alg. 1 line 5, per substep)
+//     3. for each of `iterations` Gauss–Seidel sweeps, in this fixed order:
+//          distance constraints in edge order, then per tet in tet order either its volume
+//          constraint or its Neo-Hookean pair (deviatoric, then hydrostatic), then the collisions
+//          of each particle in particle order (ground, then SDF world), with static friction.
+//        Collisions come last so that no particle ends a substep inside the ground: a particle
+//        that starts a substep inside would be pushed out with the velocity depth/h, and that
+//        feeds energy in. Tried and rejected: collisions first keeps a falling bunny's volume 7x
+//        better, but a bunny resting on the ground then never comes to rest (a limit cycle of
+//        4e-4 J against damping 5/s; test BodyRestingOnTheGroundComesToRest).
+//     4. velocities:  v = (x − x_prev) / h
+//     5. velocity pass for the particles in contact: restitution 0 and dynamic friction ([M20] §3.6)
+//     6. damping:     v *= max(0, 1 − damping h)   (linear drag of rate `damping`, 1/s)
+//
+// Conventions (core/xpbd.h states them for every backend):
+//   - mass lumping: density · V0 / 4 per tet corner; w = 1/m.
+//   - distance: C = |x_a − x_b| − l0, ∇_a C = n = (x_a − x_b)/|x_a − x_b|, ∇_b C = −n; α in m/N.
+//   - volume: C = V − V0, V = (1/6) (x1−x0)×(x2−x0)·(x3−x0); ∇_1 C = (1/6)(x2−x0)×(x3−x0),
+//     ∇_2 C = (1/6)(x3−x0)×(x1−x0), ∇_3 C = (1/6)(x1−x0)×(x2−x0), ∇_0 C = −(∇_1 + ∇_2 + ∇_3);
+//     α in m⁵/N (U = C²/(2α)).
+//   - every constraint: α̃ = α / h², Δλ = (−C − α̃ λ) / (Σ_i w_i |∇_i C|² + α̃), λ += Δλ,
+//     x_i += w_i ∇_i C Δλ ([M16] eq. 18 and 17, with the diagonal mass matrix M⁻¹ = diag(w)).
+//   - Neo-Hookean [M21]: F = D_s D_m⁻¹. Deviatoric C_D = ‖F‖_F, ∂C_D/∂F = F / ‖F‖_F,
+//     α_D = 1/(μ V0). Hydrostatic C_H = det F − γ, γ = 1 + μ/λ', ∂C_H/∂F = cof F =
+//     [f1×f2, f2×f0, f0×f1] (columns f_k of F), α_H = 1/(λ' V0). Position gradients: the columns of
+//     (∂C/∂F) D_m⁻ᵀ for x1, x2, x3, and minus their sum for x0. The pair is solved one after the
+//     other (the sequential variant of [M21] §5), each with its own λ.
+//   - collisions: a particle below the ground (y < height) is moved to y = height; a particle
+//     inside the SDF world (f(x) < 0) is moved by −f(x)/L along the unit gradient, L the tree's
+//     Lipschitz bound (1 for exact and bound SDFs: a bound moves it at most to the surface, and
+//     later sweeps and substeps finish the job). The move, of depth d, is a contact constraint
+//     with compliance 0. Static friction ([M20] eq. 26–27 for a particle against static geometry):
+//     Δp = x − x_prev, its tangential part Δp_t; when |Δp_t| < μ_s d the particle is put back
+//     tangentially, x −= Δp_t.
+//   - dynamic friction ([M20] eq. 30): the normal impulse of a contact of total depth d over the
+//     substep is m d / h, so Coulomb's bound on the tangential velocity change is μ_d d / h:
+//     v_t −= v_t/|v_t| · min(μ_d d / h, |v_t|). Restitution 0: an approaching normal velocity
+//     (v·n < 0) is removed.
+//   - a distance constraint whose particles coincide (|x_a − x_b| < 1e-12 l0) has no gradient and
+//     is skipped for that sweep; a constraint whose denominator is 0 (all its particles pinned) too.
+#include "reference/xpbd/xpbd.h"
+
+#include "reference/sdf/sdf.h"
+
+namespace softmarch::ref {
+
+namespace {
+
+Mat3d shape_matrix(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2, const Vec3d& x3) {
+  Mat3d m;
+  m.col(0) = x1 - x0;
+  m.col(1) = x2 - x0;
+  m.col(2) = x3 - x0;
+  return m;
+}
+
+}  // namespace
+
+ReferenceSimulation::ReferenceSimulation(const SoftBodyWorld& world, XpbdOptions opts)
+    : w_(world), opts_(opts), x_(world.x), x_prev_(world.x), v_(world.v) {
+  lambda_edge_.assign(w_.edges.size(), 0.0);
+  lambda_vol_.assign(w_.tets.size(), 0.0);
+  lambda_dev_.assign(w_.tets.size(), 0.0);
+  lambda_hyd_.assign(w_.tets.size(), 0.0);
+  contact_.assign(x_.size(), Contact{});
+  touched_.assign(x_.size(), 0);
+  body_of_.assign(x_.size(), -1);
+  for (std::size_t b = 0; b < w_.bodies.size(); ++b)
+    for (int i = w_.bodies[b].vertex_begin; i < w_.bodies[b].vertex_end; ++i) body_of_[static_cast<std::size_t>(i)] = static_cast<int>(b);
+  if (w_.sdf) sdf_lipschitz_ = std::max(1.0, lipschitz(*w_.sdf));
+}
+
+void ReferenceSimulation::project(double C, const Vec3d* grad, const int* idx, int n, double alpha, double h,
+                                  double& lambda) {
+  double denom = 0;
+  for (int k = 0; k < n; ++k) denom += w_.inv_mass[static_cast<std::size_t>(idx[k])] * grad[k].squaredNorm();
+  double dlambda;
+  if (opts_.pbd) {
+    // PBD [Müller et al. 2007, eq. 9]: s = −C / Σ w |∇C|², scaled by the stiffness k.
+    if (!(denom > 0)) return;
+    dlambda = -opts_.pbd_stiffness * C / denom;
+  } else {
+    const double alpha_tilde = alpha / (h * h);  // [M16] eq. 18: α̃ = α / Δt²
+    denom += alpha_tilde;
+    if (!(denom > 0)) return;
+    dlambda = (-C - alpha_tilde * lambda) / denom;
+    lambda += dlambda;
+  }
+  for (int k = 0; k < n; ++k) {
+    const auto i = static_cast<std::size_t>(idx[k]);
+    x_[i] += w_.inv_mass[i] * dlambda * grad[k];
+  }
+}
+
+void ReferenceSimulation::solve_distance(std::size_t e, double h) {
+  const int a = w_.edges[e][0], b = w_.edges[e][1];
+  const Vec3d d = x_[static_cast<std::size_t>(a)] - x_[static_cast<std::size_t>(b)];
+  const double l = d.norm();
+  if (!(l >= 1e-12 * w_.edge_rest[e])) return;  // coincident particles: no direction
+  const Vec3d n = d / l;
+  const Vec3d grad[2] = {n, -n};
+  const int idx[2] = {a, b};
+  project(l - w_.edge_rest[e], grad, idx, 2, w_.edge_compliance[e], h, lambda_edge_[e]);
+}
+
+void ReferenceSimulation::solve_volume(std::size_t t, double h) {
+  const auto& q = w_.tets[t];
+  const Vec3d &x0 = x_[static_cast<std::size_t>(q[0])], &x1 = x_[static_cast<std::size_t>(q[1])],
+              &x2 = x_[static_cast<std::size_t>(q[2])], &x3 = x_[static_cast<std::size_t>(q[3])];
+  Vec3d grad[4];
+  grad[1] = (x2 - x0).cross(x3 - x0) / 6.0;
+  grad[2] = (x3 - x0).cross(x1 - x0) / 6.0;
+  grad[3] = (x1 - x0).cross(x2 - x0) / 6.0;
+  grad[0] = -(grad[1] + grad[2] + grad[3]);
+  const double V = (x1 - x0).cross(x2 - x0).dot(x3 - x0) / 6.0;
+  project(V - w_.tet_rest_volume[t], grad, q.data(), 4, w_.volume_compliance[t], h, lambda_vol_[t]);
+}
+
+void ReferenceSimulation::solve_neo_hookean(std::size_t t, double h) {
+  const auto& q = w_.tets[t];
+  const Mat3d& Dm_inv = w_.tet_inv_rest[t];
+  const double V0 = w_.tet_rest_volume[t], mu = w_.nh_mu[t], lam = w_.nh_lambda[t];
+  auto positions_gradient = [&](const Mat3d& dCdF, Vec3d* grad) {
+    const Mat3d G = dCdF * Dm_inv.transpose();
+    grad[1] = G.col(0);
+    grad[2] = G.col(1);
+    grad[3] = G.col(2);
+    grad[0] = -(grad[1] + grad[2] + grad[3]);
+  };
+  auto deformation = [&]() {
+    return Mat3d(shape_matrix(x_[static_cast<std::size_t>(q[0])], x_[static_cast<std::size_t>(q[1])],
+                              x_[static_cast<std::size_t>(q[2])], x_[static_cast<std::size_t>(q[3])]) *
+                 Dm_inv);
+  };
+  Vec3d grad[4];
+  {  // deviatoric: C_D = ‖F‖_F
+    const Mat3d F = deformation();
+    const double C = F.norm();
+    if (C > 0) {
+      positions_gradient(F / C, grad);
+      project(C, grad, q.data(), 4, 1.0 / (mu * V0), h, lambda_dev_[t]);
+    }
+  }
+  {  // hydrostatic: C_H = det F − γ
+    const Mat3d F = deformation();
+    Mat3d cof;
+    cof.col(0) = F.col(1).cross(F.col(2));
+    cof.col(1) = F.col(2).cross(F.col(0));
+    cof.col(2) = F.col(0).cross(F.col(1));
+    const double gamma = 1 + mu / lam;
+    positions_gradient(cof, grad);
+    project(F.determinant() - gamma, grad, q.data(), 4, 1.0 / (lam * V0), h, lambda_hyd_[t]);
+  }
+}
+
+void ReferenceSimulation::solve_collisions(std::size_t i) {
+  if (w_.inv_mass[i] == 0) return;
+  const int b = body_of_[i];
+  const double mu_s = b >= 0 ? w_.bodies[static_cast<std::size_t>(b)].static_friction : 0.0;
+  auto contact = [&](const Vec3d& n, double depth) {
+    x_[i] += depth * n;
+    Contact& c = contact_[i];
+    c.active = true;
+    c.normal = n;
+    c.depth += depth;
+    // Static friction: undo the tangential motion of this substep while it is within the cone.
+    const Vec3d dp = x_[i] - x_prev_[i];
+    const Vec3d dp_t = dp - dp.dot(n) * n;
+    if (dp_t.norm() < mu_s * depth) x_[i] -= dp_t;
+  };
+  if (w_.physics.ground_height && x_[i].y() < *w_.physics.ground_height)
+    contact(Vec3d::UnitY(), *w_.physics.ground_height - x_[i].y());
+  if (w_.sdf) {
+    const SdfSample s = evaluate_with_gradient(*w_.sdf, x_[i]);
+    const double gn = s.gradient.norm();
+    if (s.distance < 0 && gn > 0) contact(s.gradient / gn, -s.distance / sdf_lipschitz_);
+  }
+}
+
+void ReferenceSimulation::solve_velocities(double h) {
+  for (std::size_t i = 0; i < x_.size(); ++i) {
+    const Contact& c = contact_[i];
+    if (!c.active) continue;
+    const int b = body_of_[i];
+    const double mu_d = b >= 0 ? w_.bodies[static_cast<std::size_t>(b)].dynamic_friction : 0.0;
+    const double vn = v_[i].dot(c.normal);
+    Vec3d vt = v_[i] - vn * c.normal;
+    const double vt_len = vt.norm();
+    if (vt_len > 0) vt -= vt / vt_len * std::min(mu_d * c.depth / h, vt_len);
+    v_[i] = vt + std::max(vn, 0.0) * c.normal;  // restitution 0
+  }
+}
+
+void ReferenceSimulation::substep(double h) {
+  const Physics& ph = w_.physics;
+  const std::size_t n = x_.size();
+  // 1. predict
+  for (std::size_t i = 0; i < n; ++i) {
+    x_prev_[i] = x_[i];
+    if (w_.inv_mass[i] == 0) continue;
+    v_[i] += h * ph.gravity;
+    x_[i] += h * v_[i];
+  }
+  // 2. λ = 0, contacts cleared
+  std::fill(lambda_edge_.begin(), lambda_edge_.end(), 0.0);
+  std::fill(lambda_vol_.begin(), lambda_vol_.end(), 0.0);
+  std::fill(lambda_dev_.begin(), lambda_dev_.end(), 0.0);
+  std::fill(lambda_hyd_.begin(), lambda_hyd_.end(), 0.0);
+  std::fill(contact_.begin(), contact_.end(), Contact{});
+  // 3. Gauss–Seidel sweeps
+  for (int it = 0; it < ph.iterations; ++it) {
+    for (std::size_t e = 0; e < w_.edges.size(); ++e)
+      if (w_.edge_compliance[e] >= 0) solve_distance(e, h);
+    for (std::size_t t = 0; t < w_.tets.size(); ++t) {
+      if (w_.nh_mu[t] > 0) solve_neo_hookean(t, h);
+      else if (w_.volume_compliance[t] >= 0) solve_volume(t, h);
+    }
+    for (std::size_t i = 0; i < n; ++i) solve_collisions(i);
+  }
+  // 4. velocities from positions
+  for (std::size_t i = 0; i < n; ++i) v_[i] = (x_[i] - x_prev_[i]) / h;
+  // 5. restitution and dynamic friction
+  solve_velocities(h);
+  // 6. damping
+  if (ph.damping > 0) {
+    const double s = std::max(0.0, 1.0 - ph.damping * h);
+    for (auto& vi : v_) vi *= s;
+  }
+  for (std::size_t i = 0; i < n; ++i)
+    if (contact_[i].active) touched_[i] = 1;
+}
+
+void ReferenceSimulation::step_frame() {
+  const double h = w_.physics.dt / w_.physics.substeps;
+  std::fill(touched_.begin(), touched_.end(), 0);
+  for (int s = 0; s < w_.physics.substeps; ++s) substep(h);
+  contacts_ = 0;
+  for (char t : touched_) contacts_ += t;
+}
+
+SimState ReferenceSimulation::state() const { return SimState{x_, v_, contacts_}; }
+
+namespace {
+class ReferenceBackend final : public SimulateBackend {
+ public:
+  std::string name() const override { return "reference"; }
+  BackendRole role() const override { return BackendRole::Reference; }
+  std::string description() const override {
+    return "XPBD, double, Gauss-Seidel in a fixed order (reference/xpbd)";
+  }
+  std::unique_ptr<Simulation> create(const SoftBodyWorld& world, std::string*) const override {
+    return std::make_unique<ReferenceSimulation>(world);
+  }
+};
+}  // namespace
+
+void register_simulate_backend(Registry& r) { r.add(std::make_unique<ReferenceBackend>()); }
+
+}  // namespace softmarch::ref

@@ -1,0 +1,55 @@
+// softmarch/reference/xpbd/xpbd.h — the reference XPBD soft-body solver (double precision, flat
+// arrays, Gauss–Seidel in a fixed order). The algorithm and every convention are in xpbd.cpp.
+#pragma once
+
+#include <memory>
+
+#include "core/backend.h"
+#include "core/xpbd.h"
+
+namespace softmarch::ref {
+
+struct XpbdOptions {
+  // Classic PBD instead of XPBD, for the comparison test only: λ is not accumulated, compliance is
+  // ignored, and each projection is scaled by `pbd_stiffness` in (0, 1] (Müller et al. 2007).
+  bool pbd = false;
+  double pbd_stiffness = 1.0;
+};
+
+class ReferenceSimulation final : public Simulation {
+ public:
+  explicit ReferenceSimulation(const SoftBodyWorld& world, XpbdOptions opts = {});
+  void step_frame() override;
+  SimState state() const override;
+  // One substep of length h (s); step_frame() makes physics.substeps of them.
+  void substep(double h);
+
+ private:
+  void solve_distance(std::size_t e, double h);
+  void solve_volume(std::size_t t, double h);
+  void solve_neo_hookean(std::size_t t, double h);
+  void solve_collisions(std::size_t i);
+  void solve_velocities(double h);
+  // Δλ = (−C − α̃ λ) / (Σ w_i |∇C_i|² + α̃) and x_i += w_i ∇C_i Δλ for the n particles in idx.
+  void project(double C, const Vec3d* grad, const int* idx, int n, double alpha, double h, double& lambda);
+
+  SoftBodyWorld w_;  // a copy: the simulation does not depend on the caller keeping the world
+  XpbdOptions opts_;
+  std::vector<Vec3d> x_, x_prev_, v_;
+  std::vector<double> lambda_edge_, lambda_vol_, lambda_dev_, lambda_hyd_;
+  std::vector<int> body_of_;  // body index per particle (friction coefficients)
+  struct Contact {
+    bool active = false;
+    Vec3d normal = Vec3d::Zero();
+    double depth = 0;  // m, how far the particle was moved out along the normal
+  };
+  std::vector<Contact> contact_;
+  double sdf_lipschitz_ = 1;  // the SDF world's L: a projection moves by |f| / L
+  std::vector<char> touched_;  // 1 for a particle in contact in some substep of the frame
+  int contacts_ = 0;
+};
+
+// Registers the `reference` backend of the simulate capability.
+void register_simulate_backend(Registry& r);
+
+}  // namespace softmarch::ref
