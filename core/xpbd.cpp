@@ -66,7 +66,7 @@ void add_body(SoftBodyWorld& w, const TetMesh& mesh, const Body& body, const std
     for (int k = 0; k < 4; ++k) g[static_cast<std::size_t>(k)] = base + mesh.tets[t][static_cast<std::size_t>(k)];
     const double V0 = triple(w.x[static_cast<std::size_t>(g[0])], w.x[static_cast<std::size_t>(g[1])],
                              w.x[static_cast<std::size_t>(g[2])], w.x[static_cast<std::size_t>(g[3])]);
-    if (!(V0 > 0))
+    if (!(V0 > 0) || !std::isfinite(V0))
       throw InputError(body.mesh, 0, where,
                        "tet " + std::to_string(t) + " has rest volume " + std::to_string(V0) +
                            " m^3 after placement; tets must be positively oriented and not flat");

@@ -23,7 +23,7 @@ function(softmarch_test name)
 endfunction()
 
 softmarch_test(test_core
-  SOURCES core/io_test.cpp core/scene_test.cpp core/mesh_test.cpp core/tessellate_test.cpp core/fixtures_test.cpp
+  SOURCES core/io_test.cpp core/scene_test.cpp core/mesh_test.cpp core/tessellate_test.cpp core/fixtures_test.cpp core/xpbd_world_test.cpp
   LIBS softmarch_core)
 softmarch_test(test_reference
   SOURCES reference/sdf_test.cpp reference/sdf_properties_test.cpp reference/delaunay_test.cpp reference/tetra_test.cpp reference/xpbd_test.cpp
@@ -46,7 +46,7 @@ add_test(NAME cli.no_args COMMAND ${SM})
 set_tests_properties(cli.no_args PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli.conform_help COMMAND ${SM} conform --help)
 set_tests_properties(cli.conform_help PROPERTIES PASS_REGULAR_EXPRESSION "--suite quick\\|full")
-foreach(cmd render simulate diff bench report)
+foreach(cmd render diff bench report)
   add_test(NAME cli.${cmd}_not_built COMMAND ${CMAKE_COMMAND} -DCMD=${SM} -DARGS=${cmd}\;--help -DEXPECT_RC=2
            -DEXPECT_OUT=not\ built\ yet -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect.cmake)
 endforeach()
@@ -96,3 +96,15 @@ softmarch_cli(tetra_crossing 2 "the surface intersects itself" tetra ${TT}/cross
 softmarch_cli(tetra_bad_quality 2 "--min-quality: expected a number in" tetra ${TT}/cube.off -o ${OUT}/q --min-quality 2)
 softmarch_cli(tetra_bad_resolution 2 "--interior-resolution: expected an integer" tetra ${TT}/cube.off -o ${OUT}/q --interior-resolution x)
 softmarch_cli(tetra_help 0 "OUT.node, OUT.ele, OUT.face" tetra --help)
+
+# softmarch simulate.
+set(ST ${CMAKE_CURRENT_SOURCE_DIR}/apps/simulate)
+softmarch_cli(simulate_help 0 "DIR/diagnostics.csv" simulate --help)
+softmarch_cli(simulate_drop 0 "wrote ${OUT}/sim/diagnostics.csv, final.node" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-drop.json --frames 10 --out ${OUT}/sim --vtk --vtk-every 5)
+softmarch_cli(simulate_no_frames 2 "--frames N is required" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-drop.json --out ${OUT}/x)
+softmarch_cli(simulate_no_out 2 "--out DIR is required" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-drop.json --frames 1)
+softmarch_cli(simulate_bad_impl 2 "unknown simulate backend 'fast'" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-drop.json --frames 1 --out ${OUT}/x --impl fast)
+softmarch_cli(simulate_no_bodies 2 "/bodies: the scene has no soft bodies" simulate ${ST}/no_bodies.json --frames 1 --out ${OUT}/x)
+softmarch_cli(simulate_missing_mesh 2 "/bodies/0/mesh" simulate ${ST}/missing_mesh.json --frames 1 --out ${OUT}/x)
+softmarch_cli(simulate_nan_mesh 2 "nan.node:4" simulate ${ST}/nan_mesh.json --frames 1 --out ${OUT}/x)
+softmarch_cli(simulate_bad_density 2 "/bodies/0/density" simulate ${ST}/bad_density.json --frames 1 --out ${OUT}/x)

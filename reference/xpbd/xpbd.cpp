@@ -41,8 +41,8 @@
 //   - Neo-Hookean [M21]: F = D_s D_m⁻¹. Deviatoric C_D = ‖F‖_F, ∂C_D/∂F = F / ‖F‖_F,
 //     α_D = 1/(μ V0). Hydrostatic C_H = det F − γ, γ = 1 + μ/λ', ∂C_H/∂F = cof F =
 //     [f1×f2, f2×f0, f0×f1] (columns f_k of F), α_H = 1/(λ' V0). Position gradients: the columns of
-//     (∂C/∂F) D_m⁻ᵀ for x1, x2, x3, and minus their sum for x0. The pair is solved one after the
-//     other (the sequential variant of [M21] §5), each with its own λ.
+//     (∂C/∂F) D_m⁻ᵀ for x1, x2, x3, and minus their sum for x0. The pair is solved together as
+//     one 2×2 system per tet, each constraint with its own λ (solve_neo_hookean says why).
 //   - collisions: a particle below the ground (y < height) is moved to y = height; a particle
 //     inside the SDF world (f(x) < 0) is moved by −f(x)/L along the unit gradient, L the tree's
 //     Lipschitz bound (1 for exact and bound SDFs: a bound moves it at most to the surface, and
@@ -138,6 +138,10 @@ void ReferenceSimulation::solve_neo_hookean(std::size_t t, double h) {
   const auto& q = w_.tets[t];
   const Mat3d& Dm_inv = w_.tet_inv_rest[t];
   const double V0 = w_.tet_rest_volume[t], mu = w_.nh_mu[t], lam = w_.nh_lambda[t];
+  const Mat3d F = shape_matrix(x_[static_cast<std::size_t>(q[0])], x_[static_cast<std::size_t>(q[1])],
+                               x_[static_cast<std::size_t>(q[2])], x_[static_cast<std::size_t>(q[3])]) *
+                  Dm_inv;
+  // Position gradients from ∂C/∂F: the columns of (∂C/∂F) D_m⁻ᵀ for x1..x3, minus their sum for x0.
   auto positions_gradient = [&](const Mat3d& dCdF, Vec3d* grad) {
     const Mat3d G = dCdF * Dm_inv.transpose();
     grad[1] = G.col(0);
@@ -145,29 +149,45 @@ void ReferenceSimulation::solve_neo_hookean(std::size_t t, double h) {
     grad[3] = G.col(2);
     grad[0] = -(grad[1] + grad[2] + grad[3]);
   };
-  auto deformation = [&]() {
-    return Mat3d(shape_matrix(x_[static_cast<std::size_t>(q[0])], x_[static_cast<std::size_t>(q[1])],
-                              x_[static_cast<std::size_t>(q[2])], x_[static_cast<std::size_t>(q[3])]) *
-                 Dm_inv);
-  };
-  Vec3d grad[4];
-  {  // deviatoric: C_D = ‖F‖_F
-    const Mat3d F = deformation();
-    const double C = F.norm();
-    if (C > 0) {
-      positions_gradient(F / C, grad);
-      project(C, grad, q.data(), 4, 1.0 / (mu * V0), h, lambda_dev_[t]);
-    }
+  // Deviatoric C_D = ‖F‖_F, ∂C_D/∂F = F/‖F‖_F; hydrostatic C_H = det F − γ, ∂C_H/∂F = cof F.
+  const double CD = F.norm();
+  if (!(CD > 0)) return;  // all four corners coincide: no gradient
+  Mat3d cof;
+  cof.col(0) = F.col(1).cross(F.col(2));
+  cof.col(1) = F.col(2).cross(F.col(0));
+  cof.col(2) = F.col(0).cross(F.col(1));
+  const double CH = F.determinant() - (1 + mu / lam);
+  Vec3d gD[4], gH[4];
+  positions_gradient(F / CD, gD);
+  positions_gradient(cof, gH);
+  const double aD = 1.0 / (mu * V0 * h * h), aH = 1.0 / (lam * V0 * h * h);  // α̃ = α/h²
+  if (opts_.pbd) {  // PBD has no Neo-Hookean model; the comparison test uses distance constraints
+    project(CD, gD, q.data(), 4, 0.0, h, lambda_dev_[t]);
+    return;
   }
-  {  // hydrostatic: C_H = det F − γ
-    const Mat3d F = deformation();
-    Mat3d cof;
-    cof.col(0) = F.col(1).cross(F.col(2));
-    cof.col(1) = F.col(2).cross(F.col(0));
-    cof.col(2) = F.col(0).cross(F.col(1));
-    const double gamma = 1 + mu / lam;
-    positions_gradient(cof, grad);
-    project(F.determinant() - gamma, grad, q.data(), 4, 1.0 / (lam * V0), h, lambda_hyd_[t]);
+  // The pair solved together ([M21] §5): the 2×2 system of the XPBD update for two constraints,
+  //   [gDᵀW gD + α̃_D   gDᵀW gH      ] [ΔλD]   [−C_D − α̃_D λ_D]
+  //   [gHᵀW gD         gHᵀW gH + α̃_H] [ΔλH] = [−C_H − α̃_H λ_H].
+  // Solved one after the other instead, a tet at rest (F = I) is not a fixed point of one sweep:
+  // the deviatoric step shrinks it, the hydrostatic step only partly undoes that, and the bar of
+  // test NeoHookeanBarSagMatchesElasticity vibrates instead of settling. Together, the two
+  // gradients at F = I are parallel (gH = √3 gD) and the rest state is kept exactly.
+  double A = aD, B = 0, D = aH;
+  for (int k = 0; k < 4; ++k) {
+    const double wk = w_.inv_mass[static_cast<std::size_t>(q[static_cast<std::size_t>(k)])];
+    A += wk * gD[k].squaredNorm();
+    B += wk * gD[k].dot(gH[k]);
+    D += wk * gH[k].squaredNorm();
+  }
+  const double rD = -CD - aD * lambda_dev_[t], rH = -CH - aH * lambda_hyd_[t];
+  const double det = A * D - B * B;  // > 0: Gram matrix plus a positive diagonal
+  if (!(det > 0)) return;
+  const double dD = (D * rD - B * rH) / det, dH = (A * rH - B * rD) / det;
+  lambda_dev_[t] += dD;
+  lambda_hyd_[t] += dH;
+  for (int k = 0; k < 4; ++k) {
+    const auto i = static_cast<std::size_t>(q[static_cast<std::size_t>(k)]);
+    x_[i] += w_.inv_mass[i] * (dD * gD[k] + dH * gH[k]);
   }
 }
 

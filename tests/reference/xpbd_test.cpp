@@ -319,3 +319,259 @@ TEST(XpbdPhysics, StiffnessDoesNotDependOnIterationsUnlikePbd) {
   // at least 2x (measured 8x: the sag is not linear in the per-substep stiffness).
   EXPECT_GT(pbd_e.front() / pbd_e.back(), 2.0) << "PBD's stiffness should depend on the iteration count";
 }
+
+namespace {
+
+// One particle on a plane tilted by θ about z (the SDF world), solid below it, with friction.
+SoftBodyWorld particle_on_incline(double theta, double mu_s, double mu_d) {
+  SoftBodyWorld w;
+  w.x = {Vec3d::Zero()};
+  w.v = {Vec3d::Zero()};
+  w.inv_mass = {1.0};
+  SoftBodyRange r;
+  r.vertex_end = 1;
+  r.static_friction = mu_s;
+  r.dynamic_friction = mu_d;
+  w.bodies.push_back(r);
+  SdfNode plane;
+  plane.kind = SdfKind::Plane;
+  plane.normal = Vec3d(-std::sin(theta), std::cos(theta), 0);
+  w.sdf = plane;
+  return w;
+}
+
+}  // namespace
+
+// Coulomb friction on an incline. Per substep the prediction moves the particle by h² g: h² g cos θ
+// into the plane (the contact depth d) and h² g sin θ along it. Static friction holds while
+// h² g sin θ < μ_s d, i.e. tan θ < μ_s, and then puts the particle back exactly: it never moves.
+// Sliding, the velocity pass removes μ_d d / h = μ_d h g cos θ of tangential speed per substep, so
+// after substep k the speed is v_k = k h a with a = g (sin θ − μ_d cos θ); substep k moves the
+// particle by h (v_(k−1) + h g sin θ) (friction acts after the move), so after K substeps the
+// distance is ½ a t (t − h) + g sin θ h t, t = K h — the scheme's closed form, checked to rounding.
+TEST(XpbdPhysics, StaticAndDynamicFrictionOnAnIncline) {
+  const double deg = kPi / 180;
+  {
+    const SoftBodyWorld w = particle_on_incline(20 * deg, 0.5, 0.3);  // tan 20° = 0.36 < 0.5
+    ref::ReferenceSimulation sim(w);
+    for (int f = 0; f < 60; ++f) sim.step_frame();
+    EXPECT_LT(sim.state().x[0].norm(), 1e-15) << "static friction should hold";
+  }
+  {
+    const double theta = 30 * deg, mu_d = 0.3;  // tan 30° = 0.58 > μ_s = 0.5
+    const SoftBodyWorld w = particle_on_incline(theta, 0.5, mu_d);
+    ref::ReferenceSimulation sim(w);
+    for (int f = 0; f < 60; ++f) sim.step_frame();
+    const double h = w.physics.dt / w.physics.substeps, t = 1.0;
+    const double a = kG * (std::sin(theta) - mu_d * std::cos(theta));
+    const Vec3d down_slope(-std::cos(theta), -std::sin(theta), 0);
+    const Vec3d x = sim.state().x[0];
+    EXPECT_NEAR(x.dot(down_slope), 0.5 * a * t * (t - h) + kG * std::sin(theta) * h * t, 1e-12);
+    EXPECT_NEAR(x.dot(w.sdf->normal), 0.0, 1e-12) << "on the plane";
+    EXPECT_EQ(sim.state().contacts, 1);
+  }
+}
+
+namespace {
+
+// A box of nx × ny × nz cubes of side `cell`, each cut into the 6 tets of its main diagonal
+// (Kuhn), spanning x, z ∈ [0, n cell] and y ∈ [−ny cell, 0].
+TetMesh box_tets(int nx, int ny, int nz, double cell) {
+  TetMesh m;
+  auto id = [&](int i, int j, int k) { return (k * (ny + 1) + j) * (nx + 1) + i; };
+  for (int k = 0; k <= nz; ++k)
+    for (int j = 0; j <= ny; ++j)
+      for (int i = 0; i <= nx; ++i) m.vertices.emplace_back(i * cell, -j * cell, k * cell);
+  const int perms[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+        for (const auto& p : perms) {
+          int c[3] = {i, j, k};
+          std::array<int, 4> t{};
+          t[0] = id(c[0], c[1], c[2]);
+          for (int s = 0; s < 3; ++s) {
+            ++c[p[s]];
+            t[static_cast<std::size_t>(s + 1)] = id(c[0], c[1], c[2]);
+          }
+          const auto& v = m.vertices;
+          const double vol = (v[static_cast<std::size_t>(t[1])] - v[static_cast<std::size_t>(t[0])])
+                                 .cross(v[static_cast<std::size_t>(t[2])] - v[static_cast<std::size_t>(t[0])])
+                                 .dot(v[static_cast<std::size_t>(t[3])] - v[static_cast<std::size_t>(t[0])]);
+          if (vol < 0) std::swap(t[2], t[3]);
+          m.tets.push_back(t);
+        }
+  return m;
+}
+
+}  // namespace
+
+// A Neo-Hookean bar (E, ν = 0) hanging under its own weight from its pinned top face. With ν = 0,
+// λ = 0, λ' = μ, γ = 2; for uniaxial stretch s with free sides the stable Neo-Hookean energy gives
+// the lateral stretch a = √(2s − 1)/s and the first Piola stress P(s) = μ (s − (2s − 1)/s³)
+// (linearized: 2μ e = E e). Each layer of cells carries the weight below its mid-height (lumped
+// masses), so the discrete elongation is Σ_e cell · (s_e − 1) with P(s_e) = ρ g (L − Y_mid,e),
+// solved here by bisection. The solver adds the one-sweep lag (for the chain, g h² N(N−1)/2 with
+// N = 10 layers: 7.7e-5 m at 40 substeps, 0.5% of the 16 mm sag); 4 iterations shrink it.
+TEST(XpbdPhysics, NeoHookeanBarSagMatchesElasticity) {
+  const int layers = 10;
+  const double cell = 0.1, L = layers * cell, E = 3e5, rho = 1000, mu = E / 2;
+  TetMesh mesh = box_tets(1, layers, 1, cell);
+  Body b;
+  b.mesh = "bar";
+  b.density = rho;
+  b.young_modulus = E;
+  b.poisson_ratio = 0.0;
+  SoftBodyWorld w;
+  w.physics.substeps = 40;
+  w.physics.iterations = 4;
+  w.physics.damping = 4;
+  add_body(w, mesh, b, "/bodies/0");
+  for (std::size_t i = 0; i < w.x.size(); ++i)
+    if (w.x[i].y() == 0) w.inv_mass[i] = 0;  // pin the top face
+  ref::ReferenceSimulation sim(w);
+  for (int f = 0; f < 600; ++f) sim.step_frame();
+  // The bottom face's mean height (its four corners carry different lumped masses).
+  double bottom = 0;
+  int corners = 0;
+  for (std::size_t i = 0; i < w.x.size(); ++i)
+    if (w.x[i].y() == -L) {
+      bottom += sim.state().x[i].y();
+      ++corners;
+    }
+  const double sag = -bottom / corners - L;
+  double expected = 0;
+  for (int e = 0; e < layers; ++e) {
+    const double load = rho * kG * (L - (e + 0.5) * cell);
+    double lo = 1, hi = 2;
+    for (int it = 0; it < 200; ++it) {
+      const double s = 0.5 * (lo + hi);
+      (mu * (s - (2 * s - 1) / (s * s * s)) < load ? lo : hi) = s;
+    }
+    expected += cell * (0.5 * (lo + hi) - 1);
+  }
+  // Measured: −1.6% at 10 substeps, −0.15% at 40, −0.03% at 160 (the one-sweep lag shrinking).
+  // Tolerance: the chain's lag bound at 40 substeps, 0.47% of the sag, plus 0.1% for what the 1D
+  // model leaves out (the face's uneven lumped masses, the pinned face's lateral restraint).
+  const double lag = kG * std::pow(1.0 / 2400, 2) * layers * (layers - 1) / 2;
+  EXPECT_NEAR(sag / expected - 1, 0.0, lag / expected + 1e-3) << "sag " << sag << " m, expected " << expected << " m";
+  const FrameDiagnostics d = diagnose(w, sim.state(), 600, 10.0);
+  EXPECT_EQ(d.inverted_tets, 0);
+  EXPECT_LT(d.kinetic_energy, 1e-9) << "settled";
+}
+
+namespace {
+
+struct StressOutcome {
+  bool finite = true;
+  double max_kinetic = 0;
+  FrameDiagnostics last;
+};
+
+StressOutcome run_stress(const SoftBodyWorld& w, int frames) {
+  StressOutcome o;
+  ref::ReferenceSimulation sim(w);
+  for (int f = 1; f <= frames; ++f) {
+    sim.step_frame();
+    o.last = diagnose(w, sim.state(), f, f * w.physics.dt);
+    if (o.last.non_finite > 0) {
+      o.finite = false;
+      break;
+    }
+    o.max_kinetic = std::max(o.max_kinetic, o.last.kinetic_energy);
+  }
+  return o;
+}
+
+}  // namespace
+
+// Stress: each case must stay finite (no NaN or infinity anywhere), keep the particles out of the
+// ground, and — where the physics allows — recover. What does not recover is listed in
+// docs/xpbd.md under "Known limitations" with the numbers measured; the tests below assert what holds.
+namespace {
+double initial_drop_energy(const SoftBodyWorld& w) {
+  // Gravity can supply at most M g (y_com − ground) with the body's centre of mass on the ground:
+  // an upper bound on the kinetic energy when the elastic energy starts at 0 and XPBD dissipates.
+  double M = 0, ycom = 0;
+  for (std::size_t i = 0; i < w.x.size(); ++i) {
+    M += 1 / w.inv_mass[i];
+    ycom += w.x[i].y() / w.inv_mass[i];
+  }
+  ycom /= M;
+  return M * kG * (ycom - *w.physics.ground_height);
+}
+}  // namespace
+
+TEST(XpbdStress, TimeStepTenTimesTooLargeStaysFiniteAndBounded) {
+  Physics ph;
+  ph.ground_height = 0;
+  ph.dt = 10.0 / 60;  // 10x the default frame, so h = 1/60 s per substep
+  const SoftBodyWorld w = bunny_world(bunny_body(0, 0, Vec3d(0, 1, 0)), ph);
+  const StressOutcome o = run_stress(w, 60);
+  EXPECT_TRUE(o.finite);
+  EXPECT_LE(o.max_kinetic, initial_drop_energy(w));
+  EXPECT_EQ(o.last.max_ground_penetration, 0.0);
+  // Measured: 50 of 1348 tets stay inverted after 10 s and the volume ratio is 0.918 (docs/xpbd.md).
+  std::printf("dt x10: max KE %.3g J (bound %.3g), final inverted %d, volume ratio %.4f\n", o.max_kinetic,
+              initial_drop_energy(w), o.last.inverted_tets, o.last.volume_ratio);
+}
+
+TEST(XpbdStress, ComplianceZeroAndHugeStayFiniteAndBounded) {
+  Physics ph;
+  ph.ground_height = 0;
+  for (double c : {0.0, 1e3}) {
+    const SoftBodyWorld w = bunny_world(bunny_body(c, c, Vec3d(0, 1, 0)), ph);
+    const StressOutcome o = run_stress(w, 120);
+    EXPECT_TRUE(o.finite) << "compliance " << c;
+    EXPECT_LE(o.max_kinetic, initial_drop_energy(w)) << "compliance " << c;
+    EXPECT_EQ(o.last.max_ground_penetration, 0.0) << "compliance " << c;
+    if (c == 0) {
+      EXPECT_EQ(o.last.inverted_tets, 0);
+      EXPECT_NEAR(o.last.volume_ratio, 1.0, 1e-3);
+    }
+  }
+}
+
+// Mass ratio 10^6 along a chain (1 t and 1 g alternating). Gauss–Seidel's lag grows with the mass
+// ratio (the light particle takes nearly all of each correction), so the chain over-stretches;
+// it must stay finite.
+TEST(XpbdStress, MassRatioMillionStaysFinite) {
+  SoftBodyWorld w = chain(10, 1, 0.1, 1e-6);
+  for (std::size_t i = 1; i < w.inv_mass.size(); ++i) w.inv_mass[i] = (i % 2) ? 1e3 : 1e-3;
+  w.physics.damping = 4;
+  const StressOutcome o = run_stress(w, 600);
+  EXPECT_TRUE(o.finite);
+  std::printf("mass ratio 1e6: final KE %.3g J, max edge strain %.3g\n", o.last.kinetic_energy, o.last.max_edge_strain);
+}
+
+// Degenerate initial states, no gravity, damping 2/s, 3 s: flattened onto a plane (every tet of
+// volume 0) and pairs of coincident particles recover the rest shape: no inverted tet, total
+// volume within 0.1%, every edge within 2% of its rest length (measured 5e-6, 2e-5 and 0.7%,
+// 1.3%). Mirrored (every tet inverted, every edge at rest length) does not: see docs/xpbd.md.
+TEST(XpbdStress, FlattenedAndCoincidentStatesRecover) {
+  Physics free;
+  free.gravity = Vec3d::Zero();
+  free.damping = 2;
+  for (int mode = 0; mode < 3; ++mode) {
+    SoftBodyWorld w = bunny_world(bunny_body(0, 0), free);
+    Vec3d c = Vec3d::Zero();
+    for (const auto& p : w.x) c += p / static_cast<double>(w.x.size());
+    for (std::size_t i = 0; i < w.x.size(); ++i) {
+      if (mode == 0) w.x[i].y() = c.y();                 // flattened onto a plane
+      if (mode == 1 && i % 2 == 1) w.x[i] = w.x[i - 1];  // pairs of coincident particles
+      if (mode == 2) w.x[i].x() = 2 * c.x() - w.x[i].x();  // mirrored
+    }
+    const FrameDiagnostics d0 = diagnose(w, SimState{w.x, w.v, 0}, 0, 0);
+    EXPECT_GT(d0.inverted_tets, 0) << "mode " << mode << " should start degenerate";
+    const StressOutcome o = run_stress(w, 180);
+    EXPECT_TRUE(o.finite) << "mode " << mode;
+    if (mode < 2) {
+      EXPECT_EQ(o.last.inverted_tets, 0) << "mode " << mode;
+      EXPECT_NEAR(o.last.volume_ratio, 1.0, 1e-3) << "mode " << mode;
+      EXPECT_LT(o.last.max_edge_strain, 0.02) << "mode " << mode;
+    } else {
+      std::printf("mirrored: final inverted %d of %zu, volume ratio %.3g, max KE %.3g J\n", o.last.inverted_tets,
+                  w.tets.size(), o.last.volume_ratio, o.max_kinetic);
+    }
+  }
+}

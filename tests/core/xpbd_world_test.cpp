@@ -1,0 +1,126 @@
+// build_world / add_body: placement, mass lumping, unique edges, boundary surface, and errors that
+// name the body (JSON pointer) and the file; the diagnostics CSV.
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "core/io/formats.h"
+#include "core/scene.h"
+#include "core/xpbd.h"
+#include "test_util.h"
+
+using namespace softmarch;
+
+namespace {
+const std::string kBunny = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/bodies/bunny-coarse";
+}
+
+TEST(XpbdWorld, CoarseBunnyFixtureIsTheIssuesSize) {
+  const TetMesh m = io::read_tetgen(kBunny);
+  // Issue 4: about 300–400 vertices and 1.2–1.6k tets, like the Ten Minute Physics bunny.
+  EXPECT_GE(m.vertices.size(), 300u);
+  EXPECT_LE(m.vertices.size(), 400u);
+  EXPECT_GE(m.tets.size(), 1200u);
+  EXPECT_LE(m.tets.size(), 1600u);
+}
+
+TEST(XpbdWorld, MassLumpingEdgesAndSurface) {
+  const TetMesh m = io::read_tetgen(kBunny);
+  Body b;
+  b.mesh = kBunny;
+  b.scale = 2.0;
+  b.density = 500;
+  b.translate = Vec3d(1, 2, 3);
+  b.rotate_deg = Vec3d(0, 90, 0);
+  b.velocity = Vec3d(0, 0, -1);
+  SoftBodyWorld w;
+  add_body(w, m, b, "/bodies/0");
+  double volume = 0, mass = 0;
+  for (std::size_t t = 0; t < m.tets.size(); ++t) volume += m.tet_volume(t);
+  for (double inv : w.inv_mass) mass += 1 / inv;
+  // Scale 2 multiplies volumes by 8; lumping gives density · V to the corners in total.
+  EXPECT_NEAR(mass, 500 * 8 * volume, 1e-9 * mass);
+  double rest = 0;
+  for (double v0 : w.tet_rest_volume) rest += v0;
+  EXPECT_NEAR(rest, 8 * volume, 1e-12 * rest);
+  // Euler for a tet ball: V − E + F − T = 1, with F = (4T + boundary)/2.
+  const long V = static_cast<long>(w.x.size()), E = static_cast<long>(w.edges.size()), T = static_cast<long>(w.tets.size());
+  const long B = static_cast<long>(w.bodies[0].surface.size());
+  EXPECT_EQ(V - E + (4 * T + B) / 2 - T, 1);
+  for (std::size_t e = 0; e < w.edges.size(); ++e) {
+    EXPECT_LT(w.edges[e][0], w.edges[e][1]);
+    if (e > 0) {
+      EXPECT_LT(w.edges[e - 1], w.edges[e]) << "sorted and unique";
+    }
+  }
+  // The boundary is closed and outward: its signed volume is the rest volume.
+  Mesh s;
+  s.vertices = w.x;
+  s.triangles = w.bodies[0].surface;
+  EXPECT_NEAR(s.signed_volume(), rest, 1e-9 * rest);
+  EXPECT_EQ(w.v[0], Vec3d(0, 0, -1));
+  // Placement: x = translate + R (scale p); R for 90° about y maps x to −z.
+  const Vec3d p = m.vertices[0];
+  EXPECT_NEAR((w.x[0] - (Vec3d(1, 2, 3) + 2 * Vec3d(p.z(), p.y(), -p.x()))).norm(), 0, 1e-12);
+}
+
+TEST(XpbdWorld, NeoHookeanBodyGetsLameParametersAndNoEdgeConstraints) {
+  Body b;
+  b.young_modulus = 1e6;
+  b.poisson_ratio = 0.25;
+  SoftBodyWorld w;
+  add_body(w, io::read_tetgen(kBunny), b, "/bodies/0");
+  const double mu = 1e6 / 2.5, lambda = 1e6 * 0.25 / (1.25 * 0.5);
+  EXPECT_DOUBLE_EQ(w.nh_mu[0], mu);
+  EXPECT_DOUBLE_EQ(w.nh_lambda[0], lambda + mu);  // λ' = λ + μ
+  EXPECT_LT(w.edge_compliance[0], 0) << "edges off for a Neo-Hookean body";
+  EXPECT_LT(w.volume_compliance[0], 0);
+}
+
+TEST(XpbdWorld, ErrorsNameTheBodyAndTheProblem) {
+  test::TempDir dir;
+  const std::string scene = dir.write("s.json", R"({"bodies": [{"mesh": "missing.node"}]})");
+  try {
+    build_world(load_scene(scene));
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.pointer(), "/bodies/0/mesh");
+    EXPECT_NE(std::string(e.what()).find("missing.node"), std::string::npos) << e.what();
+  }
+  // A negatively oriented tet.
+  dir.write("neg.node", "4 3 0 0\n0 0 0 0\n1 1 0 0\n2 0 1 0\n3 0 0 1\n");
+  dir.write("neg.ele", "1 4 0\n0 0 2 1 3\n");
+  const std::string s2 = dir.write("s2.json", R"({"bodies": [{"mesh": "neg.node"}]})");
+  try {
+    build_world(load_scene(s2));
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("tet 0 has rest volume"), std::string::npos) << e.what();
+  }
+  // Young's modulus without Poisson's ratio is refused at load.
+  const std::string s3 = dir.write("s3.json", R"({"bodies": [{"mesh": "neg.node", "young_modulus": 1e5}]})");
+  EXPECT_THROW(load_scene(s3), InputError);
+}
+
+TEST(XpbdWorld, DiagnosticsOfTheRestStateAndCsv) {
+  SoftBodyWorld w;
+  w.physics.ground_height = 0.5;
+  Body b;
+  b.edge_compliance = 1e-3;
+  add_body(w, io::read_tetgen(kBunny), b, "/bodies/0");
+  SimState s{w.x, w.v, 0};
+  FrameDiagnostics d = diagnose(w, s, 0, 0);
+  EXPECT_EQ(d.volume_ratio, 1.0);
+  EXPECT_EQ(d.max_abs_volume_error, 0.0);
+  EXPECT_EQ(d.max_edge_strain, 0.0);
+  EXPECT_EQ(d.inverted_tets, 0);
+  EXPECT_GT(d.max_ground_penetration, 0.0) << "the bunny reaches below y = 0.5";
+  s.x[0] = Vec3d(std::nan(""), 0, 0);
+  d = diagnose(w, s, 1, 1.0 / 60);
+  EXPECT_EQ(d.non_finite, 1);
+  const std::string header = diagnostics_csv_header(), row = diagnostics_csv_row(d);
+  auto count = [](const std::string& t) { return std::count(t.begin(), t.end(), ','); };
+  EXPECT_EQ(count(header), count(row));
+  for (const char* col : {"frame", "time", "kinetic_energy", "potential_energy", "volume_ratio", "max_abs_volume_error",
+                          "max_edge_strain", "inverted_tets", "contacts"})
+    EXPECT_NE(header.find(col), std::string::npos) << col;
+}
