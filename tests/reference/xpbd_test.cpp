@@ -7,9 +7,14 @@
 #include <cmath>
 #include <random>
 
+#include <filesystem>
+
+#include "conformance/conformance.h"
 #include "core/error.h"
 #include "core/io/formats.h"
 #include "core/xpbd.h"
+#include "oracles/cgal/cgal.h"
+#include "reference/tetra/tetra.h"
 #include "reference/xpbd/xpbd.h"
 
 using namespace softmarch;
@@ -574,4 +579,44 @@ TEST(XpbdStress, FlattenedAndCoincidentStatesRecover) {
                   w.tets.size(), o.last.volume_ratio, o.max_kinetic);
     }
   }
+}
+
+// The fine bunny (>= 20k tets), made here from libcgal-demo's bunny by the project's own
+// pipeline exactly as scripts/make-bunny-fixtures.sh does (CGAL edge collapse to 4000 surface
+// vertices, interior resolution 22), then dropped 0.3 m at 20 substeps x 2 iterations: finite,
+// no inverted tet once the impact is over (73 invert for a frame or two at impact, measured), and
+// the total volume within 1%. (Measured 0.56%: Gauss–Seidel converges more
+// slowly on 16x the tets, so the coarse bunny's 0.1% needs more iterations here.)
+TEST(XpbdFixtures, FineBunnyFromTheProjectsTetrahedralizer) {
+  const std::string src = std::string(SOFTMARCH_CGAL_DATA_DIR) + "/data/meshes/bunny00.off";
+  if (!std::filesystem::exists(src)) GTEST_SKIP() << "libcgal-demo data not unpacked (scripts/fetch-fixtures.sh)";
+  conform::register_all_backends();
+  const Mesh surface = cgal::simplify_surface(ref::prepare_surface(io::read_surface(src), src, nullptr), 4000);
+  ref::TetraOptions opts;
+  opts.interior_resolution = 22;
+  const TetMesh mesh = ref::tetrahedralize(surface, opts, *Registry::instance().find_delaunay("optimized"), nullptr);
+  EXPECT_GE(mesh.tets.size(), 20000u);
+  Physics ph;
+  ph.ground_height = 0;
+  ph.substeps = 20;
+  ph.iterations = 2;
+  SoftBodyWorld w;
+  w.physics = ph;
+  Body b;
+  b.translate = Vec3d(0, 0.6, 0);
+  add_body(w, mesh, b, "/bodies/0");
+  ref::ReferenceSimulation sim(w);
+  double worst = 0;
+  for (int f = 1; f <= 30; ++f) {
+    sim.step_frame();
+    const FrameDiagnostics d = diagnose(w, sim.state(), f, f * ph.dt);
+    ASSERT_EQ(d.non_finite, 0);
+    if (f == 30) {
+      EXPECT_EQ(d.inverted_tets, 0) << "after the impact";
+    }
+    worst = std::max(worst, std::abs(d.volume_ratio - 1));
+  }
+  EXPECT_LE(worst, 1e-2);
+  std::printf("fine bunny: %zu vertices, %zu tets; worst volume error %.3g over 30 frames\n", mesh.vertices.size(),
+              mesh.tets.size(), worst);
 }
