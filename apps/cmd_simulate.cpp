@@ -32,7 +32,8 @@ collider) for N frames of physics.dt each, and writes
 
   --frames N      frames to simulate, N >= 1 (required)
   --out DIR       output folder, created when missing (required)
-  --impl NAME     the simulate backend (default reference); `softmarch conform --list` lists them
+  --impl NAME     the simulate backend: reference (double, Gauss-Seidel) or optimized (float,
+                  coloured, SIMD, threads); default reference
   --vtk           write the surface series
   --vtk-every K   every K-th frame only (default 1)
 

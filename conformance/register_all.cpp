@@ -2,6 +2,7 @@
 #include "oracles/cgal/cgal.h"
 #include "optimized/cpu/backend.h"
 #include "optimized/cpu/delaunay.h"
+#include "optimized/cpu/xpbd.h"
 #include "reference/delaunay/delaunay.h"
 #include "reference/sdf/backend.h"
 #include "reference/xpbd/xpbd.h"
@@ -23,6 +24,7 @@ void register_all_backends() {
   opt::register_delaunay_backend(r);
   cgal::register_delaunay_backend(r);
   ref::register_simulate_backend(r);
+  opt::register_simulate_backend(r);
 }
 
 }  // namespace softmarch::conform

@@ -29,7 +29,7 @@ softmarch_test(test_reference
   SOURCES reference/sdf_test.cpp reference/sdf_properties_test.cpp reference/delaunay_test.cpp reference/tetra_test.cpp reference/xpbd_test.cpp
   LIBS softmarch_reference softmarch_conformance)
 softmarch_test(test_optimized
-  SOURCES optimized/sdf_program_test.cpp optimized/delaunay_test.cpp
+  SOURCES optimized/sdf_program_test.cpp optimized/delaunay_test.cpp optimized/xpbd_test.cpp
   LIBS softmarch_optimized softmarch_conformance TBB::tbb)
 softmarch_test(test_oracles
   SOURCES oracles/oracles_test.cpp oracles/delaunay_oracle_test.cpp
@@ -101,6 +101,7 @@ softmarch_cli(tetra_help 0 "OUT.node, OUT.ele, OUT.face" tetra --help)
 set(ST ${CMAKE_CURRENT_SOURCE_DIR}/apps/simulate)
 softmarch_cli(simulate_help 0 "DIR/diagnostics.csv" simulate --help)
 softmarch_cli(simulate_drop 0 "wrote ${OUT}/sim/diagnostics.csv, final.node" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-drop.json --frames 10 --out ${OUT}/sim --vtk --vtk-every 5)
+softmarch_cli(simulate_drop_optimized 0 "backend optimized" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-drop.json --frames 10 --out ${OUT}/sim-opt --impl optimized)
 softmarch_cli(simulate_no_frames 2 "--frames N is required" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-drop.json --out ${OUT}/x)
 softmarch_cli(simulate_no_out 2 "--out DIR is required" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-drop.json --frames 1)
 softmarch_cli(simulate_bad_impl 2 "unknown simulate backend 'fast'" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-drop.json --frames 1 --out ${OUT}/x --impl fast)

@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <string>
 
+#include "core/mesh.h"
+
 namespace softmarch::test {
 
 // A fresh folder under the system temp dir, removed when the object dies.
@@ -22,5 +24,9 @@ class TempDir {
 
 // The ../shared folder (anchors), or "" when absent (tests using it skip with a message).
 std::string shared_dir();
+
+// A box of nx × ny × nz cubes of side `cell`, each cut into the 6 positive tets around its main
+// diagonal (Kuhn), spanning x ∈ [0, nx cell], y ∈ [−ny cell, 0], z ∈ [0, nz cell].
+TetMesh box_tets(int nx, int ny, int nz, double cell);
 
 }  // namespace softmarch::test

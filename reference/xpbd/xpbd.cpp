@@ -54,7 +54,7 @@
 //     substep is m d / h, so Coulomb's bound on the tangential velocity change is μ_d d / h:
 //     v_t −= v_t/|v_t| · min(μ_d d / h, |v_t|). Restitution 0: an approaching normal velocity
 //     (v·n < 0) is removed.
-//   - a distance constraint whose particles coincide (|x_a − x_b| < 1e-12 l0) has no gradient and
+//   - a distance constraint whose particles coincide (|x_a − x_b| ≤ 1e-12 l0) has no gradient and
 //     is skipped for that sweep; a constraint whose denominator is 0 (all its particles pinned) too.
 #include "reference/xpbd/xpbd.h"
 
@@ -114,7 +114,7 @@ void ReferenceSimulation::solve_distance(std::size_t e, double h) {
   const int a = w_.edges[e][0], b = w_.edges[e][1];
   const Vec3d d = x_[static_cast<std::size_t>(a)] - x_[static_cast<std::size_t>(b)];
   const double l = d.norm();
-  if (!(l >= 1e-12 * w_.edge_rest[e])) return;  // coincident particles: no direction
+  if (!(l > 1e-12 * w_.edge_rest[e])) return;  // coincident particles: no direction
   const Vec3d n = d / l;
   const Vec3d grad[2] = {n, -n};
   const int idx[2] = {a, b};

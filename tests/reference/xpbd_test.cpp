@@ -16,6 +16,7 @@
 #include "oracles/cgal/cgal.h"
 #include "reference/tetra/tetra.h"
 #include "reference/xpbd/xpbd.h"
+#include "test_util.h"
 
 using namespace softmarch;
 
@@ -273,7 +274,7 @@ TEST(XpbdPhysics, MomentumConservedInFreeFlight) {
 }
 
 // The criterion: zero volume compliance keeps the total volume within 0.1% while a bunny
-// falls 1 m and bounces on the ground (40 substeps, 4 iterations: measured 0.034%; with 20 x 4 it is
+// (1 m tall, its lowest point 0.5 m up) falls and bounces on the ground (40 substeps, 4 iterations: measured 0.034%; with 20 x 4 it is
 // 0.09% and with 10 x 1 2.0%, docs/xpbd.md has the table).
 TEST(XpbdPhysics, ZeroVolumeComplianceKeepsVolumeWhileFallingAndBouncing) {
   Physics ph;
@@ -377,39 +378,6 @@ TEST(XpbdPhysics, StaticAndDynamicFrictionOnAnIncline) {
   }
 }
 
-namespace {
-
-// A box of nx × ny × nz cubes of side `cell`, each cut into the 6 tets of its main diagonal
-// (Kuhn), spanning x, z ∈ [0, n cell] and y ∈ [−ny cell, 0].
-TetMesh box_tets(int nx, int ny, int nz, double cell) {
-  TetMesh m;
-  auto id = [&](int i, int j, int k) { return (k * (ny + 1) + j) * (nx + 1) + i; };
-  for (int k = 0; k <= nz; ++k)
-    for (int j = 0; j <= ny; ++j)
-      for (int i = 0; i <= nx; ++i) m.vertices.emplace_back(i * cell, -j * cell, k * cell);
-  const int perms[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
-  for (int k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i)
-        for (const auto& p : perms) {
-          int c[3] = {i, j, k};
-          std::array<int, 4> t{};
-          t[0] = id(c[0], c[1], c[2]);
-          for (int s = 0; s < 3; ++s) {
-            ++c[p[s]];
-            t[static_cast<std::size_t>(s + 1)] = id(c[0], c[1], c[2]);
-          }
-          const auto& v = m.vertices;
-          const double vol = (v[static_cast<std::size_t>(t[1])] - v[static_cast<std::size_t>(t[0])])
-                                 .cross(v[static_cast<std::size_t>(t[2])] - v[static_cast<std::size_t>(t[0])])
-                                 .dot(v[static_cast<std::size_t>(t[3])] - v[static_cast<std::size_t>(t[0])]);
-          if (vol < 0) std::swap(t[2], t[3]);
-          m.tets.push_back(t);
-        }
-  return m;
-}
-
-}  // namespace
 
 // A Neo-Hookean bar (E, ν = 0) hanging under its own weight from its pinned top face. With ν = 0,
 // λ = 0, λ' = μ, γ = 2; for uniaxial stretch s with free sides the stable Neo-Hookean energy gives
@@ -421,7 +389,7 @@ TetMesh box_tets(int nx, int ny, int nz, double cell) {
 TEST(XpbdPhysics, NeoHookeanBarSagMatchesElasticity) {
   const int layers = 10;
   const double cell = 0.1, L = layers * cell, E = 3e5, rho = 1000, mu = E / 2;
-  TetMesh mesh = box_tets(1, layers, 1, cell);
+  TetMesh mesh = test::box_tets(1, layers, 1, cell);
   Body b;
   b.mesh = "bar";
   b.density = rho;
@@ -583,7 +551,7 @@ TEST(XpbdStress, FlattenedAndCoincidentStatesRecover) {
 
 // The fine bunny (>= 20k tets), made here from libcgal-demo's bunny by the project's own
 // pipeline exactly as scripts/make-bunny-fixtures.sh does (CGAL edge collapse to 4000 surface
-// vertices, interior resolution 22), then dropped 0.3 m at 20 substeps x 2 iterations: finite,
+// vertices, interior resolution 22), then dropped 0.1 m at 20 substeps x 2 iterations: finite,
 // no inverted tet once the impact is over (73 invert for a frame or two at impact, measured), and
 // the total volume within 1%. (Measured 0.56%: Gauss–Seidel converges more
 // slowly on 16x the tets, so the coarse bunny's 0.1% needs more iterations here.)

@@ -1,0 +1,672 @@
+// softmarch/optimized/cpu/xpbd.cpp — XPBD in float SoA with coloured constraints (see xpbd.h).
+//
+// Departures from the reference, all of storage and scheduling, none of physics:
+//   - float instead of double; positions, velocities and λ in separate arrays (SoA);
+//   - each body's edges, then its tets, in colour order (greedy colouring over shared particles);
+//     a colour's constraints are independent, so solving them 8 lanes at a time, or split over
+//     threads, gives the same bits as one after the other (-ffp-contract=off, IEEE lane ops);
+//   - bodies share no particle and no constraint, so each body's whole frame runs as one task;
+//   - SDF contacts: the tree runs as the flat float program (sdf_program.h), only for particles
+//     inside the tree's bounding box, and only for bodies whose box meets it; the unit normal is
+//     the tetrahedron-technique gradient with step 1e-3 m (the reference uses the analytic
+//     gradient where it has one);
+//   - a body without edges, tets, friction, ground or SDF in reach skips that work entirely.
+#include "optimized/cpu/xpbd.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <numeric>
+
+#include "optimized/cpu/sdf_program.h"
+#include "optimized/cpu/simd.h"
+#include "reference/sdf/sdf.h"
+
+namespace softmarch::opt {
+
+namespace {
+
+using simd::F8;
+using simd::kLanes;
+
+// ---- colouring ------------------------------------------------------------------------------
+
+// Greedy colouring of constraints [begin, end) in index order: each takes the smallest colour
+// none of its particles has yet. Returns the constraint indices sorted by (colour, index) and
+// the start of each colour in that list.
+template <std::size_t K>
+void colour(const std::vector<std::array<int, K>>& cons, const std::vector<int>& which, int n_particles,
+            std::vector<int>* order, std::vector<int>* starts) {
+  std::vector<std::vector<int>> used(static_cast<std::size_t>(n_particles));  // colours taken, per particle
+  std::vector<int> col(which.size());
+  int n_colours = 0;
+  for (std::size_t k = 0; k < which.size(); ++k) {
+    const auto& c = cons[static_cast<std::size_t>(which[k])];
+    int pick = 0;
+    for (;; ++pick) {
+      bool free = true;
+      for (int p : c) {
+        const auto& u = used[static_cast<std::size_t>(p)];
+        if (std::find(u.begin(), u.end(), pick) != u.end()) {
+          free = false;
+          break;
+        }
+      }
+      if (free) break;
+    }
+    for (int p : c) used[static_cast<std::size_t>(p)].push_back(pick);
+    col[k] = pick;
+    n_colours = std::max(n_colours, pick + 1);
+  }
+  std::vector<int> idx(which.size());
+  std::iota(idx.begin(), idx.end(), 0);
+  std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) { return col[static_cast<std::size_t>(a)] < col[static_cast<std::size_t>(b)]; });
+  order->clear();
+  starts->assign(static_cast<std::size_t>(n_colours) + 1, 0);
+  for (int i : idx) order->push_back(which[static_cast<std::size_t>(i)]);
+  for (int c : col) ++(*starts)[static_cast<std::size_t>(c) + 1];
+  for (int c = 0; c < n_colours; ++c) (*starts)[static_cast<std::size_t>(c) + 1] += (*starts)[static_cast<std::size_t>(c)];
+}
+
+struct BodyOrder {
+  int v_begin = 0, v_end = 0;
+  std::vector<int> edges, edge_starts;  // active edges (compliance ≥ 0) in colour order
+  std::vector<int> tets, tet_starts;    // active tets (Neo-Hookean or volume) in colour order
+  double mu_s = 0, mu_d = 0;
+};
+
+// The bodies of a world; a world built by hand without bodies is one body of everything.
+std::vector<BodyOrder> plan(const SoftBodyWorld& w) {
+  std::vector<SoftBodyRange> ranges = w.bodies;
+  if (ranges.empty()) {
+    SoftBodyRange r;
+    r.vertex_end = static_cast<int>(w.x.size());
+    r.edge_end = static_cast<int>(w.edges.size());
+    r.tet_end = static_cast<int>(w.tets.size());
+    ranges.push_back(r);
+  }
+  std::vector<BodyOrder> out;
+  const int n = static_cast<int>(w.x.size());
+  for (const auto& r : ranges) {
+    BodyOrder b;
+    b.v_begin = r.vertex_begin;
+    b.v_end = r.vertex_end;
+    b.mu_s = r.static_friction;
+    b.mu_d = r.dynamic_friction;
+    std::vector<int> e, t;
+    for (int i = r.edge_begin; i < r.edge_end; ++i)
+      if (w.edge_compliance[static_cast<std::size_t>(i)] >= 0) e.push_back(i);
+    for (int i = r.tet_begin; i < r.tet_end; ++i)
+      if (w.nh_mu[static_cast<std::size_t>(i)] > 0 || w.volume_compliance[static_cast<std::size_t>(i)] >= 0) t.push_back(i);
+    colour(w.edges, e, n, &b.edges, &b.edge_starts);
+    colour(w.tets, t, n, &b.tets, &b.tet_starts);
+    out.push_back(std::move(b));
+  }
+  return out;
+}
+
+// ---- lane helpers: the same source for 1 float and 8 ------------------------------------------
+
+inline float vsel(bool m, float a, float b) { return m ? a : b; }
+inline F8 vsel(simd::M8 m, F8 a, F8 b) { return simd::select(m, a, b); }
+inline float vsqrt_(float a) { return std::sqrt(a); }
+inline F8 vsqrt_(F8 a) { return simd::sqrt(a); }
+inline bool vand(bool a, bool b) { return a && b; }
+inline simd::M8 vand(simd::M8 a, simd::M8 b) { return a && b; }
+inline float vmax_(float a, float b) { return a > b ? a : b; }
+
+template <class T>
+struct V3 {
+  T x, y, z;
+};
+template <class T>
+inline V3<T> operator-(const V3<T>& a, const V3<T>& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+template <class T>
+inline V3<T> operator+(const V3<T>& a, const V3<T>& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+template <class T>
+inline V3<T> operator*(const T& s, const V3<T>& a) { return {s * a.x, s * a.y, s * a.z}; }
+template <class T>
+inline T dot(const V3<T>& a, const V3<T>& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+template <class T>
+inline V3<T> cross(const V3<T>& a, const V3<T>& b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+
+// Particle storage, float SoA.
+struct Particles {
+  std::vector<float> x, y, z, px, py, pz, vx, vy, vz, w;
+};
+
+// Loads lane values of particle indices idx[0..L) into T (L = 1 or 8).
+template <class T>
+struct Lanes;
+template <>
+struct Lanes<float> {
+  static V3<float> pos(const Particles& p, const int* i) {
+    const auto k = static_cast<std::size_t>(i[0]);
+    return {p.x[k], p.y[k], p.z[k]};
+  }
+  static float w(const Particles& p, const int* i) { return p.w[static_cast<std::size_t>(i[0])]; }
+  static float load(const float* a) { return a[0]; }
+  static void store(float v, float* a) { a[0] = v; }
+  static void add(Particles& p, const int* i, const V3<float>& d) {
+    const auto k = static_cast<std::size_t>(i[0]);
+    p.x[k] += d.x;
+    p.y[k] += d.y;
+    p.z[k] += d.z;
+  }
+};
+template <>
+struct Lanes<F8> {
+  static V3<F8> pos(const Particles& p, const int* i) {
+    alignas(32) float x[kLanes], y[kLanes], z[kLanes];
+    for (int l = 0; l < kLanes; ++l) {
+      const auto k = static_cast<std::size_t>(i[l]);
+      x[l] = p.x[k];
+      y[l] = p.y[k];
+      z[l] = p.z[k];
+    }
+    return {F8::load(x), F8::load(y), F8::load(z)};
+  }
+  static F8 w(const Particles& p, const int* i) {
+    alignas(32) float a[kLanes];
+    for (int l = 0; l < kLanes; ++l) a[l] = p.w[static_cast<std::size_t>(i[l])];
+    return F8::load(a);
+  }
+  static F8 load(const float* a) { return F8::load(a); }
+  static void store(F8 v, float* a) { v.store(a); }
+  static void add(Particles& p, const int* i, const V3<F8>& d) {
+    alignas(32) float x[kLanes], y[kLanes], z[kLanes];
+    d.x.store(x);
+    d.y.store(y);
+    d.z.store(z);
+    for (int l = 0; l < kLanes; ++l) {
+      const auto k = static_cast<std::size_t>(i[l]);
+      p.x[k] += x[l];
+      p.y[k] += y[l];
+      p.z[k] += z[l];
+    }
+  }
+};
+
+// Constraint data of one body, in colour order, SoA.
+struct EdgeSoA {
+  std::vector<int> a, b;
+  std::vector<float> rest, alpha, lambda;
+  std::vector<int> starts;
+};
+struct TetSoA {
+  std::vector<int> i0, i1, i2, i3;
+  std::vector<float> rest, alpha, lambda, lambda2;  // volume: λ; Neo-Hookean: λ_D, λ_H
+  std::vector<float> mu, lam;                       // Neo-Hookean (0: a volume constraint)
+  std::vector<float> dm[9];                         // D_m⁻¹, row-major
+  std::vector<int> starts;
+  bool any_nh = false, any_volume = false;
+};
+
+// Distance constraints k .. k+L of one colour (reference solve_distance and project).
+template <class T>
+void solve_edges(Particles& p, EdgeSoA& e, std::size_t k) {
+  const int* ia = &e.a[k];
+  const int* ib = &e.b[k];
+  const V3<T> xa = Lanes<T>::pos(p, ia), xb = Lanes<T>::pos(p, ib);
+  const T wa = Lanes<T>::w(p, ia), wb = Lanes<T>::w(p, ib);
+  const T l0 = Lanes<T>::load(&e.rest[k]);
+  const V3<T> d = xa - xb;
+  const T l = vsqrt_(dot(d, d));
+  const auto has_direction = l > T(1e-12f) * l0;  // coincident particles: skipped
+  const T safe_l = vsel(has_direction, l, T(1.0f));
+  const V3<T> n{d.x / safe_l, d.y / safe_l, d.z / safe_l};
+  const T C = l - l0;
+  const T alpha_tilde = Lanes<T>::load(&e.alpha[k]);  // α / h², precomputed
+  const T nn = dot(n, n);
+  const T denom = wa * nn + wb * nn + alpha_tilde;
+  const auto active = vand(has_direction, denom > T(0.0f));
+  T lambda = Lanes<T>::load(&e.lambda[k]);
+  const T dl = vsel(active, (-C - alpha_tilde * lambda) / vsel(active, denom, T(1.0f)), T(0.0f));
+  Lanes<T>::store(lambda + dl, &e.lambda[k]);
+  Lanes<T>::add(p, ia, (wa * dl) * n);
+  Lanes<T>::add(p, ib, (T(0.0f) - wb * dl) * n);
+}
+
+// Tet constraints of one colour: the volume constraint (reference solve_volume) or the
+// Neo-Hookean pair solved together (reference solve_neo_hookean).
+template <class T>
+void solve_volume(Particles& p, TetSoA& t, std::size_t k) {
+  const int* idx[4] = {&t.i0[k], &t.i1[k], &t.i2[k], &t.i3[k]};
+  const V3<T> x0 = Lanes<T>::pos(p, idx[0]), x1 = Lanes<T>::pos(p, idx[1]), x2 = Lanes<T>::pos(p, idx[2]),
+              x3 = Lanes<T>::pos(p, idx[3]);
+  V3<T> g[4];
+  const T sixth = T(1.0f / 6.0f);
+  g[1] = sixth * cross(x2 - x0, x3 - x0);
+  g[2] = sixth * cross(x3 - x0, x1 - x0);
+  g[3] = sixth * cross(x1 - x0, x2 - x0);
+  g[0] = V3<T>{T(0.0f) - (g[1].x + g[2].x + g[3].x), T(0.0f) - (g[1].y + g[2].y + g[3].y),
+               T(0.0f) - (g[1].z + g[2].z + g[3].z)};
+  const T V = dot(cross(x1 - x0, x2 - x0), x3 - x0) * sixth;
+  T w[4], denom = T(0.0f);
+  for (int c = 0; c < 4; ++c) {
+    w[c] = Lanes<T>::w(p, idx[c]);
+    denom = denom + w[c] * dot(g[c], g[c]);
+  }
+  const T alpha_tilde = Lanes<T>::load(&t.alpha[k]);
+  denom = denom + alpha_tilde;
+  const auto active = denom > T(0.0f);
+  T lambda = Lanes<T>::load(&t.lambda[k]);
+  const T C = V - Lanes<T>::load(&t.rest[k]);
+  const T dl = vsel(active, (-C - alpha_tilde * lambda) / vsel(active, denom, T(1.0f)), T(0.0f));
+  Lanes<T>::store(lambda + dl, &t.lambda[k]);
+  for (int c = 0; c < 4; ++c) Lanes<T>::add(p, idx[c], (w[c] * dl) * g[c]);
+}
+
+template <class T>
+void solve_neo_hookean(Particles& p, TetSoA& t, std::size_t k, float inv_h2) {
+  const int* idx[4] = {&t.i0[k], &t.i1[k], &t.i2[k], &t.i3[k]};
+  const V3<T> x0 = Lanes<T>::pos(p, idx[0]);
+  const V3<T> e[3] = {Lanes<T>::pos(p, idx[1]) - x0, Lanes<T>::pos(p, idx[2]) - x0, Lanes<T>::pos(p, idx[3]) - x0};
+  T Dm[9];  // D_m⁻¹ row-major
+  for (int r = 0; r < 9; ++r) Dm[r] = Lanes<T>::load(&t.dm[r][k]);
+  // F = D_s D_m⁻¹: column j of F = Σ_k e_k Dm(k, j).
+  V3<T> f[3];
+  for (int j = 0; j < 3; ++j) f[j] = Dm[0 * 3 + j] * e[0] + Dm[1 * 3 + j] * e[1] + Dm[2 * 3 + j] * e[2];
+  const T CD = vsqrt_(dot(f[0], f[0]) + dot(f[1], f[1]) + dot(f[2], f[2]));
+  const V3<T> cof[3] = {cross(f[1], f[2]), cross(f[2], f[0]), cross(f[0], f[1])};
+  const T mu = Lanes<T>::load(&t.mu[k]), lam = Lanes<T>::load(&t.lam[k]), V0 = Lanes<T>::load(&t.rest[k]);
+  const T CH = dot(f[0], cof[0]) - (T(1.0f) + mu / lam);
+  const auto has_gradient = CD > T(0.0f);
+  const T inv_CD = T(1.0f) / vsel(has_gradient, CD, T(1.0f));
+  // Position gradients: column j of (∂C/∂F) D_m⁻ᵀ is Σ_i m_i Dm(j, i) for x_{j+1}; x0 gets minus the sum.
+  V3<T> gD[4], gH[4];
+  for (int j = 0; j < 3; ++j) {
+    gD[j + 1] = inv_CD * (Dm[j * 3 + 0] * f[0] + Dm[j * 3 + 1] * f[1] + Dm[j * 3 + 2] * f[2]);
+    gH[j + 1] = Dm[j * 3 + 0] * cof[0] + Dm[j * 3 + 1] * cof[1] + Dm[j * 3 + 2] * cof[2];
+  }
+  const V3<T> zero{T(0.0f), T(0.0f), T(0.0f)};
+  gD[0] = zero - (gD[1] + gD[2] + gD[3]);
+  gH[0] = zero - (gH[1] + gH[2] + gH[3]);
+  const T aD = T(inv_h2) / (mu * V0), aH = T(inv_h2) / (lam * V0);
+  T A = aD, B = T(0.0f), D = aH, w[4];
+  for (int c = 0; c < 4; ++c) {
+    w[c] = Lanes<T>::w(p, idx[c]);
+    A = A + w[c] * dot(gD[c], gD[c]);
+    B = B + w[c] * dot(gD[c], gH[c]);
+    D = D + w[c] * dot(gH[c], gH[c]);
+  }
+  T lD = Lanes<T>::load(&t.lambda[k]), lH = Lanes<T>::load(&t.lambda2[k]);
+  const T rD = T(0.0f) - CD - aD * lD, rH = T(0.0f) - CH - aH * lH;
+  const T det = A * D - B * B;
+  const auto active = vand(has_gradient, det > T(0.0f));
+  const T safe = vsel(active, det, T(1.0f));
+  const T dD = vsel(active, (D * rD - B * rH) / safe, T(0.0f)), dH = vsel(active, (A * rH - B * rD) / safe, T(0.0f));
+  Lanes<T>::store(lD + dD, &t.lambda[k]);
+  Lanes<T>::store(lH + dH, &t.lambda2[k]);
+  for (int c = 0; c < 4; ++c) Lanes<T>::add(p, idx[c], w[c] * dD * gD[c] + w[c] * dH * gH[c]);
+}
+
+// Runs `kernel<T>(k)` over [begin, end) of one colour: groups of 8 lanes, then single lanes; a big
+// colour (2048 or more) is split over threads in blocks of 512 (the constraints are independent, so the split
+// changes no bit).
+template <class F8Kernel, class F1Kernel>
+void for_colour(std::size_t begin, std::size_t end, F8Kernel&& k8, F1Kernel&& k1) {
+  constexpr std::size_t kBlock = 512, kParallel = 2048;
+  auto run = [&](std::size_t b, std::size_t e) {
+    std::size_t k = b;
+    for (; k + kLanes <= e; k += kLanes) k8(k);
+    for (; k < e; ++k) k1(k);
+  };
+  if (end - begin < kParallel) {
+    run(begin, end);
+    return;
+  }
+  const std::size_t blocks = (end - begin + kBlock - 1) / kBlock;
+  tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t i) {
+    run(begin + i * kBlock, std::min(end, begin + (i + 1) * kBlock));
+  });
+}
+
+struct Body {
+  int v_begin = 0, v_end = 0;
+  float mu_s = 0, mu_d = 0;
+  EdgeSoA edges;
+  TetSoA tets;
+};
+
+class OptimizedSimulation final : public Simulation {
+ public:
+  explicit OptimizedSimulation(const SoftBodyWorld& w);
+  void step_frame() override;
+  SimState state() const override;
+
+ private:
+  void step_body(Body& b);
+  void collisions(const Body& b);
+  const Physics ph_;
+  const float h_;
+  Particles p_;
+  std::vector<Body> bodies_;
+  // Contacts, per particle.
+  std::vector<char> active_, touched_;
+  std::vector<float> nx_, ny_, nz_, depth_;
+  std::unique_ptr<SdfProgram> sdf_;
+  Aabb sdf_box_;
+  float sdf_inv_L_ = 1;
+  int contacts_ = 0;
+};
+
+OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w)
+    : ph_(w.physics), h_(static_cast<float>(w.physics.dt / w.physics.substeps)) {
+  const std::size_t n = w.x.size();
+  for (auto* a : {&p_.x, &p_.y, &p_.z, &p_.px, &p_.py, &p_.pz, &p_.vx, &p_.vy, &p_.vz, &p_.w}) a->resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    p_.x[i] = static_cast<float>(w.x[i].x());
+    p_.y[i] = static_cast<float>(w.x[i].y());
+    p_.z[i] = static_cast<float>(w.x[i].z());
+    p_.vx[i] = static_cast<float>(w.v[i].x());
+    p_.vy[i] = static_cast<float>(w.v[i].y());
+    p_.vz[i] = static_cast<float>(w.v[i].z());
+    p_.w[i] = static_cast<float>(w.inv_mass[i]);
+  }
+  active_.assign(n, 0);
+  touched_.assign(n, 0);
+  nx_.assign(n, 0);
+  ny_.assign(n, 0);
+  nz_.assign(n, 0);
+  depth_.assign(n, 0);
+  const double h = w.physics.dt / w.physics.substeps;
+  for (const BodyOrder& o : plan(w)) {
+    Body b;
+    b.v_begin = o.v_begin;
+    b.v_end = o.v_end;
+    b.mu_s = static_cast<float>(o.mu_s);
+    b.mu_d = static_cast<float>(o.mu_d);
+    b.edges.starts = o.edge_starts;
+    for (int e : o.edges) {
+      const auto u = static_cast<std::size_t>(e);
+      b.edges.a.push_back(w.edges[u][0]);
+      b.edges.b.push_back(w.edges[u][1]);
+      b.edges.rest.push_back(static_cast<float>(w.edge_rest[u]));
+      b.edges.alpha.push_back(static_cast<float>(w.edge_compliance[u] / (h * h)));
+    }
+    b.edges.lambda.assign(b.edges.a.size(), 0.0f);
+    b.tets.starts = o.tet_starts;
+    for (int t : o.tets) {
+      const auto u = static_cast<std::size_t>(t);
+      b.tets.i0.push_back(w.tets[u][0]);
+      b.tets.i1.push_back(w.tets[u][1]);
+      b.tets.i2.push_back(w.tets[u][2]);
+      b.tets.i3.push_back(w.tets[u][3]);
+      b.tets.rest.push_back(static_cast<float>(w.tet_rest_volume[u]));
+      const bool nh = w.nh_mu[u] > 0;
+      b.tets.any_nh |= nh;
+      b.tets.any_volume |= !nh;
+      b.tets.alpha.push_back(nh ? 0.0f : static_cast<float>(w.volume_compliance[u] / (h * h)));
+      b.tets.mu.push_back(static_cast<float>(w.nh_mu[u]));
+      b.tets.lam.push_back(static_cast<float>(w.nh_lambda[u]));
+      for (int r = 0; r < 9; ++r) b.tets.dm[r].push_back(static_cast<float>(w.tet_inv_rest[u](r / 3, r % 3)));
+    }
+    b.tets.lambda.assign(b.tets.i0.size(), 0.0f);
+    b.tets.lambda2.assign(b.tets.i0.size(), 0.0f);
+    if (b.tets.any_nh && b.tets.any_volume)
+      throw std::invalid_argument("optimized xpbd: a body mixes Neo-Hookean and volume tets");
+    bodies_.push_back(std::move(b));
+  }
+  if (w.sdf) {
+    sdf_ = std::make_unique<SdfProgram>(*w.sdf);
+    sdf_box_ = ref::bounds(*w.sdf);
+    sdf_inv_L_ = static_cast<float>(1.0 / std::max(1.0, ref::lipschitz(*w.sdf)));
+  }
+}
+
+void OptimizedSimulation::collisions(const Body& b) {
+  const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
+  auto contact = [&](std::size_t i, float nx, float ny, float nz, float depth) {
+    p_.x[i] += depth * nx;
+    p_.y[i] += depth * ny;
+    p_.z[i] += depth * nz;
+    active_[i] = 1;
+    nx_[i] = nx;
+    ny_[i] = ny;
+    nz_[i] = nz;
+    depth_[i] += depth;
+    if (b.mu_s > 0) {  // static friction
+      const float dx = p_.x[i] - p_.px[i], dy = p_.y[i] - p_.py[i], dz = p_.z[i] - p_.pz[i];
+      const float dn = dx * nx + dy * ny + dz * nz;
+      const float tx = dx - dn * nx, ty = dy - dn * ny, tz = dz - dn * nz;
+      if (std::sqrt(tx * tx + ty * ty + tz * tz) < b.mu_s * depth) {
+        p_.x[i] -= tx;
+        p_.y[i] -= ty;
+        p_.z[i] -= tz;
+      }
+    }
+  };
+  if (ph_.ground_height) {
+    const float g = static_cast<float>(*ph_.ground_height);
+    for (std::size_t i = lo; i < hi; ++i)
+      if (p_.w[i] != 0 && p_.y[i] < g) contact(i, 0, 1, 0, g - p_.y[i]);
+  }
+  if (!sdf_) return;
+  // Cull: the body's box against the tree's, then particle by particle.
+  Aabb box;
+  for (std::size_t i = lo; i < hi; ++i) box.extend(Vec3d(p_.x[i], p_.y[i], p_.z[i]));
+  const Aabb reach = sdf_box_.expanded(1e-6);
+  if (Aabb::intersect(box, reach).empty()) return;
+  std::vector<int> near;
+  for (std::size_t i = lo; i < hi; ++i)
+    if (p_.w[i] != 0 && reach.contains(Vec3d(p_.x[i], p_.y[i], p_.z[i]))) near.push_back(static_cast<int>(i));
+  alignas(32) float X[kLanes], Y[kLanes], Z[kLanes], d[kLanes], dk[4][kLanes];
+  const float e = 1e-3f;  // tetrahedron-technique step, m
+  const float K[4][3] = {{1, -1, -1}, {-1, -1, 1}, {-1, 1, -1}, {1, 1, 1}};
+  for (std::size_t s = 0; s < near.size(); s += kLanes) {
+    const std::size_t m = std::min<std::size_t>(kLanes, near.size() - s);
+    for (std::size_t l = 0; l < kLanes; ++l) {
+      const auto i = static_cast<std::size_t>(near[s + std::min(l, m - 1)]);
+      X[l] = p_.x[i];
+      Y[l] = p_.y[i];
+      Z[l] = p_.z[i];
+    }
+    sdf_->distance8(X, Y, Z, d);
+    bool any = false;
+    for (std::size_t l = 0; l < m; ++l) any |= d[l] < 0;
+    if (!any) continue;
+    for (int q = 0; q < 4; ++q) {
+      alignas(32) float qx[kLanes], qy[kLanes], qz[kLanes];
+      for (int l = 0; l < kLanes; ++l) {
+        qx[l] = X[l] + e * K[q][0];
+        qy[l] = Y[l] + e * K[q][1];
+        qz[l] = Z[l] + e * K[q][2];
+      }
+      sdf_->distance8(qx, qy, qz, dk[q]);
+    }
+    for (std::size_t l = 0; l < m; ++l) {
+      if (!(d[l] < 0)) continue;
+      float gx = 0, gy = 0, gz = 0;
+      for (int q = 0; q < 4; ++q) {
+        gx += K[q][0] * dk[q][l];
+        gy += K[q][1] * dk[q][l];
+        gz += K[q][2] * dk[q][l];
+      }
+      const float gn = std::sqrt(gx * gx + gy * gy + gz * gz);
+      if (gn > 0) contact(static_cast<std::size_t>(near[s + l]), gx / gn, gy / gn, gz / gn, -d[l] * sdf_inv_L_);
+    }
+  }
+}
+
+void OptimizedSimulation::step_body(Body& b) {
+  const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
+  const float h = h_;
+  const float gx = static_cast<float>(ph_.gravity.x()), gy = static_cast<float>(ph_.gravity.y()),
+              gz = static_cast<float>(ph_.gravity.z());
+  const double hd = ph_.dt / ph_.substeps;
+  const float inv_h2 = static_cast<float>(1.0 / (hd * hd));
+  const bool collide = ph_.ground_height.has_value() || sdf_ != nullptr;
+  const float damp = ph_.damping > 0 ? std::max(0.0f, 1.0f - static_cast<float>(ph_.damping) * h) : 1.0f;
+  for (std::size_t i = lo; i < hi; ++i) touched_[i] = 0;
+  for (int s = 0; s < ph_.substeps; ++s) {
+    // 1. predict
+    for (std::size_t i = lo; i < hi; ++i) {
+      p_.px[i] = p_.x[i];
+      p_.py[i] = p_.y[i];
+      p_.pz[i] = p_.z[i];
+      if (p_.w[i] == 0) continue;
+      p_.vx[i] += h * gx;
+      p_.vy[i] += h * gy;
+      p_.vz[i] += h * gz;
+      p_.x[i] += h * p_.vx[i];
+      p_.y[i] += h * p_.vy[i];
+      p_.z[i] += h * p_.vz[i];
+    }
+    // 2. λ = 0, contacts cleared
+    std::fill(b.edges.lambda.begin(), b.edges.lambda.end(), 0.0f);
+    std::fill(b.tets.lambda.begin(), b.tets.lambda.end(), 0.0f);
+    std::fill(b.tets.lambda2.begin(), b.tets.lambda2.end(), 0.0f);
+    if (collide)
+      for (std::size_t i = lo; i < hi; ++i) {
+        active_[i] = 0;
+        depth_[i] = 0;
+      }
+    // 3. sweeps: edge colours, tet colours, collisions
+    for (int it = 0; it < ph_.iterations; ++it) {
+      for (std::size_t c = 0; c + 1 < b.edges.starts.size(); ++c)
+        for_colour(static_cast<std::size_t>(b.edges.starts[c]), static_cast<std::size_t>(b.edges.starts[c + 1]),
+                   [&](std::size_t k) { solve_edges<F8>(p_, b.edges, k); },
+                   [&](std::size_t k) { solve_edges<float>(p_, b.edges, k); });
+      for (std::size_t c = 0; c + 1 < b.tets.starts.size(); ++c) {
+        const auto tb = static_cast<std::size_t>(b.tets.starts[c]), te = static_cast<std::size_t>(b.tets.starts[c + 1]);
+        if (b.tets.any_nh)
+          for_colour(tb, te, [&](std::size_t k) { solve_neo_hookean<F8>(p_, b.tets, k, inv_h2); },
+                     [&](std::size_t k) { solve_neo_hookean<float>(p_, b.tets, k, inv_h2); });
+        else
+          for_colour(tb, te, [&](std::size_t k) { solve_volume<F8>(p_, b.tets, k); },
+                     [&](std::size_t k) { solve_volume<float>(p_, b.tets, k); });
+      }
+      if (collide) collisions(b);
+    }
+    // 4. velocities; 5. restitution 0 and dynamic friction; 6. damping
+    const float inv_h = 1.0f / h;
+    for (std::size_t i = lo; i < hi; ++i) {
+      p_.vx[i] = (p_.x[i] - p_.px[i]) * inv_h;
+      p_.vy[i] = (p_.y[i] - p_.py[i]) * inv_h;
+      p_.vz[i] = (p_.z[i] - p_.pz[i]) * inv_h;
+    }
+    if (collide)
+      for (std::size_t i = lo; i < hi; ++i) {
+        if (!active_[i]) continue;
+        touched_[i] = 1;
+        const float vn = p_.vx[i] * nx_[i] + p_.vy[i] * ny_[i] + p_.vz[i] * nz_[i];
+        float tx = p_.vx[i] - vn * nx_[i], ty = p_.vy[i] - vn * ny_[i], tz = p_.vz[i] - vn * nz_[i];
+        const float tl = std::sqrt(tx * tx + ty * ty + tz * tz);
+        if (tl > 0 && b.mu_d > 0) {
+          const float cut = std::min(b.mu_d * depth_[i] * inv_h, tl) / tl;
+          tx -= tx * cut;
+          ty -= ty * cut;
+          tz -= tz * cut;
+        }
+        const float vp = vmax_(vn, 0.0f);
+        p_.vx[i] = tx + vp * nx_[i];
+        p_.vy[i] = ty + vp * ny_[i];
+        p_.vz[i] = tz + vp * nz_[i];
+      }
+    if (damp != 1.0f)
+      for (std::size_t i = lo; i < hi; ++i) {
+        p_.vx[i] *= damp;
+        p_.vy[i] *= damp;
+        p_.vz[i] *= damp;
+      }
+  }
+}
+
+void OptimizedSimulation::step_frame() {
+  tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t b) { step_body(bodies_[b]); });
+  int c = 0;
+  for (char t : touched_) c += t;
+  contacts_ = c;
+}
+
+SimState OptimizedSimulation::state() const {
+  SimState s;
+  const std::size_t n = p_.x.size();
+  s.x.resize(n);
+  s.v.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    s.x[i] = Vec3d(p_.x[i], p_.y[i], p_.z[i]);
+    s.v[i] = Vec3d(p_.vx[i], p_.vy[i], p_.vz[i]);
+  }
+  s.contacts = contacts_;
+  return s;
+}
+
+class OptimizedBackend final : public SimulateBackend {
+ public:
+  std::string name() const override { return "optimized"; }
+  BackendRole role() const override { return BackendRole::Optimized; }
+  std::string description() const override {
+    return std::string("XPBD, float SoA, coloured constraints, ") + (SOFTMARCH_SIMD_AVX2 ? "AVX2" : "scalar lanes") +
+           ", TBB over bodies (optimized/cpu/xpbd)";
+  }
+  std::unique_ptr<Simulation> create(const SoftBodyWorld& world, std::string* why) const override {
+    try {
+      return std::make_unique<OptimizedSimulation>(world);
+    } catch (const std::invalid_argument& e) {
+      if (why) *why = e.what();
+      return nullptr;
+    }
+  }
+};
+
+}  // namespace
+
+SoftBodyWorld colour_ordered(const SoftBodyWorld& world) {
+  SoftBodyWorld w = world;
+  const std::vector<BodyOrder> order = plan(world);
+  std::vector<SoftBodyRange> ranges = world.bodies;
+  if (ranges.empty()) {
+    SoftBodyRange r;
+    r.edge_end = static_cast<int>(world.edges.size());
+    r.tet_end = static_cast<int>(world.tets.size());
+    ranges.push_back(r);
+  }
+  for (std::size_t b = 0; b < ranges.size(); ++b) {
+    // Active constraints first in colour order, then the inactive ones in their order.
+    auto permute = [&](int begin, int end, const std::vector<int>& active, auto apply) {
+      std::vector<int> perm = active;
+      std::vector<char> used(static_cast<std::size_t>(end - begin), 0);
+      for (int a : active) used[static_cast<std::size_t>(a - begin)] = 1;
+      for (int i = begin; i < end; ++i)
+        if (!used[static_cast<std::size_t>(i - begin)]) perm.push_back(i);
+      for (std::size_t k = 0; k < perm.size(); ++k) apply(begin + static_cast<int>(k), perm[k]);
+    };
+    permute(ranges[b].edge_begin, ranges[b].edge_end, order[b].edges, [&](int to, int from) {
+      const auto t = static_cast<std::size_t>(to), f = static_cast<std::size_t>(from);
+      w.edges[t] = world.edges[f];
+      w.edge_rest[t] = world.edge_rest[f];
+      w.edge_compliance[t] = world.edge_compliance[f];
+    });
+    permute(ranges[b].tet_begin, ranges[b].tet_end, order[b].tets, [&](int to, int from) {
+      const auto t = static_cast<std::size_t>(to), f = static_cast<std::size_t>(from);
+      w.tets[t] = world.tets[f];
+      w.tet_rest_volume[t] = world.tet_rest_volume[f];
+      w.volume_compliance[t] = world.volume_compliance[f];
+      w.tet_inv_rest[t] = world.tet_inv_rest[f];
+      w.nh_mu[t] = world.nh_mu[f];
+      w.nh_lambda[t] = world.nh_lambda[f];
+    });
+  }
+  return w;
+}
+
+XpbdColouring colouring_summary(const SoftBodyWorld& world) {
+  XpbdColouring c;
+  for (const BodyOrder& b : plan(world)) {
+    c.edge_colours = std::max(c.edge_colours, static_cast<int>(b.edge_starts.size()) - 1);
+    c.tet_colours = std::max(c.tet_colours, static_cast<int>(b.tet_starts.size()) - 1);
+  }
+  return c;
+}
+
+std::unique_ptr<Simulation> make_optimized_simulation(const SoftBodyWorld& world) {
+  return std::make_unique<OptimizedSimulation>(world);
+}
+
+void register_simulate_backend(Registry& r) { r.add(std::make_unique<OptimizedBackend>()); }
+
+}  // namespace softmarch::opt

@@ -1,0 +1,32 @@
+// softmarch/optimized/cpu/xpbd.h — the optimized XPBD solver: the reference's physics (same loop,
+// same constraints, same collision and friction rules; reference/xpbd/xpbd.cpp) in float SoA,
+// with every body's constraints partitioned by greedy graph colouring. The constraints of one
+// colour share no particle, so they are solved 8 at a time (simd.h) and, for big bodies, in
+// parallel; bodies are stepped concurrently (TBB). Colour order and the order inside a colour are
+// fixed, so the result is bitwise the same for any thread count, and the same as the reference's
+// Gauss–Seidel on the colour-ordered world up to float rounding (colour_ordered()).
+#pragma once
+
+#include <memory>
+
+#include "core/backend.h"
+#include "core/xpbd.h"
+
+namespace softmarch::opt {
+
+// The world with each body's edges and tets reordered by colour (stable inside a colour): the
+// order the optimized solver uses. The reference stepping this world does the same arithmetic
+// in double, which is what the twin test compares against.
+SoftBodyWorld colour_ordered(const SoftBodyWorld& world);
+
+struct XpbdColouring {
+  int edge_colours = 0, tet_colours = 0;  // the most over the bodies
+};
+XpbdColouring colouring_summary(const SoftBodyWorld& world);
+
+std::unique_ptr<Simulation> make_optimized_simulation(const SoftBodyWorld& world);
+
+// Registers the `optimized` backend of the simulate capability.
+void register_simulate_backend(Registry& r);
+
+}  // namespace softmarch::opt
