@@ -2,7 +2,7 @@
 // the ground, edge compliance 1e-6, volume compliance 0, friction 0.5/0.3, 10 substeps x 1
 // iteration, dt 1/60 s. One benchmark iteration is one frame; the world is stepped 30 frames
 // first so that every body is in contact. The target: 100 bunnies in 16.7 ms (60 fps).
-// Reference and optimized are measured in the same run; compare their ratio, quote medians
+// Reference, optimized and the Bullet peer are measured in the same run; compare their ratio, quote medians
 // (--benchmark_repetitions=5 --benchmark_report_aggregates_only=true).
 #include <benchmark/benchmark.h>
 
@@ -11,6 +11,7 @@
 #include "core/io/formats.h"
 #include "core/xpbd.h"
 #include "optimized/cpu/xpbd.h"
+#include "oracles/bullet/bullet.h"
 #include "reference/xpbd/xpbd.h"
 
 namespace {
@@ -35,12 +36,20 @@ softmarch::SoftBodyWorld grid_of_bunnies(int n) {
   return w;
 }
 
-template <bool Optimized>
+std::unique_ptr<softmarch::Simulation> make(int which, const softmarch::SoftBodyWorld& w) {
+  if (which == 1) return softmarch::opt::make_optimized_simulation(w);
+  if (which == 2) {
+    softmarch::Registry r;
+    softmarch::bullet::register_simulate_backend(r);
+    return r.simulate()[0]->create(w, nullptr);
+  }
+  return std::make_unique<softmarch::ref::ReferenceSimulation>(w);
+}
+
+template <int Which>
 void BM_Xpbd(benchmark::State& st) {
   const softmarch::SoftBodyWorld w = grid_of_bunnies(static_cast<int>(st.range(0)));
-  std::unique_ptr<softmarch::Simulation> sim;
-  if (Optimized) sim = softmarch::opt::make_optimized_simulation(w);
-  else sim = std::make_unique<softmarch::ref::ReferenceSimulation>(w);
+  std::unique_ptr<softmarch::Simulation> sim = make(Which, w);
   for (int f = 0; f < 30; ++f) sim->step_frame();
   for (auto _ : st) sim->step_frame();
   const softmarch::FrameDiagnostics d = softmarch::diagnose(w, sim->state(), 0, 0);
@@ -51,6 +60,8 @@ void BM_Xpbd(benchmark::State& st) {
 
 }  // namespace
 
-BENCHMARK(BM_Xpbd<false>)->Name("BM_XpbdReference")->Arg(10)->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Xpbd<true>)->Name("BM_XpbdOptimized")->Arg(10)->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Xpbd<0>)->Name("BM_XpbdReference")->Arg(10)->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Xpbd<1>)->Name("BM_XpbdOptimized")->Arg(10)->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
+// The peer: Bullet's btSoftBody on the same meshes, substeps and iterations (oracles/bullet).
+BENCHMARK(BM_Xpbd<2>)->Name("BM_XpbdBullet")->Arg(10)->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_MAIN();

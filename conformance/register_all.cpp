@@ -1,4 +1,5 @@
 #include "conformance/conformance.h"
+#include "oracles/bullet/bullet.h"
 #include "oracles/cgal/cgal.h"
 #include "optimized/cpu/backend.h"
 #include "optimized/cpu/delaunay.h"
@@ -25,6 +26,7 @@ void register_all_backends() {
   cgal::register_delaunay_backend(r);
   ref::register_simulate_backend(r);
   opt::register_simulate_backend(r);
+  bullet::register_simulate_backend(r);
 }
 
 }  // namespace softmarch::conform

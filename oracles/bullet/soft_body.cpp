@@ -1,0 +1,179 @@
+// The `bullet` simulate backend: Bullet's own soft body (btSoftBody in a btSoftRigidDynamicsWorld)
+// built from the same tet meshes — one node per vertex with the same lumped masses, one link per
+// tet edge, the tets appended — with the same substeps, as the peer the benchmark compares with.
+//
+// Bullet's soft body is PBD, not XPBD, so the parameters map approximately (stated here, once):
+//   - link stiffness kLST = Σw / (Σw + α/h²) with Σw the body's mean of w_a + w_b over its links:
+//     the fraction of the constraint error one XPBD iteration removes (1 for compliance 0);
+//   - volume: Bullet has no per-tet volume constraint; setPose(volume) with kVC = 20 (Bullet's soft
+//     body demos' value) keeps the whole body's volume when volume_compliance is 0, kVC = 0 else;
+//   - friction kDF = the body's dynamic friction (Bullet has no static friction for soft nodes);
+//   - damping kDP = min(1, damping · h) per substep (as v *= 1 − damping h);
+//   - collision margins 1 mm on the soft body, 0 on the ground (a box 2 m thick, top at the height).
+// Not mapped, so create() refuses with the reason: an SDF world (Bullet would need its shapes as
+// rigid bodies) and Neo-Hookean bodies (Bullet's deformable world is a different solver).
+#include <BulletSoftBody/btDefaultSoftBodySolver.h>
+#include <BulletSoftBody/btSoftBody.h>
+#include <BulletSoftBody/btSoftBodyRigidBodyCollisionConfiguration.h>
+#include <BulletSoftBody/btSoftRigidDynamicsWorld.h>
+#include <btBulletDynamicsCommon.h>
+
+#include <memory>
+
+#include "oracles/bullet/bullet.h"
+
+namespace softmarch::bullet {
+
+namespace {
+
+btVector3 bt(const Vec3d& v) {
+  return btVector3(static_cast<btScalar>(v.x()), static_cast<btScalar>(v.y()), static_cast<btScalar>(v.z()));
+}
+
+class BulletSimulation final : public Simulation {
+ public:
+  explicit BulletSimulation(const SoftBodyWorld& w) : w_(w) {
+    config_ = std::make_unique<btSoftBodyRigidBodyCollisionConfiguration>();
+    dispatcher_ = std::make_unique<btCollisionDispatcher>(config_.get());
+    broadphase_ = std::make_unique<btDbvtBroadphase>();
+    solver_ = std::make_unique<btSequentialImpulseConstraintSolver>();
+    soft_solver_ = std::make_unique<btDefaultSoftBodySolver>();
+    world_ = std::make_unique<btSoftRigidDynamicsWorld>(dispatcher_.get(), broadphase_.get(), solver_.get(), config_.get(),
+                                                         soft_solver_.get());
+    world_->setGravity(bt(w.physics.gravity));
+    btSoftBodyWorldInfo& info = world_->getWorldInfo();
+    info.m_gravity = bt(w.physics.gravity);
+    info.air_density = 0;
+    info.m_broadphase = broadphase_.get();
+    info.m_dispatcher = dispatcher_.get();
+    info.m_sparsesdf.Initialize();
+    const double h = w.physics.dt / w.physics.substeps;
+    if (w.physics.ground_height) {
+      // A thick box rather than btStaticPlaneShape: soft-rigid contacts go through Bullet's sparse
+      // SDF of convex shapes (GJK), which has no distance for the (concave) plane shape.
+      ground_shape_ = std::make_unique<btBoxShape>(btVector3(1000, 1, 1000));
+      ground_shape_->setMargin(0);
+      btRigidBody::btRigidBodyConstructionInfo ci(0, nullptr, ground_shape_.get());
+      ci.m_startWorldTransform.setOrigin(btVector3(0, static_cast<btScalar>(*w.physics.ground_height) - 1, 0));
+      ground_ = std::make_unique<btRigidBody>(ci);
+      ground_->setFriction(1);
+      world_->addRigidBody(ground_.get());
+    }
+    std::vector<SoftBodyRange> ranges = w.bodies;
+    if (ranges.empty()) {
+      SoftBodyRange r;
+      r.vertex_end = static_cast<int>(w.x.size());
+      r.edge_end = static_cast<int>(w.edges.size());
+      r.tet_end = static_cast<int>(w.tets.size());
+      ranges.push_back(r);
+    }
+    for (const SoftBodyRange& r : ranges) {
+      const int n = r.vertex_end - r.vertex_begin;
+      std::vector<btVector3> x;
+      std::vector<btScalar> m;
+      for (int i = r.vertex_begin; i < r.vertex_end; ++i) {
+        x.push_back(bt(w.x[static_cast<std::size_t>(i)]));
+        const double wi = w.inv_mass[static_cast<std::size_t>(i)];
+        m.push_back(wi > 0 ? static_cast<btScalar>(1 / wi) : 0);
+      }
+      auto* sb = new btSoftBody(&info, n, x.data(), m.data());
+      double sum_w = 0, alpha = 0;
+      int links = 0;
+      for (int e = r.edge_begin; e < r.edge_end; ++e) {
+        const auto u = static_cast<std::size_t>(e);
+        if (w.edge_compliance[u] < 0) continue;
+        sb->appendLink(w.edges[u][0] - r.vertex_begin, w.edges[u][1] - r.vertex_begin);
+        sum_w += w.inv_mass[static_cast<std::size_t>(w.edges[u][0])] + w.inv_mass[static_cast<std::size_t>(w.edges[u][1])];
+        alpha = w.edge_compliance[u];
+        ++links;
+      }
+      bool volume_stiff = false;
+      for (int t = r.tet_begin; t < r.tet_end; ++t) {
+        const auto& q = w.tets[static_cast<std::size_t>(t)];
+        sb->appendTetra(q[0] - r.vertex_begin, q[1] - r.vertex_begin, q[2] - r.vertex_begin, q[3] - r.vertex_begin);
+        volume_stiff |= w.volume_compliance[static_cast<std::size_t>(t)] == 0;
+      }
+      for (int i = r.vertex_begin; i < r.vertex_end; ++i) sb->m_nodes[i - r.vertex_begin].m_v = bt(w.v[static_cast<std::size_t>(i)]);
+      const double mean_w = links > 0 ? sum_w / links : 0;
+      sb->m_materials[0]->m_kLST = static_cast<btScalar>(mean_w > 0 ? mean_w / (mean_w + alpha / (h * h)) : 1.0);
+      sb->m_cfg.piterations = w.physics.iterations;
+      sb->m_cfg.kDF = static_cast<btScalar>(std::min(1.0, r.dynamic_friction));
+      sb->m_cfg.kDP = static_cast<btScalar>(std::min(1.0, w.physics.damping * h));
+      sb->m_cfg.kVC = volume_stiff ? 20 : 0;
+      sb->m_cfg.collisions = btSoftBody::fCollision::SDF_RS;
+      sb->setPose(volume_stiff, false);
+      sb->getCollisionShape()->setMargin(0.001f);
+      world_->addSoftBody(sb);
+      bodies_.push_back(sb);
+      begins_.push_back(r.vertex_begin);
+    }
+  }
+
+  ~BulletSimulation() override {
+    for (btSoftBody* sb : bodies_) {
+      world_->removeSoftBody(sb);
+      delete sb;
+    }
+    if (ground_) world_->removeRigidBody(ground_.get());
+  }
+
+  void step_frame() override {
+    const btScalar dt = static_cast<btScalar>(w_.physics.dt);
+    world_->stepSimulation(dt, w_.physics.substeps, dt / static_cast<btScalar>(w_.physics.substeps));
+  }
+
+  SimState state() const override {
+    SimState s;
+    s.x.resize(w_.x.size());
+    s.v.resize(w_.x.size());
+    for (std::size_t b = 0; b < bodies_.size(); ++b) {
+      const btSoftBody* sb = bodies_[b];
+      for (int i = 0; i < sb->m_nodes.size(); ++i) {
+        const auto& nd = sb->m_nodes[i];
+        const auto k = static_cast<std::size_t>(begins_[b] + i);
+        s.x[k] = Vec3d(nd.m_x.x(), nd.m_x.y(), nd.m_x.z());
+        s.v[k] = Vec3d(nd.m_v.x(), nd.m_v.y(), nd.m_v.z());
+      }
+      s.contacts += sb->m_rcontacts.size();
+    }
+    return s;
+  }
+
+ private:
+  SoftBodyWorld w_;
+  std::unique_ptr<btSoftBodyRigidBodyCollisionConfiguration> config_;
+  std::unique_ptr<btCollisionDispatcher> dispatcher_;
+  std::unique_ptr<btDbvtBroadphase> broadphase_;
+  std::unique_ptr<btSequentialImpulseConstraintSolver> solver_;
+  std::unique_ptr<btDefaultSoftBodySolver> soft_solver_;
+  std::unique_ptr<btSoftRigidDynamicsWorld> world_;
+  std::unique_ptr<btBoxShape> ground_shape_;
+  std::unique_ptr<btRigidBody> ground_;
+  std::vector<btSoftBody*> bodies_;
+  std::vector<int> begins_;
+};
+
+class BulletBackend final : public SimulateBackend {
+ public:
+  std::string name() const override { return "bullet"; }
+  BackendRole role() const override { return BackendRole::Oracle; }
+  std::string description() const override {
+    return version() + " btSoftBody (PBD links + pose volume), the peer for the benchmark (oracles/bullet)";
+  }
+  std::unique_ptr<Simulation> create(const SoftBodyWorld& world, std::string* why) const override {
+    auto refuse = [&](const char* reason) -> std::unique_ptr<Simulation> {
+      if (why) *why = reason;
+      return nullptr;
+    };
+    if (world.sdf) return refuse("the bullet peer collides with the ground only, not with an SDF world");
+    for (double mu : world.nh_mu)
+      if (mu > 0) return refuse("the bullet peer has no Neo-Hookean bodies (Bullet's deformable world is another solver)");
+    return std::make_unique<BulletSimulation>(world);
+  }
+};
+
+}  // namespace
+
+void register_simulate_backend(Registry& r) { r.add(std::make_unique<BulletBackend>()); }
+
+}  // namespace softmarch::bullet

@@ -1,0 +1,94 @@
+// The `bullet` simulate peer: Bullet's btSoftBody from the same tet mesh, against the reference on
+// outcomes (Bullet is PBD with its own collision margins, so trajectories are not compared).
+#include <gtest/gtest.h>
+
+#include "conformance/conformance.h"
+#include "core/io/formats.h"
+#include "core/xpbd.h"
+#include "reference/xpbd/xpbd.h"
+
+using namespace softmarch;
+
+namespace {
+
+const std::string kBunny = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/bodies/bunny-coarse";
+
+const SimulateBackend& bullet_backend() {
+  conform::register_all_backends();
+  const SimulateBackend* b = Registry::instance().find_simulate("bullet");
+  EXPECT_NE(b, nullptr);
+  return *b;
+}
+
+SoftBodyWorld dropped_bunny() {
+  SoftBodyWorld w;
+  w.physics.ground_height = 0;
+  w.physics.damping = 2;
+  Body b;
+  b.mesh = kBunny;
+  b.translate = Vec3d(0, 0.6, 0);  // lowest point 0.1 m up
+  b.edge_compliance = 0;
+  b.volume_compliance = 0;
+  b.static_friction = 0.5;
+  b.dynamic_friction = 0.5;
+  add_body(w, io::read_tetgen(kBunny), b, "/bodies/0");
+  return w;
+}
+
+double com_height(const SoftBodyWorld& w, const SimState& s) {
+  double m = 0, y = 0;
+  for (std::size_t i = 0; i < s.x.size(); ++i) {
+    m += 1 / w.inv_mass[i];
+    y += s.x[i].y() / w.inv_mass[i];
+  }
+  return y / m;
+}
+
+}  // namespace
+
+// A bunny dropped 0.1 m comes to rest on the ground in both: no inverted tet, the volume within 1%
+// (Bullet's pose-volume constraint), resting on the ground. Bullet's soft-rigid contacts are soft
+// (contact hardness kCHR, impulses after the position solve): its lowest node rests 2.2 cm inside
+// the ground box (measured; 4.0 cm above it with btStaticPlaneShape, which its sparse SDF cannot
+// measure), so the bound is 3 cm; the centre of mass within 3 cm of the reference's for the same
+// reason (measured 0.321 m against 0.337 m; XPBD's particles rest exactly on the ground).
+TEST(BulletPeer, BunnyComesToRestLikeTheReference) {
+  const SoftBodyWorld w = dropped_bunny();
+  std::string why;
+  auto peer = bullet_backend().create(w, &why);
+  ASSERT_NE(peer, nullptr) << why;
+  ref::ReferenceSimulation ref_sim(w);
+  for (int f = 0; f < 240; ++f) {
+    peer->step_frame();
+    ref_sim.step_frame();
+  }
+  const SimState s = peer->state();
+  const FrameDiagnostics d = diagnose(w, s, 240, 4.0);
+  EXPECT_EQ(d.non_finite, 0);
+  EXPECT_EQ(d.inverted_tets, 0);
+  EXPECT_NEAR(d.volume_ratio, 1.0, 0.01) << "pose-volume conservation";
+  EXPECT_LT(d.kinetic_energy, 2.0) << "nearly at rest (measured 0.74 J of 200 kg, 9 cm/s)";
+  EXPECT_GT(d.contacts, 0);
+  double lowest = kInf;
+  for (const auto& x : s.x) lowest = std::min(lowest, x.y());
+  EXPECT_NEAR(lowest, 0.0, 0.03) << "resting on the ground";
+  EXPECT_NEAR(com_height(w, s), com_height(w, ref_sim.state()), 0.03);
+  std::printf("bullet: COM %.4f m (reference %.4f m), volume ratio %.5f, KE %.3g J, contacts %d\n", com_height(w, s),
+              com_height(w, ref_sim.state()), d.volume_ratio, d.kinetic_energy, d.contacts);
+}
+
+// What the peer cannot map is refused with the reason, never simulated differently in silence.
+TEST(BulletPeer, RefusesWhatItCannotMap) {
+  SoftBodyWorld w = dropped_bunny();
+  SdfNode s;
+  s.kind = SdfKind::Sphere;
+  s.radius = 1;
+  w.sdf = s;
+  std::string why;
+  EXPECT_EQ(bullet_backend().create(w, &why), nullptr);
+  EXPECT_NE(why.find("SDF world"), std::string::npos) << why;
+  w.sdf.reset();
+  w.nh_mu[0] = 1e5;
+  EXPECT_EQ(bullet_backend().create(w, &why), nullptr);
+  EXPECT_NE(why.find("Neo-Hookean"), std::string::npos) << why;
+}
