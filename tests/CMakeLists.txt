@@ -32,7 +32,7 @@ softmarch_test(test_optimized
   SOURCES optimized/sdf_program_test.cpp optimized/delaunay_test.cpp optimized/xpbd_test.cpp
   LIBS softmarch_optimized softmarch_conformance TBB::tbb)
 softmarch_test(test_oracles
-  SOURCES oracles/oracles_test.cpp oracles/delaunay_oracle_test.cpp oracles/bullet_soft_body_test.cpp
+  SOURCES oracles/oracles_test.cpp oracles/delaunay_oracle_test.cpp oracles/bullet_soft_body_test.cpp oracles/bullet_contact_test.cpp
   LIBS softmarch_conformance)
 softmarch_test(test_conformance
   SOURCES conformance/conformance_test.cpp

@@ -18,6 +18,18 @@ std::string version();  // "Bullet 3.24"
 // in float: expect errors of a few float ulps times the shape's size (and GJK's tolerance).
 std::optional<double> signed_distance(const SdfNode& primitive, const Vec3d& p);
 
+// A contact between a small sphere (centre c, radius r) and a primitive, from Bullet's collision
+// world: btCollisionWorld::contactPairTest between a btSphereShape and the primitive's shape
+// (sphere, box, capsule, capped cylinder; the plane as btStaticPlaneShape), the node's transform
+// applied (scale folded into the shape's dimensions). distance < 0 is a penetration depth;
+// normal points out of the primitive. nullopt when Bullet reports no contact (farther than its
+// contact threshold) or has no shape for the primitive.
+struct SphereContact {
+  double distance = 0;
+  Vec3d normal = Vec3d::Zero();
+};
+std::optional<SphereContact> sphere_contact(const SdfNode& primitive, const Vec3d& c, double r);
+
 // Registers the `bullet` simulate backend: Bullet's btSoftBody built from the same tet meshes, the
 // peer of the XPBD solvers (soft_body.cpp states how the parameters map).
 void register_simulate_backend(Registry& r);
