@@ -11,3 +11,4 @@ endif()
 # -O3 also makes GCC 12 warn about a null dereference inside std::vector's construction it
 # inlines there (a false positive: the pointers come from the vector itself).
 set_source_files_properties(cpu/delaunay.cpp PROPERTIES COMPILE_OPTIONS "-O3;-Wno-null-dereference")
+set_source_files_properties(cpu/xpbd.cpp PROPERTIES COMPILE_OPTIONS "-O3")
