@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <fstream>
+#include <set>
 
 #include "core/io/formats.h"
 #include "core/xpbd.h"
@@ -243,4 +245,79 @@ TEST(XpbdTwin, TimeStepTenTimesTooLargeStaysFinite) {
     EXPECT_EQ(d.max_ground_penetration, 0.0) << "frame " << f;
   }
   EXPECT_GT(M, 0);
+}
+
+namespace {
+
+// The Ten Minute Physics anchors (../shared/anchors, MIT): verts "x y z" and tets "a b c d" per line.
+TetMesh read_anchor(const std::string& stem) {
+  TetMesh m;
+  std::ifstream v(stem + ".verts.txt"), t(stem + ".tets.txt");
+  double x, y, z;
+  while (v >> x >> y >> z) m.vertices.emplace_back(x, y, z);
+  int a, b, c, d;
+  while (t >> a >> b >> c >> d) m.tets.push_back({a, b, c, d});
+  return m;
+}
+
+std::set<std::array<int, 3>> sorted_triangles(const std::vector<std::array<int, 3>>& tris) {
+  std::set<std::array<int, 3>> out;
+  for (auto f : tris) {
+    std::sort(f.begin(), f.end());
+    out.insert(f);
+  }
+  return out;
+}
+
+}  // namespace
+
+// Cross-check with Ten Minute Physics' own bunny and dragon: our world builder finds exactly their
+// edge lists and boundary faces (as recorded in the anchors), and both solvers drop each body 0.5 m
+// keeping the total volume within 0.1% (40 substeps x 4 iterations, compliance 0, as for ours).
+TEST(XpbdAnchors, TenMinutePhysicsBunnyAndDragon) {
+  const std::string dir = test::shared_dir();
+  if (dir.empty()) GTEST_SKIP() << "../shared is absent: the Ten Minute Physics cross-check is skipped";
+  for (const char* name : {"tmp-bunny/bunny_tet", "tmp-dragon/dragon_tet"}) {
+    const std::string stem = dir + "/anchors/" + name;
+    const TetMesh mesh = read_anchor(stem);
+    ASSERT_FALSE(mesh.tets.empty()) << stem;
+    SoftBodyWorld w;
+    w.physics.ground_height = 0;
+    w.physics.substeps = 40;
+    w.physics.iterations = 4;
+    double ymin = kInf;
+    for (const auto& p : mesh.vertices) ymin = std::min(ymin, p.y());
+    Body b;
+    b.mesh = stem;
+    b.translate = Vec3d(0, 0.5 - ymin, 0);
+    add_body(w, mesh, b, "/bodies/0");
+    // Their edges: the unique tet edges, one per line.
+    std::ifstream ef(stem + ".edges.txt");
+    std::set<std::pair<int, int>> theirs;
+    int i, j;
+    while (ef >> i >> j) theirs.insert({std::min(i, j), std::max(i, j)});
+    std::set<std::pair<int, int>> ours;
+    for (const auto& e : w.edges) ours.insert({e[0], e[1]});
+    EXPECT_EQ(ours, theirs) << name;
+    // Their boundary faces.
+    std::ifstream sf(stem + ".surface_tris.txt");
+    std::vector<std::array<int, 3>> faces;
+    int a, c, d;
+    while (sf >> a >> c >> d) faces.push_back({a, c, d});
+    EXPECT_EQ(sorted_triangles(w.bodies[0].surface), sorted_triangles(faces)) << name;
+    for (int impl = 0; impl < 2; ++impl) {
+      std::unique_ptr<Simulation> sim;
+      if (impl == 0) sim = std::make_unique<ref::ReferenceSimulation>(w);
+      else sim = opt::make_optimized_simulation(w);
+      double worst = 0;
+      for (int f = 1; f <= 36; ++f) {  // the impact is at frame 19 (0.32 s)
+        sim->step_frame();
+        const FrameDiagnostics diag = diagnose(w, sim->state(), f, f / 60.0);
+        ASSERT_EQ(diag.non_finite, 0);
+        worst = std::max(worst, std::abs(diag.volume_ratio - 1));
+      }
+      EXPECT_LE(worst, 1e-3) << name << (impl == 0 ? " reference" : " optimized");
+      std::printf("%s %s: worst volume error %.3g\n", name, impl == 0 ? "reference" : "optimized", worst);
+    }
+  }
 }
