@@ -20,6 +20,7 @@ const char* to_string(Metric m) {
     case Metric::BoundExcess: return "bound_excess";
     case Metric::BoundsEscapes: return "bounds_escapes";
     case Metric::DelaunayInvalid: return "delaunay_invalid";
+    case Metric::ScenarioError: return "scenario_error";
     case Metric::TetSetDifference: return "tet_set_difference";
     case Metric::ShuffleDifference: return "shuffle_difference";
   }
@@ -66,8 +67,8 @@ Case read_case(const nlohmann::json& j, const std::string& src, const std::strin
   c.id = o.string("id");
   if (c.id.empty()) o.fail("id", "the id must not be empty");
   c.capability = o.string("capability");
-  if (c.capability != "sdf" && c.capability != "delaunay")
-    o.fail("capability", "unknown capability \"" + c.capability + "\" (this build runs: sdf, delaunay)");
+  if (c.capability != "sdf" && c.capability != "delaunay" && c.capability != "simulate")
+    o.fail("capability", "unknown capability \"" + c.capability + "\" (this build runs: sdf, delaunay, simulate)");
   const bool dt = c.capability == "delaunay";
   c.description = o.string("description", "");
   if (o.has("suites")) {
@@ -80,6 +81,22 @@ Case read_case(const nlohmann::json& j, const std::string& src, const std::strin
     }
   } else {
     c.suites = {"quick", "full"};
+  }
+  if (c.capability == "simulate") {
+    if (o.string("metric") != "scenario_error") o.fail("metric", "a simulate case's metric is \"scenario_error\"");
+    c.metric = Metric::ScenarioError;
+    if (!o.has("inputs")) o.fail("inputs", "required object is missing");
+    const Object in(o.raw("inputs"), src, o.child("inputs"));
+    in.only({"scenario"});
+    c.scenario = in.string("scenario");
+    const auto& all = simulate_scenarios();
+    if (std::find(all.begin(), all.end(), c.scenario) == all.end()) {
+      std::string names;
+      for (const auto& n : all) names += (names.empty() ? "" : ", ") + n;
+      in.fail("scenario", "unknown scenario \"" + c.scenario + "\" (expected one of: " + names + ")");
+    }
+    read_tolerances(o, src, c);
+    return c;
   }
   const std::string metric = o.string("metric");
   if (metric == "max_abs_error") c.metric = Metric::MaxAbsError;

@@ -29,6 +29,8 @@ enum class Metric {
   DelaunayInvalid,   // failed checks of oracles/cgal check_delaunay (orientation, empty spheres, ...)
   TetSetDifference,  // |A △ B| of the canonical tet sets, against "reference" or "cgal"
   ShuffleDifference, // |A △ B| between the input and a shuffled copy (indices mapped back)
+  // simulate:
+  ScenarioError,     // the scenario's own error measure (conformance/simulate_runner.cpp)
 };
 const char* to_string(Metric m);
 
@@ -48,6 +50,7 @@ struct Case {
   std::string against = "closed_form";  // MaxAbsError: "closed_form" or "cgal"; TetSetDifference:
                                         // "reference" or "cgal"
   std::string point_kind;               // delaunay: conformance/point_sets.h; samples = its n
+  std::string scenario;                 // simulate: conformance/simulate_runner.cpp
   std::map<std::string, std::size_t> samples;  // per suite
   std::uint64_t seed = 1;
   std::optional<Aabb> region;  // where to sample; default: the bounds grown by half their size
@@ -118,6 +121,11 @@ struct DelaunayContext {
 };
 Result run_delaunay_case(const Case& c, const DelaunayBackend& backend, const std::string& suite,
                          DelaunayContext* shared = nullptr);
+
+// One simulate case on one backend: the scenario built, stepped, and its error measured.
+Result run_simulate_case(const Case& c, const SimulateBackend& backend, const std::string& suite);
+// The scenarios a simulate case may name.
+const std::vector<std::string>& simulate_scenarios();
 
 // results.json: {"softmarch": version, "suite", "machine", "backends": [...], "results": [...]}.
 std::string results_json(const RunSummary& s, const RunOptions& opts);

@@ -321,6 +321,7 @@ Result run_case_unguarded(const Case& c, const SdfBackend& backend, const std::s
              std::to_string(solid_out) + " of " + std::to_string(far.size()) + " points outside the box with f <= 0";
       break;
     }
+    case Metric::ScenarioError:
     case Metric::DelaunayInvalid:
     case Metric::TetSetDifference:
     case Metric::ShuffleDifference:
@@ -354,12 +355,16 @@ RunSummary run(const std::vector<Case>& cases, const RunOptions& opts) {
   const auto t0 = std::chrono::steady_clock::now();
   const auto& backends = Registry::instance().sdf();
   const auto& dt_backends = Registry::instance().delaunay();
+  const auto& sim_backends = Registry::instance().simulate();
   for (const std::string& name : opts.impls)
-    if (!Registry::instance().find_sdf(name) && !Registry::instance().find_delaunay(name)) {
+    if (!Registry::instance().find_sdf(name) && !Registry::instance().find_delaunay(name) &&
+        !Registry::instance().find_simulate(name)) {
       std::string known;
       for (const auto& b : backends) known += (known.empty() ? "" : ", ") + b->name();
       for (const auto& b : dt_backends)
         if (!Registry::instance().find_sdf(b->name())) known += ", " + b->name();
+      for (const auto& b : sim_backends)
+        if (!Registry::instance().find_sdf(b->name()) && !Registry::instance().find_delaunay(b->name())) known += ", " + b->name();
       throw UsageError("--impl: unknown backend '" + name + "' (this build has: " + known + ")");
     }
   auto selected = [&](const std::string& name) {
@@ -375,6 +380,15 @@ RunSummary run(const std::vector<Case>& cases, const RunOptions& opts) {
     if (opts.only && !std::regex_search(c.id, *opts.only)) continue;
     ++k;
     if (opts.progress) std::cerr << "\r[" << k << "/" << total << "] " << c.id << "            " << std::flush;
+    if (c.capability == "simulate") {
+      for (const auto& b : sim_backends) {
+        if (!selected(b->name())) continue;
+        Result r = run_simulate_case(c, *b, opts.suite);
+        (r.status == Status::Pass ? sum.pass : r.status == Status::Fail ? sum.fail : sum.skip)++;
+        sum.results.push_back(std::move(r));
+      }
+      continue;
+    }
     if (c.capability == "delaunay") {
       DelaunayContext shared;
       for (const auto& b : dt_backends) {

@@ -24,15 +24,40 @@ void expect_case_error(const std::string& json, const std::string& part) {
 
 TEST(Cases, TheBuiltInSuiteLoadsAndHasSdfAndDelaunayCases) {
   const auto cases = conform::load_cases(kCases);
-  std::size_t quick_sdf = 0, delaunay = 0;
+  std::size_t quick_sdf = 0, delaunay = 0, simulate = 0;
   for (const auto& c : cases) {
-    EXPECT_TRUE(c.capability == "sdf" || c.capability == "delaunay") << c.id;
+    EXPECT_TRUE(c.capability == "sdf" || c.capability == "delaunay" || c.capability == "simulate") << c.id;
+    simulate += c.capability == "simulate";
     for (const auto& [backend, t] : c.tolerance) EXPECT_FALSE(t.derivation.empty()) << c.id << " " << backend;
     if (c.capability == "sdf") quick_sdf += std::count(c.suites.begin(), c.suites.end(), "quick");
     delaunay += c.capability == "delaunay";
   }
   EXPECT_GE(quick_sdf, 20u);
   EXPECT_GE(delaunay, 30u);
+  EXPECT_EQ(simulate, conform::simulate_scenarios().size()) << "one case per scenario";
+}
+
+TEST(Cases, BadSimulateCasesNamePointer) {
+  expect_case_error(R"({"id": "x", "capability": "simulate", "metric": "scenario_error", "inputs": {"scenario": "tornado"},
+                        "tolerance": {"default": {"value": 0, "derivation": "d"}}})", "/inputs/scenario: unknown scenario");
+  expect_case_error(R"({"id": "x", "capability": "simulate", "metric": "max_abs_error", "inputs": {"scenario": "hanging_chain"},
+                        "tolerance": {"default": {"value": 0, "derivation": "d"}}})", "/metric: a simulate case");
+}
+
+// A simulate case runs on every simulate backend; a wrong claim fails, a backend without a stated
+// tolerance is reported as a SKIP with its measured value.
+TEST(SimulateRunner, ChainCaseOnEveryBackend) {
+  conform::register_all_backends();
+  const auto cases = conform::parse_cases(R"({"id": "c", "capability": "simulate", "metric": "scenario_error",
+      "inputs": {"scenario": "hanging_chain"},
+      "tolerance": {"reference": {"value": 1e-8, "derivation": "d"}, "optimized": {"value": 1e-6, "derivation": "too tight on purpose"}}})",
+                                          "c.json");
+  for (const auto& b : Registry::instance().simulate()) {
+    const conform::Result r = conform::run_simulate_case(cases[0], *b, "quick");
+    if (b->name() == "reference") EXPECT_EQ(r.status, conform::Status::Pass) << r.note;
+    else if (b->name() == "optimized") EXPECT_EQ(r.status, conform::Status::Fail) << "float cannot meet 1e-6: " << r.value;
+    else EXPECT_EQ(r.status, conform::Status::Skip) << b->name() << " " << r.note;
+  }
 }
 
 TEST(Cases, BadDelaunayCasesNamePointer) {

@@ -1,0 +1,231 @@
+// The simulate cases: a scenario with a closed form (or an invariant) built as a SoftBodyWorld,
+// stepped by one backend, and its error measured. The scenarios are the physics tests of
+// tests/reference/xpbd_test.cpp in the form every backend can run (only step_frame and state):
+//   hanging_chain         |e / (α g m N(N+1)/2 + g h² N(N−1)/2) − 1|: the static elongation
+//                         against the closed form with XPBD's one-sweep lag (N = 10, h = 1/600 s)
+//   spring_period         |T/T0 − 1 − (ωh)²/3|: the period against implicit Euler's (ω = 10 rad/s)
+//   incline_friction      |s/s* − 1|: the distance slid down a 30° SDF plane in 1 s (μ_s 0.5,
+//                         μ_d 0.3) against s* = ½ a t (t − h) + g sin θ h t
+//   free_flight_momentum  |P − P0 − M g t| / (Σ m|v0| + M g t): a bunny with random velocities
+//   bunny_drop_volume     max over frames of |V/V0 − 1|: the coarse bunny dropped 0.5 m with
+//                         compliance 0, 40 substeps × 4 iterations (the 0.1%)
+//   resting_bunny         the kinetic energy (J) after 5 s on the ground, damping 5/s
+// A backend that cannot build the scenario (Bullet: no SDF world) is a SKIP with its reason; a
+// backend without a stated tolerance is run and its value reported as a SKIP.
+#include <chrono>
+#include <cstdio>
+#include <cmath>
+#include <random>
+
+#include "conformance/conformance.h"
+#include "core/io/formats.h"
+
+namespace softmarch::conform {
+
+namespace {
+
+constexpr double kG = 9.81;
+
+std::string bunny_path() { return std::string(SOFTMARCH_FIXTURES_DIR) + "/bodies/bunny-coarse"; }
+
+SoftBodyWorld bunny(double y_lowest, double edge_compliance, double volume_compliance, double mu) {
+  SoftBodyWorld w;
+  const TetMesh mesh = io::read_tetgen(bunny_path());
+  double ymin = kInf;
+  for (const auto& p : mesh.vertices) ymin = std::min(ymin, p.y());
+  Body b;
+  b.mesh = bunny_path();
+  b.translate = Vec3d(0, y_lowest - ymin, 0);
+  b.edge_compliance = edge_compliance;
+  b.volume_compliance = volume_compliance;
+  b.static_friction = mu;
+  b.dynamic_friction = mu;
+  add_body(w, mesh, b, "/bodies/0");
+  return w;
+}
+
+struct Scenario {
+  SoftBodyWorld world;
+  int frames = 0;
+  std::string note;
+};
+
+Scenario build(const std::string& name) {
+  Scenario s;
+  if (name == "hanging_chain") {
+    const int n = 10;
+    for (int i = 0; i <= n; ++i) {
+      s.world.x.emplace_back(0, -i * 0.1, 0);
+      s.world.v.emplace_back(0, 0, 0);
+      s.world.inv_mass.push_back(i == 0 ? 0.0 : 10.0);
+    }
+    for (int i = 0; i < n; ++i) {
+      s.world.edges.push_back({i, i + 1});
+      s.world.edge_rest.push_back(0.1);
+      s.world.edge_compliance.push_back(1e-3);
+    }
+    s.world.physics.damping = 4;
+    s.frames = 600;
+  } else if (name == "spring_period") {
+    s.world.x = {Vec3d(0, 0, 0), Vec3d(1.01, 0, 0)};
+    s.world.v = {Vec3d::Zero(), Vec3d::Zero()};
+    s.world.inv_mass = {0, 1};
+    s.world.edges = {{0, 1}};
+    s.world.edge_rest = {1.0};
+    s.world.edge_compliance = {0.01};
+    s.world.physics.gravity = Vec3d::Zero();
+    s.world.physics.dt = 1.0 / 600;  // one substep per frame, so every substep is observed
+    s.world.physics.substeps = 1;
+    s.frames = 6000;
+  } else if (name == "incline_friction") {
+    const double theta = 30 * kPi / 180;
+    s.world.x = {Vec3d::Zero()};
+    s.world.v = {Vec3d::Zero()};
+    s.world.inv_mass = {1.0};
+    SoftBodyRange r;
+    r.vertex_end = 1;
+    r.static_friction = 0.5;
+    r.dynamic_friction = 0.3;
+    s.world.bodies.push_back(r);
+    SdfNode plane;
+    plane.kind = SdfKind::Plane;
+    plane.normal = Vec3d(-std::sin(theta), std::cos(theta), 0);
+    s.world.sdf = plane;
+    s.frames = 60;
+  } else if (name == "free_flight_momentum") {
+    s.world = bunny(1.0, 1e-4, 1e-9, 0);
+    std::mt19937_64 rng(42);
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (auto& v : s.world.v) v = Vec3d(u(rng), u(rng), u(rng));
+    s.frames = 60;
+    s.note = "seed 42";
+  } else if (name == "bunny_drop_volume") {
+    s.world = bunny(0.5, 0, 0, 0);
+    s.world.physics.ground_height = 0;
+    s.world.physics.substeps = 40;
+    s.world.physics.iterations = 4;
+    s.frames = 120;
+  } else if (name == "resting_bunny") {
+    s.world = bunny(0.0, 0, 0, 0.8);
+    s.world.bodies[0].dynamic_friction = 0.5;
+    s.world.physics.ground_height = 0;
+    s.world.physics.damping = 5;
+    s.frames = 300;
+  }
+  return s;
+}
+
+double mass_of(const SoftBodyWorld& w) {
+  double m = 0;
+  for (double wi : w.inv_mass) m += wi > 0 ? 1 / wi : 0;
+  return m;
+}
+
+// Steps the scenario and returns its error measure.
+double measure(const std::string& name, const Scenario& s, Simulation& sim) {
+  const SoftBodyWorld& w = s.world;
+  const double h = w.physics.dt / w.physics.substeps;
+  if (name == "hanging_chain") {
+    for (int f = 0; f < s.frames; ++f) sim.step_frame();
+    const int n = 10;
+    const double e = -sim.state().x.back().y() - n * 0.1;
+    const double closed = 1e-3 * kG * 0.1 * n * (n + 1) / 2 + kG * h * h * n * (n - 1) / 2;
+    return std::abs(e / closed - 1);
+  }
+  if (name == "spring_period") {
+    std::vector<double> crossings;
+    double prev = 0.01, t = 0;
+    for (int f = 0; f < s.frames && crossings.size() < 21; ++f) {
+      sim.step_frame();
+      t += w.physics.dt;
+      const double u = sim.state().x[1].x() - 1.0;
+      if ((prev > 0) != (u > 0)) crossings.push_back(t - w.physics.dt * u / (u - prev));
+      prev = u;
+    }
+    if (crossings.size() < 21) return kInf;
+    const double period = 2 * (crossings.back() - crossings.front()) / 20, omega = 10, z = omega * h;
+    return std::abs(period / (2 * kPi / omega) - 1 - z * z / 3);
+  }
+  if (name == "incline_friction") {
+    for (int f = 0; f < s.frames; ++f) sim.step_frame();
+    const double theta = 30 * kPi / 180, t = s.frames * w.physics.dt;
+    const double a = kG * (std::sin(theta) - 0.3 * std::cos(theta));
+    const double closed = 0.5 * a * t * (t - h) + kG * std::sin(theta) * h * t;
+    return std::abs(sim.state().x[0].dot(Vec3d(-std::cos(theta), -std::sin(theta), 0)) / closed - 1);
+  }
+  if (name == "free_flight_momentum") {
+    const double M = mass_of(w);
+    Vec3d p0 = Vec3d::Zero();
+    double scale = 0;
+    for (std::size_t i = 0; i < w.x.size(); ++i) {
+      p0 += w.v[i] / w.inv_mass[i];
+      scale += w.v[i].norm() / w.inv_mass[i];
+    }
+    for (int f = 0; f < s.frames; ++f) sim.step_frame();
+    const double t = s.frames * w.physics.dt;
+    const FrameDiagnostics d = diagnose(w, sim.state(), s.frames, t);
+    return (d.momentum - p0 - M * w.physics.gravity * t).norm() / (scale + M * kG * t);
+  }
+  if (name == "bunny_drop_volume") {
+    double worst = 0;
+    for (int f = 1; f <= s.frames; ++f) {
+      sim.step_frame();
+      const FrameDiagnostics d = diagnose(w, sim.state(), f, f * w.physics.dt);
+      if (d.non_finite) return kInf;
+      worst = std::max(worst, std::abs(d.volume_ratio - 1));
+    }
+    return worst;
+  }
+  // resting_bunny
+  for (int f = 0; f < s.frames; ++f) sim.step_frame();
+  return diagnose(w, sim.state(), s.frames, s.frames * w.physics.dt).kinetic_energy;
+}
+
+}  // namespace
+
+const std::vector<std::string>& simulate_scenarios() {
+  static const std::vector<std::string> names = {"hanging_chain",        "spring_period",     "incline_friction",
+                                                 "free_flight_momentum", "bunny_drop_volume", "resting_bunny"};
+  return names;
+}
+
+Result run_simulate_case(const Case& c, const SimulateBackend& backend, const std::string& suite) {
+  Result r;
+  r.case_id = c.id;
+  r.backend = backend.name();
+  r.metric = to_string(c.metric);
+  r.suite = suite;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto done = [&](Status st, std::string note) {
+    r.status = st;
+    r.note = std::move(note);
+    if (r.seconds == 0) r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return r;
+  };
+  try {
+    if (const std::string why = backend.unavailable_reason(); !why.empty()) return done(Status::Skip, why);
+    const Scenario s = build(c.scenario);
+    std::string why;
+    std::unique_ptr<Simulation> sim = backend.create(s.world, &why);
+    if (!sim) return done(Status::Skip, why);
+    r.samples = static_cast<std::size_t>(s.frames);
+    const auto b0 = std::chrono::steady_clock::now();
+    const double value = measure(c.scenario, s, *sim);
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count();
+    r.value = value;
+    auto tol_it = c.tolerance.find(backend.name());
+    if (tol_it == c.tolerance.end()) tol_it = c.tolerance.find("default");
+    char measured[96];
+    std::snprintf(measured, sizeof measured, "measured %.3g", value);
+    if (tol_it == c.tolerance.end())
+      return done(Status::Skip, std::string("the case states no tolerance for this backend; ") + measured);
+    r.tolerance = tol_it->second.value;
+    r.tolerance_derivation = tol_it->second.derivation;
+    const bool pass = value <= r.tolerance;
+    return done(pass ? Status::Pass : Status::Fail, s.note);
+  } catch (const std::exception& e) {
+    return done(Status::Fail, std::string("error: ") + e.what());
+  }
+}
+
+}  // namespace softmarch::conform
