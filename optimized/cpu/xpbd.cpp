@@ -6,10 +6,11 @@
 //     a colour's constraints are independent, so solving them 8 lanes at a time, or split over
 //     threads, gives the same bits as one after the other (-ffp-contract=off, IEEE lane ops);
 //   - bodies share no particle and no constraint, so each body's whole frame runs as one task;
-//   - SDF contacts: the tree runs as the flat float program (sdf_program.h), only for particles
-//     inside the tree's bounding box, and only for bodies whose box meets it; the unit normal is
-//     the tetrahedron-technique gradient with step 1e-3 m (the reference uses the analytic
-//     gradient where it has one);
+//   - SDF contacts: a top-level union is split into its children, each compiled to a flat float
+//     program (sdf_program.h) with its bounding box; a body evaluates only the children whose box
+//     meets its own, and only for its particles inside one of those boxes; the unit normal is the
+//     tetrahedron-technique gradient with step 1e-3 m (the reference uses the analytic gradient
+//     where it has one);
 //   - a body without edges, tets, friction, ground or SDF in reach skips that work entirely.
 #include "optimized/cpu/xpbd.h"
 
@@ -347,8 +348,14 @@ class OptimizedSimulation final : public Simulation {
   // Contacts, per particle.
   std::vector<char> active_, touched_;
   std::vector<float> nx_, ny_, nz_, depth_;
-  std::unique_ptr<SdfProgram> sdf_;
-  Aabb sdf_box_;
+  // The SDF world in parts: the children of a top-level union (else the whole tree), each its own
+  // program with its bounding box, so a body evaluates only the parts near it.
+  struct SdfPart {
+    std::unique_ptr<SdfProgram> program;
+    Aabb box;
+  };
+  std::vector<SdfPart> sdf_parts_;
+  bool has_sdf_ = false;
   float sdf_inv_L_ = 1;
   int contacts_ = 0;
 };
@@ -411,8 +418,10 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w)
     bodies_.push_back(std::move(b));
   }
   if (w.sdf) {
-    sdf_ = std::make_unique<SdfProgram>(*w.sdf);
-    sdf_box_ = ref::bounds(*w.sdf);
+    has_sdf_ = true;
+    const bool split = w.sdf->kind == SdfKind::Union && w.sdf->transform.identity() && !w.sdf->children.empty();
+    const std::vector<SdfNode> parts = split ? w.sdf->children : std::vector<SdfNode>{*w.sdf};
+    for (const SdfNode& part : parts) sdf_parts_.push_back({std::make_unique<SdfProgram>(part), ref::bounds(part)});
     sdf_inv_L_ = static_cast<float>(1.0 / std::max(1.0, ref::lipschitz(*w.sdf)));
   }
 }
@@ -444,15 +453,35 @@ void OptimizedSimulation::collisions(const Body& b) {
     for (std::size_t i = lo; i < hi; ++i)
       if (p_.w[i] != 0 && p_.y[i] < g) contact(i, 0, 1, 0, g - p_.y[i]);
   }
-  if (!sdf_) return;
-  // Cull: the body's box against the tree's, then particle by particle.
+  if (!has_sdf_) return;
+  // Cull: the parts whose box meets the body's box (grown by the gradient stencil's reach), then
+  // the particles inside one of those boxes. min over the chosen parts equals the whole union
+  // wherever the result matters (f < 0 within 2 mm of the body), and min rounds nothing.
   Aabb box;
   for (std::size_t i = lo; i < hi; ++i) box.extend(Vec3d(p_.x[i], p_.y[i], p_.z[i]));
-  const Aabb reach = sdf_box_.expanded(1e-6);
-  if (Aabb::intersect(box, reach).empty()) return;
+  const Aabb reach = box.expanded(2e-3);
+  std::vector<const SdfPart*> parts;
+  for (const SdfPart& part : sdf_parts_)
+    if (!Aabb::intersect(part.box, reach).empty()) parts.push_back(&part);
+  if (parts.empty()) return;
   std::vector<int> near;
-  for (std::size_t i = lo; i < hi; ++i)
-    if (p_.w[i] != 0 && reach.contains(Vec3d(p_.x[i], p_.y[i], p_.z[i]))) near.push_back(static_cast<int>(i));
+  for (std::size_t i = lo; i < hi; ++i) {
+    if (p_.w[i] == 0) continue;
+    const Vec3d q(p_.x[i], p_.y[i], p_.z[i]);
+    for (const SdfPart* part : parts)
+      if (part->box.contains(q, 2e-3)) {
+        near.push_back(static_cast<int>(i));
+        break;
+      }
+  }
+  auto distance8 = [&](const float* X, const float* Y, const float* Z, float* out) {
+    alignas(32) float tmp[kLanes];
+    parts[0]->program->distance8(X, Y, Z, out);
+    for (std::size_t k = 1; k < parts.size(); ++k) {
+      parts[k]->program->distance8(X, Y, Z, tmp);
+      for (int l = 0; l < kLanes; ++l) out[l] = tmp[l] < out[l] ? tmp[l] : out[l];
+    }
+  };
   alignas(32) float X[kLanes], Y[kLanes], Z[kLanes], d[kLanes], dk[4][kLanes];
   const float e = 1e-3f;  // tetrahedron-technique step, m
   const float K[4][3] = {{1, -1, -1}, {-1, -1, 1}, {-1, 1, -1}, {1, 1, 1}};
@@ -464,7 +493,7 @@ void OptimizedSimulation::collisions(const Body& b) {
       Y[l] = p_.y[i];
       Z[l] = p_.z[i];
     }
-    sdf_->distance8(X, Y, Z, d);
+    distance8(X, Y, Z, d);
     bool any = false;
     for (std::size_t l = 0; l < m; ++l) any |= d[l] < 0;
     if (!any) continue;
@@ -475,7 +504,7 @@ void OptimizedSimulation::collisions(const Body& b) {
         qy[l] = Y[l] + e * K[q][1];
         qz[l] = Z[l] + e * K[q][2];
       }
-      sdf_->distance8(qx, qy, qz, dk[q]);
+      distance8(qx, qy, qz, dk[q]);
     }
     for (std::size_t l = 0; l < m; ++l) {
       if (!(d[l] < 0)) continue;
@@ -498,7 +527,7 @@ void OptimizedSimulation::step_body(Body& b) {
               gz = static_cast<float>(ph_.gravity.z());
   const double hd = ph_.dt / ph_.substeps;
   const float inv_h2 = static_cast<float>(1.0 / (hd * hd));
-  const bool collide = ph_.ground_height.has_value() || sdf_ != nullptr;
+  const bool collide = ph_.ground_height.has_value() || has_sdf_;
   const float damp = ph_.damping > 0 ? std::max(0.0f, 1.0f - static_cast<float>(ph_.damping) * h) : 1.0f;
   for (std::size_t i = lo; i < hi; ++i) touched_[i] = 0;
   for (int s = 0; s < ph_.substeps; ++s) {

@@ -321,3 +321,31 @@ TEST(XpbdAnchors, TenMinutePhysicsBunnyAndDragon) {
     }
   }
 }
+
+// Culling the SDF world by its parts' boxes changes no bit: the same bunny dropped onto a bed of
+// 100 spheres given as a top-level union (split into 100 culled parts) and as a union nested one
+// level down (one part, nothing culled).
+TEST(XpbdTwin, SdfCullingChangesNoBit) {
+  SdfNode bed;
+  bed.kind = SdfKind::Union;
+  for (int i = 0; i < 100; ++i) {
+    SdfNode s;
+    s.kind = SdfKind::Sphere;
+    s.radius = 0.15;
+    s.transform.translate = Vec3d(0.3 * (i % 10) - 1.5, 0.0, 0.3 * (i / 10) - 1.5);
+    bed.children.push_back(s);
+  }
+  SdfNode nested;
+  nested.kind = SdfKind::Union;
+  nested.children = {bed};
+  std::vector<SimState> out;
+  for (const SdfNode* world_sdf : {&bed, &nested}) {
+    SoftBodyWorld w = bunnies(1, false, 0, 0.5);
+    w.sdf = *world_sdf;
+    auto sim = opt::make_optimized_simulation(w);
+    for (int f = 0; f < 30; ++f) sim->step_frame();
+    out.push_back(sim->state());
+  }
+  EXPECT_GT(out[0].contacts, 0) << "the bunny should reach the spheres";
+  EXPECT_TRUE(bitwise_equal(out[0], out[1]));
+}
