@@ -264,7 +264,7 @@ Body read_body(const Object& o, const std::string& source) {
 }
 
 Physics read_physics(const Object& o) {
-  o.only({"dt", "substeps", "iterations", "gravity", "ground", "damping"});
+  o.only({"dt", "substeps", "iterations", "gravity", "ground", "damping", "sleep"});
   Physics p;
   p.dt = o.positive("dt", p.dt);
   p.substeps = o.integer("substeps", p.substeps, 1, 100000);
@@ -276,6 +276,12 @@ Physics read_physics(const Object& o) {
     p.ground_height = g.number("height", 0.0);
   }
   p.damping = o.non_negative("damping", 0.0);
+  if (o.has("sleep")) {
+    const Object sl(o.raw("sleep"), o.source(), o.child("sleep"));
+    sl.only({"speed", "frames"});
+    p.sleep_speed = sl.positive("speed");
+    p.sleep_frames = sl.integer("frames", p.sleep_frames, 1, 1000000);
+  }
   return p;
 }
 

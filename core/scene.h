@@ -61,6 +61,10 @@ struct Physics {
   Vec3d gravity{0, -9.81, 0};
   std::optional<double> ground_height;  // a ground plane y = height when present
   double damping = 0.0;                 // 1/s
+  // Sleeping (optimized backend only): a body whose every particle moved slower than sleep_speed
+  // for sleep_frames frames in a row stops being stepped (velocities 0). 0: never.
+  double sleep_speed = 0.0;             // m/s
+  int sleep_frames = 30;
 };
 
 struct Scene {

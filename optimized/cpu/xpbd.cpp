@@ -11,7 +11,9 @@
 //     meets its own, and only for its particles inside one of those boxes; the unit normal is the
 //     tetrahedron-technique gradient with step 1e-3 m (the reference uses the analytic gradient
 //     where it has one);
-//   - a body without edges, tets, friction, ground or SDF in reach skips that work entirely.
+//   - a body without edges, tets, friction, ground or SDF in reach skips that work entirely;
+//   - sleeping (physics.sleep_speed > 0; the reference never sleeps): a body whose particles all
+//     moved slower than sleep_speed for sleep_frames frames is no longer stepped, velocities 0.
 #include "optimized/cpu/xpbd.h"
 
 #include <tbb/parallel_for.h>
@@ -327,6 +329,8 @@ void for_colour(std::size_t begin, std::size_t end, F8Kernel&& k8, F1Kernel&& k1
 
 struct Body {
   int v_begin = 0, v_end = 0;
+  int calm_frames = 0;   // frames in a row with every particle slower than physics.sleep_speed
+  bool asleep = false;
   float mu_s = 0, mu_d = 0;
   EdgeSoA edges;
   TetSoA tets;
@@ -605,7 +609,23 @@ void OptimizedSimulation::step_body(Body& b) {
 }
 
 void OptimizedSimulation::step_frame() {
-  tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t b) { step_body(bodies_[b]); });
+  tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) {
+    Body& b = bodies_[k];
+    if (b.asleep) return;
+    step_body(b);
+    if (ph_.sleep_speed <= 0) return;
+    // Sleep: every particle of the body slower than sleep_speed for sleep_frames frames.
+    const float v2 = static_cast<float>(ph_.sleep_speed * ph_.sleep_speed);
+    bool calm = true;
+    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end) && calm; ++i)
+      calm = p_.vx[i] * p_.vx[i] + p_.vy[i] * p_.vy[i] + p_.vz[i] * p_.vz[i] < v2;
+    b.calm_frames = calm ? b.calm_frames + 1 : 0;
+    if (b.calm_frames >= ph_.sleep_frames) {
+      b.asleep = true;
+      for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i)
+        p_.vx[i] = p_.vy[i] = p_.vz[i] = 0;
+    }
+  });
   int c = 0;
   for (char t : touched_) c += t;
   contacts_ = c;

@@ -124,3 +124,15 @@ TEST(XpbdWorld, DiagnosticsOfTheRestStateAndCsv) {
                           "max_edge_strain", "inverted_tets", "contacts"})
     EXPECT_NE(header.find(col), std::string::npos) << col;
 }
+
+TEST(XpbdWorld, SleepKeyParses) {
+  const Scene s = parse_scene(R"({"physics": {"sleep": {"speed": 0.01}}})", "s.json");
+  EXPECT_EQ(s.physics.sleep_speed, 0.01);
+  EXPECT_EQ(s.physics.sleep_frames, 30);
+  try {
+    parse_scene(R"({"physics": {"sleep": {"speed": -1}}})", "s.json");
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.pointer(), "/physics/sleep/speed");
+  }
+}

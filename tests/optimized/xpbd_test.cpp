@@ -349,3 +349,33 @@ TEST(XpbdTwin, SdfCullingChangesNoBit) {
   EXPECT_GT(out[0].contacts, 0) << "the bunny should reach the spheres";
   EXPECT_TRUE(bitwise_equal(out[0], out[1]));
 }
+
+// Sleeping: a bunny at rest on the ground falls asleep (no more stepping, velocities exactly 0) and
+// stays where it was; without a sleep speed it never does. Scene key physics.sleep.
+TEST(XpbdTwin, RestingBodyFallsAsleep) {
+  SoftBodyWorld w = bunnies(1, false, 0, 0.8);
+  double ymin = kInf;
+  for (const auto& p : w.x) ymin = std::min(ymin, p.y());
+  for (auto& p : w.x) p.y() -= ymin;  // on the ground
+  w.physics.damping = 5;
+  w.physics.sleep_speed = 1e-3;
+  w.physics.sleep_frames = 30;
+  auto sim = opt::make_optimized_simulation(w);
+  for (int f = 0; f < 300; ++f) sim->step_frame();
+  const SimState a = sim->state();
+  for (int f = 0; f < 10; ++f) sim->step_frame();
+  const SimState b = sim->state();
+  EXPECT_TRUE(bitwise_equal(a, b)) << "asleep: nothing moves";
+  double vmax = 0;
+  for (const auto& v : b.v) vmax = std::max(vmax, v.norm());
+  EXPECT_EQ(vmax, 0.0);
+  // The same without sleeping keeps stepping: float noise moves it (tests above: KE ~ 1e-6 J).
+  w.physics.sleep_speed = 0;
+  auto awake = opt::make_optimized_simulation(w);
+  for (int f = 0; f < 301; ++f) awake->step_frame();
+  double vmax_awake = 0;
+  for (const auto& v : awake->state().v) vmax_awake = std::max(vmax_awake, v.norm());
+  EXPECT_GT(vmax_awake, 0.0);
+  // Asleep, it rests where the awake one rests, within the sleep speed times the time left.
+  EXPECT_LT(max_difference(b, awake->state()), 1e-3 * 5.0 + 1e-6);
+}
