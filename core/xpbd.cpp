@@ -15,7 +15,9 @@ double triple(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) {
   return (b - a).cross(c - a).dot(d - a) / 6.0;
 }
 
-Mat3d shape_matrix(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2, const Vec3d& x3) {
+}  // namespace
+
+Mat3d tet_shape_matrix(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2, const Vec3d& x3) {
   Mat3d m;
   m.col(0) = x1 - x0;
   m.col(1) = x2 - x0;
@@ -23,7 +25,14 @@ Mat3d shape_matrix(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2, const Vec3
   return m;
 }
 
-}  // namespace
+std::vector<SoftBodyRange> body_ranges(const SoftBodyWorld& w) {
+  if (!w.bodies.empty()) return w.bodies;
+  SoftBodyRange r;
+  r.vertex_end = static_cast<int>(w.x.size());
+  r.edge_end = static_cast<int>(w.edges.size());
+  r.tet_end = static_cast<int>(w.tets.size());
+  return {r};
+}
 
 void add_body(SoftBodyWorld& w, const TetMesh& mesh, const Body& body, const std::string& where) {
   if (mesh.tets.empty()) throw InputError(body.mesh, 0, where, "the tet mesh has no tets");
@@ -73,7 +82,7 @@ void add_body(SoftBodyWorld& w, const TetMesh& mesh, const Body& body, const std
     w.tets.push_back(g);
     w.tet_rest_volume.push_back(V0);
     w.volume_compliance.push_back(nh ? -1.0 : body.volume_compliance);
-    const Mat3d Dm = shape_matrix(w.x[static_cast<std::size_t>(g[0])], w.x[static_cast<std::size_t>(g[1])],
+    const Mat3d Dm = tet_shape_matrix(w.x[static_cast<std::size_t>(g[0])], w.x[static_cast<std::size_t>(g[1])],
                                   w.x[static_cast<std::size_t>(g[2])], w.x[static_cast<std::size_t>(g[3])]);
     w.tet_inv_rest.push_back(Dm.inverse());
     w.nh_mu.push_back(mu);
@@ -175,7 +184,7 @@ FrameDiagnostics diagnose(const SoftBodyWorld& w, const SimState& s, int frame, 
     if (!(V > 0)) ++d.inverted_tets;
     if (w.volume_compliance[t] > 0) d.elastic_energy += (V - V0) * (V - V0) / (2 * w.volume_compliance[t]);
     if (w.nh_mu[t] > 0) {
-      const Mat3d F = shape_matrix(x0, x1, x2, x3) * w.tet_inv_rest[t];
+      const Mat3d F = tet_shape_matrix(x0, x1, x2, x3) * w.tet_inv_rest[t];
       const double mu = w.nh_mu[t], lam = w.nh_lambda[t], gamma = 1 + mu / lam;
       const double J = F.determinant();
       // V0 · Ψ with Ψ = μ/2 (tr FᵀF − 3) + λ'/2 (J − γ)², less its rest value μ²/(2λ').

@@ -65,6 +65,11 @@ SoftBodyWorld build_world(const Scene& scene);
 // The same for one tet mesh already in memory (tests): placement taken from `body`.
 void add_body(SoftBodyWorld& world, const TetMesh& mesh, const Body& body, const std::string& where);
 
+// The world's bodies, or for a world built by hand without any, one body of everything.
+std::vector<SoftBodyRange> body_ranges(const SoftBodyWorld& world);
+// D = [x1 − x0, x2 − x0, x3 − x0], the shape matrix of a tet (D_m at rest, D_s deformed).
+Mat3d tet_shape_matrix(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2, const Vec3d& x3);
+
 // The state a backend reports after a frame.
 struct SimState {
   std::vector<Vec3d> x, v;

@@ -56,4 +56,19 @@ TetMesh box_tets(int nx, int ny, int nz, double cell) {
 }
 
 
+SoftBodyWorld chain_world(int n, double m, double l0, double alpha) {
+  SoftBodyWorld w;
+  for (int i = 0; i <= n; ++i) {
+    w.x.emplace_back(0, -i * l0, 0);
+    w.v.emplace_back(0, 0, 0);
+    w.inv_mass.push_back(i == 0 ? 0.0 : 1.0 / m);
+  }
+  for (int i = 0; i < n; ++i) {
+    w.edges.push_back({i, i + 1});
+    w.edge_rest.push_back(l0);
+    w.edge_compliance.push_back(alpha);
+  }
+  return w;
+}
+
 }  // namespace softmarch::test

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "core/mesh.h"
+#include "core/xpbd.h"
 
 namespace softmarch::test {
 
@@ -28,5 +29,9 @@ std::string shared_dir();
 // A box of nx × ny × nz cubes of side `cell`, each cut into the 6 positive tets around its main
 // diagonal (Kuhn), spanning x ∈ [0, nx cell], y ∈ [−ny cell, 0], z ∈ [0, nz cell].
 TetMesh box_tets(int nx, int ny, int nz, double cell);
+
+// A vertical chain: particle 0 pinned at the origin, particles 1..n below it at spacing l0, each
+// of mass m, joined by distance constraints of compliance alpha (no bodies, default physics).
+SoftBodyWorld chain_world(int n, double m, double l0, double alpha);
 
 }  // namespace softmarch::test

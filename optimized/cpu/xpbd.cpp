@@ -78,16 +78,8 @@ struct BodyOrder {
   double mu_s = 0, mu_d = 0;
 };
 
-// The bodies of a world; a world built by hand without bodies is one body of everything.
 std::vector<BodyOrder> plan(const SoftBodyWorld& w) {
-  std::vector<SoftBodyRange> ranges = w.bodies;
-  if (ranges.empty()) {
-    SoftBodyRange r;
-    r.vertex_end = static_cast<int>(w.x.size());
-    r.edge_end = static_cast<int>(w.edges.size());
-    r.tet_end = static_cast<int>(w.tets.size());
-    ranges.push_back(r);
-  }
+  const std::vector<SoftBodyRange> ranges = body_ranges(w);
   std::vector<BodyOrder> out;
   const int n = static_cast<int>(w.x.size());
   for (const auto& r : ranges) {
@@ -667,13 +659,7 @@ class OptimizedBackend final : public SimulateBackend {
 SoftBodyWorld colour_ordered(const SoftBodyWorld& world) {
   SoftBodyWorld w = world;
   const std::vector<BodyOrder> order = plan(world);
-  std::vector<SoftBodyRange> ranges = world.bodies;
-  if (ranges.empty()) {
-    SoftBodyRange r;
-    r.edge_end = static_cast<int>(world.edges.size());
-    r.tet_end = static_cast<int>(world.tets.size());
-    ranges.push_back(r);
-  }
+  const std::vector<SoftBodyRange> ranges = body_ranges(world);
   for (std::size_t b = 0; b < ranges.size(); ++b) {
     // Active constraints first in colour order, then the inactive ones in their order.
     auto permute = [&](int begin, int end, const std::vector<int>& active, auto apply) {

@@ -59,15 +59,7 @@ class BulletSimulation final : public Simulation {
       ground_->setFriction(1);
       world_->addRigidBody(ground_.get());
     }
-    std::vector<SoftBodyRange> ranges = w.bodies;
-    if (ranges.empty()) {
-      SoftBodyRange r;
-      r.vertex_end = static_cast<int>(w.x.size());
-      r.edge_end = static_cast<int>(w.edges.size());
-      r.tet_end = static_cast<int>(w.tets.size());
-      ranges.push_back(r);
-    }
-    for (const SoftBodyRange& r : ranges) {
+    for (const SoftBodyRange& r : body_ranges(w)) {
       const int n = r.vertex_end - r.vertex_begin;
       std::vector<btVector3> x;
       std::vector<btScalar> m;

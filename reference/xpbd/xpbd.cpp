@@ -62,18 +62,6 @@
 
 namespace softmarch::ref {
 
-namespace {
-
-Mat3d shape_matrix(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2, const Vec3d& x3) {
-  Mat3d m;
-  m.col(0) = x1 - x0;
-  m.col(1) = x2 - x0;
-  m.col(2) = x3 - x0;
-  return m;
-}
-
-}  // namespace
-
 ReferenceSimulation::ReferenceSimulation(const SoftBodyWorld& world, XpbdOptions opts)
     : w_(world), opts_(opts), x_(world.x), x_prev_(world.x), v_(world.v) {
   lambda_edge_.assign(w_.edges.size(), 0.0);
@@ -138,7 +126,7 @@ void ReferenceSimulation::solve_neo_hookean(std::size_t t, double h) {
   const auto& q = w_.tets[t];
   const Mat3d& Dm_inv = w_.tet_inv_rest[t];
   const double V0 = w_.tet_rest_volume[t], mu = w_.nh_mu[t], lam = w_.nh_lambda[t];
-  const Mat3d F = shape_matrix(x_[static_cast<std::size_t>(q[0])], x_[static_cast<std::size_t>(q[1])],
+  const Mat3d F = tet_shape_matrix(x_[static_cast<std::size_t>(q[0])], x_[static_cast<std::size_t>(q[1])],
                                x_[static_cast<std::size_t>(q[2])], x_[static_cast<std::size_t>(q[3])]) *
                   Dm_inv;
   // Position gradients from ∂C/∂F: the columns of (∂C/∂F) D_m⁻ᵀ for x1..x3, minus their sum for x0.

@@ -189,17 +189,7 @@ TEST(XpbdTwin, BitwiseSameForAnyThreadCount) {
 TEST(XpbdTwin, HangingChainClosedFormInFloat) {
   const int n = 10;
   const double m = 0.1, l0 = 0.1, alpha = 1e-3, g = 9.81, h = 1.0 / 600;
-  SoftBodyWorld w;
-  for (int i = 0; i <= n; ++i) {
-    w.x.emplace_back(0, -i * l0, 0);
-    w.v.emplace_back(0, 0, 0);
-    w.inv_mass.push_back(i == 0 ? 0.0 : 1.0 / m);
-  }
-  for (int i = 0; i < n; ++i) {
-    w.edges.push_back({i, i + 1});
-    w.edge_rest.push_back(l0);
-    w.edge_compliance.push_back(alpha);
-  }
+  SoftBodyWorld w = test::chain_world(n, m, l0, alpha);
   w.physics.damping = 4;
   auto sim = opt::make_optimized_simulation(w);
   for (int f = 0; f < 600; ++f) sim->step_frame();

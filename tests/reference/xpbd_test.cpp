@@ -25,22 +25,7 @@ namespace {
 const std::string kBunny = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/bodies/bunny-coarse";
 constexpr double kG = 9.81;
 
-// A vertical chain: particle 0 pinned at the origin, particles 1..n below it at spacing l0, each
-// of mass m, joined by distance constraints of compliance alpha.
-SoftBodyWorld chain(int n, double m, double l0, double alpha) {
-  SoftBodyWorld w;
-  for (int i = 0; i <= n; ++i) {
-    w.x.emplace_back(0, -i * l0, 0);
-    w.v.emplace_back(0, 0, 0);
-    w.inv_mass.push_back(i == 0 ? 0.0 : 1.0 / m);
-  }
-  for (int i = 0; i < n; ++i) {
-    w.edges.push_back({i, i + 1});
-    w.edge_rest.push_back(l0);
-    w.edge_compliance.push_back(alpha);
-  }
-  return w;
-}
+SoftBodyWorld chain(int n, double m, double l0, double alpha) { return test::chain_world(n, m, l0, alpha); }
 
 SoftBodyWorld bunny_world(const Body& body, const Physics& ph) {
   SoftBodyWorld w;
