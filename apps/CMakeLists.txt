@@ -1,4 +1,4 @@
-add_executable(softmarch main.cpp cmd_delaunay.cpp cmd_tetra.cpp cmd_simulate.cpp)
+add_executable(softmarch main.cpp cmd_delaunay.cpp cmd_tetra.cpp cmd_simulate.cpp cmd_render.cpp)
 target_link_libraries(softmarch PRIVATE softmarch_conformance)
 target_compile_definitions(softmarch PRIVATE
   SOFTMARCH_DEFAULT_CASES="${PROJECT_SOURCE_DIR}/fixtures/conformance"

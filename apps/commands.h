@@ -11,6 +11,8 @@ namespace softmarch::app {
 int cmd_delaunay(const std::vector<std::string>& args);
 int cmd_tetra(const std::vector<std::string>& args);
 int cmd_simulate(const std::vector<std::string>& args);
+int cmd_render(const std::vector<std::string>& args);
+int cmd_diff(const std::vector<std::string>& args);
 
 // The option loop the commands share: while (a.next()) { if (a.is("-o")) out = a.value(); ... }.
 class ArgList {
@@ -35,6 +37,8 @@ class ArgList {
 const DelaunayBackend& delaunay_backend(const std::string& impl);
 // The simulate backend called `impl` (UsageError when unknown or unavailable here).
 const SimulateBackend& simulate_backend(const std::string& impl);
+// The render backend called `impl` (UsageError when unknown or unavailable here).
+const RenderBackend& render_backend(const std::string& impl);
 
 // Progress and summaries go to stdout; `--threads` and friends parse through these.
 int parse_int(const std::string& option, const std::string& value, int lo, int hi);

@@ -29,11 +29,11 @@ usage: softmarch <command> [options]      softmarch <command> --help
 
 commands:
   conform    run the conformance suite: every case on every backend, a table and a report
-  render     sphere-trace a scene to PNG (and PFM depth)              [not built yet]
+  render     sphere-trace a scene to PNG (and PFM depth)
   simulate   step the soft bodies of a scene, write diagnostics
   tetra      closed surface mesh -> tetrahedral mesh
   delaunay   points -> Delaunay tetrahedralization (TetGen .ele)
-  diff       compare two images or depth maps, write a heat map       [not built yet]
+  diff       compare two images or depth maps, write a heat map
   bench      run the benchmarks (run time against error)              [not built yet]
   report     build the HTML report from results.json                  [not built yet]
 
@@ -62,6 +62,8 @@ backend that cannot run here, a shape it does not support, or a case whose truth
     R"()
   --cases DIR         where the case files are (default: the source tree's fixtures/conformance)
   --list              list the backends (capability x backend table) and the cases, run nothing
+  --update-goldens    rewrite the golden images of the render cases (those --only selects) from
+                      the osmesa backend into fixtures/golden, and run nothing else
 
 exit codes: 0 all run cases passed (skips allowed), 1 a case failed, 2 bad input or usage.
 )";
@@ -73,9 +75,6 @@ struct Planned {
 };
 
 const std::map<std::string, Planned> kPlanned = {
-    {"render", {"softmarch render SCENE -o OUT.png [--impl reference|optimized|embree|osmesa] [--depth OUT.pfm] [--width W --height H] [--stats]",
-                "Sphere-traces the scene's SDF world with its camera and lights.", "sphere tracing"}},
-    {"diff", {"softmarch diff A B", "Compares two images or depth maps, prints the metrics, writes a heat map.", "sphere tracing"}},
     {"bench", {"softmarch bench [--only REGEX]", "Runs the Google Benchmark programs and the run-time-vs-error sweeps.", "benchmarks"}},
     {"report", {"softmarch report RESULTS.json -o DIR", "Builds the HTML report (golden images, plots) from results.json.", "report"}},
 };
@@ -105,7 +104,7 @@ int cmd_conform(const std::vector<std::string>& args) {
 #ifdef SOFTMARCH_DEFAULT_CASES
   cases_dir = SOFTMARCH_DEFAULT_CASES;
 #endif
-  bool list = false;
+  bool list = false, update_goldens = false;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     auto value = [&]() -> std::string {
@@ -136,6 +135,8 @@ int cmd_conform(const std::vector<std::string>& args) {
       cases_dir = value();
     } else if (a == "--list") {
       list = true;
+    } else if (a == "--update-goldens") {
+      update_goldens = true;
     } else {
       throw UsageError("conform: unknown option '" + a + "' (see softmarch conform --help)");
     }
@@ -158,7 +159,17 @@ int cmd_conform(const std::vector<std::string>& args) {
     }
     return 0;
   }
+  if (update_goldens) {
+    std::vector<sc::Case> chosen;
+    for (const auto& c : cases)
+      if (!opts.only || std::regex_search(c.id, *opts.only)) chosen.push_back(c);
+    const auto names = sc::update_goldens(chosen, sc::default_golden_dir());
+    for (const auto& n : names) std::cout << "golden " << sc::default_golden_dir() << "/" << n << ".{png,pfm,json}\n";
+    std::cout << names.size() << " golden images written from the osmesa backend\n";
+    return 0;
+  }
   opts.progress = isatty(STDERR_FILENO) != 0;
+  opts.artifacts_dir = report_dir;
   const sc::RunSummary summary = sc::run(cases, opts);
   if (summary.results.empty()) throw UsageError("conform: no case matched (suite '" + opts.suite + "', --only '" + opts.only_text + "')");
   std::cout << sc::results_table(summary);
@@ -196,6 +207,8 @@ int run(int argc, char** argv) {
   if (cmd == "delaunay") return softmarch::app::cmd_delaunay(args);
   if (cmd == "tetra") return softmarch::app::cmd_tetra(args);
   if (cmd == "simulate") return softmarch::app::cmd_simulate(args);
+  if (cmd == "render") return softmarch::app::cmd_render(args);
+  if (cmd == "diff") return softmarch::app::cmd_diff(args);
   if (auto it = kPlanned.find(cmd); it != kPlanned.end()) {
     const bool help = !args.empty() && (args[0] == "--help" || args[0] == "-h");
     std::ostream& out = help ? std::cout : std::cerr;

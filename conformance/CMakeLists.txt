@@ -1,4 +1,4 @@
-add_library(softmarch_conformance STATIC cases.cpp truth.cpp runner.cpp report.cpp register_all.cpp
+add_library(softmarch_conformance STATIC cases.cpp truth.cpp runner.cpp report.cpp register_all.cpp render_runner.cpp
   point_sets.cpp delaunay_runner.cpp simulate_runner.cpp)
 target_link_libraries(softmarch_conformance
   PUBLIC softmarch_core softmarch_reference softmarch_optimized softmarch_oracle_cgal

@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "conformance/conformance.h"
+#include "core/render.h"
 #include "conformance/point_sets.h"
 #include "conformance/truth.h"
 #include "core/io/text_reader.h"
@@ -23,6 +24,9 @@ const char* to_string(Metric m) {
     case Metric::ScenarioError: return "scenario_error";
     case Metric::TetSetDifference: return "tet_set_difference";
     case Metric::ShuffleDifference: return "shuffle_difference";
+    case Metric::ColorDifference: return "color_difference";
+    case Metric::DepthDifference: return "depth_difference";
+    case Metric::DepthBracket: return "depth_bracket";
   }
   return "?";
 }
@@ -45,12 +49,13 @@ void read_tolerances(const Object& o, const std::string& src, Case& c) {
   const Object tol(o.raw("tolerance"), src, o.child("tolerance"));
   for (auto it = tol.self().begin(); it != tol.self().end(); ++it) {
     const Object t(it.value(), src, tol.child(it.key()));
-    t.only({"value", "plus_surface_error", "surface_error_factor", "band", "derivation"});
+    t.only({"value", "plus_surface_error", "surface_error_factor", "band", "pixel", "derivation"});
     Tolerance x;
     x.value = t.number("value");
     if (x.value < 0) t.fail("value", "a tolerance must be ≥ 0");
     x.plus_surface_error = t.boolean("plus_surface_error", false);
     x.band = t.non_negative("band", 0.0);
+    x.pixel = t.non_negative("pixel", 0.0);
     x.surface_error_factor = t.positive("surface_error_factor", 1.0);
     x.derivation = t.string("derivation");
     if (x.derivation.empty()) t.fail("derivation", "state how the tolerance was derived");
@@ -67,8 +72,8 @@ Case read_case(const nlohmann::json& j, const std::string& src, const std::strin
   c.id = o.string("id");
   if (c.id.empty()) o.fail("id", "the id must not be empty");
   c.capability = o.string("capability");
-  if (c.capability != "sdf" && c.capability != "delaunay" && c.capability != "simulate")
-    o.fail("capability", "unknown capability \"" + c.capability + "\" (this build runs: sdf, delaunay, simulate)");
+  if (c.capability != "sdf" && c.capability != "delaunay" && c.capability != "simulate" && c.capability != "render")
+    o.fail("capability", "unknown capability \"" + c.capability + "\" (this build runs: sdf, delaunay, simulate, render)");
   const bool dt = c.capability == "delaunay";
   c.description = o.string("description", "");
   if (o.has("suites")) {
@@ -81,6 +86,44 @@ Case read_case(const nlohmann::json& j, const std::string& src, const std::strin
     }
   } else {
     c.suites = {"quick", "full"};
+  }
+  if (c.capability == "render") {
+    const std::string metric = o.string("metric");
+    if (metric == "color_difference") c.metric = Metric::ColorDifference;
+    else if (metric == "depth_difference") c.metric = Metric::DepthDifference;
+    else if (metric == "depth_bracket") c.metric = Metric::DepthBracket;
+    else o.fail("metric", "unknown render metric \"" + metric + "\" (expected color_difference, depth_difference or depth_bracket)");
+    c.against = o.string("against", "reference");
+    if (c.against != "reference" && c.against != "embree" && c.against != "golden")
+      o.fail("against", "expected \"reference\", \"embree\" or \"golden\"");
+    if (!o.has("inputs")) o.fail("inputs", "required object is missing");
+    const Object in(o.raw("inputs"), src, o.child("inputs"));
+    in.only({"scene", "spheres", "seed", "width", "height", "golden", "skip"});
+    if (in.has("skip")) {
+      const Object sk(in.raw("skip"), src, in.child("skip"));
+      for (auto it = sk.self().begin(); it != sk.self().end(); ++it) c.skip[it.key()] = sk.string(it.key());
+    }
+    if (in.has("scene") == in.has("spheres")) in.fail_here("give exactly one of \"scene\" (an object or a file) or \"spheres\"");
+    if (in.has("spheres")) {
+      const int n = in.integer("spheres", 10, 1, 1000000);
+      c.seed = static_cast<std::uint64_t>(in.integer("seed", 1, 0, 2147483647));
+      c.scene = std::make_shared<Scene>(random_spheres_scene(n, c.seed, in.integer("width", 160, 1, 4096),
+                                                             in.integer("height", 90, 1, 4096)));
+    } else {
+      const auto& sj = in.raw("scene");
+      if (sj.is_string()) {
+        const std::string path = (std::filesystem::path(src).parent_path() / sj.get<std::string>()).string();
+        c.scene = std::make_shared<Scene>(load_scene(path));
+      } else {
+        c.scene = std::make_shared<Scene>(parse_scene(sj.dump(), src + " " + in.child("scene")));
+      }
+      if (in.has("width") || in.has("height")) in.fail_here("width and height go in the scene's camera");
+    }
+    c.golden = in.string("golden", "");
+    if ((c.against == "golden") != !c.golden.empty()) in.fail("golden", "a golden name is given exactly when \"against\" is \"golden\"");
+    if (c.metric == Metric::DepthBracket && c.against != "embree") o.fail("against", "depth_bracket is measured against \"embree\"");
+    read_tolerances(o, src, c);
+    return c;
   }
   if (c.capability == "simulate") {
     if (o.string("metric") != "scenario_error") o.fail("metric", "a simulate case's metric is \"scenario_error\"");

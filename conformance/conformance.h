@@ -15,6 +15,7 @@
 
 #include "core/backend.h"
 #include "core/delaunay.h"
+#include "core/scene.h"
 #include "core/sdf_node.h"
 
 namespace softmarch::conform {
@@ -31,6 +32,10 @@ enum class Metric {
   ShuffleDifference, // |A △ B| between the input and a shuffled copy (indices mapped back)
   // simulate:
   ScenarioError,     // the scenario's own error measure (conformance/simulate_runner.cpp)
+  // render (conformance/render_runner.cpp):
+  ColorDifference,   // fraction of compared pixels with a channel differing by more than `pixel`
+  DepthDifference,   // fraction of compared pixels with hit/miss disagreement or |Δt| > `pixel`
+  DepthBracket,      // pixels whose t is outside [t_Embree(r + ε) − pixel, t_Embree(r) + pixel]
 };
 const char* to_string(Metric m);
 
@@ -39,6 +44,7 @@ struct Tolerance {
   bool plus_surface_error = false;  // add the backend's stated surface_error (tessellations)
   double surface_error_factor = 1;  // ... times this (2 for signed comparisons, see docs)
   double band = 0;               // SignDisagreements: also exclude |f| ≤ band + surface_error
+  double pixel = 0;              // render: the per-pixel tolerance (colour channel or metres)
   std::string derivation;
 };
 
@@ -51,6 +57,9 @@ struct Case {
                                         // "reference" or "cgal"
   std::string point_kind;               // delaunay: conformance/point_sets.h; samples = its n
   std::string scenario;                 // simulate: conformance/simulate_runner.cpp
+  std::shared_ptr<const Scene> scene;   // render: the scene (inline, a file, or random spheres)
+  std::string golden;                   // render: the golden image's name under fixtures/golden
+  std::map<std::string, std::string> skip;  // render: backends not run on this case, and why
   std::map<std::string, std::size_t> samples;  // per suite
   std::uint64_t seed = 1;
   std::optional<Aabb> region;  // where to sample; default: the bounds grown by half their size
@@ -81,6 +90,7 @@ struct RunOptions {
   std::string only_text;
   std::vector<std::string> impls;    // empty: every registered backend
   bool progress = false;             // print a line per case to stderr
+  std::string artifacts_dir;         // render: where a failing comparison writes its images ("" none)
 };
 
 struct RunSummary {
@@ -126,6 +136,15 @@ Result run_delaunay_case(const Case& c, const DelaunayBackend& backend, const st
 Result run_simulate_case(const Case& c, const SimulateBackend& backend, const std::string& suite);
 // The scenarios a simulate case may name.
 const std::vector<std::string>& simulate_scenarios();
+
+// One render case on every selected render backend (the truth is rendered once per case).
+std::vector<Result> run_render_case(const Case& c, const std::vector<const RenderBackend*>& backends,
+                                    const std::string& suite, const std::string& artifacts_dir);
+// Rewrites the golden images (PNG, PFM and a JSON note of what they depend on) of the given
+// render cases from the osmesa backend, into `golden_dir`. Returns the names written.
+std::vector<std::string> update_goldens(const std::vector<Case>& cases, const std::string& golden_dir);
+// fixtures/golden of the source tree.
+std::string default_golden_dir();
 
 // results.json: {"softmarch": version, "suite", "machine", "backends": [...], "results": [...]}.
 std::string results_json(const RunSummary& s, const RunOptions& opts);

@@ -1,10 +1,14 @@
 #include "conformance/conformance.h"
 #include "oracles/bullet/bullet.h"
 #include "oracles/cgal/cgal.h"
+#include "oracles/embree/embree.h"
+#include "oracles/osmesa/osmesa.h"
 #include "optimized/cpu/backend.h"
 #include "optimized/cpu/delaunay.h"
+#include "optimized/cpu/raymarch.h"
 #include "optimized/cpu/xpbd.h"
 #include "reference/delaunay/delaunay.h"
+#include "reference/raymarch/raymarch.h"
 #include "reference/sdf/backend.h"
 #include "reference/xpbd/xpbd.h"
 #if SOFTMARCH_HAVE_CUDA
@@ -27,6 +31,10 @@ void register_all_backends() {
   ref::register_simulate_backend(r);
   opt::register_simulate_backend(r);
   bullet::register_simulate_backend(r);
+  ref::register_render_backend(r);
+  opt::register_render_backend(r);
+  embree::register_render_backends(r);
+  osmesa::register_render_backend(r);
 }
 
 }  // namespace softmarch::conform

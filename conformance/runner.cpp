@@ -322,6 +322,9 @@ Result run_case_unguarded(const Case& c, const SdfBackend& backend, const std::s
       break;
     }
     case Metric::ScenarioError:
+    case Metric::ColorDifference:
+    case Metric::DepthDifference:
+    case Metric::DepthBracket:
     case Metric::DelaunayInvalid:
     case Metric::TetSetDifference:
     case Metric::ShuffleDifference:
@@ -356,15 +359,20 @@ RunSummary run(const std::vector<Case>& cases, const RunOptions& opts) {
   const auto& backends = Registry::instance().sdf();
   const auto& dt_backends = Registry::instance().delaunay();
   const auto& sim_backends = Registry::instance().simulate();
+  const auto& render_backends = Registry::instance().render();
   for (const std::string& name : opts.impls)
     if (!Registry::instance().find_sdf(name) && !Registry::instance().find_delaunay(name) &&
-        !Registry::instance().find_simulate(name)) {
+        !Registry::instance().find_simulate(name) && !Registry::instance().find_render(name)) {
       std::string known;
       for (const auto& b : backends) known += (known.empty() ? "" : ", ") + b->name();
       for (const auto& b : dt_backends)
         if (!Registry::instance().find_sdf(b->name())) known += ", " + b->name();
       for (const auto& b : sim_backends)
         if (!Registry::instance().find_sdf(b->name()) && !Registry::instance().find_delaunay(b->name())) known += ", " + b->name();
+      for (const auto& b : render_backends)
+        if (!Registry::instance().find_sdf(b->name()) && !Registry::instance().find_delaunay(b->name()) &&
+            !Registry::instance().find_simulate(b->name()))
+          known += ", " + b->name();
       throw UsageError("--impl: unknown backend '" + name + "' (this build has: " + known + ")");
     }
   auto selected = [&](const std::string& name) {
@@ -380,6 +388,16 @@ RunSummary run(const std::vector<Case>& cases, const RunOptions& opts) {
     if (opts.only && !std::regex_search(c.id, *opts.only)) continue;
     ++k;
     if (opts.progress) std::cerr << "\r[" << k << "/" << total << "] " << c.id << "            " << std::flush;
+    if (c.capability == "render") {
+      std::vector<const RenderBackend*> chosen;
+      for (const auto& b : render_backends)
+        if (selected(b->name())) chosen.push_back(b.get());
+      for (Result& r : run_render_case(c, chosen, opts.suite, opts.artifacts_dir)) {
+        (r.status == Status::Pass ? sum.pass : r.status == Status::Fail ? sum.fail : sum.skip)++;
+        sum.results.push_back(std::move(r));
+      }
+      continue;
+    }
     if (c.capability == "simulate") {
       for (const auto& b : sim_backends) {
         if (!selected(b->name())) continue;

@@ -98,6 +98,18 @@ const SimulateBackend* Registry::find_simulate(const std::string& name) const {
   return nullptr;
 }
 
+void Registry::add(std::unique_ptr<RenderBackend> b) {
+  for (const auto& e : render_)
+    if (e->name() == b->name()) return;
+  render_.push_back(std::move(b));
+}
+
+const RenderBackend* Registry::find_render(const std::string& name) const {
+  for (const auto& e : render_)
+    if (e->name() == name) return e.get();
+  return nullptr;
+}
+
 std::vector<Registry::Row> Registry::table() const {
   std::vector<Row> rows;
   for (const auto& b : sdf_) rows.push_back({Capability::Sdf, b->name(), b->role(), b->description(), b->unavailable_reason()});
@@ -105,6 +117,8 @@ std::vector<Registry::Row> Registry::table() const {
     rows.push_back({Capability::Delaunay, b->name(), b->role(), b->description(), b->unavailable_reason()});
   for (const auto& b : simulate_)
     rows.push_back({Capability::Simulate, b->name(), b->role(), b->description(), b->unavailable_reason()});
+  for (const auto& b : render_)
+    rows.push_back({Capability::Render, b->name(), b->role(), b->description(), b->unavailable_reason()});
   return rows;
 }
 

@@ -16,6 +16,7 @@
 
 #include "core/delaunay.h"
 #include "core/math.h"
+#include "core/render.h"
 #include "core/sdf_node.h"
 #include "core/xpbd.h"
 
@@ -96,6 +97,18 @@ class SimulateBackend {
   virtual std::unique_ptr<Simulation> create(const SoftBodyWorld& world, std::string* why) const = 0;
 };
 
+// The render capability (core/render.h): prepare() compiles a scene into a Renderer.
+class RenderBackend {
+ public:
+  virtual ~RenderBackend() = default;
+  virtual std::string name() const = 0;
+  virtual BackendRole role() const = 0;
+  virtual std::string description() const = 0;
+  virtual std::string unavailable_reason() const { return {}; }
+  // nullptr and *why set when the backend does not support something the scene uses.
+  virtual std::unique_ptr<Renderer> prepare(const Scene& scene, std::string* why) const = 0;
+};
+
 // The table of capability × backend. Backends register once, explicitly (no static-init tricks
 // that a static library's linker would drop); see conformance/register_all.cpp.
 class Registry {
@@ -110,6 +123,9 @@ class Registry {
   void add(std::unique_ptr<SimulateBackend> b);
   const std::vector<std::unique_ptr<SimulateBackend>>& simulate() const { return simulate_; }
   const SimulateBackend* find_simulate(const std::string& name) const;
+  void add(std::unique_ptr<RenderBackend> b);
+  const std::vector<std::unique_ptr<RenderBackend>>& render() const { return render_; }
+  const RenderBackend* find_render(const std::string& name) const;
 
   struct Row {
     Capability capability;
@@ -125,6 +141,7 @@ class Registry {
   std::vector<std::unique_ptr<SdfBackend>> sdf_;
   std::vector<std::unique_ptr<DelaunayBackend>> delaunay_;
   std::vector<std::unique_ptr<SimulateBackend>> simulate_;
+  std::vector<std::unique_ptr<RenderBackend>> render_;
 };
 
 }  // namespace softmarch

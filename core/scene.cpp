@@ -216,7 +216,8 @@ Light read_light(const Object& o) {
 }
 
 RenderSettings read_render(const Object& o) {
-  o.only({"max_steps", "hit_epsilon", "max_distance", "ambient_occlusion", "background", "supersample"});
+  o.only({"max_steps", "hit_epsilon", "max_distance", "ambient_occlusion", "background", "supersample", "ambient",
+          "specular", "shininess", "normal_epsilon", "stepping", "relaxation"});
   RenderSettings r;
   r.max_steps = o.integer("max_steps", r.max_steps, 1, 1000000);
   r.hit_epsilon = o.positive("hit_epsilon", r.hit_epsilon);
@@ -224,6 +225,16 @@ RenderSettings read_render(const Object& o) {
   r.ambient_occlusion = o.boolean("ambient_occlusion", r.ambient_occlusion);
   r.background = o.color("background", r.background);
   r.supersample = o.integer("supersample", r.supersample, 1, 16);
+  r.ambient = o.non_negative("ambient", r.ambient);
+  r.specular = o.non_negative("specular", r.specular);
+  r.shininess = o.integer("shininess", r.shininess, 1, 1024);
+  r.normal_epsilon = o.positive("normal_epsilon", r.normal_epsilon);
+  const std::string stepping = o.string("stepping", "relaxed");
+  if (stepping == "relaxed") r.relaxed = true;
+  else if (stepping == "sphere") r.relaxed = false;
+  else o.fail("stepping", "unknown stepping \"" + stepping + "\" (expected sphere or relaxed)");
+  r.relaxation = o.number("relaxation", r.relaxation);
+  if (!(r.relaxation >= 1.0 && r.relaxation < 2.0)) o.fail("relaxation", "expected a number in [1, 2)");
   return r;
 }
 

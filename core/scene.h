@@ -37,6 +37,15 @@ struct RenderSettings {
   bool ambient_occlusion = false;
   Vec3d background{0.6, 0.7, 0.9};
   int supersample = 1;         // samples per pixel along each axis
+  // Shading (core/render.h shade()): ambient term, Blinn-Phong specular weight and exponent.
+  double ambient = 0.15;
+  double specular = 0.25;
+  int shininess = 32;          // integer, so every backend computes the same power by squaring
+  double normal_epsilon = 1e-3;  // metres: the tetrahedron technique's offset h
+  // Stepping scheme of the optimized renderer: "sphere" (step f/L) or "relaxed" (over-relaxed
+  // steps ω·f/L with Keinert et al.'s fall-back). The reference always uses plain sphere tracing.
+  bool relaxed = true;
+  double relaxation = 1.6;     // ω in [1, 2)
 };
 
 struct Body {

@@ -284,3 +284,81 @@ std::optional<Tessellation> tessellate(const SdfNode& node, double relative_erro
 }
 
 }  // namespace softmarch
+
+namespace softmarch {
+
+std::vector<Vec3d> corner_normals(const Mesh& mesh, double crease_deg) {
+  const std::size_t nt = mesh.triangles.size();
+  std::vector<Vec3d> face(nt);  // area-weighted (length = 2·area)
+  std::vector<std::vector<int>> around(mesh.vertices.size());
+  for (std::size_t t = 0; t < nt; ++t) {
+    const auto& tri = mesh.triangles[t];
+    face[t] = (mesh.vertices[tri[1]] - mesh.vertices[tri[0]]).cross(mesh.vertices[tri[2]] - mesh.vertices[tri[0]]);
+    for (int k : tri) around[static_cast<std::size_t>(k)].push_back(static_cast<int>(t));
+  }
+  const double cos_crease = std::cos(crease_deg * kPi / 180.0);
+  std::vector<Vec3d> out(3 * nt);
+  for (std::size_t t = 0; t < nt; ++t) {
+    const Vec3d ft = face[t].normalized();
+    for (int k = 0; k < 3; ++k) {
+      Vec3d sum = Vec3d::Zero();
+      for (int u : around[static_cast<std::size_t>(mesh.triangles[t][static_cast<std::size_t>(k)])])
+        if (face[static_cast<std::size_t>(u)].normalized().dot(ft) >= cos_crease) sum += face[static_cast<std::size_t>(u)];
+      out[3 * t + static_cast<std::size_t>(k)] = sum.norm() > 0 ? Vec3d(sum.normalized()) : ft;
+    }
+  }
+  return out;
+}
+
+namespace {
+void flatten_union(const SdfNode& n, std::vector<const SdfNode*>* out) {
+  if (n.kind == SdfKind::Union && n.transform.identity() && !n.color) {
+    for (const SdfNode& c : n.children) flatten_union(c, out);
+    return;
+  }
+  out->push_back(&n);
+}
+}  // namespace
+
+std::optional<std::vector<SceneObjectMesh>> tessellate_world(const SdfNode& root, double relative_error,
+                                                              bool spheres_as_meshes, const Vec3d& centre,
+                                                              double plane_half_size, std::string* why) {
+  std::vector<const SdfNode*> nodes;
+  flatten_union(root, &nodes);
+  std::vector<SceneObjectMesh> out;
+  for (const SdfNode* n : nodes) {
+    SceneObjectMesh o;
+    if (n->color) o.color = *n->color;
+    if (n->kind == SdfKind::Sphere && !spheres_as_meshes) {
+      o.analytic_sphere = true;
+      o.sphere << n->transform.translate, n->radius * n->transform.scale;
+    } else if (n->kind == SdfKind::Plane) {
+      // n·x = o in world space: local normal and offset through the transform (rotation, scale).
+      const Vec3d nw = n->transform.rotation() * n->normal;
+      const double ow = n->offset * n->transform.scale + nw.dot(n->transform.translate);
+      const Vec3d c = centre - (nw.dot(centre) - ow) * nw;  // the centre projected on the plane
+      const Vec3d a = (std::abs(nw.x()) < 0.9 ? Vec3d::UnitX() : Vec3d::UnitY()).cross(nw).normalized();
+      const Vec3d b = nw.cross(a);
+      const double h = plane_half_size;
+      o.mesh.vertices = {c - h * a - h * b, c + h * a - h * b, c + h * a + h * b, c - h * a + h * b};
+      o.mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
+      if ((o.mesh.vertices[1] - o.mesh.vertices[0]).cross(o.mesh.vertices[2] - o.mesh.vertices[0]).dot(nw) < 0)
+        for (auto& t : o.mesh.triangles) std::swap(t[1], t[2]);
+      o.normals = corner_normals(o.mesh);
+    } else {
+      std::string w;
+      auto t = tessellate(*n, relative_error, &w);
+      if (!t) {
+        if (why) *why = n->pointer + ": " + w + " (the mesh oracles take unions of primitives)";
+        return std::nullopt;
+      }
+      o.mesh = std::move(t->mesh);
+      o.hausdorff_bound = t->hausdorff_bound;
+      o.normals = corner_normals(o.mesh);
+    }
+    out.push_back(std::move(o));
+  }
+  return out;
+}
+
+}  // namespace softmarch

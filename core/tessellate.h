@@ -24,3 +24,29 @@ struct Tessellation {
 std::optional<Tessellation> tessellate(const SdfNode& node, double relative_error, std::string* why);
 
 }  // namespace softmarch
+
+namespace softmarch {
+
+// Per-corner normals of a triangle mesh: at each corner, the area-weighted average of the normals
+// of the triangles around that vertex whose normal is within `crease_deg` of this triangle's
+// (so the edges of a box stay sharp and a sphere is smooth). Layout: normals[3·t + k].
+std::vector<Vec3d> corner_normals(const Mesh& mesh, double crease_deg = 30.0);
+
+// The triangle-mesh version of a scene's SDF world, for the ray-tracing and raster oracles: the
+// world must be a union (nested unions without transform or material are flattened) of
+// primitives. Spheres are kept analytic unless `spheres_as_meshes`; a plane becomes a square of
+// half-size `plane_half_size` centred under `centre`. Returns nullopt and sets *why (naming the
+// node's JSON pointer) for anything else.
+struct SceneObjectMesh {
+  bool analytic_sphere = false;
+  Vec4d sphere = Vec4d::Zero();       // centre, radius (analytic_sphere)
+  Mesh mesh;                          // otherwise
+  std::vector<Vec3d> normals;         // corner_normals(mesh)
+  Vec3d color{0.8, 0.8, 0.8};
+  double hausdorff_bound = 0;         // metres
+};
+std::optional<std::vector<SceneObjectMesh>> tessellate_world(const SdfNode& root, double relative_error,
+                                                              bool spheres_as_meshes, const Vec3d& centre,
+                                                              double plane_half_size, std::string* why);
+
+}  // namespace softmarch

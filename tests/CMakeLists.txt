@@ -23,16 +23,16 @@ function(softmarch_test name)
 endfunction()
 
 softmarch_test(test_core
-  SOURCES core/io_test.cpp core/scene_test.cpp core/mesh_test.cpp core/tessellate_test.cpp core/fixtures_test.cpp core/xpbd_world_test.cpp
+  SOURCES core/io_test.cpp core/scene_test.cpp core/mesh_test.cpp core/tessellate_test.cpp core/fixtures_test.cpp core/xpbd_world_test.cpp core/render_test.cpp
   LIBS softmarch_core)
 softmarch_test(test_reference
-  SOURCES reference/sdf_test.cpp reference/sdf_properties_test.cpp reference/delaunay_test.cpp reference/tetra_test.cpp reference/xpbd_test.cpp
+  SOURCES reference/sdf_test.cpp reference/sdf_properties_test.cpp reference/delaunay_test.cpp reference/tetra_test.cpp reference/xpbd_test.cpp reference/raymarch_test.cpp
   LIBS softmarch_reference softmarch_conformance)
 softmarch_test(test_optimized
-  SOURCES optimized/sdf_program_test.cpp optimized/delaunay_test.cpp optimized/xpbd_test.cpp
+  SOURCES optimized/sdf_program_test.cpp optimized/delaunay_test.cpp optimized/xpbd_test.cpp optimized/raymarch_test.cpp
   LIBS softmarch_optimized softmarch_conformance TBB::tbb)
 softmarch_test(test_oracles
-  SOURCES oracles/oracles_test.cpp oracles/delaunay_oracle_test.cpp oracles/bullet_soft_body_test.cpp oracles/bullet_contact_test.cpp
+  SOURCES oracles/oracles_test.cpp oracles/delaunay_oracle_test.cpp oracles/bullet_soft_body_test.cpp oracles/bullet_contact_test.cpp oracles/render_oracle_test.cpp
   LIBS softmarch_conformance)
 softmarch_test(test_conformance
   SOURCES conformance/conformance_test.cpp
@@ -46,7 +46,7 @@ add_test(NAME cli.no_args COMMAND ${SM})
 set_tests_properties(cli.no_args PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli.conform_help COMMAND ${SM} conform --help)
 set_tests_properties(cli.conform_help PROPERTIES PASS_REGULAR_EXPRESSION "--suite quick\\|full")
-foreach(cmd render diff bench report)
+foreach(cmd bench report)
   add_test(NAME cli.${cmd}_not_built COMMAND ${CMAKE_COMMAND} -DCMD=${SM} -DARGS=${cmd}\;--help -DEXPECT_RC=2
            -DEXPECT_OUT=not\ built\ yet -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect.cmake)
 endforeach()
@@ -109,3 +109,31 @@ softmarch_cli(simulate_no_bodies 2 "/bodies: the scene has no soft bodies" simul
 softmarch_cli(simulate_missing_mesh 2 "/bodies/0/mesh" simulate ${ST}/missing_mesh.json --frames 1 --out ${OUT}/x)
 softmarch_cli(simulate_nan_mesh 2 "nan.node:4" simulate ${ST}/nan_mesh.json --frames 1 --out ${OUT}/x)
 softmarch_cli(simulate_bad_density 2 "/bodies/0/density" simulate ${ST}/bad_density.json --frames 1 --out ${OUT}/x)
+
+# softmarch render and softmarch diff.
+set(RT ${CMAKE_CURRENT_SOURCE_DIR}/apps/render)
+softmarch_cli(render_help 0 "--depth OUT.pfm" render --help)
+softmarch_cli(render_reference 0 "render reference: 32x18" render ${RT}/sphere.json -o ${OUT}/ref.png --depth ${OUT}/ref.pfm --impl reference --stats)
+softmarch_cli(render_optimized 0 "steps per ray histogram" render ${RT}/sphere.json -o ${OUT}/opt.png --depth ${OUT}/opt.pfm --stats --threads 1)
+softmarch_cli(render_embree 0 "render embree" render ${RT}/sphere.json -o ${OUT}/embree.png --depth ${OUT}/embree.pfm --impl embree)
+softmarch_cli(render_osmesa 0 "render osmesa" render ${RT}/sphere.json -o ${OUT}/osmesa.png --impl osmesa)
+softmarch_cli(render_spheres 0 "32x18" render --spheres 50 -o ${OUT}/spheres.png --shadow hard --width 32 --height 18)
+softmarch_cli(render_bad_radius 2 "/sdf/children/1/radius" render ${RT}/bad_radius.json -o ${OUT}/x.png)
+softmarch_cli(render_refused 2 "soft shadows" render ${RT}/soft.json -o ${OUT}/x.png --impl embree)
+softmarch_cli(render_no_out 2 "-o OUT.png is required" render ${RT}/sphere.json)
+softmarch_cli(render_bad_folder 2 "does not exist" render ${RT}/sphere.json -o /nonexistent/x.png)
+softmarch_cli(render_bad_impl 2 "unknown render backend 'fast'" render ${RT}/sphere.json -o ${OUT}/x.png --impl fast)
+softmarch_cli(render_scene_and_spheres 2 "one of them" render ${RT}/sphere.json --spheres 3 -o ${OUT}/x.png)
+softmarch_cli(render_missing_scene 2 "nope.json" render ${RT}/nope.json -o ${OUT}/x.png)
+set_tests_properties(cli.render_reference cli.render_optimized cli.render_embree PROPERTIES FIXTURES_SETUP render_images)
+softmarch_cli(diff_same 0 "PASS" diff ${OUT}/ref.png ${OUT}/ref.png --out ${OUT}/heat.png)
+softmarch_cli(diff_twins 0 "PASS" diff ${OUT}/ref.png ${OUT}/opt.png)
+softmarch_cli(diff_depth 0 "hit/miss disagree 0" diff ${OUT}/ref.pfm ${OUT}/embree.pfm --interior --tol 2.02e-3)
+softmarch_cli(diff_different 1 "FAIL" diff ${OUT}/ref.png ${OUT}/spheres.png --max-fraction 0)
+softmarch_cli(diff_kinds 2 "two .png images or two .pfm" diff ${OUT}/ref.png ${OUT}/ref.pfm)
+softmarch_cli(diff_missing 2 "nope.png" diff ${OUT}/ref.png ${OUT}/nope.png)
+softmarch_cli(diff_sizes 2 "differs from" diff ${OUT}/ref.png ${PROJECT_SOURCE_DIR}/fixtures/golden/golden_sphere.png)
+set_tests_properties(cli.diff_sizes PROPERTIES FIXTURES_REQUIRED render_images)
+set_tests_properties(cli.diff_same cli.diff_twins cli.diff_depth cli.diff_kinds PROPERTIES FIXTURES_REQUIRED render_images)
+set_tests_properties(cli.diff_different PROPERTIES FIXTURES_REQUIRED "render_images;spheres_image")
+set_tests_properties(cli.render_spheres PROPERTIES FIXTURES_SETUP spheres_image)

@@ -88,6 +88,51 @@ inline M8 operator&&(M8 a, M8 b) {
 
 inline F8 clamp(F8 x, F8 lo, F8 hi) { return min(max(x, lo), hi); }
 
+// Mask helpers: lane bits (bit i set when lane i is true), any lane, or, and-not, comparisons.
+#if SOFTMARCH_SIMD_AVX2
+inline int bits(M8 m) { return _mm256_movemask_ps(m.v); }
+inline M8 operator||(M8 a, M8 b) { return {_mm256_or_ps(a.v, b.v)}; }
+inline M8 andnot(M8 a, M8 b) { return {_mm256_andnot_ps(b.v, a.v)}; }  // a && !b
+inline M8 operator<=(F8 a, F8 b) { return {_mm256_cmp_ps(a.v, b.v, _CMP_LE_OQ)}; }
+inline M8 operator>=(F8 a, F8 b) { return {_mm256_cmp_ps(a.v, b.v, _CMP_GE_OQ)}; }
+inline M8 operator==(F8 a, F8 b) { return {_mm256_cmp_ps(a.v, b.v, _CMP_EQ_OQ)}; }
+inline M8 from_bits(int b) {
+  const __m256i lane = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+  const __m256i m = _mm256_and_si256(_mm256_set1_epi32(b), lane);
+  return {_mm256_castsi256_ps(_mm256_cmpeq_epi32(m, lane))};
+}
+#else
+inline int bits(M8 m) {
+  int b = 0;
+  for (int i = 0; i < kLanes; ++i) b |= m.v[i] ? 1 << i : 0;
+  return b;
+}
+inline M8 from_bits(int b) {
+  M8 m;
+  for (int i = 0; i < kLanes; ++i) m.v[i] = (b >> i) & 1;
+  return m;
+}
+inline M8 operator||(M8 a, M8 b) { return from_bits(bits(a) | bits(b)); }
+inline M8 andnot(M8 a, M8 b) { return from_bits(bits(a) & ~bits(b)); }
+inline M8 operator<=(F8 a, F8 b) {
+  M8 m;
+  for (int i = 0; i < kLanes; ++i) m.v[i] = a.v[i] <= b.v[i];
+  return m;
+}
+inline M8 operator>=(F8 a, F8 b) { return b <= a; }
+inline M8 operator==(F8 a, F8 b) {
+  M8 m;
+  for (int i = 0; i < kLanes; ++i) m.v[i] = a.v[i] == b.v[i];
+  return m;
+}
+#endif
+inline bool any(M8 m) { return bits(m) != 0; }
+inline float lane(F8 a, int i) {
+  alignas(32) float t[kLanes];
+  a.store(t);
+  return t[i];
+}
+
 }  // namespace softmarch::simd
 
 namespace softmarch::simd {

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "core/backend.h"
 #include "core/math.h"
 
 namespace softmarch::embree {
@@ -19,5 +20,12 @@ struct Ray {
 // RTC_GEOMETRY_TYPE_SPHERE_POINT with RTC_SCENE_FLAG_ROBUST; +inf for a miss. Embree works in
 // single precision, so t carries a relative error of a few float ulps of the scene's extent.
 std::vector<double> sphere_hits(std::span<const Vec4d> spheres, std::span<const Ray> rays);
+
+// Tessellation accuracy of the render backends: Hausdorff bound ≈ 1e-3 × each primitive's size.
+inline constexpr double kRelativeError = 1e-3;
+
+// Registers `embree` (analytic spheres) and `embree-mesh` (spheres tessellated too: the
+// triangle peer of the frame-rate benchmark) for the render capability.
+void register_render_backends(Registry& r);
 
 }  // namespace softmarch::embree

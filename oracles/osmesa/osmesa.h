@@ -4,6 +4,9 @@
 
 #include <string>
 
+#include <memory>
+
+#include "core/backend.h"
 #include "core/image.h"
 #include "core/mesh.h"
 #include "core/scene.h"
@@ -21,5 +24,15 @@ struct Raster {
 // Rasterizes `mesh` with the pinhole camera of the scene format (pixel centres, gluLookAt
 // basis, vertical fov), depth-tested. near/far clip distances in metres.
 Raster rasterize(const Mesh& mesh, const Camera& camera, double near_clip = 0.01, double far_clip = 1000.0);
+
+// Tessellation accuracy of the raster backend (and of the goldens): Hausdorff bound ≈ 1e-3 ×
+// each primitive's size.
+inline constexpr double kRelativeError = 1e-3;
+
+// A raster renderer of the scene's tessellated world at the given accuracy (the benchmark uses a
+// coarser one); nullptr and *why for shadows, ambient occlusion, CSG or more than 8 lights.
+std::unique_ptr<Renderer> make_raster_renderer(const Scene& scene, double relative_error, std::string* why);
+// Registers `osmesa` (kRelativeError) for the render capability.
+void register_render_backend(Registry& r);
 
 }  // namespace softmarch::osmesa

@@ -2,6 +2,8 @@
 // every registered backend for a few cases (the full table is `softmarch conform`).
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "conformance/conformance.h"
 #include "conformance/truth.h"
 #include "core/error.h"
@@ -24,9 +26,11 @@ void expect_case_error(const std::string& json, const std::string& part) {
 
 TEST(Cases, TheBuiltInSuiteLoadsAndHasSdfAndDelaunayCases) {
   const auto cases = conform::load_cases(kCases);
-  std::size_t quick_sdf = 0, delaunay = 0, simulate = 0;
+  std::size_t quick_sdf = 0, delaunay = 0, simulate = 0, render = 0;
   for (const auto& c : cases) {
-    EXPECT_TRUE(c.capability == "sdf" || c.capability == "delaunay" || c.capability == "simulate") << c.id;
+    EXPECT_TRUE(c.capability == "sdf" || c.capability == "delaunay" || c.capability == "simulate" || c.capability == "render")
+        << c.id;
+    render += c.capability == "render";
     simulate += c.capability == "simulate";
     for (const auto& [backend, t] : c.tolerance) EXPECT_FALSE(t.derivation.empty()) << c.id << " " << backend;
     if (c.capability == "sdf") quick_sdf += std::count(c.suites.begin(), c.suites.end(), "quick");
@@ -35,6 +39,7 @@ TEST(Cases, TheBuiltInSuiteLoadsAndHasSdfAndDelaunayCases) {
   EXPECT_GE(quick_sdf, 20u);
   EXPECT_GE(delaunay, 30u);
   EXPECT_EQ(simulate, conform::simulate_scenarios().size()) << "one case per scenario";
+  EXPECT_GE(render, 80u);
 }
 
 TEST(Cases, BadSimulateCasesNamePointer) {
@@ -97,7 +102,7 @@ TEST(Cases, BadCasesNameFileAndPointer) {
   expect_case_error("", "c.json:1");
   expect_case_error(R"({"id": "x", "capability": "sdf", "metric": "lipschitz_ratio", "inputs": {"sdf": {"shape": "sphere", "radius": 1}}})",
                     "/tolerance: required object");
-  expect_case_error(R"({"id": "x", "capability": "render", "metric": "m", "inputs": {}, "tolerance": {}})", "/capability: unknown capability");
+  expect_case_error(R"({"id": "x", "capability": "paint", "metric": "m", "inputs": {}, "tolerance": {}})", "/capability: unknown capability");
   expect_case_error(R"({"id": "x", "capability": "sdf", "metric": "vibes", "inputs": {}, "tolerance": {}})", "/metric: unknown metric");
   expect_case_error(R"({"cases": [{"id": "x", "capability": "sdf", "metric": "max_abs_error",
       "inputs": {"sdf": {"op": "union", "children": [{"shape": "sphere", "radius": 1}, {"shape": "sphere", "radius": 2}]}},
@@ -160,4 +165,84 @@ TEST(Report, WritesResultsJsonAndIndex) {
   EXPECT_TRUE(std::filesystem::exists(t.path("r/results.json")));
   EXPECT_TRUE(std::filesystem::exists(t.path("r/index.html")));
   EXPECT_NE(conform::results_table(sum).find("1 passed, 0 failed, 0 skipped"), std::string::npos);
+}
+
+TEST(Cases, BadRenderCasesNamePointer) {
+  auto expect_error = [](const std::string& text, const std::string& part) {
+    try {
+      conform::parse_cases(text, "r.json");
+      ADD_FAILURE() << text;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+    }
+  };
+  const std::string head = R"({"id": "r", "capability": "render", )";
+  const std::string tol = R"("tolerance": {"optimized": {"value": 0, "pixel": 0.01, "derivation": "d"}})";
+  expect_error(head + R"("metric": "psnr", "inputs": {"spheres": 3}, )" + tol + "}", "/metric");
+  expect_error(head + R"("metric": "color_difference", "against": "cgal", "inputs": {"spheres": 3}, )" + tol + "}", "/against");
+  expect_error(head + R"("metric": "color_difference", "inputs": {}, )" + tol + "}", "/inputs");
+  expect_error(head + R"("metric": "color_difference", "inputs": {"scene": {"sdf": {"shape": "sphere", "radius": -1}}}, )" + tol + "}",
+               "/inputs/scene");
+  expect_error(head + R"("metric": "depth_bracket", "against": "reference", "inputs": {"spheres": 3}, )" + tol + "}", "/against");
+  expect_error(head + R"("metric": "color_difference", "against": "golden", "inputs": {"spheres": 3}, )" + tol + "}", "/inputs/golden");
+}
+
+TEST(RenderRunner, TwinCasePassesAWrongClaimFailsAndWritesItsImages) {
+  conform::register_all_backends();
+  const std::string text = R"({"cases": [
+    {"id": "r.twin", "capability": "render", "metric": "color_difference", "against": "reference",
+     "inputs": {"spheres": 20, "seed": 3, "width": 48, "height": 27},
+     "tolerance": {"optimized": {"value": 0.001, "pixel": 0.0196, "derivation": "as fixtures/conformance/render"}}},
+    {"id": "r.bracket", "capability": "render", "metric": "depth_bracket", "against": "embree",
+     "inputs": {"spheres": 20, "seed": 3, "width": 48, "height": 27},
+     "tolerance": {"optimized": {"value": 0, "pixel": 1.5e-4, "derivation": "float t"},
+                   "reference": {"value": 0, "pixel": 3e-5, "derivation": "float Embree"}}},
+    {"id": "r.wrong", "capability": "render", "metric": "depth_difference", "against": "reference",
+     "inputs": {"scene": {"camera": {"width": 32, "height": 18, "eye": [0, 0, -3], "target": [0, 0, 0]},
+                          "sdf": {"shape": "box", "half_extents": [0.8, 0.5, 0.5], "rotate_deg": [0, 30, 0]}}},
+     "tolerance": {"embree-mesh": {"value": 0, "pixel": 1e-9, "derivation": "a claim no tessellation meets"}}}]})";
+  const auto cases = conform::parse_cases(text, "r.json");
+  std::vector<const RenderBackend*> all;
+  for (const auto& b : Registry::instance().render()) all.push_back(b.get());
+  test::TempDir t;
+  const auto twin = conform::run_render_case(cases[0], all, "quick", t.path("art"));
+  for (const auto& r : twin) {
+    if (r.backend == "optimized") {
+      EXPECT_EQ(r.status, conform::Status::Pass) << r.note;
+    }
+    if (r.backend == "reference") {
+      EXPECT_EQ(r.status, conform::Status::Skip);  // the truth
+    }
+  }
+  for (const auto& r : conform::run_render_case(cases[1], all, "quick", t.path("art"))) {
+    if (r.backend == "optimized" || r.backend == "reference") {
+      EXPECT_EQ(r.status, conform::Status::Pass) << r.backend << ": " << r.note;
+    }
+  }
+  bool failed = false;
+  for (const auto& r : conform::run_render_case(cases[2], all, "quick", t.path("art")))
+    if (r.backend == "embree-mesh") {
+      EXPECT_EQ(r.status, conform::Status::Fail) << r.note;
+      failed = true;
+    }
+  EXPECT_TRUE(failed);
+  EXPECT_TRUE(std::filesystem::exists(t.path("art/render/r.wrong-embree-mesh-error.png")));
+  EXPECT_TRUE(std::filesystem::exists(t.path("art/render/r.wrong-embree-mesh-truth.png")));
+}
+
+TEST(RenderRunner, TheCommittedGoldensMatchThisMesa) {
+  // The goldens are the osmesa raster; the osmesa backend must reproduce them (a Mesa upgrade
+  // that changes rounding shows here first: update with softmarch conform --update-goldens).
+  conform::register_all_backends();
+  const auto cases = conform::load_cases(kCases);
+  std::vector<const RenderBackend*> os = {Registry::instance().find_render("osmesa")};
+  int n = 0;
+  for (const auto& c : cases)
+    if (c.capability == "render" && c.against == "golden") {
+      for (const auto& r : conform::run_render_case(c, os, "quick", "")) {
+        EXPECT_EQ(r.status, conform::Status::Pass) << c.id << ": " << r.note;
+      }
+      ++n;
+    }
+  EXPECT_GE(n, 6);
 }

@@ -1,0 +1,307 @@
+// The `osmesa` render backend: the triangle-mesh version of the scene (core/tessellate.h:
+// primitives by their parametric tessellations, spheres included, a plane as a large square)
+// rasterized by Mesa's llvmpipe through OSMesa, with the same camera and the same shading
+// equation (core/render.h shade()) in a GLSL fragment shader, per pixel, with interpolated
+// corner normals. Depth is the fragment's distance t to the eye, written linearly into the
+// 24-bit depth buffer as t / far (far: 1.5 × the farthest corner of the world's box, a quantum
+// of far / 2^24) and read back; the near plane is half the distance to the box (1e-6 × far
+// when the eye is inside it).
+// These images are the golden images (fixtures/golden/); docs/raymarch.md lists what they depend on.
+#define GL_GLEXT_PROTOTYPES 1
+#include <GL/osmesa.h>
+#include <GL/gl.h>
+#include <GL/glext.h>
+
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <stdexcept>
+
+#include "core/tessellate.h"
+#include "oracles/osmesa/osmesa.h"
+
+namespace softmarch::osmesa {
+namespace {
+
+constexpr int kMaxLights = 8;
+
+const char* kVertexShader = R"(#version 120
+varying vec3 v_pos;
+varying vec3 v_normal;
+void main() {
+  v_pos = gl_Vertex.xyz;        // world space: the modelview matrix holds the camera only
+  v_normal = gl_Normal;
+  gl_Position = gl_ModelViewProjectionMatrix * gl_Vertex;
+}
+)";
+
+// shade() of core/render.h, term by term.
+const char* kFragmentShader = R"(#version 120
+varying vec3 v_pos;
+varying vec3 v_normal;
+uniform vec3 u_albedo;
+uniform vec3 u_eye;
+uniform float u_ambient;
+uniform float u_specular;
+uniform float u_shininess;
+uniform float u_far_t;
+uniform int u_lights;
+uniform int u_type[8];        // 0 directional, 1 point
+uniform vec3 u_vec[8];        // directional: unit direction towards the light; point: position
+uniform vec3 u_radiance[8];   // intensity * colour
+void main() {
+  vec3 n = normalize(v_normal);
+  vec3 view = normalize(v_pos - u_eye);
+  if (dot(n, view) > 0.0) n = -n;  // seen from inside
+  vec3 diffuse = vec3(u_ambient);
+  vec3 spec = vec3(0.0);
+  for (int i = 0; i < 8; ++i) {
+    if (i >= u_lights) break;
+    vec3 L = u_type[i] == 0 ? u_vec[i] : normalize(u_vec[i] - v_pos);
+    float ndl = dot(n, L);
+    if (ndl <= 0.0) continue;
+    diffuse += ndl * u_radiance[i];
+    vec3 h = normalize(L - view);
+    spec += pow(max(0.0, dot(n, h)), u_shininess) * u_radiance[i];
+  }
+  gl_FragColor = vec4(u_albedo * diffuse + u_specular * spec, 1.0);
+  gl_FragDepth = length(v_pos - u_eye) / u_far_t;
+}
+)";
+
+GLuint compile(GLenum type, const char* src) {
+  const GLuint s = glCreateShader(type);
+  glShaderSource(s, 1, &src, nullptr);
+  glCompileShader(s);
+  GLint ok = 0;
+  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char log[2048];
+    glGetShaderInfoLog(s, sizeof log, nullptr, log);
+    throw std::runtime_error(std::string("OSMesa: shader compilation failed: ") + log);
+  }
+  return s;
+}
+
+struct Range {
+  GLint first;
+  GLsizei count;
+  Vec3d color;
+};
+
+class OsmesaRenderer final : public Renderer {
+ public:
+  OsmesaRenderer(const Scene& scene, const std::vector<SceneObjectMesh>& objects) : scene_(scene) {
+    for (const SceneObjectMesh& o : objects)
+      for (const Vec3d& p : o.mesh.vertices) box_.extend(p);
+    for (const SceneObjectMesh& o : objects) {
+      Range r{static_cast<GLint>(vertices_.size() / 6), static_cast<GLsizei>(3 * o.mesh.triangles.size()), o.color};
+      for (std::size_t t = 0; t < o.mesh.triangles.size(); ++t)
+        for (int k = 0; k < 3; ++k) {
+          const Vec3d& p = o.mesh.vertices[static_cast<std::size_t>(o.mesh.triangles[t][static_cast<std::size_t>(k)])];
+          const Vec3d& n = o.normals[3 * t + static_cast<std::size_t>(k)];
+          for (int c = 0; c < 3; ++c) vertices_.push_back(static_cast<float>(p[c]));
+          for (int c = 0; c < 3; ++c) vertices_.push_back(static_cast<float>(n[c]));
+        }
+      ranges_.push_back(r);
+    }
+  }
+  ~OsmesaRenderer() override { release(); }
+  OsmesaRenderer(const OsmesaRenderer&) = delete;
+  OsmesaRenderer& operator=(const OsmesaRenderer&) = delete;
+
+  RenderResult render(const Camera& camera, const RenderOptions& opts) const override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto start = std::chrono::steady_clock::now();
+    const int W = render_width(camera, opts), H = render_height(camera, opts);
+    const int s = scene_.render.supersample;
+    RenderResult out;
+    Image big, depth;
+    draw(camera, W, H, W * s, H * s, &big, s == 1 ? &out.depth : nullptr, &out.stats);
+    out.color = downsample(big, s);
+    if (s > 1) {
+      Image unused;
+      RenderStats st;
+      draw(camera, W, H, W, H, &unused, &out.depth, &st);
+      out.stats.rays += st.rays;
+    }
+    out.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return out;
+  }
+
+ private:
+  void release() const {
+    if (ctx_) {
+      OSMesaMakeCurrent(ctx_, buffer_.data(), GL_UNSIGNED_BYTE, width_, height_);
+      if (vbo_) glDeleteBuffers(1, &vbo_);
+      if (program_) glDeleteProgram(program_);
+      OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0);
+      OSMesaDestroyContext(ctx_);
+    }
+    ctx_ = nullptr;
+    vbo_ = 0;
+    program_ = 0;
+  }
+
+  // The context, the program and the vertex buffer, made once per image size.
+  void ensure(int w, int h) const {
+    if (ctx_ && w == width_ && h == height_) {
+      if (!OSMesaMakeCurrent(ctx_, buffer_.data(), GL_UNSIGNED_BYTE, w, h)) throw std::runtime_error("OSMesa: MakeCurrent failed");
+      return;
+    }
+    release();
+    width_ = w;
+    height_ = h;
+    buffer_.assign(static_cast<std::size_t>(w) * h * 4, 0);
+    ctx_ = OSMesaCreateContextExt(OSMESA_RGBA, 24, 0, 0, nullptr);
+    if (!ctx_) throw std::runtime_error("OSMesa: OSMesaCreateContextExt failed");
+    if (!OSMesaMakeCurrent(ctx_, buffer_.data(), GL_UNSIGNED_BYTE, w, h)) throw std::runtime_error("OSMesa: MakeCurrent failed");
+    const GLuint vs = compile(GL_VERTEX_SHADER, kVertexShader), fs = compile(GL_FRAGMENT_SHADER, kFragmentShader);
+    program_ = glCreateProgram();
+    glAttachShader(program_, vs);
+    glAttachShader(program_, fs);
+    glLinkProgram(program_);
+    glDeleteShader(vs);
+    glDeleteShader(fs);
+    GLint ok = 0;
+    glGetProgramiv(program_, GL_LINK_STATUS, &ok);
+    if (!ok) throw std::runtime_error("OSMesa: shader link failed");
+    glGenBuffers(1, &vbo_);
+    glBindBuffer(GL_ARRAY_BUFFER, vbo_);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices_.size() * sizeof(float)), vertices_.data(), GL_STATIC_DRAW);
+  }
+
+  void draw(const Camera& cam, int W, int H, int Wb, int Hb, Image* color, Image* depth, RenderStats* st) const {
+    ensure(Wb, Hb);
+    const CameraFrame fr(cam, W, H);
+    const Vec3d f = fr.f, r = fr.r, u = fr.u;
+    // Clip planes from the world's box as seen from the eye.
+    double far = 1.0, near = 1e-3;
+    if (!box_.empty()) {
+      double dmax = 0;
+      for (int c = 0; c < 8; ++c) {
+        const Vec3d q((c & 1) ? box_.hi.x() : box_.lo.x(), (c & 2) ? box_.hi.y() : box_.lo.y(), (c & 4) ? box_.hi.z() : box_.lo.z());
+        dmax = std::max(dmax, (q - cam.eye).norm());
+      }
+      const Vec3d nearest = cam.eye.cwiseMax(box_.lo).cwiseMin(box_.hi);
+      far = 1.5 * dmax;
+      near = std::max(0.5 * (nearest - cam.eye).norm(), 1e-6 * far);
+    }
+    const double ty = fr.tan_half_fov, tx = ty * fr.aspect, n = near;
+    GLdouble view[16] = {r.x(), u.x(), -f.x(), 0, r.y(), u.y(), -f.y(), 0, r.z(), u.z(), -f.z(), 0,
+                         -r.dot(cam.eye), -u.dot(cam.eye), f.dot(cam.eye), 1};
+    glViewport(0, 0, Wb, Hb);
+    glMatrixMode(GL_PROJECTION);
+    glLoadIdentity();
+    glFrustum(-tx * n, tx * n, -ty * n, ty * n, n, far);
+    glMatrixMode(GL_MODELVIEW);
+    glLoadMatrixd(view);
+    const Vec3d bg = scene_.render.background;
+    glClearColor(static_cast<GLfloat>(bg.x()), static_cast<GLfloat>(bg.y()), static_cast<GLfloat>(bg.z()), 0);
+    glClearDepth(1.0);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glDisable(GL_CULL_FACE);
+    glDisable(GL_DITHER);
+    glUseProgram(program_);
+    const RenderSettings& rs = scene_.render;
+    glUniform3f(glGetUniformLocation(program_, "u_eye"), float(cam.eye.x()), float(cam.eye.y()), float(cam.eye.z()));
+    glUniform1f(glGetUniformLocation(program_, "u_ambient"), float(rs.ambient));
+    glUniform1f(glGetUniformLocation(program_, "u_specular"), float(rs.specular));
+    glUniform1f(glGetUniformLocation(program_, "u_shininess"), float(rs.shininess));
+    glUniform1f(glGetUniformLocation(program_, "u_far_t"), float(far));
+    glUniform1i(glGetUniformLocation(program_, "u_lights"), static_cast<GLint>(scene_.lights.size()));
+    for (std::size_t i = 0; i < scene_.lights.size(); ++i) {
+      const Light& l = scene_.lights[i];
+      const std::string k = "[" + std::to_string(i) + "]";
+      const bool dir = l.type == Light::Type::Directional;
+      const Vec3d v = dir ? Vec3d(-l.direction.normalized()) : l.position;
+      const Vec3d rad = l.intensity * l.color;
+      glUniform1i(glGetUniformLocation(program_, ("u_type" + k).c_str()), dir ? 0 : 1);
+      glUniform3f(glGetUniformLocation(program_, ("u_vec" + k).c_str()), float(v.x()), float(v.y()), float(v.z()));
+      glUniform3f(glGetUniformLocation(program_, ("u_radiance" + k).c_str()), float(rad.x()), float(rad.y()), float(rad.z()));
+    }
+    glBindBuffer(GL_ARRAY_BUFFER, vbo_);
+    glEnableClientState(GL_VERTEX_ARRAY);
+    glEnableClientState(GL_NORMAL_ARRAY);
+    glVertexPointer(3, GL_FLOAT, 6 * sizeof(float), nullptr);
+    glNormalPointer(GL_FLOAT, 6 * sizeof(float), reinterpret_cast<const void*>(3 * sizeof(float)));
+    const GLint albedo = glGetUniformLocation(program_, "u_albedo");
+    for (const Range& rg : ranges_) {
+      glUniform3f(albedo, float(rg.color.x()), float(rg.color.y()), float(rg.color.z()));
+      glDrawArrays(GL_TRIANGLES, rg.first, rg.count);
+    }
+    glFinish();
+    std::vector<float> z(static_cast<std::size_t>(Wb) * Hb);
+    if (depth) glReadPixels(0, 0, Wb, Hb, GL_DEPTH_COMPONENT, GL_FLOAT, z.data());
+    *color = Image(Wb, Hb, 3);
+    if (depth) *depth = Image(Wb, Hb, 1);
+    for (int j = 0; j < Hb; ++j) {
+      const int row = Hb - 1 - j;  // OpenGL's row 0 is the bottom
+      for (int i = 0; i < Wb; ++i) {
+        const std::size_t k = static_cast<std::size_t>(row) * Wb + i;
+        const bool hit = buffer_[4 * k + 3] != 0;
+        ++st->rays;
+        ++(hit ? st->hits : st->misses);
+        for (int c = 0; c < 3; ++c) color->at(i, j, c) = buffer_[4 * k + c] / 255.0f;
+        if (depth) depth->at(i, j) = hit ? static_cast<float>(static_cast<double>(z[k]) * far) : std::numeric_limits<float>::infinity();
+      }
+    }
+  }
+
+  Scene scene_;
+  std::vector<float> vertices_;  // per corner: position, normal
+  std::vector<Range> ranges_;
+  Aabb box_;
+  mutable std::mutex mutex_;
+  mutable OSMesaContext ctx_ = nullptr;
+  mutable std::vector<unsigned char> buffer_;
+  mutable int width_ = 0, height_ = 0;
+  mutable GLuint vbo_ = 0, program_ = 0;
+};
+
+class OsmesaRenderBackend final : public RenderBackend {
+ public:
+  explicit OsmesaRenderBackend(double rel) : rel_(rel) {}
+  std::string name() const override { return "osmesa"; }
+  BackendRole role() const override { return BackendRole::Oracle; }
+  std::string description() const override {
+    return "Mesa OSMesa (llvmpipe) raster of the tessellated world, GLSL shade(), no shadows or AO";
+  }
+  std::unique_ptr<Renderer> prepare(const Scene& scene, std::string* why) const override {
+    return make_raster_renderer(scene, rel_, why);
+  }
+
+ private:
+  double rel_;
+};
+
+}  // namespace
+
+std::unique_ptr<Renderer> make_raster_renderer(const Scene& scene, double relative_error, std::string* why) {
+  for (const Light& l : scene.lights)
+    if (l.shadow != Light::Shadow::None) {
+      *why = "shadows are not rasterized (no shadow maps): the raster goldens are unshadowed";
+      return nullptr;
+    }
+  if (scene.render.ambient_occlusion) {
+    *why = "ambient occlusion is a sphere-tracing estimate: not rasterized";
+    return nullptr;
+  }
+  if (scene.lights.size() > kMaxLights) {
+    *why = "more than 8 lights";
+    return nullptr;
+  }
+  std::vector<SceneObjectMesh> objects;
+  if (scene.sdf) {
+    auto o = tessellate_world(*scene.sdf, relative_error, true, scene.camera.eye, scene.render.max_distance, why);
+    if (!o) return nullptr;
+    objects = std::move(*o);
+  }
+  return std::make_unique<OsmesaRenderer>(scene, objects);
+}
+
+void register_render_backend(Registry& r) { r.add(std::make_unique<OsmesaRenderBackend>(kRelativeError)); }
+
+}  // namespace softmarch::osmesa
