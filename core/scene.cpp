@@ -162,10 +162,16 @@ SdfNode read_node(const Json& j, const std::string& src, const std::string& ptr,
     n.normal = unit_normal(o);
     n.offset = o.number("offset", 0.0);
     read_children(o, n, 1, 1, depth);
+  } else if (name == "displace") {
+    o.only({SM_COMMON, "children", "amplitude", "frequency"});
+    n.kind = SdfKind::Displace;
+    n.amplitude = o.non_negative("amplitude", 0.0);
+    n.frequency = o.positive("frequency");
+    read_children(o, n, 1, 1, depth);
   } else {
     o.fail(key, "unknown op \"" + name +
                     "\" (expected union, subtraction, intersection, smooth_union, smooth_subtraction, "
-                    "smooth_intersection, round, onion, mask or clip)");
+                    "smooth_intersection, round, onion, mask, clip or displace)");
   }
 #undef SM_COMMON
   return n;

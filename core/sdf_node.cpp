@@ -26,6 +26,7 @@ const char* to_string(SdfKind k) {
     case SdfKind::Onion: return "onion";
     case SdfKind::Mask: return "mask";
     case SdfKind::Clip: return "clip";
+    case SdfKind::Displace: return "displace";
   }
   return "?";
 }

@@ -34,6 +34,8 @@ enum class SdfKind {
   Onion,                // |d| − thickness (one child)
   Mask,                 // children[0] restricted to the region children[1]: max(a, m); colour from a
   Clip,                 // children[0] cut by the half-space n·x ≤ o: max(a, n·x − o)
+  Displace,             // a + amplitude·sin(ω x) sin(ω y) sin(ω z), ω = frequency (one child):
+                        // neither exact nor a bound; Lipschitz L_a + amplitude·ω·√3 (> 1)
 };
 
 const char* to_string(SdfKind k);
@@ -64,6 +66,7 @@ struct SdfNode {
   double size = 0.0;                              // Octahedron
   double k = 0.0;                                 // smooth operators: blend radius (> 0)
   double thickness = 0.0;                         // Onion
+  double amplitude = 0.0, frequency = 0.0;        // Displace (metres, radians per metre)
 
   Transform transform;
   std::optional<Vec3d> color;  // material colour, linear RGB in [0, 1]

@@ -75,6 +75,7 @@ OPERATORS = {
     "mask": {"op": "mask", "children": [{"shape": "torus", "major_radius": 0.6, "minor_radius": 0.2},
                                         {"shape": "box", "half_extents": [0.5, 0.5, 0.5], "translate": [0.4, 0, 0]}]},
     "clip": {"op": "clip", "normal": [0, 1, 0.3], "offset": 0.2, "children": [{"shape": "sphere", "radius": 0.6}]},
+    "displace": {"op": "displace", "amplitude": 0.05, "frequency": 12, "children": [{"shape": "sphere", "radius": 0.6}]},
     "nested": {"op": "smooth_union", "k": 0.15, "translate": [0, 0.2, 0], "scale": 0.8, "children": [
         {"op": "subtraction", "children": [{"shape": "round_box", "half_extents": [0.5, 0.3, 0.5], "radius": 0.05},
                                            {"shape": "capped_cylinder", "radius": 0.2, "half_height": 0.5}]},

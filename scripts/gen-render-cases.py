@@ -63,6 +63,8 @@ CSG = {
     "csg_offsets": u({"op": "round", "radius": 0.1, "translate": [-0.7, 0, 0], "children": [{"shape": "box", "half_extents": [0.3, 0.3, 0.3]}]},
                      {"op": "clip", "normal": [0, 0, -1], "offset": 0.0, "translate": [0.5, 0, 0], "children": [
                          {"op": "onion", "thickness": 0.05, "children": [{"shape": "sphere", "radius": 0.5}]}]}),
+    "displaced_sphere": {"op": "displace", "amplitude": 0.06, "frequency": 14, "children": [{"shape": "sphere", "radius": 0.7}],
+                         **col([0.5, 0.7, 0.9])},
     "csg_mask": {"op": "mask", "children": [{"shape": "torus", "major_radius": 0.6, "minor_radius": 0.25, "rotate_deg": [70, 0, 0], **col([0.3, 0.8, 0.4])},
                                             {"shape": "box", "half_extents": [0.5, 2, 2]}]},
 }

@@ -35,8 +35,25 @@ SM_HD inline float vselect(bool m, float a, float b) { return m ? a : b; }
 SM_HD inline bool vor(bool a, bool b) { return a || b; }
 template <class F>
 SM_HD inline F vclamp(F x, F lo, F hi) { return vmin(vmax(x, lo), hi); }
+SM_HD inline float vfloor(float a) { return floorf(a); }
 template <class F>
 SM_HD inline F vlength(F x, F y) { return vsqrt(x * x + y * y); }
+// sin(x) from +, −, × and floor only, so the SIMD lanes, the scalar fallback and the GPU give the
+// same bits: k = floor(x/π + 1/2), r = x − kπ (π in two parts, Cody–Waite) in [−π/2, π/2],
+// sin x = (−1)^k sin r, and sin r by its Taylor polynomial to r¹³ (error < 6e-10 on the interval,
+// below float rounding).
+template <class F>
+SM_HD inline F vsin(F x) {
+  const F k = vfloor(x * F(0.318309886183790672f) + F(0.5f));
+  const F r = (x - k * F(3.140625f)) - k * F(9.67653589793e-4f);
+  const F half = k * F(0.5f);
+  const F parity = k - F(2.0f) * vfloor(half);  // 0 or 1
+  const F sign = F(1.0f) - F(2.0f) * parity;
+  const F r2 = r * r;
+  const F p = F(1.0f) + r2 * (F(-1.0f / 6) + r2 * (F(1.0f / 120) + r2 * (F(-1.0f / 5040) + r2 * (F(1.0f / 362880) +
+              r2 * (F(-1.0f / 39916800) + r2 * F(1.0f / 6227020800.0f))))));
+  return sign * (r * p);
+}
 template <class F>
 SM_HD inline F vlength(F x, F y, F z) { return vsqrt(x * x + y * y + z * z); }
 
@@ -137,6 +154,11 @@ SM_HD void interpret(const Instr* code, int n, Pt<F>* P, F* D) {
       }
       case static_cast<int>(SdfKind::Round): d = D[in.a] - F(in.p[0]); break;
       case static_cast<int>(SdfKind::Onion): d = vabs(D[in.a]) - F(in.p[0]); break;
+      case static_cast<int>(SdfKind::Displace): {
+        const F w(in.p[1]);
+        d = D[in.a] + F(in.p[0]) * (vsin(w * p.x) * vsin(w * p.y) * vsin(w * p.z));
+        break;
+      }
       case static_cast<int>(SdfKind::Clip):
         d = vmax(D[in.a], F(in.p[0]) * p.x + F(in.p[1]) * p.y + F(in.p[2]) * p.z - F(in.p[3]));
         break;

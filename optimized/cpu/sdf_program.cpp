@@ -107,6 +107,12 @@ int SdfProgram::compile(const SdfNode& n, int point_reg) {
         break;
       case SdfKind::Round: in.p[0] = f(n.radius); in.dst = n_dist_++; code_.push_back(in); break;
       case SdfKind::Onion: in.p[0] = f(n.thickness); in.dst = n_dist_++; code_.push_back(in); break;
+      case SdfKind::Displace:
+        in.p[0] = f(n.amplitude);
+        in.p[1] = f(n.frequency);
+        in.dst = n_dist_++;
+        code_.push_back(in);
+        break;
       case SdfKind::Clip:
         for (int i = 0; i < 3; ++i) in.p[i] = f(n.normal[i]);
         in.p[3] = f(n.offset);

@@ -36,6 +36,7 @@ inline F8 min(F8 a, F8 b) { return F8(_mm256_min_ps(a.v, b.v)); }
 inline F8 max(F8 a, F8 b) { return F8(_mm256_max_ps(a.v, b.v)); }
 inline F8 abs(F8 a) { return F8(_mm256_andnot_ps(_mm256_set1_ps(-0.0f), a.v)); }
 inline F8 sqrt(F8 a) { return F8(_mm256_sqrt_ps(a.v)); }
+inline F8 floor(F8 a) { return F8(_mm256_floor_ps(a.v)); }
 inline M8 operator<(F8 a, F8 b) { return {_mm256_cmp_ps(a.v, b.v, _CMP_LT_OQ)}; }
 inline M8 operator>(F8 a, F8 b) { return {_mm256_cmp_ps(a.v, b.v, _CMP_GT_OQ)}; }
 inline M8 operator&&(M8 a, M8 b) { return {_mm256_and_ps(a.v, b.v)}; }
@@ -72,6 +73,7 @@ inline F8 max(F8 a, F8 b) { SM_LANEWISE(a.v[i] > b.v[i] ? a.v[i] : b.v[i]); }
 inline F8 abs(F8 a) { SM_LANEWISE(std::fabs(a.v[i])); }
 inline F8 sqrt(F8 a) { SM_LANEWISE(std::sqrt(a.v[i])); }
 inline F8 select(M8 m, F8 a, F8 b) { SM_LANEWISE(m.v[i] ? a.v[i] : b.v[i]); }
+inline F8 floor(F8 a) { SM_LANEWISE(std::floor(a.v[i])); }
 #undef SM_LANEWISE
 inline M8 operator<(F8 a, F8 b) {
   M8 m;
@@ -141,6 +143,7 @@ inline F8 vmin(F8 a, F8 b) { return min(a, b); }
 inline F8 vmax(F8 a, F8 b) { return max(a, b); }
 inline F8 vabs(F8 a) { return abs(a); }
 inline F8 vsqrt(F8 a) { return sqrt(a); }
+inline F8 vfloor(F8 a) { return floor(a); }
 inline F8 vselect(M8 m, F8 a, F8 b) { return select(m, a, b); }
 #if SOFTMARCH_SIMD_AVX2
 inline M8 vor(M8 a, M8 b) { return {_mm256_or_ps(a.v, b.v)}; }

@@ -8,7 +8,10 @@
 // Rigid motions and uniform scale preserve everything.
 //
 // Lipschitz. L(min/max/smin of children) = max L(children); offsets keep L; transforms keep L.
-// Every primitive is 1-Lipschitz; L > 1 enters only through future nodes (displacements, warps).
+// Every primitive is 1-Lipschitz; L > 1 enters through the displacement: |∇(A Π sin(ω x_i))| ≤
+// A ω √3 (each partial derivative is at most A ω in magnitude), so L = L_child + A ω √3, and the
+// result is neither exact nor a bound (Exactness::None: sphere tracing steps by f / L).
+// Displacement bounds: A Π sin ≥ −A, so {f ≤ c} ⊂ {child ≤ c + A}.
 //
 // Bounds of the sublevel set {f ≤ c}, c ≥ 0. For an exact primitive it is the solid grown by c.
 // min ≤ c ⇔ a ≤ c or b ≤ c (merge); max ≤ c ⇒ both (intersect); smin ≥ min − k/4 (so grow c by
@@ -27,6 +30,7 @@ Exactness exactness(const SdfNode& n) {
   for (const SdfNode& c : n.children) worst = std::max(worst, exactness(c));
   if (worst == Exactness::None) return Exactness::None;
   switch (n.kind) {
+    case SdfKind::Displace: return n.amplitude > 0 ? Exactness::None : worst;
     case SdfKind::Round:
     case SdfKind::Onion: return worst;
     case SdfKind::Union:
@@ -40,6 +44,7 @@ double lipschitz(const SdfNode& n) {
   if (is_primitive(n.kind)) return 1.0;  // the ellipsoid too: see primitives.cpp
   double L = 1.0;
   for (const SdfNode& c : n.children) L = std::max(L, lipschitz(c));
+  if (n.kind == SdfKind::Displace) L += n.amplitude * n.frequency * std::sqrt(3.0);
   return L;
 }
 
@@ -98,6 +103,7 @@ Aabb local_bounds(const SdfNode& n, double c) {
     case SdfKind::Round: return bounds(n.children[0], c + n.radius);
     case SdfKind::Onion: return bounds(n.children[0], c + n.thickness);
     case SdfKind::Clip: return Aabb::intersect(bounds(n.children[0], c), halfspace_box(n.normal, n.offset + c));
+    case SdfKind::Displace: return bounds(n.children[0], c + n.amplitude);
   }
   return Aabb::everything();
 }

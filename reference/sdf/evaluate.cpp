@@ -146,6 +146,17 @@ SdfSample eval(const SdfNode& n, const Vec3d& p_world, double fd_step) {
         }
         break;
       }
+      case SdfKind::Displace: {
+        // f = a + A sin(ωx) sin(ωy) sin(ωz); ∇f = ∇a + A ω (cos sin sin, sin cos sin, sin sin cos).
+        out = eval<kGrad>(n.children[0], p, fd_step);
+        const double w = n.frequency;
+        const double sx = std::sin(w * p.x()), sy = std::sin(w * p.y()), sz = std::sin(w * p.z());
+        out.distance += n.amplitude * sx * sy * sz;
+        if constexpr (kGrad)
+          out.gradient += n.amplitude * w *
+                          Vec3d(std::cos(w * p.x()) * sy * sz, sx * std::cos(w * p.y()) * sz, sx * sy * std::cos(w * p.z()));
+        break;
+      }
       case SdfKind::Clip: {
         out = eval<kGrad>(n.children[0], p, fd_step);
         const double c = n.normal.dot(p) - n.offset;

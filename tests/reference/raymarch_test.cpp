@@ -96,6 +96,38 @@ TEST(SphereTrace, LowerBoundFieldsNeverPassTheSurface) {
   }
 }
 
+TEST(SphereTrace, LipschitzAboveOneStepsByFOverL) {
+  // A displaced sphere: L = 1 + A ω √3 = 1 + 0.06·14·√3 ≈ 2.45. Stepping by f/L never passes the
+  // first crossing, found here by marching in steps of 1e-5 m.
+  SdfNode d;
+  d.kind = SdfKind::Displace;
+  d.amplitude = 0.06;
+  d.frequency = 14;
+  d.children = {sphere(0.7)};
+  const ref::TracedField f(d);
+  EXPECT_NEAR(f.lipschitz, 1 + 0.06 * 14 * std::sqrt(3.0), 1e-12);
+  RenderSettings rs;
+  std::int64_t evals = 0;
+  for (double y : {0.0, 0.31, 0.52, 0.66}) {
+    const Vec3d o(0.05, y, -3), dir = Vec3d(0.01, 0, 1).normalized();
+    const ref::RayResult r = ref::sphere_trace(f, o, dir, rs, &evals);
+    double first = kInf;
+    for (double t = 0; t < 6; t += 1e-5)
+      if (ref::distance(d, o + t * dir) < 0) {
+        first = t;
+        break;
+      }
+    if (!std::isfinite(first)) {
+      EXPECT_NE(r.status, ref::RayStatus::Hit) << y;
+      continue;
+    }
+    ASSERT_EQ(r.status, ref::RayStatus::Hit) << y;
+    EXPECT_LE(r.t, first) << y;
+    // f/L < ε at the hit and |∇f| ≥ about 1 − Aω√3·... near the surface: within a few mm.
+    EXPECT_GT(r.t, first - 5e-3) << y;
+  }
+}
+
 TEST(Normals, TetrahedronTechniqueOnASphereAndAPlane) {
   const SdfNode s = sphere(1.0, Vec3d(1, 2, 3));
   const ref::TracedField f(s);

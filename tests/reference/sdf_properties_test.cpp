@@ -40,15 +40,16 @@ SdfNode gen_primitive() {
 
 SdfNode gen_tree(int depth) {
   SdfNode n;
-  const int pick = depth <= 0 ? 0 : *rc::gen::inRange(0, 11);
+  const int pick = depth <= 0 ? 0 : *rc::gen::inRange(0, 12);
   if (pick == 0) {
     n = gen_primitive();
   } else {
     const SdfKind ops[] = {SdfKind::Union, SdfKind::Subtraction, SdfKind::Intersection, SdfKind::SmoothUnion,
                            SdfKind::SmoothSubtraction, SdfKind::SmoothIntersection, SdfKind::Round, SdfKind::Onion,
-                           SdfKind::Mask, SdfKind::Clip};
+                           SdfKind::Mask, SdfKind::Clip, SdfKind::Displace};
     n.kind = ops[pick - 1];
-    const bool unary = n.kind == SdfKind::Round || n.kind == SdfKind::Onion || n.kind == SdfKind::Clip;
+    const bool unary = n.kind == SdfKind::Round || n.kind == SdfKind::Onion || n.kind == SdfKind::Clip ||
+                       n.kind == SdfKind::Displace;
     n.children.push_back(gen_tree(depth - 1));
     if (!unary) n.children.push_back(gen_tree(depth - 1));
     n.k = unit(1, 40, 0.01);
@@ -56,6 +57,8 @@ SdfNode gen_tree(int depth) {
     n.thickness = unit(1, 10, 0.01);
     n.normal = Vec3d(unit(-10, 11, 0.1), 1, unit(-10, 11, 0.1)).normalized();
     n.offset = unit(-20, 20, 0.01);
+    n.amplitude = unit(0, 10, 0.01);
+    n.frequency = unit(1, 300, 0.1);
   }
   if (*rc::gen::inRange(0, 3) == 0) {
     n.transform.translate = vec(-50, 50, 0.01);
