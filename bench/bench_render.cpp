@@ -24,6 +24,7 @@ namespace {
 using namespace softmarch;
 
 enum Impl { kReference, kOptimized, kEmbree, kEmbreeMesh, kOsmesa };
+constexpr double kMeshError = 1e-2;
 
 std::unique_ptr<Renderer> make(Impl impl, const Scene& s) {
   std::string why;
@@ -34,15 +35,11 @@ std::unique_ptr<Renderer> make(Impl impl, const Scene& s) {
       return r.render()[0]->prepare(s, &why);
     }
     case kOptimized: return opt::make_optimized_renderer(s);
-    case kEmbree:
-    case kEmbreeMesh: {
-      Registry r;
-      embree::register_render_backends(r);
-      return r.render()[impl == kEmbree ? 0 : 1]->prepare(s, &why);
-    }
-    case kOsmesa:
-      // 1e-2 relative sagitta: 23 segments around, 12 rings: 528 triangles per sphere.
-      return osmesa::make_raster_renderer(s, 1e-2, &why);
+    // The triangle peers tessellate each sphere with relative sagitta 1e-2: 23 segments around,
+    // 12 rings, 528 triangles per sphere (the backends' 1e-3 gives ~5000, for accuracy).
+    case kEmbree: return embree::make_renderer(s, kMeshError, false, &why);
+    case kEmbreeMesh: return embree::make_renderer(s, kMeshError, true, &why);
+    case kOsmesa: return osmesa::make_raster_renderer(s, kMeshError, &why);
   }
   return nullptr;
 }
@@ -54,6 +51,7 @@ void report(benchmark::State& st, const RenderResult& r) {
   st.counters["evals/ray"] = static_cast<double>(r.stats.sdf_evaluations) / rays;
   st.counters["steps/ray"] = static_cast<double>(r.stats.steps) / rays;
   st.counters["capped"] = static_cast<double>(r.stats.capped);
+  st.counters["hits"] = static_cast<double>(r.stats.hits);
 }
 
 // Frame: args (n spheres, shadow 0 none / 1 hard, depth_only, width).
@@ -68,7 +66,7 @@ void BM_Frame(benchmark::State& st) {
   }
   RenderOptions o;
   o.depth_only = st.range(2) != 0;
-  RenderResult last;
+  RenderResult last = r->render(s.camera, o);  // warm-up: OSMesa compiles its shaders on the first draw
   for (auto _ : st) {
     last = r->render(s.camera, o);
     benchmark::DoNotOptimize(last.color.data.data());
@@ -88,11 +86,11 @@ BENCHMARK_TEMPLATE(BM_Frame, kOsmesa)->Args({10, 0, 0, 640})->Args({100, 0, 0, 6
 // Primary rays only (hit distances, no shading): optimized against Embree's analytic spheres.
 BENCHMARK_TEMPLATE(BM_Frame, kOptimized)->Args({1000, 0, 1, 640})->Args({10000, 0, 1, 640})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_TEMPLATE(BM_Frame, kEmbree)->Args({1000, 0, 1, 640})->Args({10000, 0, 1, 640})->Unit(benchmark::kMillisecond)->UseRealTime();
-// The reference at 160×90 (its frame at 640×360 takes minutes at 1000 spheres), with the
-// optimized tracer at the same size for the ratio.
-BENCHMARK_TEMPLATE(BM_Frame, kReference)->Args({100, 0, 0, 160})->Args({1000, 0, 0, 160})->Unit(benchmark::kMillisecond)
+// The reference at 160×90 and 80×45 (its frame at 640×360 takes minutes at 1000 spheres), with
+// the optimized tracer at the same sizes for the ratio (the warm-up frame doubles its cost).
+BENCHMARK_TEMPLATE(BM_Frame, kReference)->Args({100, 0, 0, 160})->Args({1000, 0, 0, 80})->Unit(benchmark::kMillisecond)
     ->UseRealTime()->Iterations(1);
-BENCHMARK_TEMPLATE(BM_Frame, kOptimized)->Args({100, 0, 0, 160})->Args({1000, 0, 0, 160})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_TEMPLATE(BM_Frame, kOptimized)->Args({100, 0, 0, 160})->Args({1000, 0, 0, 80})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // Run time against error: 1000 spheres, 640×360, depth only; args (−log10 ε, max_steps, relaxed).
 // The error is measured against Embree's analytic hits: mean and max |t − t_Embree| over pixels

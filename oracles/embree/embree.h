@@ -24,6 +24,11 @@ std::vector<double> sphere_hits(std::span<const Vec4d> spheres, std::span<const 
 // Tessellation accuracy of the render backends: Hausdorff bound ≈ 1e-3 × each primitive's size.
 inline constexpr double kRelativeError = 1e-3;
 
+// An Embree renderer of the scene at the given tessellation accuracy (the benchmark's triangle
+// peer uses a coarser one than the backends); nullptr and *why for soft shadows, AO or CSG.
+std::unique_ptr<Renderer> make_renderer(const Scene& scene, double relative_error, bool spheres_as_meshes,
+                                        std::string* why);
+
 // Registers `embree` (analytic spheres) and `embree-mesh` (spheres tessellated too: the
 // triangle peer of the frame-rate benchmark) for the render capability.
 void register_render_backends(Registry& r);

@@ -136,6 +136,7 @@ RenderResult EmbreeRenderer::render(const Camera& camera, const RenderOptions& o
     arena.execute([&] {
       tbb::parallel_for(0, Hb, [&](int J) {
         RenderStats& st = rows[static_cast<std::size_t>(J)];
+        std::vector<double> shadow_scratch;
         for (int I = 0; I < Wb; ++I) {
           const Vec3d d = fr.direction((I + 0.5) / ss, (J + 0.5) / ss);
           ++st.rays;
@@ -149,7 +150,8 @@ RenderResult EmbreeRenderer::render(const Camera& camera, const RenderOptions& o
             ++st.hits;
             if (shade_it) {
               ShadePoint sp{camera.eye + t * d, n, d, objects_[static_cast<std::size_t>(g)].color, 1.0};
-              std::vector<double> shadow(scene_.lights.size(), 1.0);
+              std::vector<double>& shadow = shadow_scratch;
+              shadow.assign(scene_.lights.size(), 1.0);
               for (std::size_t i = 0; i < scene_.lights.size(); ++i) {
                 const Light& l = scene_.lights[i];
                 if (l.shadow == Light::Shadow::None) continue;
@@ -179,6 +181,31 @@ RenderResult EmbreeRenderer::render(const Camera& camera, const RenderOptions& o
   return out;
 }
 
+}  // namespace
+
+std::unique_ptr<Renderer> make_renderer(const Scene& scene, double relative_error, bool spheres_as_meshes,
+                                        std::string* why) {
+  for (const Light& l : scene.lights)
+    if (l.shadow == Light::Shadow::Soft) {
+      *why = "soft shadows are a sphere-tracing estimate: Embree has no equivalent";
+      return nullptr;
+    }
+  if (scene.render.ambient_occlusion) {
+    *why = "ambient occlusion is a sphere-tracing estimate: Embree has no equivalent";
+    return nullptr;
+  }
+  std::vector<SceneObjectMesh> objects;
+  if (scene.sdf) {
+    auto o = tessellate_world(*scene.sdf, relative_error, spheres_as_meshes, scene.camera.eye,
+                              2 * scene.render.max_distance, why);
+    if (!o) return nullptr;
+    objects = std::move(*o);
+  }
+  return std::make_unique<EmbreeRenderer>(scene, std::move(objects));
+}
+
+namespace {
+
 class EmbreeRenderBackend final : public RenderBackend {
  public:
   explicit EmbreeRenderBackend(bool spheres_as_meshes) : meshes_(spheres_as_meshes) {}
@@ -189,22 +216,7 @@ class EmbreeRenderBackend final : public RenderBackend {
                                 : ": analytic spheres, tessellated primitives (1e-3 relative sagitta), ROBUST scene");
   }
   std::unique_ptr<Renderer> prepare(const Scene& scene, std::string* why) const override {
-    for (const Light& l : scene.lights)
-      if (l.shadow == Light::Shadow::Soft) {
-        *why = "soft shadows are a sphere-tracing estimate: Embree has no equivalent";
-        return nullptr;
-      }
-    if (scene.render.ambient_occlusion) {
-      *why = "ambient occlusion is a sphere-tracing estimate: Embree has no equivalent";
-      return nullptr;
-    }
-    std::vector<SceneObjectMesh> objects;
-    if (scene.sdf) {
-      auto o = tessellate_world(*scene.sdf, kRelativeError, meshes_, scene.camera.eye, 2 * scene.render.max_distance, why);
-      if (!o) return nullptr;
-      objects = std::move(*o);
-    }
-    return std::make_unique<EmbreeRenderer>(scene, std::move(objects));
+    return make_renderer(scene, kRelativeError, meshes_, why);
   }
 
  private:

@@ -14,7 +14,9 @@
 
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <mutex>
+#include <tuple>
 #include <stdexcept>
 
 #include "core/tessellate.h"
@@ -28,9 +30,11 @@ constexpr int kMaxLights = 8;
 const char* kVertexShader = R"(#version 120
 varying vec3 v_pos;
 varying vec3 v_normal;
+varying vec3 v_albedo;
 void main() {
   v_pos = gl_Vertex.xyz;        // world space: the modelview matrix holds the camera only
   v_normal = gl_Normal;
+  v_albedo = gl_Color.rgb;
   gl_Position = gl_ModelViewProjectionMatrix * gl_Vertex;
 }
 )";
@@ -39,7 +43,7 @@ void main() {
 const char* kFragmentShader = R"(#version 120
 varying vec3 v_pos;
 varying vec3 v_normal;
-uniform vec3 u_albedo;
+varying vec3 v_albedo;
 uniform vec3 u_eye;
 uniform float u_ambient;
 uniform float u_specular;
@@ -64,7 +68,7 @@ void main() {
     vec3 h = normalize(L - view);
     spec += pow(max(0.0, dot(n, h)), u_shininess) * u_radiance[i];
   }
-  gl_FragColor = vec4(u_albedo * diffuse + u_specular * spec, 1.0);
+  gl_FragColor = vec4(v_albedo * diffuse + u_specular * spec, 1.0);
   gl_FragDepth = length(v_pos - u_eye) / u_far_t;
 }
 )";
@@ -83,27 +87,30 @@ GLuint compile(GLenum type, const char* src) {
   return s;
 }
 
-struct Range {
-  GLint first;
-  GLsizei count;
-  Vec3d color;
-};
-
 class OsmesaRenderer final : public Renderer {
  public:
   OsmesaRenderer(const Scene& scene, const std::vector<SceneObjectMesh>& objects) : scene_(scene) {
     for (const SceneObjectMesh& o : objects)
       for (const Vec3d& p : o.mesh.vertices) box_.extend(p);
+    // Indexed vertices: corners that share a mesh vertex and the same corner normal (everywhere
+    // but at creases) become one vertex, so each is shaded once.
     for (const SceneObjectMesh& o : objects) {
-      Range r{static_cast<GLint>(vertices_.size() / 6), static_cast<GLsizei>(3 * o.mesh.triangles.size()), o.color};
+      std::map<std::tuple<int, float, float, float>, unsigned> index;
       for (std::size_t t = 0; t < o.mesh.triangles.size(); ++t)
         for (int k = 0; k < 3; ++k) {
-          const Vec3d& p = o.mesh.vertices[static_cast<std::size_t>(o.mesh.triangles[t][static_cast<std::size_t>(k)])];
-          const Vec3d& n = o.normals[3 * t + static_cast<std::size_t>(k)];
-          for (int c = 0; c < 3; ++c) vertices_.push_back(static_cast<float>(p[c]));
-          for (int c = 0; c < 3; ++c) vertices_.push_back(static_cast<float>(n[c]));
+          const int vi = o.mesh.triangles[t][static_cast<std::size_t>(k)];
+          const Vec3f n = o.normals[3 * t + static_cast<std::size_t>(k)].cast<float>();
+          const auto key = std::make_tuple(vi, n.x(), n.y(), n.z());
+          auto it = index.find(key);
+          if (it == index.end()) {
+            it = index.emplace(key, static_cast<unsigned>(vertices_.size() / kStride)).first;
+            const Vec3d& p = o.mesh.vertices[static_cast<std::size_t>(vi)];
+            for (int c = 0; c < 3; ++c) vertices_.push_back(static_cast<float>(p[c]));
+            for (int c = 0; c < 3; ++c) vertices_.push_back(n[c]);
+            for (int c = 0; c < 3; ++c) vertices_.push_back(static_cast<float>(o.color[c]));
+          }
+          indices_.push_back(it->second);
         }
-      ranges_.push_back(r);
     }
   }
   ~OsmesaRenderer() override { release(); }
@@ -134,12 +141,14 @@ class OsmesaRenderer final : public Renderer {
     if (ctx_) {
       OSMesaMakeCurrent(ctx_, buffer_.data(), GL_UNSIGNED_BYTE, width_, height_);
       if (vbo_) glDeleteBuffers(1, &vbo_);
+      if (ibo_) glDeleteBuffers(1, &ibo_);
       if (program_) glDeleteProgram(program_);
       OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0);
       OSMesaDestroyContext(ctx_);
     }
     ctx_ = nullptr;
     vbo_ = 0;
+    ibo_ = 0;
     program_ = 0;
   }
 
@@ -169,6 +178,10 @@ class OsmesaRenderer final : public Renderer {
     glGenBuffers(1, &vbo_);
     glBindBuffer(GL_ARRAY_BUFFER, vbo_);
     glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices_.size() * sizeof(float)), vertices_.data(), GL_STATIC_DRAW);
+    glGenBuffers(1, &ibo_);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo_);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices_.size() * sizeof(unsigned)), indices_.data(),
+                 GL_STATIC_DRAW);
   }
 
   void draw(const Camera& cam, int W, int H, int Wb, int Hb, Image* color, Image* depth, RenderStats* st) const {
@@ -225,13 +238,13 @@ class OsmesaRenderer final : public Renderer {
     glBindBuffer(GL_ARRAY_BUFFER, vbo_);
     glEnableClientState(GL_VERTEX_ARRAY);
     glEnableClientState(GL_NORMAL_ARRAY);
-    glVertexPointer(3, GL_FLOAT, 6 * sizeof(float), nullptr);
-    glNormalPointer(GL_FLOAT, 6 * sizeof(float), reinterpret_cast<const void*>(3 * sizeof(float)));
-    const GLint albedo = glGetUniformLocation(program_, "u_albedo");
-    for (const Range& rg : ranges_) {
-      glUniform3f(albedo, float(rg.color.x()), float(rg.color.y()), float(rg.color.z()));
-      glDrawArrays(GL_TRIANGLES, rg.first, rg.count);
-    }
+    glEnableClientState(GL_COLOR_ARRAY);
+    glVertexPointer(3, GL_FLOAT, kStride * sizeof(float), nullptr);
+    glNormalPointer(GL_FLOAT, kStride * sizeof(float), reinterpret_cast<const void*>(3 * sizeof(float)));
+    glColorPointer(3, GL_FLOAT, kStride * sizeof(float), reinterpret_cast<const void*>(6 * sizeof(float)));
+    // One draw call for the whole world (the albedo is a vertex attribute).
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo_);
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(indices_.size()), GL_UNSIGNED_INT, nullptr);
     glFinish();
     std::vector<float> z(static_cast<std::size_t>(Wb) * Hb);
     if (depth) glReadPixels(0, 0, Wb, Hb, GL_DEPTH_COMPONENT, GL_FLOAT, z.data());
@@ -251,14 +264,15 @@ class OsmesaRenderer final : public Renderer {
   }
 
   Scene scene_;
-  std::vector<float> vertices_;  // per corner: position, normal
-  std::vector<Range> ranges_;
+  static constexpr int kStride = 9;
+  std::vector<float> vertices_;  // per vertex: position, normal, albedo
+  std::vector<unsigned> indices_;  // three per triangle
   Aabb box_;
   mutable std::mutex mutex_;
   mutable OSMesaContext ctx_ = nullptr;
   mutable std::vector<unsigned char> buffer_;
   mutable int width_ = 0, height_ = 0;
-  mutable GLuint vbo_ = 0, program_ = 0;
+  mutable GLuint vbo_ = 0, ibo_ = 0, program_ = 0;
 };
 
 class OsmesaRenderBackend final : public RenderBackend {
