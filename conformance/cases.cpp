@@ -27,6 +27,7 @@ const char* to_string(Metric m) {
     case Metric::ColorDifference: return "color_difference";
     case Metric::DepthDifference: return "depth_difference";
     case Metric::DepthBracket: return "depth_bracket";
+    case Metric::NormalAngle: return "normal_angle";
   }
   return "?";
 }
@@ -92,7 +93,8 @@ Case read_case(const nlohmann::json& j, const std::string& src, const std::strin
     if (metric == "color_difference") c.metric = Metric::ColorDifference;
     else if (metric == "depth_difference") c.metric = Metric::DepthDifference;
     else if (metric == "depth_bracket") c.metric = Metric::DepthBracket;
-    else o.fail("metric", "unknown render metric \"" + metric + "\" (expected color_difference, depth_difference or depth_bracket)");
+    else if (metric == "normal_angle") c.metric = Metric::NormalAngle;
+    else o.fail("metric", "unknown render metric \"" + metric + "\" (expected color_difference, depth_difference, depth_bracket or normal_angle)");
     c.against = o.string("against", "reference");
     if (c.against != "reference" && c.against != "embree" && c.against != "golden")
       o.fail("against", "expected \"reference\", \"embree\" or \"golden\"");
@@ -122,6 +124,7 @@ Case read_case(const nlohmann::json& j, const std::string& src, const std::strin
     c.golden = in.string("golden", "");
     if ((c.against == "golden") != !c.golden.empty()) in.fail("golden", "a golden name is given exactly when \"against\" is \"golden\"");
     if (c.metric == Metric::DepthBracket && c.against != "embree") o.fail("against", "depth_bracket is measured against \"embree\"");
+    if (c.metric == Metric::NormalAngle && c.against == "golden") o.fail("against", "the goldens hold no normals");
     read_tolerances(o, src, c);
     return c;
   }

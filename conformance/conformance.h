@@ -36,6 +36,7 @@ enum class Metric {
   ColorDifference,   // fraction of compared pixels with a channel differing by more than `pixel`
   DepthDifference,   // fraction of compared pixels with hit/miss disagreement or |Δt| > `pixel`
   DepthBracket,      // pixels whose t is outside [t_Embree(r + ε) − pixel, t_Embree(r) + pixel]
+  NormalAngle,       // fraction of compared pixels whose normals differ by more than `pixel` radians
 };
 const char* to_string(Metric m);
 

@@ -5,6 +5,7 @@
 //                     tolerance's `pixel` (after clamping to [0, 1], as a PNG stores them)
 //   depth_difference  fraction of compared pixels where one hits and the other misses, or both
 //                     hit and |Δt| > `pixel` metres
+//   normal_angle      fraction of compared pixels whose normals differ by more than `pixel` radians
 //   depth_bracket     for worlds of spheres: pixels whose sphere-traced t is not within
 //                     [t(r + ε) − pixel, t(r) + pixel], t(·) Embree's analytic hits at radii r and
 //                     r + ε (a miss must miss the r spheres, a hit must hit the r + ε spheres)
@@ -35,7 +36,7 @@ namespace {
 
 struct Truth {
   std::string skip, fail;  // why the truth is missing (every backend then SKIPs or FAILs)
-  Image color, depth;      // the truth (depth_bracket: depth = t(r), inflated = t(r + ε))
+  Image color, depth, normal;  // the truth (depth_bracket: depth = t(r), inflated = t(r + ε))
   Image inflated;
 };
 
@@ -114,6 +115,8 @@ Truth make_truth(const Case& c, const std::string& golden_dir) {
   RenderResult img = r->render(s.camera, {});
   t.color = std::move(img.color);
   t.depth = std::move(img.depth);
+  t.normal = std::move(img.normal);
+  if (c.metric == Metric::NormalAngle && t.normal.data.empty()) t.skip = c.against + " (the truth) gives no normals";
   return t;
 }
 
@@ -212,7 +215,15 @@ Result measure(const Case& c, const RenderBackend& b, const Truth& truth, const 
                     static_cast<long long>(caps));
     } else {
       const Image mask = interior_mask(truth.depth, &img.depth);
-      if (c.metric == Metric::ColorDifference) {
+      if (c.metric == Metric::NormalAngle) {
+        if (img.normal.data.empty()) return done(Status::Skip, "this backend gives no normals");
+        const Image smooth = smooth_mask(truth.normal, mask);  // creases excluded as silhouettes are
+        const NormalDiff d = compare_normals(img.normal, truth.normal, pixel, &smooth, &diff);
+        value = d.pixels ? static_cast<double>(d.over) / static_cast<double>(d.pixels) : 0.0;
+        truth_image = &truth.depth;
+        std::snprintf(note, sizeof note, "%lld of %lld interior pixels with normals more than %.3g rad apart (max %.3g rad, mean %.3g rad)",
+                      static_cast<long long>(d.over), static_cast<long long>(d.pixels), pixel, d.max_angle, d.mean_angle);
+      } else if (c.metric == Metric::ColorDifference) {
         const ColorDiff d = compare_color(img.color, truth.color, pixel, &mask, &diff);
         value = d.fraction_over;
         truth_image = &truth.color;

@@ -325,6 +325,7 @@ Result run_case_unguarded(const Case& c, const SdfBackend& backend, const std::s
     case Metric::ColorDifference:
     case Metric::DepthDifference:
     case Metric::DepthBracket:
+    case Metric::NormalAngle:
     case Metric::DelaunayInvalid:
     case Metric::TetSetDifference:
     case Metric::ShuffleDifference:

@@ -13,6 +13,10 @@ void same_size(const Image& a, const Image& b) {
                                 std::to_string(a.channels) + " and " + std::to_string(b.width) + "x" +
                                 std::to_string(b.height) + "x" + std::to_string(b.channels));
 }
+struct Vec3 {
+  double x, y, z;
+  Vec3(float a, float b, float c) : x(a), y(b), z(c) {}
+};
 int cls(float t) { return std::isnan(t) ? 2 : (std::isinf(t) ? 0 : 1); }  // 0 miss, 1 hit, 2 capped
 }  // namespace
 
@@ -99,6 +103,53 @@ DepthDiff compare_depth(const Image& a, const Image& b, double tol, const Image*
       if (heat) heat->at(i, j) = static_cast<float>(d);
     }
   r.mean_abs = r.both_hit ? sum / static_cast<double>(r.both_hit) : 0;
+  return r;
+}
+
+Image smooth_mask(const Image& n, const Image& mask, double crease) {
+  Image m = mask;
+  const double cos_crease = std::cos(crease);
+  for (int j = 0; j < n.height; ++j)
+    for (int i = 0; i < n.width; ++i) {
+      if (m.at(i, j) == 0.0f) continue;
+      for (int dj = -1; dj <= 1; ++dj)
+        for (int di = -1; di <= 1; ++di) {
+          const int x = std::clamp(i + di, 0, n.width - 1), y = std::clamp(j + dj, 0, n.height - 1);
+          double dot = 0;
+          for (int c = 0; c < 3; ++c) dot += static_cast<double>(n.at(i, j, c)) * static_cast<double>(n.at(x, y, c));
+          if (dot < cos_crease) m.at(i, j) = 0.0f;
+        }
+    }
+  return m;
+}
+
+NormalDiff compare_normals(const Image& a, const Image& b, double tol, const Image* mask, Image* heat) {
+  same_size(a, b);
+  NormalDiff r;
+  if (heat) *heat = Image(a.width, a.height, 1, 0.0f);
+  double sum = 0;
+  for (int j = 0; j < a.height; ++j)
+    for (int i = 0; i < a.width; ++i) {
+      if (mask && mask->at(i, j) == 0.0f) continue;
+      double na = 0, nb = 0, dot = 0;
+      for (int c = 0; c < 3; ++c) {
+        const double x = a.at(i, j, c), y = b.at(i, j, c);
+        na += x * x;
+        nb += y * y;
+        dot += x * y;
+      }
+      if (na == 0 || nb == 0) continue;
+      ++r.pixels;
+      // atan2(|a × b|, a·b) is accurate for small angles, unlike acos of the dot product.
+      const Vec3 ca{a.at(i, j, 0), a.at(i, j, 1), a.at(i, j, 2)}, cb{b.at(i, j, 0), b.at(i, j, 1), b.at(i, j, 2)};
+      const double cx = ca.y * cb.z - ca.z * cb.y, cy = ca.z * cb.x - ca.x * cb.z, cz = ca.x * cb.y - ca.y * cb.x;
+      const double angle = std::atan2(std::sqrt(cx * cx + cy * cy + cz * cz), dot);
+      r.max_angle = std::max(r.max_angle, angle);
+      sum += angle;
+      if (angle > tol) ++r.over;
+      if (heat) heat->at(i, j) = static_cast<float>(angle);
+    }
+  r.mean_angle = r.pixels ? sum / static_cast<double>(r.pixels) : 0;
   return r;
 }
 

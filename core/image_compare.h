@@ -35,6 +35,18 @@ struct DepthDiff {
 };
 DepthDiff compare_depth(const Image& a, const Image& b, double tol, const Image* mask = nullptr, Image* heat = nullptr);
 
+// The pixels of `mask` whose 3×3 neighbours' normals (3 channels, zero where no hit) all lie
+// within `crease` radians of their own: away from edges and creases. 1 channel.
+Image smooth_mask(const Image& normals, const Image& mask, double crease = 0.25);
+
+struct NormalDiff {
+  std::int64_t pixels = 0;  // compared: inside the mask, both normals nonzero
+  std::int64_t over = 0;    // angle > tol
+  double max_angle = 0, mean_angle = 0;  // radians
+};
+// Angles between two normal images (3 channels, zero where there is no hit).
+NormalDiff compare_normals(const Image& a, const Image& b, double tol, const Image* mask = nullptr, Image* heat = nullptr);
+
 // A heat map of a 1-channel difference image: 0 black, through red and yellow, to white at
 // `scale` (and above). 3 channels.
 Image heat_map(const Image& diff, double scale);

@@ -21,6 +21,26 @@ json parse(const std::string& text, const std::string& source) {
   } catch (const json::exception& e) {  // e.g. a number too large for a double (1e999)
     std::string what = e.what();
     if (const auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
+    // The exception carries no position: find the quoted token ("number overflow parsing
+    // '1e999'") in the text to name its line and column (its first occurrence as a token).
+    std::size_t line = 0, col = 0;
+    const auto q0 = what.find('\''), q1 = q0 == std::string::npos ? q0 : what.find('\'', q0 + 1);
+    if (q1 != std::string::npos && q1 > q0 + 1) {
+      const std::string token = what.substr(q0 + 1, q1 - q0 - 1);
+      for (std::size_t at = text.find(token); at != std::string::npos; at = text.find(token, at + 1)) {
+        const bool starts = at == 0 || std::string(" \t\r\n[,:").find(text[at - 1]) != std::string::npos;
+        const std::size_t end = at + token.size();
+        const bool ends = end == text.size() || std::string(" \t\r\n],}").find(text[end]) != std::string::npos;
+        if (!starts || !ends) continue;
+        line = 1;
+        col = 1;
+        for (std::size_t i = 0; i < at; ++i) {
+          if (text[i] == '\n') { ++line; col = 1; } else { ++col; }
+        }
+        break;
+      }
+    }
+    if (line > 0) throw InputError(source, line, "column " + std::to_string(col) + ": invalid JSON: " + what);
     throw InputError(source, 0, "invalid JSON: " + what);
   }
 }

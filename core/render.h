@@ -78,12 +78,14 @@ struct RenderStats {
 struct RenderOptions {
   int width = 0, height = 0;  // 0: the scene camera's
   int threads = 0;            // 0: all (optimized backends); results do not depend on it
-  bool depth_only = false;    // skip shading (the colour image stays background / cap colour)
+  bool depth_only = false;    // skip shading and normals (the colour image stays background / cap colour)
 };
 
 struct RenderResult {
   Image color;   // 3 channels, linear RGB (not clamped)
   Image depth;   // 1 channel, t; +inf miss; NaN capped
+  Image normal;  // 3 channels, the unit normal of the pixel-centre ray's hit (0 elsewhere); empty
+                 // for a backend that gives none (osmesa) or with depth_only
   RenderStats stats;
 };
 

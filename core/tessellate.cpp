@@ -297,13 +297,26 @@ std::vector<Vec3d> corner_normals(const Mesh& mesh, double crease_deg) {
     for (int k : tri) around[static_cast<std::size_t>(k)].push_back(static_cast<int>(t));
   }
   const double cos_crease = std::cos(crease_deg * kPi / 180.0);
+  // The angle of triangle u at vertex v.
+  auto corner_angle = [&](int u, int v) {
+    const auto& tri = mesh.triangles[static_cast<std::size_t>(u)];
+    int k = 0;
+    while (tri[static_cast<std::size_t>(k)] != v) ++k;
+    const Vec3d& p = mesh.vertices[static_cast<std::size_t>(v)];
+    const Vec3d a = mesh.vertices[static_cast<std::size_t>(tri[static_cast<std::size_t>((k + 1) % 3)])] - p;
+    const Vec3d b = mesh.vertices[static_cast<std::size_t>(tri[static_cast<std::size_t>((k + 2) % 3)])] - p;
+    return std::atan2(a.cross(b).norm(), a.dot(b));
+  };
   std::vector<Vec3d> out(3 * nt);
   for (std::size_t t = 0; t < nt; ++t) {
     const Vec3d ft = face[t].normalized();
     for (int k = 0; k < 3; ++k) {
       Vec3d sum = Vec3d::Zero();
-      for (int u : around[static_cast<std::size_t>(mesh.triangles[t][static_cast<std::size_t>(k)])])
-        if (face[static_cast<std::size_t>(u)].normalized().dot(ft) >= cos_crease) sum += face[static_cast<std::size_t>(u)];
+      const int v = mesh.triangles[t][static_cast<std::size_t>(k)];
+      for (int u : around[static_cast<std::size_t>(v)]) {
+        const Vec3d fu = face[static_cast<std::size_t>(u)].normalized();
+        if (fu.dot(ft) >= cos_crease) sum += corner_angle(u, v) * fu;
+      }
       out[3 * t + static_cast<std::size_t>(k)] = sum.norm() > 0 ? Vec3d(sum.normalized()) : ft;
     }
   }

@@ -27,9 +27,12 @@ std::optional<Tessellation> tessellate(const SdfNode& node, double relative_erro
 
 namespace softmarch {
 
-// Per-corner normals of a triangle mesh: at each corner, the area-weighted average of the normals
-// of the triangles around that vertex whose normal is within `crease_deg` of this triangle's
-// (so the edges of a box stay sharp and a sphere is smooth). Layout: normals[3·t + k].
+// Per-corner normals of a triangle mesh: at each corner, the average of the normals of the
+// triangles around that vertex whose normal is within `crease_deg` of this triangle's (so the
+// edges of a box stay sharp and a sphere is smooth), each weighted by its angle at the vertex
+// (Thürmer & Wüthrich 1998: independent of how quads are split into triangles, which area
+// weights are not: they tilt a cylinder's normals by up to a sixth of a segment's angle).
+// Layout: normals[3·t + k].
 std::vector<Vec3d> corner_normals(const Mesh& mesh, double crease_deg = 30.0);
 
 // The triangle-mesh version of a scene's SDF world, for the ray-tracing and raster oracles: the

@@ -4,7 +4,7 @@
 Each scene is compared by several metrics (conformance/render_runner.cpp); every tolerance carries
 its derivation. Run from the repository root: python3 scripts/gen-render-cases.py
 """
-import json, os
+import json, math, os
 
 EPS = 1e-4          # the scenes' hit epsilon (metres), the scene format's default
 H_N = 1e-3          # the normal offset h
@@ -96,6 +96,18 @@ def mesh_color(frac=0.005):
 
 RASTER_COLOR = mesh_color(0.01)
 
+def mesh_normal(curvature=10.0, h=H_N):
+    t = h * curvature
+    dphi = 2 * math.acos(1 - 1e-3)
+    return tol(0.001, f"the reference's tetrahedron normal is off by up to h x curvature = {t:.2g} rad (measured: up to 1.0 h/r on "
+               f"spheres); the oracle's interpolated corner normal lies between its vertices' normals, which are exact at the vertices, "
+               f"and the true normal turns by at most the segment angle 2 acos(1 - 1e-3) = {dphi:.3g} rad across a facet "
+               "(measured mean on the capsule 9.3e-3 rad); edges and creases are excluded like silhouettes", t + dphi)
+
+OPT_NORMAL = tol(0.001, "float taps: f rounded by 8 ulp of |p| <= 6 m (2.9e-6 m) over h = 1e-3 m gives 2.9e-3 rad; the hit points differ "
+                 "by <= eps along the ray, turning the normal by eps x curvature <= 1e-4 / 0.1 = 1e-3 rad: 4e-3 rad, except at ties between objects", 4e-3)
+
+
 def add(cid, desc, sc, metric, against, tols, suites=None, golden=None, skip=None, spheres=None):
     inputs = {}
     if spheres:
@@ -112,7 +124,7 @@ def add(cid, desc, sc, metric, against, tols, suites=None, golden=None, skip=Non
         c["suites"] = suites
     cases.append(c)
 
-def standard(name, desc, sc, size=1.5, mesh_oracles=True, suites=None, eps=EPS, extent=20.0):
+def standard(name, desc, sc, size=1.5, mesh_oracles=True, suites=None, eps=EPS, extent=20.0, curvature=10.0, h=H_N):
     """optimized vs reference (colour, depth); the oracles vs reference; optimized vs embree."""
     t_c = {"optimized": OPT_COLOR}
     t_d = {"optimized": opt_depth(eps, extent)}
@@ -121,14 +133,21 @@ def standard(name, desc, sc, size=1.5, mesh_oracles=True, suites=None, eps=EPS, 
         t_d.update({"embree": mesh_depth(size), "embree-mesh": mesh_depth(size), "osmesa": mesh_depth(size)})
     add(f"render.{name}.color", desc + ": colour against the reference", sc, "color_difference", "reference", t_c, suites)
     add(f"render.{name}.depth", desc + ": depth and hit/miss against the reference", sc, "depth_difference", "reference", t_d, suites)
+    t_n = {"optimized": OPT_NORMAL}
+    if mesh_oracles:
+        t_n.update({"embree": mesh_normal(curvature, h), "embree-mesh": mesh_normal(curvature, h)})
+    add(f"render.{name}.normal", desc + ": normals against the reference's tetrahedron normals", sc, "normal_angle", "reference", t_n, suites)
     if mesh_oracles:
         add(f"render.{name}.embree", desc + ": depth and hit/miss against Embree's hits", sc, "depth_difference", "embree",
             {"optimized": mesh_depth(size), "reference": mesh_depth(size)}, suites)
 
+# The largest curvature of each primitive (1/m): the tetrahedron normal's error scales with it.
+CURV = {"sphere": 1 / 0.7, "box": 0, "round_box": 1 / 0.12, "torus": 1 / 0.2, "capsule": 1 / 0.25, "capped_cylinder": 1 / 0.45,
+        "capped_cone": 1 / 0.2, "ellipsoid": 0.8 / 0.45 ** 2, "octahedron": 0}
 for name, prim in PRIMS.items():
     p = dict(prim)
     p.update(col([0.85, 0.45, 0.25]))
-    standard(f"primitive.{name}", f"a {name} alone", scene(p), 1.5)
+    standard(f"primitive.{name}", f"a {name} alone", scene(p), 1.5, curvature=CURV[name])
 
 standard("primitive.plane_grazing", "a ground plane seen at grazing angles (eye 5 cm above it) and a sphere",
          scene(u({"shape": "plane", "normal": [0, 1, 0], "offset": 0}, {"shape": "sphere", "radius": 0.3, "translate": [0, 0.3, 2]}),
@@ -141,15 +160,15 @@ standard("thin_plate", "a plate 4 mm thick, seen nearly edge-on", scene({"shape"
 standard("far_object", "a sphere of radius 1 m at 60 m",
          scene({"shape": "sphere", "radius": 1.0, "translate": [0, 0, 60]}, eye=(0, 0, -3), target=(0, 0, 60), fov=10), 2.0)
 standard("close_object", "a sphere of radius 5 cm, 10 cm from the eye",
-         scene({"shape": "sphere", "radius": 0.05}, eye=(0, 0, -0.1), target=(0, 0, 0), fov=60), 0.1)
+         scene({"shape": "sphere", "radius": 0.05}, eye=(0, 0, -0.1), target=(0, 0, 0), fov=60), 0.1, curvature=20)
 standard("huge_scale", "a sphere of radius 1 km seen from 3 km (eps 1 cm)",
          scene({"shape": "sphere", "radius": 1000.0}, eye=(0, 500, -3000), target=(0, 0, 0),
                lights=[light(intensity=0.9)], render={"hit_epsilon": 1e-2, "max_distance": 1e4, "normal_epsilon": 1.0}), 2000,
-         eps=1e-2, extent=4000.0)
+         eps=1e-2, extent=4000.0, curvature=1e-3, h=1.0)
 standard("tiny_scale", "a sphere of radius 1 mm seen from 4 mm (eps 1e-7 m)",
          scene({"shape": "sphere", "radius": 1e-3}, eye=(0, 1e-3, -4e-3), target=(0, 0, 0),
                lights=[light(intensity=0.9)], render={"hit_epsilon": 1e-7, "max_distance": 1.0, "normal_epsilon": 1e-6}), 2e-3,
-         eps=1e-7, extent=5e-3)
+         eps=1e-7, extent=5e-3, curvature=1e3, h=1e-6)
 # A camera inside a solid: every ray hits at t = 0 (the oracles see the far wall: not comparable).
 add("render.inside.depth", "the eye inside a sphere: every ray starts inside and hits at t = 0", scene({"shape": "sphere", "radius": 2.0}, eye=(0, 0, -0.5)),
     "depth_difference", "reference", {"optimized": tol(0, "t = 0 exactly in both (the inside test at the first step)", 0)})

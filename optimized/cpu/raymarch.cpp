@@ -108,7 +108,7 @@ class OptRenderer final : public Renderer {
   F8 eval(const std::vector<int>& ids, F8 px, F8 py, F8 pz, F8* arg, Scratch& s, std::int64_t* evals,
           int nactive) const;
   void trace_packet(const CameraFrame& fr, int I0, int J0, int Wb, int Hb, int s, bool shade_it, Image* color,
-                    Image* depth, RenderStats* st, Scratch& sc) const;
+                    Image* depth, Image* normal, RenderStats* st, Scratch& sc) const;
   void shadow(const Light& l, const Rays& R, F8 tmax, M8 need, Scratch& sc, RenderStats* st, F8* factor) const;
 
   Scene scene_;
@@ -333,7 +333,7 @@ void OptRenderer::shadow(const Light& l, const Rays& R, F8 tmax, M8 need, Scratc
 }
 
 void OptRenderer::trace_packet(const CameraFrame& fr, int I0, int J0, int Wb, int Hb, int s, bool shade_it,
-                               Image* color, Image* depth, RenderStats* st, Scratch& sc) const {
+                               Image* color, Image* depth, Image* normal, RenderStats* st, Scratch& sc) const {
   const RenderSettings& rs = scene_.render;
   alignas(32) float lx[8], ly[8];
   int valid_bits = 0;
@@ -417,11 +417,10 @@ void OptRenderer::trace_packet(const CameraFrame& fr, int I0, int J0, int Wb, in
     }
   }
   const M8 surf = hit || inside;
-  if (shade_it && simd::any(surf)) {
+  alignas(32) float nxs[8]{}, nys[8]{}, nzs[8]{};
+  if ((shade_it || normal) && simd::any(surf)) {
     const int ns_ = std::popcount(static_cast<unsigned>(simd::bits(surf)));
     const F8 px = R.ox + t * R.dx, py = R.oy + t * R.dy, pz = R.oz + t * R.dz;
-    F8 arg(0.0f);
-    eval(sc.ids, px, py, pz, &arg, sc, &st->sdf_evaluations, ns_);
     // Normal: the tetrahedron technique at offset h; −d for rays that start inside.
     const float h = static_cast<float>(rs.normal_epsilon);
     static const float K[4][3] = {{1, -1, -1}, {-1, -1, 1}, {-1, 1, -1}, {1, 1, 1}};
@@ -444,6 +443,12 @@ void OptRenderer::trace_packet(const CameraFrame& fr, int I0, int J0, int Wb, in
     nx = simd::select(inside, -R.dx, nx);
     ny = simd::select(inside, -R.dy, ny);
     nz = simd::select(inside, -R.dz, nz);
+    nx.store(nxs);
+    ny.store(nys);
+    nz.store(nzs);
+    if (shade_it) {
+    F8 arg(0.0f);
+    eval(sc.ids, px, py, pz, &arg, sc, &st->sdf_evaluations, ns_);
     // Albedo of the winning object (per lane; ref::evaluate only for multi-coloured objects).
     alignas(32) float ar[8], ag[8], ab[8], args[8], pxs[8], pys[8], pzs[8];
     arg.store(args);
@@ -534,6 +539,7 @@ void OptRenderer::trace_packet(const CameraFrame& fr, int I0, int J0, int Wb, in
         cg[l] = o_g[l];
         cbl[l] = o_b[l];
       }
+    }  // shade_it
   }
   for (int l = 0; l < 8; ++l) {
     if (!(valid_bits >> l & 1)) continue;
@@ -542,6 +548,11 @@ void OptRenderer::trace_packet(const CameraFrame& fr, int I0, int J0, int Wb, in
       color->at(I, J, 0) = cr[l];
       color->at(I, J, 1) = cg[l];
       color->at(I, J, 2) = cbl[l];
+    }
+    if (normal && (simd::bits(surf) >> l & 1)) {
+      normal->at(I, J, 0) = nxs[l];
+      normal->at(I, J, 1) = nys[l];
+      normal->at(I, J, 2) = nzs[l];
     }
     if (depth) {
       float dv = kInfF;
@@ -561,7 +572,7 @@ RenderResult OptRenderer::render(const Camera& camera, const RenderOptions& opts
   out.depth = Image(W, H, 1, kInfF);
   const CameraFrame fr(camera, W, H);
   tbb::task_arena arena(opts.threads > 0 ? opts.threads : tbb::task_arena::automatic);
-  auto pass = [&](int ss, bool shade_it, Image* color, Image* depth) {
+  auto pass = [&](int ss, bool shade_it, Image* color, Image* depth, Image* normal) {
     const int Wb = W * ss, Hb = H * ss;
     const int tx = (Wb + kTileW - 1) / kTileW, ty = (Hb + kTileH - 1) / kTileH;
     std::vector<RenderStats> tile_stats(static_cast<std::size_t>(tx) * ty);
@@ -574,17 +585,19 @@ RenderResult OptRenderer::render(const Camera& camera, const RenderOptions& opts
           const int X0 = (tile % tx) * kTileW, Y0 = (tile / tx) * kTileH;
           for (int J = Y0; J < std::min(Y0 + kTileH, Hb); J += 2)
             for (int I = X0; I < std::min(X0 + kTileW, Wb); I += 4)
-              trace_packet(fr, I, J, Wb, Hb, ss, shade_it, color, depth, &tile_stats[static_cast<std::size_t>(tile)], sc);
+              trace_packet(fr, I, J, Wb, Hb, ss, shade_it, color, depth, normal, &tile_stats[static_cast<std::size_t>(tile)], sc);
         }
       });
     });
     for (const RenderStats& ts : tile_stats) out.stats.merge(ts);
   };
   const bool shade_it = !opts.depth_only;
+  if (shade_it) out.normal = Image(W, H, 3, 0.0f);
+  Image* normal = shade_it ? &out.normal : nullptr;
   Image big(W * s, H * s, 3);
-  pass(s, shade_it, &big, s == 1 ? &out.depth : nullptr);
+  pass(s, shade_it, &big, s == 1 ? &out.depth : nullptr, s == 1 ? normal : nullptr);
   out.color = downsample(big, s);
-  if (s > 1) pass(1, false, nullptr, &out.depth);  // depth comes from the pixel-centre rays
+  if (s > 1) pass(1, false, nullptr, &out.depth, normal);  // depth and normal of the pixel-centre rays
   out.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }

@@ -130,7 +130,7 @@ RenderResult EmbreeRenderer::render(const Camera& camera, const RenderOptions& o
   out.depth = Image(W, H, 1, std::numeric_limits<float>::infinity());
   Image big(W * s, H * s, 3);
   tbb::task_arena arena(opts.threads > 0 ? opts.threads : tbb::task_arena::automatic);
-  auto pass = [&](int ss, bool shade_it, Image* color, Image* depth) {
+  auto pass = [&](int ss, bool shade_it, Image* color, Image* depth, Image* normal) {
     const int Wb = W * ss, Hb = H * ss;
     std::vector<RenderStats> rows(static_cast<std::size_t>(Hb));
     arena.execute([&] {
@@ -148,6 +148,8 @@ RenderResult EmbreeRenderer::render(const Camera& camera, const RenderOptions& o
             ++st.misses;
           } else {
             ++st.hits;
+            if (normal)
+              for (int k = 0; k < 3; ++k) normal->at(I, J, k) = static_cast<float>(n[k]);
             if (shade_it) {
               ShadePoint sp{camera.eye + t * d, n, d, objects_[static_cast<std::size_t>(g)].color, 1.0};
               std::vector<double>& shadow = shadow_scratch;
@@ -174,9 +176,11 @@ RenderResult EmbreeRenderer::render(const Camera& camera, const RenderOptions& o
     });
     for (const RenderStats& r : rows) out.stats.merge(r);
   };
-  pass(s, !opts.depth_only, &big, s == 1 ? &out.depth : nullptr);
+  if (!opts.depth_only) out.normal = Image(W, H, 3, 0.0f);
+  Image* normal = opts.depth_only ? nullptr : &out.normal;
+  pass(s, !opts.depth_only, &big, s == 1 ? &out.depth : nullptr, s == 1 ? normal : nullptr);
   out.color = downsample(big, s);
-  if (s > 1) pass(1, false, nullptr, &out.depth);
+  if (s > 1) pass(1, false, nullptr, &out.depth, normal);
   out.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }

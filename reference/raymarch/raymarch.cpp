@@ -114,7 +114,7 @@ namespace {
 
 // Traces one primary ray and shades it; returns the colour and stores the depth.
 Vec3d trace_pixel(const Scene& scene, const TracedField& f, const Vec3d& eye, const Vec3d& d, bool shade_it,
-                  RenderStats* st, double* depth) {
+                  RenderStats* st, double* depth, Vec3d* normal = nullptr) {
   const RenderSettings& rs = scene.render;
   ++st->rays;
   const RayResult r = sphere_trace(f, eye, d, rs, &st->sdf_evaluations);
@@ -132,11 +132,13 @@ Vec3d trace_pixel(const Scene& scene, const TracedField& f, const Vec3d& eye, co
     case RayStatus::Hit: ++st->hits; break;
   }
   *depth = r.t;
-  if (!shade_it) return rs.background;
+  if (!shade_it && !normal) return rs.background;
   ShadePoint sp;
   sp.p = eye + r.t * d;
   sp.view = d;
   sp.n = r.status == RayStatus::Inside ? Vec3d(-d) : tetrahedron_normal(f, sp.p, rs.normal_epsilon, &st->sdf_evaluations);
+  if (normal) *normal = sp.n;
+  if (!shade_it) return rs.background;
   sp.albedo = evaluate(*f.tree, sp.p).color;
   if (rs.ambient_occlusion) {
     ++st->ao_rays;
@@ -170,6 +172,7 @@ RenderResult render(const Scene& scene, const Camera& camera, const RenderOption
   const int s = scene.render.supersample;
   RenderResult out;
   out.depth = Image(W, H, 1, std::numeric_limits<float>::infinity());
+  if (!opts.depth_only) out.normal = Image(W, H, 3, 0.0f);
   Image big(W * s, H * s, 3);
   if (!scene.sdf) {
     for (int j = 0; j < H * s; ++j)
@@ -186,18 +189,26 @@ RenderResult render(const Scene& scene, const Camera& camera, const RenderOption
   for (int J = 0; J < H * s; ++J)
     for (int I = 0; I < W * s; ++I) {
       double depth;
+      Vec3d n = Vec3d::Zero();
       const Vec3d d = big_frame.direction((I + 0.5) / s, (J + 0.5) / s);
-      const Vec3d c = trace_pixel(scene, f, camera.eye, d, !opts.depth_only, &out.stats, &depth);
+      const bool normals = s == 1 && !opts.depth_only;
+      const Vec3d c = trace_pixel(scene, f, camera.eye, d, !opts.depth_only, &out.stats, &depth, normals ? &n : nullptr);
       for (int k = 0; k < 3; ++k) big.at(I, J, k) = static_cast<float>(c[k]);
       if (s == 1) out.depth.at(I, J) = static_cast<float>(depth);
+      if (normals)
+        for (int k = 0; k < 3; ++k) out.normal.at(I, J, k) = static_cast<float>(n[k]);
     }
   out.color = downsample(big, s);
   if (s > 1) {  // depth is defined by the pixel-centre ray: a depth-only pass
     for (int j = 0; j < H; ++j)
       for (int i = 0; i < W; ++i) {
         double depth;
-        trace_pixel(scene, f, camera.eye, big_frame.direction(i + 0.5, j + 0.5), false, &out.stats, &depth);
+        Vec3d n = Vec3d::Zero();
+        trace_pixel(scene, f, camera.eye, big_frame.direction(i + 0.5, j + 0.5), false, &out.stats, &depth,
+                    opts.depth_only ? nullptr : &n);
         out.depth.at(i, j) = static_cast<float>(depth);
+        if (!opts.depth_only)
+          for (int k = 0; k < 3; ++k) out.normal.at(i, j, k) = static_cast<float>(n[k]);
       }
   }
   out.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -147,6 +147,26 @@ TEST(ImageCompare, DepthHitMissCapsAndMasks) {
   EXPECT_NEAR(h.at(0, 0, 2), 0.0f, 1e-6);
 }
 
+TEST(ImageCompare, NormalAnglesAndCreases) {
+  Image a(3, 3, 3, 0.0f), b(3, 3, 3, 0.0f);
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) {
+      a.at(i, j, 2) = 1.0f;
+      b.at(i, j, 2) = 1.0f;
+    }
+  b.at(1, 1, 0) = 0.01f;  // about 0.01 rad off
+  const NormalDiff d = compare_normals(a, b, 0.005);
+  EXPECT_EQ(d.pixels, 9);
+  EXPECT_EQ(d.over, 1);
+  EXPECT_NEAR(d.max_angle, std::atan(0.01), 1e-6);
+  a.at(2, 2, 2) = 0.0f;
+  a.at(2, 2, 0) = 1.0f;  // a 90° crease at the corner
+  const Image all(3, 3, 1, 1.0f);
+  const Image m = smooth_mask(a, all);
+  EXPECT_EQ(m.at(0, 0), 1.0f);
+  EXPECT_EQ(m.at(1, 1), 0.0f);  // next to the crease
+}
+
 TEST(SceneRender, ShadingAndSteppingKeys) {
   const Scene s = parse_scene(R"({"render": {"ambient": 0.2, "specular": 0.1, "shininess": 7, "normal_epsilon": 1e-4,
                                               "stepping": "sphere", "relaxation": 1.2}})", "s.json");
@@ -166,7 +186,8 @@ TEST(SceneRender, ShadingAndSteppingKeys) {
   expect_error(R"({"render": {"shininess": 0}})", "/render/shininess");
   expect_error(R"({"render": {"normal_epsilon": -1}})", "/render/normal_epsilon");
   // JSON has no NaN or inf; a number too large for a double is refused by the parser.
-  expect_error(R"({"sdf": {"shape": "sphere", "radius": 1e999}})", "number overflow parsing '1e999'");
-  expect_error(R"({"camera": {"eye": [0, 1e400, 0]}})", "number overflow");
+  // The parser's exception has no position: the token is found in the text for file:line.
+  expect_error(R"({"sdf": {"shape": "sphere", "radius": 1e999}})", "s.json:1: column 39: invalid JSON: number overflow parsing '1e999'");
+  expect_error("{\"camera\":\n {\"eye\": [0, 1e400, 0]}}", "s.json:2: column 14");
   expect_error(R"({"camera": {"eye": [0, NaN, 0]}})", "s.json:1");
 }

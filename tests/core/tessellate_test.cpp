@@ -69,3 +69,30 @@ TEST(Tessellate, RefusesOperatorsAndPlanes) {
                           1e-3, &why));
   EXPECT_NE(why.find("operator"), std::string::npos);
 }
+
+TEST(CornerNormals, AngleWeightsMakeACylinderRadialAndKeepItsRimSharp) {
+  // Each side quad is split into two triangles; area weights would tilt the normals by up to a
+  // sixth of a segment's angle (the bug the angle weights fix), angle weights keep them radial.
+  SdfNode c;
+  c.kind = SdfKind::CappedCylinder;
+  c.radius = 0.5;
+  c.half_height = 0.7;
+  std::string why;
+  const auto t = tessellate(c, 1e-3, &why);
+  ASSERT_TRUE(t) << why;
+  const std::vector<Vec3d> n = corner_normals(t->mesh);
+  int side = 0;
+  for (std::size_t tri = 0; tri < t->mesh.triangles.size(); ++tri)
+    for (int k = 0; k < 3; ++k) {
+      const Vec3d& p = t->mesh.vertices[static_cast<std::size_t>(t->mesh.triangles[tri][static_cast<std::size_t>(k)])];
+      const Vec3d& nk = n[3 * tri + static_cast<std::size_t>(k)];
+      if (std::abs(nk.y()) < 0.5) {  // a side corner: radial, horizontal
+        const Vec3d radial = Vec3d(p.x(), 0, p.z()).normalized();
+        EXPECT_LT((nk - radial).norm(), 1e-9) << tri << " " << k;
+        ++side;
+      } else {  // a cap corner: straight up or down, even on the rim
+        EXPECT_NEAR(std::abs(nk.y()), 1.0, 1e-12);
+      }
+    }
+  EXPECT_GT(side, 100);
+}

@@ -42,6 +42,11 @@ void expect_twins(const Scene& s, double color_fraction) {
   EXPECT_EQ(d.hit_miss, 0);
   EXPECT_LE(d.over, d.pixels / 1000) << "max |dt| " << d.max_abs;
   EXPECT_EQ(o.stats.rays, r.stats.rays);
+  // Normals: 4e-3 rad (float taps over h, hit points ε apart), away from edges and creases.
+  const Image smooth = smooth_mask(r.normal, mask);
+  const NormalDiff n = compare_normals(o.normal, r.normal, 4e-3, &smooth);
+  EXPECT_GT(n.pixels, 0);
+  EXPECT_LE(n.over, n.pixels / 1000) << "max " << n.max_angle << " rad";
 }
 
 }  // namespace

@@ -66,6 +66,8 @@ TEST(EmbreeRender, AnalyticSphereDepthAndShading) {
       }
     }
   EXPECT_NEAR(img.color.at(10, 5, 1), 0.4 * 1.15 + 0.25, 1e-4);
+  // The analytic sphere's normal at the centre faces the camera.
+  EXPECT_NEAR(img.normal.at(10, 5, 2), -1.0, 1e-6);
 }
 
 TEST(EmbreeRender, MeshBackendIsWithinTheTessellationBound) {
