@@ -13,6 +13,28 @@
 
 namespace softmarch::conform {
 
+PendingResult::PendingResult(const Case& c, const std::string& backend, const std::string& suite)
+    : t0_(std::chrono::steady_clock::now()) {
+  r.case_id = c.id;
+  r.backend = backend;
+  r.metric = to_string(c.metric);
+  r.suite = suite;
+  r.seed = c.seed;
+}
+
+Result PendingResult::done(Status st, std::string note) {
+  r.status = st;
+  r.note = std::move(note);
+  if (r.seconds == 0) r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+  return r;
+}
+
+const Tolerance* PendingResult::tolerance(const Case& c) const {
+  auto it = c.tolerance.find(r.backend);
+  if (it == c.tolerance.end()) it = c.tolerance.find("default");
+  return it == c.tolerance.end() ? nullptr : &it->second;
+}
+
 const char* to_string(Metric m) {
   switch (m) {
     case Metric::MaxAbsError: return "max_abs_error";

@@ -6,6 +6,7 @@
 // it, compares the metric with the tolerance, and records PASS, FAIL or SKIP (with the reason).
 #pragma once
 
+#include <chrono>
 #include <map>
 #include <memory>
 #include <optional>
@@ -83,6 +84,20 @@ struct Result {
   double seconds = 0;
   std::size_t samples = 0;
   std::uint64_t seed = 0;
+};
+
+// A result being filled in for one case on one backend (what every runner starts with):
+// done() sets the status and note and, unless the runner measured its own time, the time since
+// construction; tolerance() is the backend's, or the case's "default", or null.
+class PendingResult {
+ public:
+  PendingResult(const Case& c, const std::string& backend, const std::string& suite);
+  Result r;
+  Result done(Status st, std::string note);
+  const Tolerance* tolerance(const Case& c) const;
+
+ private:
+  std::chrono::steady_clock::time_point t0_;
 };
 
 struct RunOptions {

@@ -28,30 +28,19 @@ std::size_t symmetric_difference(const std::vector<std::array<int, 4>>& a, const
 }  // namespace
 
 Result run_delaunay_case(const Case& c, const DelaunayBackend& backend, const std::string& suite, DelaunayContext* shared) {
-  Result r;
-  r.case_id = c.id;
-  r.backend = backend.name();
-  r.metric = to_string(c.metric);
-  r.suite = suite;
-  r.seed = c.seed;
-  const auto t0 = std::chrono::steady_clock::now();
-  auto done = [&](Status st, std::string note) {
-    r.status = st;
-    r.note = std::move(note);
-    if (r.seconds == 0) r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return r;
-  };
+  PendingResult pending(c, backend.name(), suite);
+  Result& r = pending.r;
+  auto done = [&](Status st, std::string note) { return pending.done(st, std::move(note)); };
   try {
     if (const std::string why = backend.unavailable_reason(); !why.empty()) return done(Status::Skip, why);
     if (c.metric == Metric::TetSetDifference && backend.name() == c.against)
       return done(Status::Skip, "this backend is the case's truth");
-    auto tol_it = c.tolerance.find(backend.name());
-    if (tol_it == c.tolerance.end()) tol_it = c.tolerance.find("default");
-    if (tol_it == c.tolerance.end())
+    const Tolerance* found = pending.tolerance(c);
+    if (!found)
       return done(Status::Skip, c.metric == Metric::TetSetDifference
                                     ? "degenerate input: this backend breaks ties by another rule (validity is checked instead)"
                                     : "the case states no tolerance for this backend");
-    const Tolerance& tol = tol_it->second;
+    const Tolerance& tol = *found;
     r.tolerance_derivation = tol.derivation;
     r.tolerance = tol.value;
     DelaunayContext local;

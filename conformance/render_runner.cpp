@@ -152,19 +152,9 @@ void write_artifacts(const std::string& dir, const Case& c, const std::string& b
 
 Result measure(const Case& c, const RenderBackend& b, const Truth& truth, const std::string& suite,
                const std::string& artifacts) {
-  Result r;
-  r.case_id = c.id;
-  r.backend = b.name();
-  r.metric = to_string(c.metric);
-  r.suite = suite;
-  r.seed = c.seed;
-  const auto t0 = std::chrono::steady_clock::now();
-  auto done = [&](Status st, std::string note) {
-    r.status = st;
-    r.note = std::move(note);
-    if (r.seconds == 0) r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return r;
-  };
+  PendingResult pending(c, b.name(), suite);
+  Result& r = pending.r;
+  auto done = [&](Status st, std::string note) { return pending.done(st, std::move(note)); };
   try {
     if (const std::string why = b.unavailable_reason(); !why.empty()) return done(Status::Skip, why);
     if (auto sk = c.skip.find(b.name()); sk != c.skip.end()) return done(Status::Skip, sk->second);
@@ -179,9 +169,8 @@ Result measure(const Case& c, const RenderBackend& b, const Truth& truth, const 
     const RenderResult img = renderer->render(c.scene->camera, {});
     r.seconds = img.stats.seconds;
     r.samples = static_cast<std::size_t>(img.stats.rays);
-    auto tol_it = c.tolerance.find(b.name());
-    if (tol_it == c.tolerance.end()) tol_it = c.tolerance.find("default");
-    const double pixel = tol_it == c.tolerance.end() ? 0.0 : tol_it->second.pixel;
+    const Tolerance* tol = pending.tolerance(c);
+    const double pixel = tol ? tol->pixel : 0.0;
     char note[320];
     Image diff;
     double value = 0, scale = 4 * pixel;
@@ -241,10 +230,10 @@ Result measure(const Case& c, const RenderBackend& b, const Truth& truth, const 
       }
     }
     r.value = value;
-    if (tol_it == c.tolerance.end())
+    if (!tol)
       return done(Status::Skip, std::string("the case states no tolerance for this backend; measured: ") + note);
-    r.tolerance = tol_it->second.value;
-    r.tolerance_derivation = tol_it->second.derivation;
+    r.tolerance = tol->value;
+    r.tolerance_derivation = tol->derivation;
     const bool pass = value <= r.tolerance;
     if (!pass) write_artifacts(artifacts, c, b.name(), *image, *truth_image, diff, scale);
     return done(pass ? Status::Pass : Status::Fail, note);

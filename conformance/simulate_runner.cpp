@@ -190,18 +190,9 @@ const std::vector<std::string>& simulate_scenarios() {
 }
 
 Result run_simulate_case(const Case& c, const SimulateBackend& backend, const std::string& suite) {
-  Result r;
-  r.case_id = c.id;
-  r.backend = backend.name();
-  r.metric = to_string(c.metric);
-  r.suite = suite;
-  const auto t0 = std::chrono::steady_clock::now();
-  auto done = [&](Status st, std::string note) {
-    r.status = st;
-    r.note = std::move(note);
-    if (r.seconds == 0) r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return r;
-  };
+  PendingResult pending(c, backend.name(), suite);
+  Result& r = pending.r;
+  auto done = [&](Status st, std::string note) { return pending.done(st, std::move(note)); };
   try {
     if (const std::string why = backend.unavailable_reason(); !why.empty()) return done(Status::Skip, why);
     const Scenario s = build(c.scenario);
@@ -213,14 +204,13 @@ Result run_simulate_case(const Case& c, const SimulateBackend& backend, const st
     const double value = measure(c.scenario, s, *sim);
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count();
     r.value = value;
-    auto tol_it = c.tolerance.find(backend.name());
-    if (tol_it == c.tolerance.end()) tol_it = c.tolerance.find("default");
+    const Tolerance* tol = pending.tolerance(c);
     char measured[96];
     std::snprintf(measured, sizeof measured, "measured %.3g", value);
-    if (tol_it == c.tolerance.end())
+    if (!tol)
       return done(Status::Skip, std::string("the case states no tolerance for this backend; ") + measured);
-    r.tolerance = tol_it->second.value;
-    r.tolerance_derivation = tol_it->second.derivation;
+    r.tolerance = tol->value;
+    r.tolerance_derivation = tol->derivation;
     const bool pass = value <= r.tolerance;
     return done(pass ? Status::Pass : Status::Fail, s.note);
   } catch (const std::exception& e) {

@@ -3,6 +3,8 @@
 // true up u = r × f, image plane at distance 1 with height 2 tan(fov/2).
 #include "oracles/osmesa/osmesa.h"
 
+#include "core/render.h"
+
 #include <GL/osmesa.h>
 #include <GL/gl.h>
 
@@ -41,22 +43,28 @@ std::string version() {
   return std::string("OpenGL ") + (ver ? ver : "?") + " / " + (ren ? ren : "?");
 }
 
-Raster rasterize(const Mesh& mesh, const Camera& cam, double n, double fclip) {
-  const int W = cam.width, H = cam.height;
-  Context c(W, H);
-  const Vec3d f = (cam.target - cam.eye).normalized();
-  const Vec3d r = f.cross(cam.up).normalized();
-  const Vec3d u = r.cross(f);
-  const double ty = std::tan(cam.fov_y_deg * kPi / 360.0), tx = ty * W / H;
+void load_camera(const Camera& cam, int W, int H, int viewport_w, int viewport_h, double n, double fclip) {
+  const CameraFrame fr(cam, W, H);
+  const Vec3d &f = fr.f, &r = fr.r, &u = fr.u;
+  const double ty = fr.tan_half_fov, tx = ty * fr.aspect;
   // View matrix (column-major for OpenGL): rows r, u, −f; eye at the origin.
   GLdouble view[16] = {r.x(), u.x(), -f.x(), 0, r.y(), u.y(), -f.y(), 0, r.z(), u.z(), -f.z(), 0,
                        -r.dot(cam.eye), -u.dot(cam.eye), f.dot(cam.eye), 1};
-  glViewport(0, 0, W, H);
+  glViewport(0, 0, viewport_w, viewport_h);
   glMatrixMode(GL_PROJECTION);
   glLoadIdentity();
   glFrustum(-tx * n, tx * n, -ty * n, ty * n, n, fclip);
   glMatrixMode(GL_MODELVIEW);
   glLoadMatrixd(view);
+}
+
+Raster rasterize(const Mesh& mesh, const Camera& cam, double n, double fclip) {
+  const int W = cam.width, H = cam.height;
+  Context c(W, H);
+  const CameraFrame fr(cam);
+  const Vec3d &f = fr.f, &r = fr.r, &u = fr.u;
+  const double ty = fr.tan_half_fov, tx = ty * fr.aspect;
+  load_camera(cam, W, H, W, H, n, fclip);
   glClearColor(0, 0, 0, 0);
   glClearDepth(1.0);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);

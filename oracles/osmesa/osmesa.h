@@ -25,6 +25,11 @@ struct Raster {
 // basis, vertical fov), depth-tested. near/far clip distances in metres.
 Raster rasterize(const Mesh& mesh, const Camera& camera, double near_clip = 0.01, double far_clip = 1000.0);
 
+// Loads the scene camera's view and projection (the sphere tracers' model: pixel centres, the
+// gluLookAt basis, vertical fov) for a W × H image drawn into a viewport_w × viewport_h buffer
+// (supersampling), with the given clip distances, into the current OpenGL context.
+void load_camera(const Camera& cam, int W, int H, int viewport_w, int viewport_h, double near_clip, double far_clip);
+
 // Tessellation accuracy of the raster backend (and of the goldens): Hausdorff bound ≈ 1e-3 ×
 // each primitive's size.
 inline constexpr double kRelativeError = 1e-3;

@@ -186,8 +186,6 @@ class OsmesaRenderer final : public Renderer {
 
   void draw(const Camera& cam, int W, int H, int Wb, int Hb, Image* color, Image* depth, RenderStats* st) const {
     ensure(Wb, Hb);
-    const CameraFrame fr(cam, W, H);
-    const Vec3d f = fr.f, r = fr.r, u = fr.u;
     // Clip planes from the world's box as seen from the eye.
     double far = 1.0, near = 1e-3;
     if (!box_.empty()) {
@@ -200,15 +198,7 @@ class OsmesaRenderer final : public Renderer {
       far = 1.5 * dmax;
       near = std::max(0.5 * (nearest - cam.eye).norm(), 1e-6 * far);
     }
-    const double ty = fr.tan_half_fov, tx = ty * fr.aspect, n = near;
-    GLdouble view[16] = {r.x(), u.x(), -f.x(), 0, r.y(), u.y(), -f.y(), 0, r.z(), u.z(), -f.z(), 0,
-                         -r.dot(cam.eye), -u.dot(cam.eye), f.dot(cam.eye), 1};
-    glViewport(0, 0, Wb, Hb);
-    glMatrixMode(GL_PROJECTION);
-    glLoadIdentity();
-    glFrustum(-tx * n, tx * n, -ty * n, ty * n, n, far);
-    glMatrixMode(GL_MODELVIEW);
-    glLoadMatrixd(view);
+    load_camera(cam, W, H, Wb, Hb, near, far);
     const Vec3d bg = scene_.render.background;
     glClearColor(static_cast<GLfloat>(bg.x()), static_cast<GLfloat>(bg.y()), static_cast<GLfloat>(bg.z()), 0);
     glClearDepth(1.0);
