@@ -77,6 +77,9 @@ file(MAKE_DIRECTORY ${OUT})
 function(softmarch_cli name rc expect)
   add_test(NAME cli.${name} COMMAND ${CMAKE_COMMAND} -DCMD=${SM} "-DARGS=${ARGN}" -DEXPECT_RC=${rc}
            "-DEXPECT_OUT=${expect}" -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect.cmake)
+  if(SOFTMARCH_TEST_ENV)  # the sanitizer build: the same suppressions as the test programs
+    set_tests_properties(cli.${name} PROPERTIES ENVIRONMENT "${SOFTMARCH_TEST_ENV}")
+  endif()
 endfunction()
 foreach(impl reference optimized cgal cgal-parallel)
   softmarch_cli(delaunay_cube_${impl} 0 "check (CGAL exact predicates): valid"
