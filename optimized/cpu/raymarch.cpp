@@ -447,99 +447,99 @@ void OptRenderer::trace_packet(const CameraFrame& fr, int I0, int J0, int Wb, in
     ny.store(nys);
     nz.store(nzs);
     if (shade_it) {
-    F8 arg(0.0f);
-    eval(sc.ids, px, py, pz, &arg, sc, &st->sdf_evaluations, ns_);
-    // Albedo of the winning object (per lane; ref::evaluate only for multi-coloured objects).
-    alignas(32) float ar[8], ag[8], ab[8], args[8], pxs[8], pys[8], pzs[8];
-    arg.store(args);
-    px.store(pxs);
-    py.store(pys);
-    pz.store(pzs);
-    const int sb = simd::bits(surf);
-    for (int l = 0; l < 8; ++l) {
-      Vec3f c(0.8f, 0.8f, 0.8f);
-      if (sb >> l & 1) {
-        const Object& o = objects_[static_cast<std::size_t>(args[l])];
-        c = o.multi_color ? ref::evaluate(*o.node, Vec3d(pxs[l], pys[l], pzs[l])).color.cast<float>() : o.color;
+      F8 arg(0.0f);
+      eval(sc.ids, px, py, pz, &arg, sc, &st->sdf_evaluations, ns_);
+      // Albedo of the winning object (per lane; ref::evaluate only for multi-coloured objects).
+      alignas(32) float ar[8], ag[8], ab[8], args[8], pxs[8], pys[8], pzs[8];
+      arg.store(args);
+      px.store(pxs);
+      py.store(pys);
+      pz.store(pzs);
+      const int sb = simd::bits(surf);
+      for (int l = 0; l < 8; ++l) {
+        Vec3f c(0.8f, 0.8f, 0.8f);
+        if (sb >> l & 1) {
+          const Object& o = objects_[static_cast<std::size_t>(args[l])];
+          c = o.multi_color ? ref::evaluate(*o.node, Vec3d(pxs[l], pys[l], pzs[l])).color.cast<float>() : o.color;
+        }
+        ar[l] = c.x();
+        ag[l] = c.y();
+        ab[l] = c.z();
       }
-      ar[l] = c.x();
-      ag[l] = c.y();
-      ab[l] = c.z();
+      F8 ao = one;
+      if (rs.ambient_occlusion) {
+        st->ao_rays += ns_;
+        Rays A{px, py, pz, nx, ny, nz};
+        F8 e0, e1;
+        query(A, zero, F8(0.13f), surf, 0.14f, sc, sc.ids2, &e0, &e1);
+        F8 occ = zero, sca = one;
+        for (int i = 0; i < 5; ++i) {
+          const float hh = 0.01f + 0.12f * static_cast<float>(i) / 4.0f;
+          const F8 f = eval(sc.ids2, px + F8(hh) * nx, py + F8(hh) * ny, pz + F8(hh) * nz, nullptr, sc,
+                            &st->sdf_evaluations, ns_);
+          occ = occ + (F8(hh) - f) * sca;
+          sca = sca * F8(0.95f);
+        }
+        ao = simd::clamp(one - F8(3.0f) * occ, zero, one);
+      }
+      // Shading (core/render.h shade()), lane-wise.
+      F8 dr = F8(static_cast<float>(rs.ambient)) * ao, dg = dr, db = dr, sr = zero, sg = zero, sbb = zero;
+      for (const Light& l : scene_.lights) {
+        F8 Lx, Ly, Lz, dist(kInfF);
+        if (l.type == Light::Type::Directional) {
+          const Vec3f L = (-l.direction.normalized()).cast<float>();
+          Lx = F8(L.x());
+          Ly = F8(L.y());
+          Lz = F8(L.z());
+        } else {
+          Lx = F8(static_cast<float>(l.position.x())) - px;
+          Ly = F8(static_cast<float>(l.position.y())) - py;
+          Lz = F8(static_cast<float>(l.position.z())) - pz;
+          dist = simd::sqrt(Lx * Lx + Ly * Ly + Lz * Lz);
+          const M8 pos = dist > zero;
+          const F8 inv = one / simd::select(pos, dist, one);
+          Lx = simd::select(pos, Lx * inv, zero);
+          Ly = simd::select(pos, Ly * inv, one);
+          Lz = simd::select(pos, Lz * inv, zero);
+        }
+        const F8 ndl = nx * Lx + ny * Ly + nz * Lz;
+        const M8 lit = surf && (ndl > zero);
+        if (!simd::any(lit)) continue;
+        F8 sfac = one;
+        if (l.shadow != Light::Shadow::None) {
+          st->shadow_rays += std::popcount(static_cast<unsigned>(simd::bits(lit)));
+          const F8 off(static_cast<float>(ref::kShadowOffsetEpsilons * rs.hit_epsilon));
+          Rays S{px + off * nx, py + off * ny, pz + off * nz, Lx, Ly, Lz};
+          shadow(l, S, simd::min(dist, F8(static_cast<float>(rs.max_distance))), lit, sc, st, &sfac);
+        }
+        const F8 rad = F8(static_cast<float>(l.intensity)) * sfac;
+        const F8 rr = rad * F8(static_cast<float>(l.color.x())), rg = rad * F8(static_cast<float>(l.color.y())),
+                 rb = rad * F8(static_cast<float>(l.color.z()));
+        dr = dr + simd::select(lit, ndl * rr, zero);
+        dg = dg + simd::select(lit, ndl * rg, zero);
+        db = db + simd::select(lit, ndl * rb, zero);
+        F8 hx = Lx - R.dx, hy = Ly - R.dy, hz = Lz - R.dz;
+        const F8 hl = simd::sqrt(hx * hx + hy * hy + hz * hz);
+        const F8 ihl = one / simd::select(hl > zero, hl, one);
+        const F8 ndh = simd::max(zero, (nx * hx + ny * hy + nz * hz) * ihl);
+        const F8 p = powi(ndh, rs.shininess);
+        sr = sr + simd::select(lit, p * rr, zero);
+        sg = sg + simd::select(lit, p * rg, zero);
+        sbb = sbb + simd::select(lit, p * rb, zero);
+      }
+      const F8 ks(static_cast<float>(rs.specular));
+      const F8 outr = F8::load(ar) * dr + ks * sr, outg = F8::load(ag) * dg + ks * sg, outb = F8::load(ab) * db + ks * sbb;
+      alignas(32) float o_r[8], o_g[8], o_b[8];
+      outr.store(o_r);
+      outg.store(o_g);
+      outb.store(o_b);
+      for (int l = 0; l < 8; ++l)
+        if (sb >> l & 1) {
+          cr[l] = o_r[l];
+          cg[l] = o_g[l];
+          cbl[l] = o_b[l];
+        }
     }
-    F8 ao = one;
-    if (rs.ambient_occlusion) {
-      st->ao_rays += ns_;
-      Rays A{px, py, pz, nx, ny, nz};
-      F8 e0, e1;
-      query(A, zero, F8(0.13f), surf, 0.14f, sc, sc.ids2, &e0, &e1);
-      F8 occ = zero, sca = one;
-      for (int i = 0; i < 5; ++i) {
-        const float hh = 0.01f + 0.12f * static_cast<float>(i) / 4.0f;
-        const F8 f = eval(sc.ids2, px + F8(hh) * nx, py + F8(hh) * ny, pz + F8(hh) * nz, nullptr, sc,
-                          &st->sdf_evaluations, ns_);
-        occ = occ + (F8(hh) - f) * sca;
-        sca = sca * F8(0.95f);
-      }
-      ao = simd::clamp(one - F8(3.0f) * occ, zero, one);
-    }
-    // Shading (core/render.h shade()), lane-wise.
-    F8 dr = F8(static_cast<float>(rs.ambient)) * ao, dg = dr, db = dr, sr = zero, sg = zero, sbb = zero;
-    for (const Light& l : scene_.lights) {
-      F8 Lx, Ly, Lz, dist(kInfF);
-      if (l.type == Light::Type::Directional) {
-        const Vec3f L = (-l.direction.normalized()).cast<float>();
-        Lx = F8(L.x());
-        Ly = F8(L.y());
-        Lz = F8(L.z());
-      } else {
-        Lx = F8(static_cast<float>(l.position.x())) - px;
-        Ly = F8(static_cast<float>(l.position.y())) - py;
-        Lz = F8(static_cast<float>(l.position.z())) - pz;
-        dist = simd::sqrt(Lx * Lx + Ly * Ly + Lz * Lz);
-        const M8 pos = dist > zero;
-        const F8 inv = one / simd::select(pos, dist, one);
-        Lx = simd::select(pos, Lx * inv, zero);
-        Ly = simd::select(pos, Ly * inv, one);
-        Lz = simd::select(pos, Lz * inv, zero);
-      }
-      const F8 ndl = nx * Lx + ny * Ly + nz * Lz;
-      const M8 lit = surf && (ndl > zero);
-      if (!simd::any(lit)) continue;
-      F8 sfac = one;
-      if (l.shadow != Light::Shadow::None) {
-        st->shadow_rays += std::popcount(static_cast<unsigned>(simd::bits(lit)));
-        const F8 off(static_cast<float>(ref::kShadowOffsetEpsilons * rs.hit_epsilon));
-        Rays S{px + off * nx, py + off * ny, pz + off * nz, Lx, Ly, Lz};
-        shadow(l, S, simd::min(dist, F8(static_cast<float>(rs.max_distance))), lit, sc, st, &sfac);
-      }
-      const F8 rad = F8(static_cast<float>(l.intensity)) * sfac;
-      const F8 rr = rad * F8(static_cast<float>(l.color.x())), rg = rad * F8(static_cast<float>(l.color.y())),
-               rb = rad * F8(static_cast<float>(l.color.z()));
-      dr = dr + simd::select(lit, ndl * rr, zero);
-      dg = dg + simd::select(lit, ndl * rg, zero);
-      db = db + simd::select(lit, ndl * rb, zero);
-      F8 hx = Lx - R.dx, hy = Ly - R.dy, hz = Lz - R.dz;
-      const F8 hl = simd::sqrt(hx * hx + hy * hy + hz * hz);
-      const F8 ihl = one / simd::select(hl > zero, hl, one);
-      const F8 ndh = simd::max(zero, (nx * hx + ny * hy + nz * hz) * ihl);
-      const F8 p = powi(ndh, rs.shininess);
-      sr = sr + simd::select(lit, p * rr, zero);
-      sg = sg + simd::select(lit, p * rg, zero);
-      sbb = sbb + simd::select(lit, p * rb, zero);
-    }
-    const F8 ks(static_cast<float>(rs.specular));
-    const F8 outr = F8::load(ar) * dr + ks * sr, outg = F8::load(ag) * dg + ks * sg, outb = F8::load(ab) * db + ks * sbb;
-    alignas(32) float o_r[8], o_g[8], o_b[8];
-    outr.store(o_r);
-    outg.store(o_g);
-    outb.store(o_b);
-    for (int l = 0; l < 8; ++l)
-      if (sb >> l & 1) {
-        cr[l] = o_r[l];
-        cg[l] = o_g[l];
-        cbl[l] = o_b[l];
-      }
-    }  // shade_it
   }
   for (int l = 0; l < 8; ++l) {
     if (!(valid_bits >> l & 1)) continue;
