@@ -26,8 +26,9 @@ and writes the colour image (linear RGB clamped to [0, 1], 8-bit PNG, no gamma c
 
   -o OUT.png       the image (required)
   --impl NAME      reference (plain sphere tracing, double), optimized (SIMD, threads, BVH,
-                   relaxed steps), embree (Embree ray hits of the same shapes), osmesa (OpenGL
-                   raster of their tessellation); default optimized
+                   relaxed steps), embree (Embree ray hits of the same shapes, spheres analytic),
+                   embree-mesh (every shape tessellated), osmesa (OpenGL raster of the
+                   tessellation); default optimized
   --depth OUT.pfm  also write t per pixel along the unit ray (+inf miss, NaN step cap), one
                    channel, rows bottom to top (the PFM convention)
   --width W, --height H   override the camera's image size
