@@ -129,11 +129,6 @@ inline M8 operator==(F8 a, F8 b) {
 }
 #endif
 inline bool any(M8 m) { return bits(m) != 0; }
-inline float lane(F8 a, int i) {
-  alignas(32) float t[kLanes];
-  a.store(t);
-  return t[i];
-}
 
 }  // namespace softmarch::simd
 
