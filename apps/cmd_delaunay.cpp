@@ -132,6 +132,9 @@ int cmd_delaunay(const std::vector<std::string>& args) {
                 static_cast<unsigned long long>(s.insphere_calls), static_cast<unsigned long long>(s.insphere_exact),
                 static_cast<unsigned long long>(s.insphere_ties), static_cast<unsigned long long>(s.walk_steps),
                 static_cast<unsigned long long>(s.cavity_tets));
+  if (s.parallel_points > 0)
+    std::printf("  parallel insertion: %d threads inserted %llu points, %llu deferred to the sequential pass\n", s.threads,
+                static_cast<unsigned long long>(s.parallel_points), static_cast<unsigned long long>(s.deferred_points));
   int rc = 0;
   if (check) {
     const cgal::DelaunayValidity v = cgal::check_delaunay(points, r);

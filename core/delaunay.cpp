@@ -64,21 +64,23 @@ DistinctPoints distinct_points(std::span<const Vec3d> points) {
   return d;
 }
 
-std::vector<std::array<int, 4>> canonical_tets(std::vector<std::array<int, 4>> tets) {
-  for (auto& t : tets) {
-    // Move the smallest index to slot 0 by an even permutation (a swap of slots 0 and m, and a
-    // swap of the two remaining slots), then rotate slots 1..3 (a 3-cycle, even) so the smaller
-    // of them leads.
-    const int m = static_cast<int>(std::min_element(t.begin(), t.end()) - t.begin());
-    if (m != 0) {
-      std::swap(t[0], t[m]);
-      int a = -1, b = -1;
-      for (int k = 1; k < 4; ++k)
-        if (k != m) (a < 0 ? a : b) = k;
-      std::swap(t[a], t[b]);
-    }
-    while (!(t[1] < t[2] && t[1] < t[3])) std::rotate(t.begin() + 1, t.begin() + 2, t.end());
+void canonical_rotation(std::array<int, 4>& t) {
+  // Move the smallest index to slot 0 by an even permutation (a swap of slots 0 and m, and a swap
+  // of the two remaining slots), then rotate slots 1..3 (a 3-cycle, even) so the smaller of them
+  // leads.
+  const int m = static_cast<int>(std::min_element(t.begin(), t.end()) - t.begin());
+  if (m != 0) {
+    std::swap(t[0], t[m]);
+    int a = -1, b = -1;
+    for (int k = 1; k < 4; ++k)
+      if (k != m) (a < 0 ? a : b) = k;
+    std::swap(t[a], t[b]);
   }
+  while (!(t[1] < t[2] && t[1] < t[3])) std::rotate(t.begin() + 1, t.begin() + 2, t.end());
+}
+
+std::vector<std::array<int, 4>> canonical_tets(std::vector<std::array<int, 4>> tets) {
+  for (auto& t : tets) canonical_rotation(t);
   std::sort(tets.begin(), tets.end());
   return tets;
 }

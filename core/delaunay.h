@@ -20,7 +20,7 @@
 namespace softmarch {
 
 struct DelaunayOptions {
-  int threads = 0;  // 0: every available core (backends that are sequential ignore it)
+  int threads = 0;  // 0: every available core (the reference ignores it)
 };
 
 struct DelaunayStats {
@@ -29,6 +29,10 @@ struct DelaunayStats {
   std::uint64_t insphere_ties = 0;   // exact zero, decided by the symbolic perturbation
   std::uint64_t walk_steps = 0;      // tets visited by point location, summed over insertions
   std::uint64_t cavity_tets = 0;     // tets removed by insertions, summed
+  // Parallel insertion (optimized backend): the workers used, the points they inserted, and the
+  // points they passed to the sequential pass because the walk or cavity left their region.
+  int threads = 1;
+  std::uint64_t parallel_points = 0, deferred_points = 0;
 };
 
 struct DelaunayResult {
@@ -54,6 +58,9 @@ void check_coordinates(std::span<const Vec3d> points);
 
 // A canonical form for comparing tet sets: each tet rotated by an even permutation so that its
 // smallest index comes first and then the next smallest second (orientation kept), then sorted.
+// The optimized backend returns its tets in this form.
 std::vector<std::array<int, 4>> canonical_tets(std::vector<std::array<int, 4>> tets);
+// The rotation alone, for one tet.
+void canonical_rotation(std::array<int, 4>& t);
 
 }  // namespace softmarch

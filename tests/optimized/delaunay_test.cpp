@@ -58,3 +58,33 @@ TEST(OptimizedDelaunay, Deterministic) {
   const auto p = conform::make_point_set("clustered", 10000, 3);
   EXPECT_EQ(opt::delaunay(p).tets, opt::delaunay(p).tets);
 }
+
+// Parallel insertion (rounds of ≥ 4096 points per worker run on `threads` workers, each in its own
+// Hilbert region, deferring what reaches past it). The tet set is unique under the perturbation
+// and the output is sorted canonically, so every thread count must give the same bits, and the
+// order must be canonical_tets' order.
+TEST(OptimizedDelaunay, SameBitsForAnyThreadCountOnUniformInput) {
+  const auto p = conform::make_point_set("uniform", 40000, 11);
+  const DelaunayResult one = opt::delaunay(p, {.threads = 1});
+  EXPECT_EQ(one.tets, canonical_tets(one.tets));
+  for (int threads : {2, 3, 4}) {
+    const DelaunayResult many = opt::delaunay(p, {.threads = threads});
+    EXPECT_EQ(many.tets, one.tets) << threads << " threads";
+  }
+  EXPECT_EQ(cgal::check_delaunay(p, one).errors(), 0u);
+  Registry r;  // general position: the Delaunay tetrahedralization is unique, CGAL's included
+  cgal::register_delaunay_backend(r);
+  ASSERT_NE(r.find_delaunay("cgal"), nullptr);
+  EXPECT_EQ(canonical_tets(r.find_delaunay("cgal")->triangulate(p, {}).tets), one.tets);
+}
+
+TEST(OptimizedDelaunay, SameBitsForAnyThreadCountOnDegenerateInput) {
+  // Cospherical everywhere (a 26³ grid: the perturbation decides every tet), clustered (regions
+  // with few points of their own at the start of a run) and on a sphere (every point on the hull).
+  for (const auto& [kind, n] : {std::pair{"grid", 26}, std::pair{"clustered", 20000}, std::pair{"sphere", 17000}}) {
+    const auto p = conform::make_point_set(kind, static_cast<std::size_t>(n), 5);
+    const DelaunayResult one = opt::delaunay(p, {.threads = 1}), two = opt::delaunay(p, {.threads = 2});
+    EXPECT_EQ(two.tets, one.tets) << kind;
+    EXPECT_EQ(cgal::check_delaunay(p, two).errors(), 0u) << kind << ": " << cgal::check_delaunay(p, two).summary();
+  }
+}
