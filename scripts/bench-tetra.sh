@@ -15,18 +15,18 @@ run() {  # name, surface, extra softmarch options
   echo "== $name ($(basename "$surface"))"
   for impl in optimized reference; do
     /usr/bin/time -f "   softmarch tetra --impl $impl: %e s wall, %M KB peak" \
-      "$SM" tetra "$surface" -o "$OUT/$name-$impl" --impl "$impl" "$@" > "$OUT/$name-$impl.log" 2> "$OUT/$name-$impl.time" || {
+      "$SM" tetra "$surface" -o "$OUT/$name-$impl" --impl "$impl" --surface-out "$OUT/$name-$impl.surface.off" "$@" > "$OUT/$name-$impl.log" 2> "$OUT/$name-$impl.time" || {
       cat "$OUT/$name-$impl.time"; continue; }
     grep -E "^(tets|quality|boundary|repair):" "$OUT/$name-$impl.log" | sed 's/^/     /'
     tail -1 "$OUT/$name-$impl.time"
   done
-  # TetGen reads OFF; a repaired surface (holes filled) is written by softmarch as OUT.face +
-  # .node, which TetGen reads with -p too, so both start from the same closed surface.
-  local input="$surface"
-  if grep -q "^repair: filled" "$OUT/$name-optimized.log" 2>/dev/null; then
-    echo "   (TetGen gets the original file: it has holes TetGen meshes as they are)"
+  # TetGen gets the surface softmarch meshed (after its repairs: merged duplicates, filled holes,
+  # removed self-intersections), written by --surface-out, so both start from the same surface.
+  if [ -f "$OUT/$name-optimized.surface.off" ]; then
+    cp "$OUT/$name-optimized.surface.off" "$OUT/$name.off"
+  else
+    cp "$surface" "$OUT/$name.off"
   fi
-  cp "$input" "$OUT/$name.off"
   /usr/bin/time -f "   tetgen -pqQ: %e s wall, %M KB peak" tetgen -pqQ "$OUT/$name.off" > "$OUT/$name-tetgen.log" 2> "$OUT/$name-tetgen.time" || true
   if [ -f "$OUT/$name.1.ele" ]; then
     echo "     tets: $(head -1 "$OUT/$name.1.ele" | awk '{print $1}') ($(head -1 "$OUT/$name.1.node" | awk '{print $1}') vertices)"
@@ -36,5 +36,8 @@ run() {  # name, surface, extra softmarch options
   tail -1 "$OUT/$name-tetgen.time"
 }
 run bunny "$MESHES/bunny00.off"
-run dragon "$MESHES/ChineseDragon-10kv.off" --fill-holes 8
+# libcgal-demo's ChineseDragon has 2 holes and 38 self-intersecting triangle pairs: softmarch fills
+# the holes and removes the intersections (CGAL's experimental remove_self_intersections), and
+# TetGen gets the repaired surface softmarch wrote (OUT.surface.off), so both mesh the same dragon.
+run dragon "$MESHES/ChineseDragon-10kv.off" --fill-holes 8 --repair-self-intersections
 run elephant "$MESHES/elephant.off"

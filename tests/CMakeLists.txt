@@ -96,6 +96,9 @@ softmarch_cli(delaunay_help 0 "indices refer to the input points in input order"
 softmarch_cli(tetra_cube 0 "volume 1 = 1 x the surface's" tetra ${TT}/cube.off -o ${OUT}/cube --interior-resolution 3)
 softmarch_cli(tetra_open 2 "the surface is not closed" tetra ${TT}/open_cube.off -o ${OUT}/open)
 softmarch_cli(tetra_crossing 2 "the surface intersects itself" tetra ${TT}/crossing.off -o ${OUT}/crossing)
+# Two interpenetrating tetrahedra: CGAL's repair cannot untangle them, and that is said.
+softmarch_cli(tetra_crossing_unrepaired 2 "5 pairs of triangles, first 0 and 5 (left after --repair-self-intersections)"
+              tetra ${TT}/crossing.off -o ${OUT}/crossing --repair-self-intersections)
 softmarch_cli(tetra_bad_quality 2 "--min-quality: expected a number in" tetra ${TT}/cube.off -o ${OUT}/q --min-quality 2)
 softmarch_cli(tetra_bad_resolution 2 "--interior-resolution: expected an integer" tetra ${TT}/cube.off -o ${OUT}/q --interior-resolution x)
 softmarch_cli(tetra_help 0 "OUT.node, OUT.ele, OUT.face" tetra --help)

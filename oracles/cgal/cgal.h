@@ -68,6 +68,13 @@ DelaunayValidity check_delaunay(std::span<const Vec3d> points, const DelaunayRes
 // pair's triangle indices. Throws std::invalid_argument when the triangles are not a manifold.
 std::size_t self_intersections(const Mesh& mesh, std::pair<int, int>* first = nullptr);
 
+// The surface with its self-intersections removed by CGAL's experimental
+// Polygon_mesh_processing::remove_self_intersections: each cluster of intersecting triangles and a
+// small neighbourhood replaced by a smoothed or hole-filled patch. *fixed is CGAL's answer (false:
+// some remain); check the result with self_intersections(). Throws std::invalid_argument when the
+// triangles are not a manifold.
+Mesh remove_self_intersections(const Mesh& mesh, bool* fixed = nullptr);
+
 // A closed manifold surface simplified to about `target_vertices` vertices by CGAL's edge
 // collapse (Lindstrom–Turk cost and placement); the input is returned unchanged when it has fewer.
 // Throws std::invalid_argument when the triangles are not a closed manifold.

@@ -214,6 +214,29 @@ TEST(Tetrahedralize, RefusesSelfIntersectingAndNonManifoldDemoMeshes) {
   EXPECT_NE(error_of(io::read_surface(cgal_mesh("cow.off"))).find("not a manifold"), std::string::npos);
 }
 
+// libcgal-demo's ChineseDragon has 2 holes and 38 self-intersecting triangle pairs. With its holes
+// filled and CGAL's experimental remove_self_intersections (softmarch tetra --fill-holes 8
+// --repair-self-intersections) it becomes a closed, intersection-free dragon to tetrahedralize.
+TEST(Tetrahedralize, ChineseDragonAfterRepairs) {
+  if (!std::filesystem::exists(cgal_mesh("ChineseDragon-10kv.off"))) GTEST_SKIP() << "libcgal-demo data not unpacked (scripts/fetch-fixtures.sh)";
+  std::vector<std::string> repairs;
+  const Mesh holes = ref::prepare_surface(io::read_surface(cgal_mesh("ChineseDragon-10kv.off")), "dragon", &repairs, 8);
+  EXPECT_EQ(cgal::self_intersections(holes), 38u);
+  bool fixed = false;
+  const Mesh s = ref::prepare_surface(cgal::remove_self_intersections(holes, &fixed), "dragon", nullptr);
+  EXPECT_TRUE(fixed);
+  ASSERT_EQ(cgal::self_intersections(s), 0u);
+  ref::TetraReport rep;
+  const TetMesh t = ref::tetrahedralize(s, {}, backend("optimized"), &rep);
+  EXPECT_NEAR(rep.tet_volume / rep.surface_volume, 1.0, 0.01) << rep.summary();
+  EXPECT_EQ(rep.inverted, 0u);
+  const cgal::TriangleMeshOracle oracle(s);
+  std::size_t outside = 0;
+  for (const auto& tet : t.tets)
+    outside += oracle.side(0.25 * (t.vertices[tet[0]] + t.vertices[tet[1]] + t.vertices[tet[2]] + t.vertices[tet[3]])) > 0;
+  EXPECT_EQ(outside, 0u);
+}
+
 TEST(Tetrahedralize, SameTetsWhicheverDelaunayTwinOnTheElephant) {
   if (!std::filesystem::exists(cgal_mesh("elephant.off"))) GTEST_SKIP() << "libcgal-demo data not unpacked (scripts/fetch-fixtures.sh)";
   const Mesh s = ref::prepare_surface(io::read_surface(cgal_mesh("elephant.off")), "elephant.off", nullptr);
