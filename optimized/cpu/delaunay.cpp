@@ -5,15 +5,17 @@
 // input index), so the result is the same tet set on every input. What differs is cost:
 //   * insertion order: BRIO rounds (Amenta, Choi & Rote 2003), each sorted along a Hilbert curve,
 //     so consecutive points are close and the walk from the last new tet is a few steps;
-//   * storage: two flat arrays of 4 ints per tet, vertices and neighbour links; a link encodes
+//   * storage: one flat array of 32-byte tets, 4 vertices and 4 neighbour links; a link encodes
 //     (neighbour << 2 | the shared face's slot in the neighbour), so re-linking after an insertion
 //     needs no search, and deleted slots are reused at once;
 //   * predicates: the double filters of predicates.h inline, the exact stage only when they fail,
 //     and that stage in 128-bit integers when the input lies on a lattice (integer mode, below);
 //   * buffers: the cavity stack, its boundary and the edge table that links the new tets are
-//     allocated once and reused; conflict marks are one byte per tet, cleared per insertion.
-// Sequential. A parallel version (Marot, Pellerin & Remacle 2019; CGAL's Parallel_tag) is future
-// work: docs/delaunay.md says what was measured.
+//     allocated once and reused; conflict marks are one byte per tet, cleared per insertion;
+//   * threads: large BRIO rounds are inserted by several workers at once, each in its own Hilbert
+//     region, without locks (parallel_round says why that is safe); what leaves a region is
+//     deferred to a sequential pass;
+//   * output: sorted into canonical_tets' form, so it is the same bits for any thread count.
 #include "optimized/cpu/delaunay.h"
 
 #include <algorithm>
