@@ -2,7 +2,7 @@
 // reference: Bowyer–Watson insertion (Bowyer 1981; Watson 1981) with walking point location, as the
 // seed did after Lin & Liu 2009; double precision, exact predicates, deliberately simple.
 //
-// For each point q, in a random order (fixed seed; see delaunay() below):
+// For each point q, in a biased randomized order (fixed seed; see delaunay() below):
 //   1. locate: walk from the last tet created towards q, crossing a face whenever q lies strictly
 //      beyond it, until q is inside (or on) the current tet, or the walk leaves the convex hull;
 //   2. cavity: the tets whose circumsphere contains q ("in conflict"), grown from the located tet
@@ -31,6 +31,7 @@
 #include "reference/delaunay/delaunay.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <map>
 #include <random>
 #include <string>
@@ -280,11 +281,34 @@ DelaunayResult delaunay(std::span<const Vec3d> points, const DelaunayOptions&) {
   // Randomized incremental construction (Clarkson & Shor 1989; Guibas, Knuth & Sharir 1992): in
   // a random order the expected number of tets created is O(n) whatever the input, while input
   // sorted along an axis (a grid listed row by row) made cavities of hundreds of tets per point
-  // (measured: 205 on a 30³ grid, against 4.2 shuffled). The seed is fixed; the result does not
-  // depend on it (the perturbed tetrahedralization is unique).
+  // (measured: 205 on a 30³ grid, against 4.2 shuffled). But in a random order consecutive points
+  // are far apart, and the walk from the last tet crossed ~105 tets per point at 10^5 points. So
+  // the order is biased (BRIO, Amenta, Choi & Rote 2003): shuffle, cut into rounds that double in
+  // size (the last half, the quarter before it, ... down to 1000 points), and sort each round
+  // along a Z-order curve on a 1024³ grid over the points' box. The seed is fixed; the result does
+  // not depend on it (the perturbed tetrahedralization is unique).
   std::vector<int> order = d.first;
   std::mt19937_64 rng(1);
   std::shuffle(order.begin(), order.end(), rng);
+  Aabb box;
+  for (int i : order) box.extend(points[static_cast<std::size_t>(i)]);
+  auto z_order = [&](int i) {
+    std::uint32_t key = 0;
+    for (int a = 0; a < 3; ++a) {
+      const double ext = box.hi[a] - box.lo[a];
+      const auto c = ext > 0 ? static_cast<std::uint32_t>((points[static_cast<std::size_t>(i)][a] - box.lo[a]) / ext * 1023) : 0u;
+      for (int b = 0; b < 10; ++b) key |= ((c >> b) & 1u) << (3 * b + a);  // bit b of axis a
+    }
+    return key;
+  };
+  std::vector<std::uint32_t> key(points.size());
+  for (int i : order) key[static_cast<std::size_t>(i)] = z_order(i);
+  for (std::size_t end = order.size(); end > 0;) {
+    const std::size_t begin = end > 1000 ? end / 2 : 0;
+    std::stable_sort(order.begin() + static_cast<std::ptrdiff_t>(begin), order.begin() + static_cast<std::ptrdiff_t>(end),
+                     [&](int a, int b) { return key[static_cast<std::size_t>(a)] < key[static_cast<std::size_t>(b)]; });
+    end = begin;
+  }
   Triangulation tri(points);
   std::array<int, 4> used{};
   if (!tri.start(order, used, &r.dimension)) return r;
@@ -296,7 +320,7 @@ DelaunayResult delaunay(std::span<const Vec3d> points, const DelaunayOptions&) {
 void register_delaunay_backend(Registry& r) {
   r.add(make_delaunay_backend(
       "reference", BackendRole::Reference,
-      "Bowyer-Watson in a fixed random order, visibility walk, exact predicates with symbolic perturbation (double)",
+      "Bowyer-Watson in a fixed biased random order (BRIO, Z-order), visibility walk, exact predicates with symbolic perturbation (double)",
       [](std::span<const Vec3d> p, const DelaunayOptions& o) { return delaunay(p, o); }));
 }
 

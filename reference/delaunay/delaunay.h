@@ -8,7 +8,7 @@
 
 namespace softmarch::ref {
 
-// Bowyer–Watson insertion in a fixed random order (delaunay.cpp). points: #P × 3. Throws InputError for
+// Bowyer–Watson insertion in a fixed biased random order (delaunay.cpp). points: #P × 3. Throws InputError for
 // a coordinate distinct_points() refuses, NumericalError if an internal invariant breaks (a bug:
 // it has never been seen).
 DelaunayResult delaunay(std::span<const Vec3d> points, const DelaunayOptions& opts = {});

@@ -172,8 +172,8 @@ TEST(ReferenceDelaunay, CollinearAndCoplanarPrefixes) {
 
 TEST(ReferenceDelaunay, SortedGridInputKeepsCavitiesSmall) {
   // Regression: inserting a grid in its row-by-row input order made cavities of ~205 tets per
-  // point on a 30³ grid (quadratic overall); the reference now inserts in a fixed random order
-  // (18.6 per point measured). A count, not a time, so the check is deterministic.
+  // point on a 30³ grid (quadratic overall); the reference now inserts in a fixed biased random
+  // order (BRIO rounds, each in Z-order). A count, not a time, so the check is deterministic.
   const auto p = conform::make_point_set("grid", 20, 1);
   const DelaunayResult r = ref::delaunay(p);
   EXPECT_LT(static_cast<double>(r.stats.cavity_tets) / static_cast<double>(p.size()), 40.0);
