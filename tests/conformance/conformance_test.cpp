@@ -2,11 +2,16 @@
 // every registered backend for a few cases (the full table is `softmarch conform`).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include "conformance/conformance.h"
 #include "conformance/truth.h"
 #include "core/error.h"
+#include "core/io/formats.h"
+#include "core/io/text_reader.h"
+#include "oracles/osmesa/osmesa.h"
 #include "test_util.h"
 
 using namespace softmarch;
@@ -245,4 +250,31 @@ TEST(RenderRunner, TheCommittedGoldensMatchThisMesa) {
       ++n;
     }
   EXPECT_GE(n, 6);
+}
+
+TEST(RenderRunner, UpdateGoldensWritesEachGoldenOnceWithWhatItDependsOn) {
+  // softmarch conform --update-goldens, into a scratch folder: one PNG, PFM and JSON per golden
+  // named by the cases (several cases share one), matching the committed goldens within the
+  // 1/255 that TheCommittedGoldensMatchThisMesa allows, and the JSON naming the renderer.
+  conform::register_all_backends();
+  const auto cases = conform::load_cases(kCases);
+  test::TempDir t;
+  const std::string dir = t.path("golden");
+  auto names = conform::update_goldens(cases, dir);
+  std::sort(names.begin(), names.end());
+  EXPECT_EQ(names, (std::vector<std::string>{"golden_mixed", "golden_primitives", "golden_sphere"}));
+  const std::string committed = conform::default_golden_dir();
+  for (const auto& n : names) {
+    SCOPED_TRACE(n);
+    const Image made = io::read_png(dir + "/" + n + ".png"), kept = io::read_png(committed + "/" + n + ".png");
+    ASSERT_EQ(made.width, kept.width);
+    ASSERT_EQ(made.height, kept.height);
+    double worst = 0;
+    for (std::size_t i = 0; i < made.data.size(); ++i) worst = std::max(worst, std::abs(double(made.data[i]) - double(kept.data[i])));
+    EXPECT_LE(worst, 1.0 / 255 + 1e-6);
+    EXPECT_EQ(io::read_pfm(dir + "/" + n + ".pfm").width, kept.width);
+    const std::string text = io::read_file(dir + "/" + n + ".json");
+    EXPECT_NE(text.find("\"renderer\": \"" + osmesa::version() + "\""), std::string::npos) << text;
+    EXPECT_NE(text.find("\"tessellation_relative_error\""), std::string::npos) << text;
+  }
 }
