@@ -41,4 +41,12 @@ Mat3d Transform::rotation() const {
       .toRotationMatrix();
 }
 
+void union_objects(const SdfNode& node, std::vector<const SdfNode*>* out, bool split_coloured) {
+  if (node.kind == SdfKind::Union && node.transform.identity() && (split_coloured || !node.color) && !node.children.empty()) {
+    for (const SdfNode& c : node.children) union_objects(c, out, split_coloured);
+    return;
+  }
+  out->push_back(&node);
+}
+
 }  // namespace softmarch

@@ -74,4 +74,11 @@ struct SdfNode {
   std::string pointer;  // JSON pointer of this node in its scene file, for messages
 };
 
+// The world's objects: the tree's nodes below plain unions, recursively, where a plain union is
+// one that does not move its subtree (identity transform) and, unless `split_coloured` (physics,
+// where colour does not matter), does not colour it. The field is the minimum of the objects'
+// fields, so a renderer or a collision test may take each object on its own (its own bounds, its
+// own program). A root that is not a plain union is the only object.
+void union_objects(const SdfNode& node, std::vector<const SdfNode*>* out, bool split_coloured = false);
+
 }  // namespace softmarch

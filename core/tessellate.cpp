@@ -323,21 +323,11 @@ std::vector<Vec3d> corner_normals(const Mesh& mesh, double crease_deg) {
   return out;
 }
 
-namespace {
-void flatten_union(const SdfNode& n, std::vector<const SdfNode*>* out) {
-  if (n.kind == SdfKind::Union && n.transform.identity() && !n.color) {
-    for (const SdfNode& c : n.children) flatten_union(c, out);
-    return;
-  }
-  out->push_back(&n);
-}
-}  // namespace
-
 std::optional<std::vector<SceneObjectMesh>> tessellate_world(const SdfNode& root, double relative_error,
                                                               bool spheres_as_meshes, const Vec3d& centre,
                                                               double plane_half_size, std::string* why) {
   std::vector<const SdfNode*> nodes;
-  flatten_union(root, &nodes);
+  union_objects(root, &nodes);
   std::vector<SceneObjectMesh> out;
   for (const SdfNode* n : nodes) {
     SceneObjectMesh o;

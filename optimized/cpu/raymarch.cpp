@@ -64,14 +64,6 @@ int count_colors(const SdfNode& n) {
   return c;
 }
 
-// Objects: the children of unions that neither move nor colour their subtree, recursively.
-void collect(const SdfNode& n, std::vector<const SdfNode*>* out) {
-  if (n.kind == SdfKind::Union && n.transform.identity() && !n.color) {
-    for (const SdfNode& ch : n.children) collect(ch, out);
-    return;
-  }
-  out->push_back(&n);
-}
 
 struct Rays {
   F8 ox, oy, oz, dx, dy, dz;
@@ -124,7 +116,7 @@ class OptRenderer final : public Renderer {
 void OptRenderer::build() {
   if (!scene_.sdf) return;
   std::vector<const SdfNode*> nodes;
-  collect(*scene_.sdf, &nodes);
+  union_objects(*scene_.sdf, &nodes);  // the objects (core/sdf_node.h)
   const RenderSettings& rs = scene_.render;
   Aabb all;
   for (const SdfNode* n : nodes) {

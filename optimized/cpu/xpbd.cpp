@@ -6,7 +6,7 @@
 //     a colour's constraints are independent, so solving them 8 lanes at a time, or split over
 //     threads, gives the same bits as one after the other (-ffp-contract=off, IEEE lane ops);
 //   - bodies share no particle and no constraint, so each body's whole frame runs as one task;
-//   - SDF contacts: a top-level union is split into its children, each compiled to a flat float
+//   - SDF contacts: the world is split into its objects (union_objects), each compiled to a flat float
 //     program (sdf_program.h) with its bounding box; a body evaluates only the children whose box
 //     meets its own, and only for its particles inside one of those boxes; the unit normal is the
 //     tetrahedron-technique gradient with step 1e-3 m (the reference uses the analytic gradient
@@ -344,8 +344,9 @@ class OptimizedSimulation final : public Simulation {
   // Contacts, per particle.
   std::vector<char> active_, touched_;
   std::vector<float> nx_, ny_, nz_, depth_;
-  // The SDF world in parts: the children of a top-level union (else the whole tree), each its own
-  // program with its bounding box, so a body evaluates only the parts near it.
+  // The SDF world in parts: its objects (union_objects: the nodes below plain unions,
+  // recursively), each its own program with its bounding box, so a body evaluates only the parts
+  // near it.
   struct SdfPart {
     std::unique_ptr<SdfProgram> program;
     Aabb box;
@@ -415,9 +416,9 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w)
   }
   if (w.sdf) {
     has_sdf_ = true;
-    const bool split = w.sdf->kind == SdfKind::Union && w.sdf->transform.identity() && !w.sdf->children.empty();
-    const std::vector<SdfNode> parts = split ? w.sdf->children : std::vector<SdfNode>{*w.sdf};
-    for (const SdfNode& part : parts) sdf_parts_.push_back({std::make_unique<SdfProgram>(part), ref::bounds(part)});
+    std::vector<const SdfNode*> parts;
+    union_objects(*w.sdf, &parts, /*split_coloured=*/true);
+    for (const SdfNode* part : parts) sdf_parts_.push_back({std::make_unique<SdfProgram>(*part), ref::bounds(*part)});
     sdf_inv_L_ = static_cast<float>(1.0 / std::max(1.0, ref::lipschitz(*w.sdf)));
   }
 }

@@ -325,11 +325,33 @@ TEST(XpbdTwin, SdfCullingChangesNoBit) {
     s.transform.translate = Vec3d(0.3 * (i % 10) - 1.5, 0.0, 0.3 * (i / 10) - 1.5);
     bed.children.push_back(s);
   }
+  // The same bed as unions nested two deep and coloured: split into the same 100 objects
+  // (union_objects; colour does not matter to physics).
   SdfNode nested;
   nested.kind = SdfKind::Union;
-  nested.children = {bed};
+  nested.color = Vec3d(1, 0, 0);
+  for (int half = 0; half < 2; ++half) {
+    SdfNode u;
+    u.kind = SdfKind::Union;
+    u.children.assign(bed.children.begin() + 50 * half, bed.children.begin() + 50 * (half + 1));
+    nested.children.push_back(u);
+  }
+  // Unculled: the bed inside an intersection with a box far larger than it, one object whose
+  // field is max(bed, box) = bed wherever the bunny goes.
+  SdfNode whole;
+  whole.kind = SdfKind::Intersection;
+  SdfNode huge;
+  huge.kind = SdfKind::Box;
+  huge.half_extents = Vec3d(100, 100, 100);
+  whole.children = {bed, huge};
+  std::vector<const SdfNode*> objects;
+  union_objects(nested, &objects, true);
+  EXPECT_EQ(objects.size(), 100u);
+  objects.clear();
+  union_objects(whole, &objects, true);
+  EXPECT_EQ(objects.size(), 1u);
   std::vector<SimState> out;
-  for (const SdfNode* world_sdf : {&bed, &nested}) {
+  for (const SdfNode* world_sdf : {&bed, &nested, &whole}) {
     SoftBodyWorld w = bunnies(1, false, 0, 0.5);
     w.sdf = *world_sdf;
     auto sim = opt::make_optimized_simulation(w);
@@ -337,7 +359,8 @@ TEST(XpbdTwin, SdfCullingChangesNoBit) {
     out.push_back(sim->state());
   }
   EXPECT_GT(out[0].contacts, 0) << "the bunny should reach the spheres";
-  EXPECT_TRUE(bitwise_equal(out[0], out[1]));
+  EXPECT_TRUE(bitwise_equal(out[0], out[1])) << "nested unions";
+  EXPECT_TRUE(bitwise_equal(out[0], out[2])) << "unculled";
 }
 
 // Sleeping: a bunny at rest on the ground falls asleep (no more stepping, velocities exactly 0) and
