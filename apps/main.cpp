@@ -195,7 +195,7 @@ int run(int argc, char** argv) {
   }
   if (cmd == "--version") {
     std::cout << "softmarch 0.1.0\n  " << softmarch::cgal::version() << "\n  " << softmarch::embree::version() << "\n  "
-              << softmarch::bullet::version() << " (float)\n  ";
+              << softmarch::bullet::version() << "\n  ";
     try {
       std::cout << "OSMesa: " << softmarch::osmesa::version() << "\n";
     } catch (const std::exception& e) {

@@ -1,11 +1,23 @@
-// XPBD frame time: n coarse bunnies (349 vertices, 1348 tets each) in a grid, dropped 0.1 m onto
-// the ground, edge compliance 1e-6, volume compliance 0, friction 0.5/0.3, 10 substeps x 1
-// iteration, dt 1/60 s. One benchmark iteration is one frame; the world is stepped 30 frames
-// first so that every body is in contact. The target: 100 bunnies in 16.7 ms (60 fps).
-// Reference, optimized and the Bullet peer are measured in the same run; compare their ratio, quote medians
-// (--benchmark_repetitions=5 --benchmark_report_aggregates_only=true).
+// XPBD benchmarks (the issue's): frames per second and tet-substeps per second for 1, 10, 100 and
+// 1000 coarse bunnies (349 vertices, 1348 tets each) falling onto an SDF landscape, 10 substeps x 1
+// iteration, dt 1/60 s, reference, optimized and the Bullet btSoftBody peer in one run; and run
+// time against error at equal cost (substeps x iterations = 40).
+//
+// The landscape (landscape() below): an SDF plane y = 0 for the ground and one hill per 2 x 2
+// bunnies, a sphere of radius 1.5 m sunk to a 0.2 m high dome, centred between four bunnies, so
+// every bunny lands on a hill's flank and the plane. Only primitives, so the Bullet peer takes the
+// same world as rigid shapes (oracles/bullet/soft_body.cpp). Bunnies on a 1.2 m grid, lowest point
+// 0.3 m up (0.1 m above the hilltops); edge compliance 1e-6, volume compliance 0, friction 0.5/0.3.
+// One benchmark iteration is one frame, measured after `warmup` frames (30: every bunny has landed
+// by frame 20; the reference at 1000 bunnies, about 10 s a frame, starts measuring at frame 0), over
+// a fixed number of frames (the registrations below), so every backend measures the same window.
+// Counters: fps and tet_substeps_per_s from the wall time of the measured frames; contacts, the
+// volume error and inverted tets after them (so they are read after different frame counts on
+// different backends). Quote medians: --benchmark_repetitions=5 --benchmark_report_aggregates_only=true.
+// The target: 100 bunnies at >= 60 fps, >= 5x Bullet's and >= 20x the reference's rate.
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <cmath>
 
 #include "core/io/formats.h"
@@ -16,52 +28,181 @@
 
 namespace {
 
-softmarch::SoftBodyWorld grid_of_bunnies(int n) {
-  using namespace softmarch;
+using namespace softmarch;
+
+const std::string kBunny = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/bodies/bunny-coarse";
+
+int grid_side(int n) { return static_cast<int>(std::ceil(std::sqrt(n))); }
+
+SdfNode landscape(int n) {
+  SdfNode world;
+  world.kind = SdfKind::Union;
+  SdfNode plane;
+  plane.kind = SdfKind::Plane;
+  plane.normal = Vec3d::UnitY();
+  plane.offset = 0;
+  world.children.push_back(plane);
+  const int side = grid_side(n), rows = (n + side - 1) / side;
+  for (int iz = 0; iz < rows; iz += 2)
+    for (int ix = 0; ix < side; ix += 2) {
+      SdfNode hill;
+      hill.kind = SdfKind::Sphere;
+      hill.radius = 1.5;
+      hill.transform.translate = Vec3d(1.2 * ix + 0.6, 0.2 - 1.5, 1.2 * iz + 0.6);
+      world.children.push_back(hill);
+    }
+  return world;
+}
+
+SoftBodyWorld bunnies_on_landscape(int n, int substeps = 10, int iterations = 1) {
   SoftBodyWorld w;
-  w.physics.ground_height = 0;
-  const std::string path = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/bodies/bunny-coarse";
-  const TetMesh mesh = io::read_tetgen(path);
-  const int side = static_cast<int>(std::ceil(std::sqrt(n)));
+  w.physics.substeps = substeps;
+  w.physics.iterations = iterations;
+  const TetMesh mesh = io::read_tetgen(kBunny);
+  const int side = grid_side(n);
   for (int i = 0; i < n; ++i) {
     Body b;
-    b.mesh = path;
-    b.translate = Vec3d(1.2 * (i % side), 0.6, 1.2 * (i / side));  // lowest point 0.1 m up
+    b.mesh = kBunny;
+    b.translate = Vec3d(1.2 * (i % side), 0.8, 1.2 * (i / side));  // lowest point 0.3 m up
     b.edge_compliance = 1e-6;
     b.volume_compliance = 0;
     b.static_friction = 0.5;
     b.dynamic_friction = 0.3;
     add_body(w, mesh, b, "/bodies/" + std::to_string(i));
   }
+  w.sdf = landscape(n);
   return w;
 }
 
-std::unique_ptr<softmarch::Simulation> make(int which, const softmarch::SoftBodyWorld& w) {
-  if (which == 1) return softmarch::opt::make_optimized_simulation(w);
+std::unique_ptr<Simulation> make(int which, const SoftBodyWorld& w) {
+  if (which == 1) return opt::make_optimized_simulation(w);
   if (which == 2) {
-    softmarch::Registry r;
-    softmarch::bullet::register_simulate_backend(r);
-    return r.simulate()[0]->create(w, nullptr);
+    Registry r;
+    bullet::register_simulate_backend(r);
+    std::string why;
+    auto sim = r.simulate()[0]->create(w, &why);
+    if (!sim) throw std::runtime_error("bullet peer refused the landscape: " + why);
+    return sim;
   }
-  return std::make_unique<softmarch::ref::ReferenceSimulation>(w);
+  return std::make_unique<ref::ReferenceSimulation>(w);
 }
 
 template <int Which>
-void BM_Xpbd(benchmark::State& st) {
-  const softmarch::SoftBodyWorld w = grid_of_bunnies(static_cast<int>(st.range(0)));
-  std::unique_ptr<softmarch::Simulation> sim = make(Which, w);
-  for (int f = 0; f < 30; ++f) sim->step_frame();
-  for (auto _ : st) sim->step_frame();
-  const softmarch::FrameDiagnostics d = softmarch::diagnose(w, sim->state(), 0, 0);
+void BM_Landscape(benchmark::State& st) {
+  const int n = static_cast<int>(st.range(0));
+  const SoftBodyWorld w = bunnies_on_landscape(n);
+  std::unique_ptr<Simulation> sim = make(Which, w);
+  const int warmup = (Which == 0 && n >= 1000) ? 0 : 30;
+  for (int f = 0; f < warmup; ++f) sim->step_frame();
+  double seconds = 0;
+  std::int64_t frames = 0;
+  for (auto _ : st) {
+    const auto t0 = std::chrono::steady_clock::now();
+    sim->step_frame();
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ++frames;
+  }
+  const FrameDiagnostics d = diagnose(w, sim->state(), 0, 0);
+  st.counters["fps"] = static_cast<double>(frames) / seconds;
+  st.counters["tet_substeps_per_s"] =
+      static_cast<double>(w.tets.size()) * w.physics.substeps * static_cast<double>(frames) / seconds;
+  st.counters["objects"] = static_cast<double>(w.sdf->children.size());
   st.counters["volume_err"] = std::abs(d.volume_ratio - 1);
   st.counters["inverted"] = d.inverted_tets;
   st.counters["contacts"] = d.contacts;
+  st.counters["non_finite"] = d.non_finite;
+}
+
+// Run time against error at equal cost: substeps s and iterations k with s·k = 40 constraint sweeps
+// a frame. Time: one frame of 10 bunnies on the landscape (optimized). Errors, computed once before
+// timing, by the optimized solver:
+// - chain_err: a chain of 10 masses of 1 kg on springs of compliance 1e-4 m/N hanging 10 s with
+//   damping 4/s, its elongation against the closed form α g m N(N+1)/2 (relative);
+// - volume_err: the worst |V/V0 − 1| over 2 s while one bunny (volume compliance 0, edges 1e-6)
+//   falls 0.5 m onto the ground and bounces.
+SoftBodyWorld hanging_chain(int n, int substeps, int iterations) {
+  SoftBodyWorld w;
+  for (int i = 0; i <= n; ++i) {
+    w.x.emplace_back(0, -0.1 * i, 0);
+    w.v.emplace_back(0, 0, 0);
+    w.inv_mass.push_back(i == 0 ? 0.0 : 1.0);
+  }
+  for (int i = 0; i < n; ++i) {
+    w.edges.push_back({i, i + 1});
+    w.edge_rest.push_back(0.1);
+    w.edge_compliance.push_back(1e-4);
+  }
+  w.physics.substeps = substeps;
+  w.physics.iterations = iterations;
+  w.physics.damping = 4;
+  return w;
+}
+
+void BM_Sweep(benchmark::State& st) {
+  const int s = static_cast<int>(st.range(0)), k = static_cast<int>(st.range(1));
+  const int n = 10;
+  const SoftBodyWorld chain = hanging_chain(n, s, k);
+  auto chain_sim = opt::make_optimized_simulation(chain);
+  for (int f = 0; f < 600; ++f) chain_sim->step_frame();
+  const double g = -chain.physics.gravity.y();
+  const double exact = 1e-4 * g * 1.0 * n * (n + 1) / 2;
+  const double elongation = -chain_sim->state().x.back().y() - n * 0.1;
+
+  SoftBodyWorld drop;
+  drop.physics.substeps = s;
+  drop.physics.iterations = k;
+  drop.physics.ground_height = 0;
+  Body b;
+  b.mesh = kBunny;
+  b.translate = Vec3d(0, 1.0, 0);  // lowest point 0.5 m up
+  b.edge_compliance = 1e-6;
+  b.volume_compliance = 0;
+  add_body(drop, io::read_tetgen(kBunny), b, "/bodies/0");
+  auto drop_sim = opt::make_optimized_simulation(drop);
+  double volume_err = 0;
+  for (int f = 0; f < 120; ++f) {
+    drop_sim->step_frame();
+    volume_err = std::max(volume_err, std::abs(diagnose(drop, drop_sim->state(), f, 0).volume_ratio - 1));
+  }
+
+  const SoftBodyWorld w = bunnies_on_landscape(10, s, k);
+  auto sim = opt::make_optimized_simulation(w);
+  for (int f = 0; f < 30; ++f) sim->step_frame();
+  for (auto _ : st) sim->step_frame();
+  st.counters["chain_err"] = std::abs(elongation / exact - 1);
+  st.counters["volume_err"] = volume_err;
 }
 
 }  // namespace
 
-BENCHMARK(BM_Xpbd<0>)->Name("BM_XpbdReference")->Arg(10)->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Xpbd<1>)->Name("BM_XpbdOptimized")->Arg(10)->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
-// The peer: Bullet's btSoftBody on the same meshes, substeps and iterations (oracles/bullet).
-BENCHMARK(BM_Xpbd<2>)->Name("BM_XpbdBullet")->Arg(10)->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
+// Every backend measures the same window, frames 31 to 40 (10 iterations), at 1, 10 and 100
+// bunnies. At 1000: optimized the same; Bullet frames 31 to 35, once (about 2.5 s a frame); the
+// reference frame 1, once (about 10 s a frame). Repetitions given here override
+// --benchmark_repetitions.
+BENCHMARK(BM_Landscape<0>)->Name("BM_XpbdReference")->Arg(1)->Arg(10)->Arg(100)->Iterations(10)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Landscape<0>)->Name("BM_XpbdReference")->Arg(1000)->Iterations(1)->Repetitions(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Landscape<1>)
+    ->Name("BM_XpbdOptimized")
+    ->Arg(1)
+    ->Arg(10)
+    ->Arg(100)
+    ->Arg(1000)
+    ->Iterations(10)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+// The peer: Bullet's btSoftBody on the same meshes, substeps, iterations and landscape (oracles/bullet).
+BENCHMARK(BM_Landscape<2>)->Name("BM_XpbdBullet")->Arg(1)->Arg(10)->Arg(100)->Iterations(10)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Landscape<2>)->Name("BM_XpbdBullet")->Arg(1000)->Iterations(5)->Repetitions(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Sweep)
+    ->ArgNames({"substeps", "iterations"})
+    ->Args({1, 40})
+    ->Args({2, 20})
+    ->Args({4, 10})
+    ->Args({5, 8})
+    ->Args({8, 5})
+    ->Args({10, 4})
+    ->Args({20, 2})
+    ->Args({40, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK_MAIN();

@@ -9,9 +9,11 @@ find_package(CGAL REQUIRED)          # also brings GMP/MPFR for the exact kernel
 include(CGAL_TBB_support)            # CGAL::TBB_support, for the parallel Delaunay oracle
 find_package(embree 3 REQUIRED)
 find_package(PkgConfig REQUIRED)
-# Bullet: the float build only (pkg-config "bullet"). Its float64 build ("bullet-float64") has
-# the same symbol names; never link both into one binary.
+# Bullet: the float build (pkg-config "bullet") for the soft-body peer and the float64 build
+# ("bullet-float64") for the contact oracle. They have the same symbol names; never link both into
+# one binary (oracles/bullet/CMakeLists.txt keeps them in two libraries).
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
+pkg_check_modules(BULLET64 REQUIRED IMPORTED_TARGET bullet-float64)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 if(SOFTMARCH_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -10,8 +10,9 @@
 //   bunny_drop_volume     max over frames of |V/V0 − 1|: the coarse bunny dropped 0.5 m with
 //                         compliance 0, 40 substeps × 4 iterations (the 0.1%)
 //   resting_bunny         the kinetic energy (J) after 5 s on the ground, damping 5/s
-// A backend that cannot build the scenario (Bullet: no SDF world) is a SKIP with its reason; a
-// backend without a stated tolerance is run and its value reported as a SKIP.
+// A backend that cannot build the scenario (Bullet: Neo-Hookean bodies, SDF objects it has no
+// shape for) is a SKIP with its reason; a backend without a stated tolerance is run and its value
+// reported as a SKIP.
 #include <chrono>
 #include <cstdio>
 #include <cmath>

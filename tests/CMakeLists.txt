@@ -32,8 +32,13 @@ softmarch_test(test_optimized
   SOURCES optimized/sdf_program_test.cpp optimized/delaunay_test.cpp optimized/xpbd_test.cpp optimized/raymarch_test.cpp
   LIBS softmarch_optimized softmarch_conformance TBB::tbb)
 softmarch_test(test_oracles
-  SOURCES oracles/oracles_test.cpp oracles/delaunay_oracle_test.cpp oracles/bullet_soft_body_test.cpp oracles/bullet_contact_test.cpp oracles/render_oracle_test.cpp
+  SOURCES oracles/oracles_test.cpp oracles/delaunay_oracle_test.cpp oracles/bullet_soft_body_test.cpp oracles/render_oracle_test.cpp
   LIBS softmarch_conformance)
+# Bullet's double build (the contact oracle) cannot share a program with the float build the
+# conformance library links: its own program, with the reference SDF only.
+softmarch_test(test_oracles_bullet64
+  SOURCES oracles/bullet_contact_test.cpp
+  LIBS softmarch_oracle_bullet64 softmarch_reference)
 softmarch_test(test_conformance
   SOURCES conformance/conformance_test.cpp
   LIBS softmarch_conformance)

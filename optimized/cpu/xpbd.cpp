@@ -6,11 +6,13 @@
 //     a colour's constraints are independent, so solving them 8 lanes at a time, or split over
 //     threads, gives the same bits as one after the other (-ffp-contract=off, IEEE lane ops);
 //   - bodies share no particle and no constraint, so each body's whole frame runs as one task;
-//   - SDF contacts: the world is split into its objects (union_objects), each compiled to a flat float
-//     program (sdf_program.h) with its bounding box; a body evaluates only the children whose box
-//     meets its own, and only for its particles inside one of those boxes; the unit normal is the
-//     tetrahedron-technique gradient with step 1e-3 m (the reference uses the analytic gradient
-//     where it has one);
+//   - SDF contacts: the world is split into its objects (union_objects), each with its bounding box;
+//     a body evaluates only the objects whose box meets its own, and only for its particles inside
+//     one of those boxes. Spheres and planes have closed forms with their analytic normals, as in
+//     the reference; any other object is compiled to a flat float program (sdf_program.h) and its
+//     unit normal is the tetrahedron-technique gradient of that object with step 1e-3 m (the
+//     reference uses the analytic gradient where it has one). The normal is the gradient of the
+//     object that gives the minimum (the union's gradient, as the reference's union takes it);
 //   - a body without edges, tets, friction, ground or SDF in reach skips that work entirely;
 //   - sleeping (physics.sleep_speed > 0; the reference never sleeps): a body whose particles all
 //     moved slower than sleep_speed for sleep_frames frames is no longer stepped, velocities 0.
@@ -330,7 +332,7 @@ struct Body {
 
 class OptimizedSimulation final : public Simulation {
  public:
-  explicit OptimizedSimulation(const SoftBodyWorld& w);
+  OptimizedSimulation(const SoftBodyWorld& w, const OptimizedXpbdOptions& opts);
   void step_frame() override;
   SimState state() const override;
 
@@ -348,17 +350,38 @@ class OptimizedSimulation final : public Simulation {
   // recursively), each its own program with its bounding box, so a body evaluates only the parts
   // near it.
   struct SdfPart {
-    std::unique_ptr<SdfProgram> program;
+    enum class Form { Program, Sphere, Plane } form = Form::Program;
+    std::unique_ptr<SdfProgram> program;  // Form::Program
     Aabb box;
+    // Sphere: centre (a, b, c) and radius r, world units. Plane: the world normal (a, b, c) and
+    // offset r, so f = (a, b, c)·x − r.
+    float a = 0, b = 0, c = 0, r = 0;
+    void distance8(const float* X, const float* Y, const float* Z, float* out) const;
   };
+  bool cull_sdf_ = true;
   std::vector<SdfPart> sdf_parts_;
   bool has_sdf_ = false;
   float sdf_inv_L_ = 1;
   int contacts_ = 0;
 };
 
-OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w)
-    : ph_(w.physics), h_(static_cast<float>(w.physics.dt / w.physics.substeps)) {
+void OptimizedSimulation::SdfPart::distance8(const float* X, const float* Y, const float* Z, float* out) const {
+  switch (form) {
+    case Form::Program: program->distance8(X, Y, Z, out); return;
+    case Form::Sphere:
+      for (int l = 0; l < kLanes; ++l) {
+        const float dx = X[l] - a, dy = Y[l] - b, dz = Z[l] - c;
+        out[l] = std::sqrt(dx * dx + dy * dy + dz * dz) - r;
+      }
+      return;
+    case Form::Plane:
+      for (int l = 0; l < kLanes; ++l) out[l] = a * X[l] + b * Y[l] + c * Z[l] - r;
+      return;
+  }
+}
+
+OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const OptimizedXpbdOptions& opts)
+    : ph_(w.physics), h_(static_cast<float>(w.physics.dt / w.physics.substeps)), cull_sdf_(opts.cull_sdf) {
   const std::size_t n = w.x.size();
   for (auto* a : {&p_.x, &p_.y, &p_.z, &p_.px, &p_.py, &p_.pz, &p_.vx, &p_.vy, &p_.vz, &p_.w}) a->resize(n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -418,7 +441,30 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w)
     has_sdf_ = true;
     std::vector<const SdfNode*> parts;
     union_objects(*w.sdf, &parts, /*split_coloured=*/true);
-    for (const SdfNode* part : parts) sdf_parts_.push_back({std::make_unique<SdfProgram>(*part), ref::bounds(*part)});
+    for (const SdfNode* part : parts) {
+      SdfPart sp;
+      sp.box = ref::bounds(*part);
+      const Transform& t = part->transform;
+      if (part->kind == SdfKind::Sphere) {
+        // f = s (|R^T (x − t)| / s − r) = |x − t| − s r: the rotation does not matter.
+        sp.form = SdfPart::Form::Sphere;
+        sp.a = static_cast<float>(t.translate.x());
+        sp.b = static_cast<float>(t.translate.y());
+        sp.c = static_cast<float>(t.translate.z());
+        sp.r = static_cast<float>(t.scale * part->radius);
+      } else if (part->kind == SdfKind::Plane) {
+        // f = s (n · R^T (x − t) / s − o) = (R n) · x − ((R n) · t + s o).
+        sp.form = SdfPart::Form::Plane;
+        const Vec3d nw = t.rotation() * part->normal;
+        sp.a = static_cast<float>(nw.x());
+        sp.b = static_cast<float>(nw.y());
+        sp.c = static_cast<float>(nw.z());
+        sp.r = static_cast<float>(nw.dot(t.translate) + t.scale * part->offset);
+      } else {
+        sp.program = std::make_unique<SdfProgram>(*part);
+      }
+      sdf_parts_.push_back(std::move(sp));
+    }
     sdf_inv_L_ = static_cast<float>(1.0 / std::max(1.0, ref::lipschitz(*w.sdf)));
   }
 }
@@ -451,35 +497,34 @@ void OptimizedSimulation::collisions(const Body& b) {
       if (p_.w[i] != 0 && p_.y[i] < g) contact(i, 0, 1, 0, g - p_.y[i]);
   }
   if (!has_sdf_) return;
-  // Cull: the parts whose box meets the body's box (grown by the gradient stencil's reach), then
-  // the particles inside one of those boxes. min over the chosen parts equals the whole union
-  // wherever the result matters (f < 0 within 2 mm of the body), and min rounds nothing.
-  Aabb box;
-  for (std::size_t i = lo; i < hi; ++i) box.extend(Vec3d(p_.x[i], p_.y[i], p_.z[i]));
-  const Aabb reach = box.expanded(2e-3);
+  // Cull: the parts whose box meets the body's box, then the particles inside one of those boxes.
+  // A culled part has f > 0 at every particle tested, so the minimum over the chosen parts equals
+  // the whole union's wherever it is negative, and which part gives it (the first of the least,
+  // in world order) is the same: culling changes no bit (tested with cull_sdf off).
   std::vector<const SdfPart*> parts;
-  for (const SdfPart& part : sdf_parts_)
-    if (!Aabb::intersect(part.box, reach).empty()) parts.push_back(&part);
-  if (parts.empty()) return;
   std::vector<int> near;
-  for (std::size_t i = lo; i < hi; ++i) {
-    if (p_.w[i] == 0) continue;
-    const Vec3d q(p_.x[i], p_.y[i], p_.z[i]);
-    for (const SdfPart* part : parts)
-      if (part->box.contains(q, 2e-3)) {
-        near.push_back(static_cast<int>(i));
-        break;
-      }
-  }
-  auto distance8 = [&](const float* X, const float* Y, const float* Z, float* out) {
-    alignas(32) float tmp[kLanes];
-    parts[0]->program->distance8(X, Y, Z, out);
-    for (std::size_t k = 1; k < parts.size(); ++k) {
-      parts[k]->program->distance8(X, Y, Z, tmp);
-      for (int l = 0; l < kLanes; ++l) out[l] = tmp[l] < out[l] ? tmp[l] : out[l];
+  if (cull_sdf_) {
+    Aabb box;
+    for (std::size_t i = lo; i < hi; ++i) box.extend(Vec3d(p_.x[i], p_.y[i], p_.z[i]));
+    for (const SdfPart& part : sdf_parts_)
+      if (!Aabb::intersect(part.box, box.expanded(2e-3)).empty()) parts.push_back(&part);
+    if (parts.empty()) return;
+    for (std::size_t i = lo; i < hi; ++i) {
+      if (p_.w[i] == 0) continue;
+      const Vec3d q(p_.x[i], p_.y[i], p_.z[i]);
+      for (const SdfPart* part : parts)
+        if (part->box.contains(q, 2e-3)) {
+          near.push_back(static_cast<int>(i));
+          break;
+        }
     }
-  };
-  alignas(32) float X[kLanes], Y[kLanes], Z[kLanes], d[kLanes], dk[4][kLanes];
+  } else {
+    for (const SdfPart& part : sdf_parts_) parts.push_back(&part);
+    for (std::size_t i = lo; i < hi; ++i)
+      if (p_.w[i] != 0) near.push_back(static_cast<int>(i));
+  }
+  alignas(32) float X[kLanes], Y[kLanes], Z[kLanes], d[kLanes], tmp[kLanes], dk[4][kLanes];
+  int arg[kLanes];
   const float e = 1e-3f;  // tetrahedron-technique step, m
   const float K[4][3] = {{1, -1, -1}, {-1, -1, 1}, {-1, 1, -1}, {1, 1, 1}};
   for (std::size_t s = 0; s < near.size(); s += kLanes) {
@@ -490,29 +535,61 @@ void OptimizedSimulation::collisions(const Body& b) {
       Y[l] = p_.y[i];
       Z[l] = p_.z[i];
     }
-    distance8(X, Y, Z, d);
+    parts[0]->distance8(X, Y, Z, d);
+    for (int l = 0; l < kLanes; ++l) arg[l] = 0;
+    for (std::size_t k = 1; k < parts.size(); ++k) {
+      parts[k]->distance8(X, Y, Z, tmp);
+      for (int l = 0; l < kLanes; ++l)
+        if (tmp[l] < d[l]) {
+          d[l] = tmp[l];
+          arg[l] = static_cast<int>(k);
+        }
+    }
     bool any = false;
     for (std::size_t l = 0; l < m; ++l) any |= d[l] < 0;
     if (!any) continue;
-    for (int q = 0; q < 4; ++q) {
-      alignas(32) float qx[kLanes], qy[kLanes], qz[kLanes];
-      for (int l = 0; l < kLanes; ++l) {
-        qx[l] = X[l] + e * K[q][0];
-        qy[l] = Y[l] + e * K[q][1];
-        qz[l] = Z[l] + e * K[q][2];
+    // The normal of each penetrating lane from the part that gives its minimum.
+    float gx[kLanes] = {}, gy[kLanes] = {}, gz[kLanes] = {};
+    for (std::size_t l = 0; l < m; ++l) {
+      if (!(d[l] < 0)) continue;
+      const SdfPart& part = *parts[static_cast<std::size_t>(arg[l])];
+      if (part.form == SdfPart::Form::Sphere) {
+        gx[l] = X[l] - part.a;
+        gy[l] = Y[l] - part.b;
+        gz[l] = Z[l] - part.c;
+      } else if (part.form == SdfPart::Form::Plane) {
+        gx[l] = part.a;
+        gy[l] = part.b;
+        gz[l] = part.c;
       }
-      distance8(qx, qy, qz, dk[q]);
+    }
+    for (std::size_t k = 0; k < parts.size(); ++k) {
+      if (parts[k]->form != SdfPart::Form::Program) continue;
+      bool used = false;
+      for (std::size_t l = 0; l < m; ++l) used |= d[l] < 0 && arg[l] == static_cast<int>(k);
+      if (!used) continue;
+      for (int q = 0; q < 4; ++q) {
+        alignas(32) float qx[kLanes], qy[kLanes], qz[kLanes];
+        for (int l = 0; l < kLanes; ++l) {
+          qx[l] = X[l] + e * K[q][0];
+          qy[l] = Y[l] + e * K[q][1];
+          qz[l] = Z[l] + e * K[q][2];
+        }
+        parts[k]->distance8(qx, qy, qz, dk[q]);
+      }
+      for (std::size_t l = 0; l < m; ++l) {
+        if (!(d[l] < 0) || arg[l] != static_cast<int>(k)) continue;
+        for (int q = 0; q < 4; ++q) {
+          gx[l] += K[q][0] * dk[q][l];
+          gy[l] += K[q][1] * dk[q][l];
+          gz[l] += K[q][2] * dk[q][l];
+        }
+      }
     }
     for (std::size_t l = 0; l < m; ++l) {
       if (!(d[l] < 0)) continue;
-      float gx = 0, gy = 0, gz = 0;
-      for (int q = 0; q < 4; ++q) {
-        gx += K[q][0] * dk[q][l];
-        gy += K[q][1] * dk[q][l];
-        gz += K[q][2] * dk[q][l];
-      }
-      const float gn = std::sqrt(gx * gx + gy * gy + gz * gz);
-      if (gn > 0) contact(static_cast<std::size_t>(near[s + l]), gx / gn, gy / gn, gz / gn, -d[l] * sdf_inv_L_);
+      const float gn = std::sqrt(gx[l] * gx[l] + gy[l] * gy[l] + gz[l] * gz[l]);
+      if (gn > 0) contact(static_cast<std::size_t>(near[s + l]), gx[l] / gn, gy[l] / gn, gz[l] / gn, -d[l] * sdf_inv_L_);
     }
   }
 }
@@ -647,7 +724,7 @@ class OptimizedBackend final : public SimulateBackend {
   }
   std::unique_ptr<Simulation> create(const SoftBodyWorld& world, std::string* why) const override {
     try {
-      return std::make_unique<OptimizedSimulation>(world);
+      return std::make_unique<OptimizedSimulation>(world, OptimizedXpbdOptions{});
     } catch (const std::invalid_argument& e) {
       if (why) *why = e.what();
       return nullptr;
@@ -699,8 +776,8 @@ XpbdColouring colouring_summary(const SoftBodyWorld& world) {
   return c;
 }
 
-std::unique_ptr<Simulation> make_optimized_simulation(const SoftBodyWorld& world) {
-  return std::make_unique<OptimizedSimulation>(world);
+std::unique_ptr<Simulation> make_optimized_simulation(const SoftBodyWorld& world, const OptimizedXpbdOptions& opts) {
+  return std::make_unique<OptimizedSimulation>(world, opts);
 }
 
 void register_simulate_backend(Registry& r) { r.add(std::make_unique<OptimizedBackend>()); }

@@ -24,7 +24,12 @@ struct XpbdColouring {
 };
 XpbdColouring colouring_summary(const SoftBodyWorld& world);
 
-std::unique_ptr<Simulation> make_optimized_simulation(const SoftBodyWorld& world);
+struct OptimizedXpbdOptions {
+  // Cull the SDF world's objects by their boxes against each body's (on by default; off only to
+  // test that culling changes no bit).
+  bool cull_sdf = true;
+};
+std::unique_ptr<Simulation> make_optimized_simulation(const SoftBodyWorld& world, const OptimizedXpbdOptions& opts = {});
 
 // Registers the `optimized` backend of the simulate capability.
 void register_simulate_backend(Registry& r);

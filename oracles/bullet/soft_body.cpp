@@ -9,9 +9,15 @@
 //     body demos' value) keeps the whole body's volume when volume_compliance is 0, kVC = 0 else;
 //   - friction kDF = the body's dynamic friction (Bullet has no static friction for soft nodes);
 //   - damping kDP = min(1, damping · h) per substep (as v *= 1 − damping h);
-//   - collision margins 1 mm on the soft body, 0 on the ground (a box 2 m thick, top at the height).
-// Not mapped, so create() refuses with the reason: an SDF world (Bullet would need its shapes as
-// rigid bodies) and Neo-Hookean bodies (Bullet's deformable world is a different solver).
+//   - collision margins 1 mm on the soft body, 0 on the ground (a box 2 m thick, top at the height);
+//   - the SDF world: each of its objects (core union_objects: the nodes below plain unions) becomes
+//     a static rigid body with the primitive's Bullet shape (shapes.h; a plane is a thick box), so
+//     a world of spheres, boxes, capsules, capped cylinders and planes collides as the XPBD solvers'
+//     does (the union's field is the minimum of its objects'). Soft-rigid contacts go through
+//     Bullet's own sparse SDF of each convex shape (fCollision::SDF_RS), not through softmarch's.
+// Not mapped, so create() refuses with the reason: an SDF object Bullet has no shape for (CSG,
+// smooth blends, a torus, ...) and Neo-Hookean bodies (Bullet's deformable world is a different
+// solver).
 #include <BulletSoftBody/btDefaultSoftBodySolver.h>
 #include <BulletSoftBody/btSoftBody.h>
 #include <BulletSoftBody/btSoftBodyRigidBodyCollisionConfiguration.h>
@@ -21,13 +27,22 @@
 #include <memory>
 
 #include "oracles/bullet/bullet.h"
+#include "oracles/bullet/shapes.h"
 
 namespace softmarch::bullet {
 
 namespace {
 
-btVector3 bt(const Vec3d& v) {
-  return btVector3(static_cast<btScalar>(v.x()), static_cast<btScalar>(v.y()), static_cast<btScalar>(v.z()));
+// The SDF world's objects; an empty string, or why Bullet cannot take it.
+std::string sdf_objects(const SoftBodyWorld& w, std::vector<const SdfNode*>* objects) {
+  if (!w.sdf) return {};
+  union_objects(*w.sdf, objects, /*split_coloured=*/true);
+  for (const SdfNode* o : *objects)
+    if (!primitive_shape(*o, PlaneAs::ThickBox))
+      return std::string("the bullet peer has no shape for the SDF world's ") + to_string(o->kind) + " at " +
+             (o->pointer.empty() ? "(root)" : o->pointer) +
+             " (it takes spheres, boxes, capsules, capped cylinders and planes, and unions of them)";
+  return {};
 }
 
 class BulletSimulation final : public Simulation {
@@ -58,6 +73,18 @@ class BulletSimulation final : public Simulation {
       ground_ = std::make_unique<btRigidBody>(ci);
       ground_->setFriction(1);
       world_->addRigidBody(ground_.get());
+    }
+    std::vector<const SdfNode*> objects;
+    sdf_objects(w, &objects);
+    for (const SdfNode* o : objects) {
+      PlacedShape ps = *primitive_shape(*o, PlaneAs::ThickBox);
+      btRigidBody::btRigidBodyConstructionInfo ci(0, nullptr, ps.shape.get());
+      ci.m_startWorldTransform = ps.placement;
+      auto body = std::make_unique<btRigidBody>(ci);
+      body->setFriction(1);
+      world_->addRigidBody(body.get());
+      sdf_shapes_.push_back(std::move(ps.shape));
+      sdf_bodies_.push_back(std::move(body));
     }
     for (const SoftBodyRange& r : body_ranges(w)) {
       const int n = r.vertex_end - r.vertex_begin;
@@ -107,6 +134,7 @@ class BulletSimulation final : public Simulation {
       delete sb;
     }
     if (ground_) world_->removeRigidBody(ground_.get());
+    for (auto& b : sdf_bodies_) world_->removeRigidBody(b.get());
   }
 
   void step_frame() override {
@@ -141,6 +169,8 @@ class BulletSimulation final : public Simulation {
   std::unique_ptr<btSoftRigidDynamicsWorld> world_;
   std::unique_ptr<btBoxShape> ground_shape_;
   std::unique_ptr<btRigidBody> ground_;
+  std::vector<std::unique_ptr<btCollisionShape>> sdf_shapes_;
+  std::vector<std::unique_ptr<btRigidBody>> sdf_bodies_;
   std::vector<btSoftBody*> bodies_;
   std::vector<int> begins_;
 };
@@ -150,14 +180,18 @@ class BulletBackend final : public SimulateBackend {
   std::string name() const override { return "bullet"; }
   BackendRole role() const override { return BackendRole::Oracle; }
   std::string description() const override {
-    return version() + " btSoftBody (PBD links + pose volume), the peer for the benchmark (oracles/bullet)";
+    return version() + " btSoftBody (PBD links + pose volume; ground and SDF primitives as rigid shapes), the peer for the benchmark (oracles/bullet)";
   }
   std::unique_ptr<Simulation> create(const SoftBodyWorld& world, std::string* why) const override {
     auto refuse = [&](const char* reason) -> std::unique_ptr<Simulation> {
       if (why) *why = reason;
       return nullptr;
     };
-    if (world.sdf) return refuse("the bullet peer collides with the ground only, not with an SDF world");
+    std::vector<const SdfNode*> objects;
+    if (const std::string no = sdf_objects(world, &objects); !no.empty()) {
+      if (why) *why = no;
+      return nullptr;
+    }
     for (double mu : world.nh_mu)
       if (mu > 0) return refuse("the bullet peer has no Neo-Hookean bodies (Bullet's deformable world is another solver)");
     return std::make_unique<BulletSimulation>(world);

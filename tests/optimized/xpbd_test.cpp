@@ -12,6 +12,7 @@
 #include "core/io/formats.h"
 #include "core/xpbd.h"
 #include "optimized/cpu/xpbd.h"
+#include "reference/sdf/sdf.h"
 #include "reference/xpbd/xpbd.h"
 #include "test_util.h"
 
@@ -313,8 +314,9 @@ TEST(XpbdAnchors, TenMinutePhysicsBunnyAndDragon) {
 }
 
 // Culling the SDF world by its parts' boxes changes no bit: the same bunny dropped onto a bed of
-// 100 spheres given as a top-level union (split into 100 culled parts) and as a union nested one
-// level down (one part, nothing culled).
+// 100 spheres and a box (a program part, not a closed form) given as a top-level union (split into
+// 101 culled parts), as unions nested two deep and coloured (the same 101 objects), and with
+// culling off (every part at every particle).
 TEST(XpbdTwin, SdfCullingChangesNoBit) {
   SdfNode bed;
   bed.kind = SdfKind::Union;
@@ -325,8 +327,12 @@ TEST(XpbdTwin, SdfCullingChangesNoBit) {
     s.transform.translate = Vec3d(0.3 * (i % 10) - 1.5, 0.0, 0.3 * (i / 10) - 1.5);
     bed.children.push_back(s);
   }
-  // The same bed as unions nested two deep and coloured: split into the same 100 objects
-  // (union_objects; colour does not matter to physics).
+  SdfNode block;
+  block.kind = SdfKind::Box;
+  block.half_extents = Vec3d(0.2, 0.1, 0.2);
+  block.transform.translate = Vec3d(0.1, 0.0, -0.05);  // top about 0.14 m up, near the spheres' tops
+  block.transform.rotate_deg = Vec3d(10, 30, 0);
+  bed.children.push_back(block);
   SdfNode nested;
   nested.kind = SdfKind::Union;
   nested.color = Vec3d(1, 0, 0);
@@ -336,29 +342,24 @@ TEST(XpbdTwin, SdfCullingChangesNoBit) {
     u.children.assign(bed.children.begin() + 50 * half, bed.children.begin() + 50 * (half + 1));
     nested.children.push_back(u);
   }
-  // Unculled: the bed inside an intersection with a box far larger than it, one object whose
-  // field is max(bed, box) = bed wherever the bunny goes.
-  SdfNode whole;
-  whole.kind = SdfKind::Intersection;
-  SdfNode huge;
-  huge.kind = SdfKind::Box;
-  huge.half_extents = Vec3d(100, 100, 100);
-  whole.children = {bed, huge};
+  nested.children.push_back(block);
   std::vector<const SdfNode*> objects;
   union_objects(nested, &objects, true);
-  EXPECT_EQ(objects.size(), 100u);
-  objects.clear();
-  union_objects(whole, &objects, true);
-  EXPECT_EQ(objects.size(), 1u);
+  EXPECT_EQ(objects.size(), 101u);
   std::vector<SimState> out;
-  for (const SdfNode* world_sdf : {&bed, &nested, &whole}) {
+  for (int form = 0; form < 3; ++form) {
     SoftBodyWorld w = bunnies(1, false, 0, 0.5);
-    w.sdf = *world_sdf;
-    auto sim = opt::make_optimized_simulation(w);
+    w.sdf = form == 1 ? nested : bed;
+    opt::OptimizedXpbdOptions o;
+    o.cull_sdf = form != 2;
+    auto sim = opt::make_optimized_simulation(w, o);
     for (int f = 0; f < 30; ++f) sim->step_frame();
     out.push_back(sim->state());
   }
   EXPECT_GT(out[0].contacts, 0) << "the bunny should reach the spheres";
+  double to_block = kInf;
+  for (const Vec3d& x : out[0].x) to_block = std::min(to_block, ref::distance(block, x));
+  EXPECT_LT(to_block, 1e-3) << "the bunny should rest on the box too (its normal from the program's stencil)";
   EXPECT_TRUE(bitwise_equal(out[0], out[1])) << "nested unions";
   EXPECT_TRUE(bitwise_equal(out[0], out[2])) << "unculled";
 }

@@ -8,7 +8,8 @@
 #include <cmath>
 #include <random>
 
-#include "oracles/bullet/bullet.h"
+#include "core/scene.h"
+#include "oracles/bullet/contact.h"
 #include "reference/sdf/sdf.h"
 
 using namespace softmarch;
@@ -78,20 +79,31 @@ Stats run(SdfKind kind, std::uint64_t seed, int samples, bool centre_outside) {
     }
     ++st.tested;
     st.max_distance_error = std::max(st.max_distance_error, std::abs(got->distance - expected));
-    const double cosang = std::clamp(got->normal.normalized().dot(at_c.gradient.normalized()), -1.0, 1.0);
-    st.max_angle = std::max(st.max_angle, std::acos(cosang));
+    // The angle by atan2(|a × b|, a · b), exact near 0 (acos of a dot product near 1 cannot
+    // resolve angles below sqrt(2u) = 2.1e-8 rad in double).
+    const Vec3d a = got->normal.normalized(), b = at_c.gradient.normalized();
+    st.max_angle = std::max(st.max_angle, std::atan2(a.cross(b).norm(), a.dot(b)));
   }
   return st;
 }
 
 }  // namespace
 
-// Where Bullet is exact in float: sphere, capsule and plane always; the box while the sphere's
-// centre is outside it. For a sphere against a convex shape with its centre outside, the SDF's
-// f(c) − r is the exact separation, so the two differ by Bullet's float rounding only: positions
-// up to X = 3 m carry u X = 1.8e-7 m each, a handful of operations: 1e-6 m. The normal comes from
-// points at least 0.05 r = 5e-4 m apart, each off by 1.8e-7 m: within 2 · 1.8e-7 / 5e-4 = 7.2e-4 rad.
-// Measured: 3.4e-7 m and 7.8e-7 rad (plane, capsule), 1.8e-7 m and 7.3e-5 rad (box).
+// Bullet's double build (contact.h). Sphere–sphere (btSphereSphereCollisionAlgorithm), sphere–box
+// (btSphereBoxCollisionAlgorithm) and sphere–plane (btConvexPlaneCollisionAlgorithm, the sphere's
+// support point) are analytic;
+// the capsule goes through GJK between the sphere's centre and the capsule's segment, both cores
+// with their radii as margins, which GJK meets exactly (a point and a segment). For a sphere with
+// its centre outside a convex shape, f(c) − r is the exact separation; inside, the SDF's −f(c) is
+// the depth Bullet's analytic paths compute. So the two differ by double rounding only:
+// - depth: positions up to X = 3 m carry u X = 3.3e-16 m per operation. Tolerance 3000 u X =
+//   1e-12 m. Measured 1.9e-15 m or less on every path but the box with the centre inside, 2.8e-13
+//   m (its source inside btSphereBoxCollisionAlgorithm not traced);
+// - normal: from points at least 0.05 r = 5e-4 m apart, each off by 10 u X: within
+//   2 · 3.3e-15 / 5e-4 = 1.3e-11 rad. Measured 2.9e-13 rad (box, outside), 8.6e-13 (box, inside),
+//   2.8e-15 or less elsewhere.
+// (In Bullet's float build, used before, the box with the centre inside was off by up to 4.2 mm
+// with wrong normals: a float artefact, gone here.)
 TEST(BulletContact, DepthAndNormalAgreeWithTheSdf) {
   const std::uint64_t seed = 2026;
   struct Case {
@@ -100,28 +112,64 @@ TEST(BulletContact, DepthAndNormalAgreeWithTheSdf) {
   };
   for (const Case c : {Case{SdfKind::Sphere, true}, Case{SdfKind::Sphere, false}, Case{SdfKind::Capsule, true},
                        Case{SdfKind::Capsule, false}, Case{SdfKind::Plane, true}, Case{SdfKind::Plane, false},
-                       Case{SdfKind::Box, true}}) {
+                       Case{SdfKind::Box, true}, Case{SdfKind::Box, false}}) {
     const Stats s = run(c.kind, seed, 300, c.centre_outside);
     const std::string what = std::string(to_string(c.kind)) + (c.centre_outside ? ", centre outside" : ", centre inside") +
                              ", seed " + std::to_string(seed);
     EXPECT_GE(s.tested, 50) << what;
     EXPECT_EQ(s.missing, 0) << what;
-    EXPECT_LE(s.max_distance_error, 1e-6) << what;
-    EXPECT_LE(s.max_angle, 7.2e-4) << what;
+    EXPECT_LE(s.max_distance_error, 1e-12) << what;
+    EXPECT_LE(s.max_angle, 1.3e-11) << what;
+    std::printf("%s: %d contacts, max depth error %.3g m, max normal angle %.3g rad\n", what.c_str(), s.tested,
+                s.max_distance_error, s.max_angle);
   }
 }
 
-// Where Bullet is not exact, measured and kept visible (docs/xpbd.md): the box with the sphere's
-// centre inside (btSphereBoxCollisionAlgorithm: depth off by up to 4.2 mm for a 1 cm sphere, normals
-// wrong), and the capped cylinder (GJK + EPA on btCylinderShape: up to 2.1 mm with the centre
-// outside). The test asserts only that Bullet reports a contact for every case, and prints the errors.
-TEST(BulletContact, BoxWithCentreInsideAndCylinderAreBulletsWeakSpots) {
+// Where Bullet does not reach its own convergence tolerance, measured and kept visible
+// (docs/xpbd.md): the capped cylinder, GJK + EPA on btCylinderShape. The double build's GJK stops at
+// a relative squared-distance gain of 1e-12 (REL_ERROR2) and its EPA at 1e-12, which would put the
+// depth within 1e-12 m; measured: 5.8e-6 m and 5e-3 rad with the centre outside, 1.3e-4 m and
+// 6e-3 rad inside. The test asserts only that Bullet reports a contact for every case, and bounds
+// the error by the sphere's radius (1 cm), so a gross mapping error (axis, height) still fails.
+TEST(BulletContact, CylinderIsBulletsWeakSpot) {
   const std::uint64_t seed = 2026;
-  for (const auto& [kind, outside] : {std::pair{SdfKind::Box, false}, std::pair{SdfKind::CappedCylinder, true},
-                                      std::pair{SdfKind::CappedCylinder, false}}) {
-    const Stats s = run(kind, seed, 300, outside);
+  for (const bool outside : {true, false}) {
+    const Stats s = run(SdfKind::CappedCylinder, seed, 300, outside);
     EXPECT_EQ(s.missing, 0);
-    std::printf("%s, centre %s: %d contacts, max depth error %.3g m, max normal angle %.3g rad\n", to_string(kind),
+    EXPECT_GE(s.tested, 50);
+    EXPECT_LT(s.max_distance_error, 0.01);
+    std::printf("capped_cylinder, centre %s: %d contacts, max depth error %.3g m, max normal angle %.3g rad\n",
                 outside ? "outside" : "inside", s.tested, s.max_distance_error, s.max_angle);
   }
+}
+
+TEST(BulletOracle, PointDistancesAgreeWithTheSdf) {
+  const char* shapes[] = {R"({"shape": "sphere", "radius": 0.5, "translate": [0.1, 0, 0]})",
+                          R"({"shape": "box", "half_extents": [0.5, 0.3, 0.4], "rotate_deg": [10, 20, 30]})",
+                          R"({"shape": "capsule", "a": [0, -0.3, 0], "b": [0.2, 0.3, 0], "radius": 0.2})"};
+  // Not the capped cylinder: Bullet's GJK on btCylinderShape stops early and overestimates the
+  // distance by up to 0.3% (seen: 0.41306 for 0.41185), beyond its stated termination bound.
+  std::mt19937_64 rng(2);
+  std::uniform_real_distribution<double> u(-1.2, 1.2);
+  for (const char* s : shapes) {
+    SCOPED_TRACE(s);
+    const SdfNode n = parse_sdf_json(s, "t", "");
+    int compared = 0;
+    for (int i = 0; i < 300; ++i) {
+      const Vec3d p(u(rng), u(rng), u(rng));
+      const double f = ref::distance(n, p);
+      if (f < 0.01) continue;  // separated points only: GJK's distance (EPA depths are looser)
+      const auto b = bullet::signed_distance(n, p);
+      ASSERT_TRUE(b);
+      ++compared;
+      // Bullet in double: GJK converges exactly on polytopes and sphere-swept shapes; its
+      // termination (squared-distance gain below 1e-12 of |v|²) leaves a relative error of 1e-12
+      // of a distance up to 2 m, plus double rounding of positions of 2 m: 1e-11 absolute.
+      const double tol = 1e-11;
+      EXPECT_NEAR(*b, f, tol) << "at " << p.transpose() << " (seed 2)";
+    }
+    EXPECT_GT(compared, 100);
+  }
+  EXPECT_FALSE(bullet::signed_distance(parse_sdf_json(R"({"shape": "torus", "major_radius": 1, "minor_radius": 0.2})", "t", ""),
+                                       {2, 0, 0}));
 }

@@ -5,6 +5,7 @@
 #include "conformance/conformance.h"
 #include "core/io/formats.h"
 #include "core/xpbd.h"
+#include "reference/sdf/sdf.h"
 #include "reference/xpbd/xpbd.h"
 
 using namespace softmarch;
@@ -80,15 +81,69 @@ TEST(BulletPeer, BunnyComesToRestLikeTheReference) {
 // What the peer cannot map is refused with the reason, never simulated differently in silence.
 TEST(BulletPeer, RefusesWhatItCannotMap) {
   SoftBodyWorld w = dropped_bunny();
-  SdfNode s;
-  s.kind = SdfKind::Sphere;
-  s.radius = 1;
-  w.sdf = s;
+  SdfNode torus;
+  torus.kind = SdfKind::Torus;
+  torus.major_radius = 1;
+  torus.minor_radius = 0.2;
+  torus.pointer = "/sdf/children/1";
+  SdfNode sphere;
+  sphere.kind = SdfKind::Sphere;
+  sphere.radius = 1;
+  SdfNode world;
+  world.kind = SdfKind::Union;
+  world.children = {sphere, torus};
+  w.sdf = world;
   std::string why;
   EXPECT_EQ(bullet_backend().create(w, &why), nullptr);
-  EXPECT_NE(why.find("SDF world"), std::string::npos) << why;
+  EXPECT_NE(why.find("no shape for the SDF world's torus at /sdf/children/1"), std::string::npos) << why;
+  w.sdf = sphere;
+  EXPECT_NE(bullet_backend().create(w, &why), nullptr) << "a sphere is a Bullet shape";
   w.sdf.reset();
   w.nh_mu[0] = 1e5;
   EXPECT_EQ(bullet_backend().create(w, &why), nullptr);
   EXPECT_NE(why.find("Neo-Hookean"), std::string::npos) << why;
+}
+
+// The SDF world as Bullet rigid shapes: a bunny dropped onto a box (turned 30° about y, so the
+// placement's rotation is exercised) lying on a big sphere, no ground, both the peer and the
+// reference, 4 s. The world's objects are primitives, so Bullet sees the same surfaces. Both must
+// rest on it: no inverted tet, volume within 1%, the lowest node within 3 cm of the SDF's zero level
+// and the centres of mass within 3 cm of each other (the bounds of the ground test above, for the
+// same reasons).
+TEST(BulletPeer, BunnyRestsOnAnSdfWorldOfPrimitives) {
+  SoftBodyWorld w = dropped_bunny();
+  w.physics.ground_height.reset();
+  SdfNode box;
+  box.kind = SdfKind::Box;
+  box.half_extents = Vec3d(1.5, 0.1, 1.5);
+  box.transform.translate = Vec3d(0, -0.1, 0);
+  box.transform.rotate_deg = Vec3d(0, 30, 0);
+  SdfNode ball;
+  ball.kind = SdfKind::Sphere;
+  ball.radius = 5;
+  ball.transform.translate = Vec3d(0, -5.15, 0);
+  SdfNode world;
+  world.kind = SdfKind::Union;
+  world.children = {box, ball};
+  w.sdf = world;
+  std::string why;
+  auto peer = bullet_backend().create(w, &why);
+  ASSERT_NE(peer, nullptr) << why;
+  ref::ReferenceSimulation ref_sim(w);
+  for (int f = 0; f < 240; ++f) {
+    peer->step_frame();
+    ref_sim.step_frame();
+  }
+  const SimState s = peer->state();
+  const FrameDiagnostics d = diagnose(w, s, 240, 4.0);
+  EXPECT_EQ(d.non_finite, 0);
+  EXPECT_EQ(d.inverted_tets, 0);
+  EXPECT_NEAR(d.volume_ratio, 1.0, 0.01);
+  EXPECT_GT(d.contacts, 0);
+  double lowest = kInf;
+  for (const auto& x : s.x) lowest = std::min(lowest, ref::distance(*w.sdf, x));
+  EXPECT_NEAR(lowest, 0.0, 0.03) << "resting on the SDF world";
+  EXPECT_NEAR(com_height(w, s), com_height(w, ref_sim.state()), 0.03);
+  std::printf("bullet on SDF primitives: lowest node at f = %.4f m, COM %.4f m (reference %.4f m), volume ratio %.5f, contacts %d\n",
+              lowest, com_height(w, s), com_height(w, ref_sim.state()), d.volume_ratio, d.contacts);
 }

@@ -1,12 +1,11 @@
-// The oracles answer known questions right: CGAL distances and sides, Embree sphere hits, Bullet
-// point distances against the SDF, OSMesa's raster of a sphere against its analytic silhouette.
+// The oracles answer known questions right: CGAL distances and sides, Embree sphere hits, OSMesa's
+// raster of a sphere against its analytic silhouette.
 #include <gtest/gtest.h>
 
 #include <random>
 
 #include "core/scene.h"
 #include "core/tessellate.h"
-#include "oracles/bullet/bullet.h"
 #include "oracles/cgal/cgal.h"
 #include "oracles/embree/embree.h"
 #include "oracles/osmesa/osmesa.h"
@@ -38,36 +37,6 @@ TEST(EmbreeOracle, SphereHitsMatchTheQuadratic) {
   EXPECT_NEAR(t[0], 4.0, 1e-5);  // float: a few ulps of 5
   EXPECT_NEAR(t[1], 4.5, 1e-5);
   EXPECT_EQ(t[2], kInf);
-}
-
-TEST(BulletOracle, PointDistancesAgreeWithTheSdf) {
-  const char* shapes[] = {R"({"shape": "sphere", "radius": 0.5, "translate": [0.1, 0, 0]})",
-                          R"({"shape": "box", "half_extents": [0.5, 0.3, 0.4], "rotate_deg": [10, 20, 30]})",
-                          R"({"shape": "capsule", "a": [0, -0.3, 0], "b": [0.2, 0.3, 0], "radius": 0.2})"};
-  // Not the capped cylinder: Bullet's GJK on btCylinderShape stops early and overestimates the
-  // distance by up to 0.3% (seen: 0.41306 for 0.41185), beyond its stated termination bound.
-  std::mt19937_64 rng(2);
-  std::uniform_real_distribution<double> u(-1.2, 1.2);
-  for (const char* s : shapes) {
-    SCOPED_TRACE(s);
-    const SdfNode n = parse_sdf_json(s, "t", "");
-    int compared = 0;
-    for (int i = 0; i < 300; ++i) {
-      const Vec3d p(u(rng), u(rng), u(rng));
-      const double f = ref::distance(n, p);
-      if (f < 0.01) continue;  // separated points only: GJK's distance (EPA depths are looser)
-      const auto b = bullet::signed_distance(n, p);
-      ASSERT_TRUE(b);
-      ++compared;
-      // Bullet in float: a few float ulps of the shape size, and GJK converges exactly on
-      // polytopes and sphere-swept shapes: 1e-4 absolute.
-      const double tol = 1e-4;
-      EXPECT_NEAR(*b, f, tol) << "at " << p.transpose() << " (seed 2)";
-    }
-    EXPECT_GT(compared, 100);
-  }
-  EXPECT_FALSE(bullet::signed_distance(parse_sdf_json(R"({"shape": "torus", "major_radius": 1, "minor_radius": 0.2})", "t", ""),
-                                       {2, 0, 0}));
 }
 
 TEST(OsmesaOracle, SphereSilhouetteAndDepth) {

@@ -534,6 +534,39 @@ TEST(XpbdStress, FlattenedAndCoincidentStatesRecover) {
   }
 }
 
+// Mirrored (every tet inverted, every edge at rest length) with the Neo-Hookean pair instead of
+// edges and volume: stable Neo-Hookean (Smith et al. 2018) has a finite energy and a gradient that
+// points out of inversion (∂ det F/∂F = cof F ≠ 0 at det F = −1), so each tet is pushed back through
+// flat, and the body turns itself the right way out. No gravity, damping 2/s, 5 s; recovered means
+// as above: no inverted tet, volume within 0.1%, every edge within 2% of its rest length (so the
+// body is its rest shape moved rigidly). Measured: E = 1e5 Pa at 10 substeps: 0 inverted, volume
+// 1.0000, edges 0.4%; E = 1e6 Pa at 40 substeps: 0 inverted, 1.0000, 0.03%. (E = 1e6 Pa at 10
+// substeps un-inverts too but keeps ringing, edges 13% off: the stiff-material limit in
+// docs/xpbd.md.) With edge and volume constraints the mirrored state does not recover (above).
+TEST(XpbdStress, MirroredNeoHookeanBodyRecovers) {
+  Physics free;
+  free.gravity = Vec3d::Zero();
+  free.damping = 2;
+  for (const auto& [E, substeps] : {std::pair{1e5, 10}, std::pair{1e6, 40}}) {
+    Body b = bunny_body(0, 0);
+    b.young_modulus = E;
+    b.poisson_ratio = 0.3;
+    SoftBodyWorld w = bunny_world(b, free);
+    w.physics.substeps = substeps;
+    Vec3d c = Vec3d::Zero();
+    for (const auto& p : w.x) c += p / static_cast<double>(w.x.size());
+    for (auto& p : w.x) p.x() = 2 * c.x() - p.x();
+    const FrameDiagnostics d0 = diagnose(w, SimState{w.x, w.v, 0}, 0, 0);
+    EXPECT_EQ(d0.inverted_tets, static_cast<int>(w.tets.size()));
+    const StressOutcome o = run_stress(w, 300);
+    const std::string what = "E " + std::to_string(E) + " Pa, " + std::to_string(substeps) + " substeps";
+    EXPECT_TRUE(o.finite) << what;
+    EXPECT_EQ(o.last.inverted_tets, 0) << what;
+    EXPECT_NEAR(o.last.volume_ratio, 1.0, 1e-3) << what;
+    EXPECT_LT(o.last.max_edge_strain, 0.02) << what;
+  }
+}
+
 // The fine bunny (>= 20k tets), made here from libcgal-demo's bunny by the project's own
 // pipeline exactly as scripts/make-bunny-fixtures.sh does (CGAL edge collapse to 4000 surface
 // vertices, interior resolution 22), then dropped 0.1 m at 20 substeps x 2 iterations: finite,
