@@ -281,7 +281,7 @@ Body read_body(const Object& o, const std::string& source) {
 }
 
 Physics read_physics(const Object& o) {
-  o.only({"dt", "substeps", "iterations", "gravity", "ground", "damping", "sleep"});
+  o.only({"dt", "substeps", "iterations", "gravity", "ground", "damping", "sleep", "body_contacts"});
   Physics p;
   p.dt = o.positive("dt", p.dt);
   p.substeps = o.integer("substeps", p.substeps, 1, 100000);
@@ -299,6 +299,7 @@ Physics read_physics(const Object& o) {
     p.sleep_speed = sl.positive("speed");
     p.sleep_frames = sl.integer("frames", p.sleep_frames, 1, 1000000);
   }
+  p.body_contacts = o.boolean("body_contacts", p.body_contacts);
   return p;
 }
 

@@ -71,9 +71,14 @@ struct Physics {
   std::optional<double> ground_height;  // a ground plane y = height when present
   double damping = 0.0;                 // 1/s
   // Sleeping (optimized backend only): a body whose every particle moved slower than sleep_speed
-  // for sleep_frames frames in a row stops being stepped (velocities 0). 0: never.
+  // for sleep_frames frames in a row stops being stepped (velocities 0). 0: never. It sleeps
+  // until a body contact touches it (body_contacts).
   double sleep_speed = 0.0;             // m/s
   int sleep_frames = 30;
+  // Body against body (every backend): a boundary vertex of one body inside another is pushed out
+  // through the other's nearest boundary triangle (reference/xpbd/body_contact.cpp). Off by
+  // default: bodies pass through each other, and the contact pass costs (bench/bench_xpbd).
+  bool body_contacts = false;
 };
 
 struct Scene {

@@ -15,17 +15,25 @@
 //     object that gives the minimum (the union's gradient, as the reference's union takes it);
 //   - a body without edges, tets, friction, ground or SDF in reach skips that work entirely;
 //   - sleeping (physics.sleep_speed > 0; the reference never sleeps): a body whose particles all
-//     moved slower than sleep_speed for sleep_frames frames is no longer stepped, velocities 0.
+//     moved slower than sleep_speed for sleep_frames frames is no longer stepped, velocities 0,
+//     until a body contact touches it;
+//   - body against body (physics.body_contacts): the reference's routine (reference/xpbd/body_contact.h, in double on the
+//     two bodies of each pair, converted from float and back), in the same place and order. A
+//     frame in which no two bodies can meet (their boxes, grown by how far their particles can
+//     move in the frame, overlap nowhere) steps each body's whole frame as one task; otherwise
+//     the bodies are stepped substep by substep, the contact pass between, one thread.
 #include "optimized/cpu/xpbd.h"
 
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <numeric>
+#include <optional>
 
 #include "optimized/cpu/sdf_program.h"
 #include "optimized/cpu/simd.h"
 #include "reference/sdf/sdf.h"
+#include "reference/xpbd/body_contact.h"
 
 namespace softmarch::opt {
 
@@ -338,7 +346,13 @@ class OptimizedSimulation final : public Simulation {
 
  private:
   void step_body(Body& b);
+  // One substep in two halves: predict and the sweeps (with ground and SDF collisions); then
+  // velocities, the contact velocity pass and damping. Body contacts go between the two.
+  void substep_positions(Body& b);
+  void substep_velocities(Body& b);
   void collisions(const Body& b);
+  bool bodies_may_meet() const;
+  void body_contact_pass();
   const Physics ph_;
   const float h_;
   Particles p_;
@@ -359,6 +373,9 @@ class OptimizedSimulation final : public Simulation {
     void distance8(const float* X, const float* Y, const float* Z, float* out) const;
   };
   bool cull_sdf_ = true;
+  std::optional<ref::BodyContacts> body_contacts_;  // with two bodies or more
+  std::vector<Vec3d> xd_;                           // double positions for the contact pass
+  std::vector<double> wd_;
   std::vector<SdfPart> sdf_parts_;
   bool has_sdf_ = false;
   float sdf_inv_L_ = 1;
@@ -436,6 +453,14 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     if (b.tets.any_nh && b.tets.any_volume)
       throw std::invalid_argument("optimized xpbd: a body mixes Neo-Hookean and volume tets");
     bodies_.push_back(std::move(b));
+  }
+  if (w.physics.body_contacts && bodies_.size() >= 2) {
+    body_contacts_.emplace(w);
+    if (body_contacts_->bodies() != static_cast<int>(bodies_.size()))
+      throw std::logic_error("optimized xpbd: body order differs from the contact meshes'");
+    xd_.resize(n);
+    wd_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) wd_[i] = p_.w[i];
   }
   if (w.sdf) {
     has_sdf_ = true;
@@ -595,6 +620,13 @@ void OptimizedSimulation::collisions(const Body& b) {
 }
 
 void OptimizedSimulation::step_body(Body& b) {
+  for (int s = 0; s < ph_.substeps; ++s) {
+    substep_positions(b);
+    substep_velocities(b);
+  }
+}
+
+void OptimizedSimulation::substep_positions(Body& b) {
   const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
   const float h = h_;
   const float gx = static_cast<float>(ph_.gravity.x()), gy = static_cast<float>(ph_.gravity.y()),
@@ -602,9 +634,7 @@ void OptimizedSimulation::step_body(Body& b) {
   const double hd = ph_.dt / ph_.substeps;
   const float inv_h2 = static_cast<float>(1.0 / (hd * hd));
   const bool collide = ph_.ground_height.has_value() || has_sdf_;
-  const float damp = ph_.damping > 0 ? std::max(0.0f, 1.0f - static_cast<float>(ph_.damping) * h) : 1.0f;
-  for (std::size_t i = lo; i < hi; ++i) touched_[i] = 0;
-  for (int s = 0; s < ph_.substeps; ++s) {
+  {
     // 1. predict
     for (std::size_t i = lo; i < hi; ++i) {
       p_.px[i] = p_.x[i];
@@ -644,6 +674,15 @@ void OptimizedSimulation::step_body(Body& b) {
       }
       if (collide) collisions(b);
     }
+  }
+}
+
+void OptimizedSimulation::substep_velocities(Body& b) {
+  const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
+  const float h = h_;
+  const bool collide = ph_.ground_height.has_value() || has_sdf_;
+  const float damp = ph_.damping > 0 ? std::max(0.0f, 1.0f - static_cast<float>(ph_.damping) * h) : 1.0f;
+  {
     // 4. velocities; 5. restitution 0 and dynamic friction; 6. damping
     const float inv_h = 1.0f / h;
     for (std::size_t i = lo; i < hi; ++i) {
@@ -678,24 +717,127 @@ void OptimizedSimulation::step_body(Body& b) {
   }
 }
 
-void OptimizedSimulation::step_frame() {
-  tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) {
-    Body& b = bodies_[k];
-    if (b.asleep) return;
-    step_body(b);
-    if (ph_.sleep_speed <= 0) return;
-    // Sleep: every particle of the body slower than sleep_speed for sleep_frames frames.
-    const float v2 = static_cast<float>(ph_.sleep_speed * ph_.sleep_speed);
-    bool calm = true;
-    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end) && calm; ++i)
-      calm = p_.vx[i] * p_.vx[i] + p_.vy[i] * p_.vy[i] + p_.vz[i] * p_.vz[i] < v2;
-    b.calm_frames = calm ? b.calm_frames + 1 : 0;
-    if (b.calm_frames >= ph_.sleep_frames) {
-      b.asleep = true;
-      for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i)
-        p_.vx[i] = p_.vy[i] = p_.vz[i] = 0;
+// Whether two bodies can touch in this frame: their boxes, each grown by how far its particles can
+// move in dt (the fastest speed times dt plus |g| dt², which bounds a free particle's travel, plus
+// 1 cm for what the constraints add), overlap. If not, the bodies are stepped independently.
+bool OptimizedSimulation::bodies_may_meet() const {
+  if (!body_contacts_) return false;
+  const double dt = ph_.dt, g = ph_.gravity.norm();
+  std::vector<Aabb> boxes;
+  for (const Body& b : bodies_) {
+    Aabb box;
+    float v2 = 0;
+    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
+      box.extend(Vec3d(p_.x[i], p_.y[i], p_.z[i]));
+      v2 = std::max(v2, p_.vx[i] * p_.vx[i] + p_.vy[i] * p_.vy[i] + p_.vz[i] * p_.vz[i]);
     }
-  });
+    boxes.push_back(box.expanded(std::sqrt(static_cast<double>(v2)) * dt + g * dt * dt + 1e-2));
+  }
+  for (std::size_t a = 0; a < boxes.size(); ++a)
+    for (std::size_t c = a + 1; c < boxes.size(); ++c)
+      if (!Aabb::intersect(boxes[a], boxes[c]).empty()) return true;
+  return false;
+}
+
+// The reference's pass (its step 3b) on the float state: each ordered pair whose boxes overlap, in
+// body order, the pair's particles converted to double, pushed, and rounded back. A sleeping body
+// in a pair that makes a contact is woken; while asleep its previous positions are its positions.
+void OptimizedSimulation::body_contact_pass() {
+  const int nb = static_cast<int>(bodies_.size());
+  std::vector<Aabb> boxes;
+  for (const Body& b : bodies_) {
+    Aabb box;
+    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i)
+      box.extend(Vec3d(p_.x[i], p_.y[i], p_.z[i]));
+    boxes.push_back(box);
+  }
+  auto load = [&](const Body& b) {
+    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i)
+      xd_[i] = Vec3d(p_.x[i], p_.y[i], p_.z[i]);
+  };
+  auto store = [&](const Body& b) {
+    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
+      p_.x[i] = static_cast<float>(xd_[i].x());
+      p_.y[i] = static_cast<float>(xd_[i].y());
+      p_.z[i] = static_cast<float>(xd_[i].z());
+    }
+  };
+  auto wake = [&](Body& b) {
+    if (!b.asleep) return;
+    b.asleep = false;
+    b.calm_frames = 0;
+    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
+      p_.px[i] = p_.x[i];
+      p_.py[i] = p_.y[i];
+      p_.pz[i] = p_.z[i];
+    }
+  };
+  for (int a = 0; a < nb; ++a)
+    for (int c = 0; c < nb; ++c) {
+      const Aabb& box_a = boxes[static_cast<std::size_t>(a)];
+      const Aabb& box_c = boxes[static_cast<std::size_t>(c)];
+      if (a == c || Aabb::intersect(box_a, box_c).empty()) continue;
+      Body &A = bodies_[static_cast<std::size_t>(a)], &B = bodies_[static_cast<std::size_t>(c)];
+      if (A.asleep && B.asleep) continue;
+      // resolve() pushes only boundary vertices of A inside both boxes: none, nothing to do.
+      const Aabb region = Aabb::intersect(box_a, box_c);
+      bool any = false;
+      for (int i : body_contacts_->boundary_vertices(a)) {
+        const auto u = static_cast<std::size_t>(i);
+        if ((any = region.contains(Vec3d(p_.x[u], p_.y[u], p_.z[u])))) break;
+      }
+      if (!any) continue;
+      load(A);
+      load(B);
+      // A sleeping body's previous positions are its positions before anything moves it.
+      for (Body* s : {&A, &B})
+        if (s->asleep)
+          for (auto i = static_cast<std::size_t>(s->v_begin); i < static_cast<std::size_t>(s->v_end); ++i) {
+            p_.px[i] = p_.x[i];
+            p_.py[i] = p_.y[i];
+            p_.pz[i] = p_.z[i];
+          }
+      if (body_contacts_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data()) == 0) continue;
+      store(A);
+      store(B);
+      wake(A);
+      wake(B);
+    }
+}
+
+void OptimizedSimulation::step_frame() {
+  std::fill(touched_.begin(), touched_.end(), 0);
+  if (!bodies_may_meet()) {
+    tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) {
+      if (!bodies_[k].asleep) step_body(bodies_[k]);
+    });
+  } else {
+    for (int s = 0; s < ph_.substeps; ++s) {
+      tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) {
+        if (!bodies_[k].asleep) substep_positions(bodies_[k]);
+      });
+      body_contact_pass();
+      tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) {
+        if (!bodies_[k].asleep) substep_velocities(bodies_[k]);
+      });
+    }
+  }
+  if (ph_.sleep_speed > 0)
+    tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) {
+      Body& b = bodies_[k];
+      if (b.asleep) return;
+      // Sleep: every particle of the body slower than sleep_speed for sleep_frames frames.
+      const float v2 = static_cast<float>(ph_.sleep_speed * ph_.sleep_speed);
+      bool calm = true;
+      for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end) && calm; ++i)
+        calm = p_.vx[i] * p_.vx[i] + p_.vy[i] * p_.vy[i] + p_.vz[i] * p_.vz[i] < v2;
+      b.calm_frames = calm ? b.calm_frames + 1 : 0;
+      if (b.calm_frames >= ph_.sleep_frames) {
+        b.asleep = true;
+        for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i)
+          p_.vx[i] = p_.vy[i] = p_.vz[i] = 0;
+      }
+    });
   int c = 0;
   for (char t : touched_) c += t;
   contacts_ = c;

@@ -10,6 +10,8 @@
 //   - friction kDF = the body's dynamic friction (Bullet has no static friction for soft nodes);
 //   - damping kDP = min(1, damping · h) per substep (as v *= 1 − damping h);
 //   - collision margins 1 mm on the soft body, 0 on the ground (a box 2 m thick, top at the height);
+//   - body against body (physics.body_contacts): Bullet's vertex–face soft-soft collisions
+//     (fCollision::VF_SS);
 //   - the SDF world: each of its objects (core union_objects: the nodes below plain unions) becomes
 //     a static rigid body with the primitive's Bullet shape (shapes.h; a plane is a thick box), so
 //     a world of spheres, boxes, capsules, capped cylinders and planes collides as the XPBD solvers'
@@ -119,7 +121,10 @@ class BulletSimulation final : public Simulation {
       sb->m_cfg.kDF = static_cast<btScalar>(std::min(1.0, r.dynamic_friction));
       sb->m_cfg.kDP = static_cast<btScalar>(std::min(1.0, w.physics.damping * h));
       sb->m_cfg.kVC = volume_stiff ? 20 : 0;
+      // Rigid contacts through the sparse SDF; soft against soft by vertex against face (VF_SS),
+      // as the XPBD solvers' boundary vertex against boundary triangle.
       sb->m_cfg.collisions = btSoftBody::fCollision::SDF_RS;
+      if (w.physics.body_contacts) sb->m_cfg.collisions |= btSoftBody::fCollision::VF_SS;
       sb->setPose(volume_stiff, false);
       sb->getCollisionShape()->setMargin(0.001f);
       world_->addSoftBody(sb);

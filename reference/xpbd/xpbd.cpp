@@ -26,6 +26,9 @@
 //        feeds energy in. Tried and rejected: collisions first keeps a falling bunny's volume 7x
 //        better, but a bunny resting on the ground then never comes to rest (a limit cycle of
 //        4e-4 J against damping 5/s; test BodyRestingOnTheGroundComesToRest).
+//     3b. body against body (physics.body_contacts; body_contact.cpp): boundary vertices that
+//        entered another body are pushed out through its nearest boundary triangle, once, over the
+//        ordered pairs of bodies whose boxes overlap
 //     4. velocities:  v = (x − x_prev) / h
 //     5. velocity pass for the particles in contact: restitution 0 and dynamic friction ([M20] §3.6)
 //     6. damping:     v *= max(0, 1 − damping h)   (linear drag of rate `damping`, 1/s)
@@ -74,6 +77,7 @@ ReferenceSimulation::ReferenceSimulation(const SoftBodyWorld& world, XpbdOptions
   for (std::size_t b = 0; b < w_.bodies.size(); ++b)
     for (int i = w_.bodies[b].vertex_begin; i < w_.bodies[b].vertex_end; ++i) body_of_[static_cast<std::size_t>(i)] = static_cast<int>(b);
   if (w_.sdf) sdf_lipschitz_ = std::max(1.0, lipschitz(*w_.sdf));
+  if (w_.physics.body_contacts && w_.bodies.size() >= 2) body_contacts_.emplace(w_);
 }
 
 void ReferenceSimulation::project(double C, const Vec3d* grad, const int* idx, int n, double alpha, double h,
@@ -242,6 +246,17 @@ void ReferenceSimulation::substep(double h) {
       else if (w_.volume_compliance[t] >= 0) solve_volume(t, h);
     }
     for (std::size_t i = 0; i < n; ++i) solve_collisions(i);
+  }
+  // 3b. body against body
+  if (body_contacts_) {
+    const int nb = body_contacts_->bodies();
+    std::vector<Aabb> boxes;
+    for (int b = 0; b < nb; ++b) boxes.push_back(body_contacts_->box(b, x_.data()));
+    for (int a = 0; a < nb; ++a)
+      for (int b = 0; b < nb; ++b)
+        if (a != b && !Aabb::intersect(boxes[static_cast<std::size_t>(a)], boxes[static_cast<std::size_t>(b)]).empty())
+          body_contacts_->resolve(a, b, boxes[static_cast<std::size_t>(a)], boxes[static_cast<std::size_t>(b)], x_.data(),
+                                  w_.inv_mass.data(), touched_.data());
   }
   // 4. velocities from positions
   for (std::size_t i = 0; i < n; ++i) v_[i] = (x_[i] - x_prev_[i]) / h;

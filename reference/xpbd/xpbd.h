@@ -3,9 +3,11 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 
 #include "core/backend.h"
 #include "core/xpbd.h"
+#include "reference/xpbd/body_contact.h"
 
 namespace softmarch::ref {
 
@@ -46,6 +48,7 @@ class ReferenceSimulation final : public Simulation {
   std::vector<Contact> contact_;
   double sdf_lipschitz_ = 1;  // the SDF world's L: a projection moves by |f| / L
   std::vector<char> touched_;  // 1 for a particle in contact in some substep of the frame
+  std::optional<BodyContacts> body_contacts_;  // with two bodies or more
   int contacts_ = 0;
 };
 

@@ -53,6 +53,8 @@ TEST(Scene, ReadsTheIssueExample) {
   EXPECT_DOUBLE_EQ(s.bodies[0].static_friction, 0.5);
   EXPECT_EQ(s.physics.substeps, 10);
   EXPECT_DOUBLE_EQ(s.physics.ground_height.value(), 0.0);
+  EXPECT_FALSE(s.physics.body_contacts) << "off unless asked";
+  EXPECT_TRUE(parse_scene(R"({"physics": {"body_contacts": true}})", "s.json").physics.body_contacts);
 }
 
 TEST(Scene, EmptyObjectGivesDefaults) {
@@ -120,6 +122,7 @@ TEST(Scene, BadInputsNameTheJsonPointer) {
   expect_error(R"({"bodies": [{"mesh": "b.node", "friction": {"static": 0.1, "dynamic": 0.2}}]})", "/bodies/0/friction/dynamic");
   expect_error(R"({"bodies": [{"mesh": "b.node", "poisson_ratio": 0.5}]})", "/bodies/0/poisson_ratio");
   expect_error(R"({"physics": {"substeps": 0}})", "/physics/substeps");
+  expect_error(R"({"physics": {"body_contacts": 1}})", "/physics/body_contacts");
   expect_error(R"({"physics": {"ground": {"level": 0}}})", "/physics/ground/level: unknown key");
 }
 

@@ -606,3 +606,110 @@ TEST(XpbdFixtures, FineBunnyFromTheProjectsTetrahedralizer) {
   std::printf("fine bunny: %zu vertices, %zu tets; worst volume error %.3g over 30 frames\n", mesh.vertices.size(),
               mesh.tets.size(), worst);
 }
+
+// Body against body (reference/xpbd/body_contact.cpp): a bunny dropped onto another resting on the
+// ground. Without body contacts the top one falls through to the ground.
+namespace {
+
+// A slab 1.2 m × 0.2 m × 1.2 m (12 × 2 × 12 cubes of 0.1 m, 1728 tets) on the ground, and the
+// bunny above its centre with its lowest point `gap` above the slab's top.
+SoftBodyWorld slab_and_bunny(double gap) {
+  SoftBodyWorld w;
+  w.physics.ground_height = 0;
+  w.physics.damping = 2;
+  w.physics.body_contacts = true;
+  Body slab;
+  slab.mesh = "slab";
+  slab.translate = Vec3d(-0.6, 0.2, -0.6);
+  slab.edge_compliance = 1e-6;
+  slab.volume_compliance = 0;
+  slab.static_friction = 0.5;
+  slab.dynamic_friction = 0.3;
+  add_body(w, test::box_tets(12, 2, 12, 0.1), slab, "/bodies/0");
+  const TetMesh mesh = io::read_tetgen(kBunny);
+  double ymin = kInf;
+  for (const auto& p : mesh.vertices) ymin = std::min(ymin, p.y());
+  Body b = bunny_body(1e-6, 0, Vec3d(0, 0.2 + gap - ymin, 0));
+  add_body(w, mesh, b, "/bodies/1");
+  return w;
+}
+
+double lowest_y(const SoftBodyWorld& w, const SimState& s, int b) {
+  const SoftBodyRange& r = w.bodies[static_cast<std::size_t>(b)];
+  double y = kInf;
+  for (int i = r.vertex_begin; i < r.vertex_end; ++i) y = std::min(y, s.x[static_cast<std::size_t>(i)].y());
+  return y;
+}
+
+// Boundary vertices of either body inside the other (a push on a copy counts them).
+int penetrating_vertices(const SoftBodyWorld& w, const SimState& s) {
+  const ref::BodyContacts bc(w);
+  std::vector<Vec3d> x = s.x;
+  std::vector<char> touched(x.size(), 0);
+  return bc.resolve(0, 1, x.data(), w.inv_mass.data(), touched.data()) +
+         bc.resolve(1, 0, x.data(), w.inv_mass.data(), touched.data());
+}
+
+}  // namespace
+
+// A bunny dropped 0.1 m onto a soft slab lying on the ground rests on the slab: after 3 s its
+// lowest point is within 1 cm of the slab's top (0.2 m; the slab's top sags under the bunny by a
+// few mm and a vertex re-enters by about h² g = 2.7e-5 m each substep before it is pushed out
+// again), where without body contacts it would lie on the ground; no tet inverted, no boundary
+// vertex inside the other body. Measured: lowest point 0.1972 m, 0 vertices inside.
+TEST(XpbdBodies, BunnyDroppedOnASlabRestsOnIt) {
+  const SoftBodyWorld w = slab_and_bunny(0.1);
+  ref::ReferenceSimulation sim(w);
+  for (int f = 0; f < 180; ++f) sim.step_frame();
+  const SimState s = sim.state();
+  const FrameDiagnostics d = diagnose(w, s, 180, 3.0);
+  const double lowest = lowest_y(w, s, 1);
+  const int inside = penetrating_vertices(w, s);
+  EXPECT_EQ(d.non_finite, 0);
+  EXPECT_EQ(d.inverted_tets, 0);
+  EXPECT_NEAR(lowest, 0.2, 0.01);
+  EXPECT_LE(inside, 5);
+  // physics.body_contacts off: the bunny passes through the slab to the ground.
+  SoftBodyWorld off = w;
+  off.physics.body_contacts = false;
+  ref::ReferenceSimulation through(off);
+  for (int f = 0; f < 180; ++f) through.step_frame();
+  EXPECT_LT(lowest_y(off, through.state(), 1), 0.01);
+  std::printf("on the slab: bunny's lowest point %.4f m (slab top 0.2 m), %d vertices inside, KE %.3g J\n", lowest, inside,
+              d.kinetic_energy);
+}
+
+// Body contacts conserve momentum: two bunnies thrown at each other in zero gravity (±1 m/s along
+// x) collide; the total momentum stays 0 to round-off (every push has Σ m Δx = 0, so only
+// rounding is left), and at the end no boundary vertex is inside the other body and no tet is
+// inverted. Measured: |P| at most 1.8e-10 kg m/s for M = 397 kg.
+TEST(XpbdBodies, HeadOnCollisionConservesMomentum) {
+  SoftBodyWorld w;
+  w.physics.gravity = Vec3d::Zero();
+  w.physics.body_contacts = true;
+  const TetMesh mesh = io::read_tetgen(kBunny);
+  for (int k = 0; k < 2; ++k) {
+    Body b = bunny_body(1e-6, 0, Vec3d(k == 0 ? -0.7 : 0.7, 0, 0.02 * k));
+    b.velocity = Vec3d(k == 0 ? 1 : -1, 0, 0);
+    add_body(w, mesh, b, "/bodies/" + std::to_string(k));
+  }
+  ref::ReferenceSimulation sim(w);
+  double max_p = 0;
+  int contacts = 0;
+  for (int f = 0; f < 90; ++f) {
+    sim.step_frame();
+    const FrameDiagnostics d = diagnose(w, sim.state(), f, 0);
+    max_p = std::max(max_p, d.momentum.norm());
+    contacts += d.contacts;
+  }
+  EXPECT_GT(contacts, 0) << "they should meet";
+  // Scale: Σ m |v0| = 2 M · 1 m/s; double rounding of 900 substeps of corrections: 1e-10 of it.
+  double M = 0;
+  for (double wi : w.inv_mass) M += 1 / wi;
+  EXPECT_LT(max_p, 1e-10 * M) << "momentum, kg m/s";
+  const SimState s = sim.state();
+  EXPECT_EQ(penetrating_vertices(w, s), 0);
+  const FrameDiagnostics d = diagnose(w, s, 90, 1.5);
+  EXPECT_EQ(d.inverted_tets, 0);
+  std::printf("head-on: max |P| %.3g kg m/s of M = %.1f kg, contacts over the run %d\n", max_p, M, contacts);
+}

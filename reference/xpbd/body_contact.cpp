@@ -1,0 +1,230 @@
+// Soft body against soft body, the rule both XPBD solvers use (body_contact.h).
+//
+// A boundary vertex p of body A is inside body B when it lies in one of B's tets (barycentric
+// coordinates all ≥ 0 in a tet of positive volume; inverted tets do not count). It then leaves B
+// through B's nearest boundary triangle (a, b, c): q = β_a a + β_b b + β_c c is the closest point
+// of the triangle (Ericson, Real-Time Collision Detection, §5.1.5) and n the triangle's outward
+// unit normal. The contact is the constraint C = n · (p − q) ≥ 0 with n and β held fixed, of
+// compliance 0, projected as every XPBD constraint is: ∇_p C = n, ∇_k C = −β_k n, so
+//   Δλ = −C / (w_p + β_a² w_a + β_b² w_b + β_c² w_c),  p += w_p Δλ n,  x_k −= w_k β_k Δλ n.
+// Momentum is conserved (Σ m Δx = Δλ n (1 − Σ β_k) = 0). A vertex whose nearest triangle faces away
+// (C ≥ 0) is left alone. No friction between bodies. Where it sits in the loop: once per
+// substep, after the Gauss–Seidel sweeps and before the velocities, over the ordered pairs (A, B)
+// of bodies whose boxes overlap, A then B in body order; the positions the velocities are taken
+// from include it, so an approach is stopped (restitution 0 along n).
+#include "reference/xpbd/body_contact.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace softmarch::ref {
+
+namespace {
+
+double volume6(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) {
+  return (b - a).cross(c - a).dot(d - a);
+}
+
+// Closest point of triangle (a, b, c) to p, as barycentric coordinates (Ericson §5.1.5).
+Vec3d closest_barycentric(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c) {
+  const Vec3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return {1, 0, 0};
+  const Vec3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return {0, 1, 0};
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+    const double v = d1 / (d1 - d3);
+    return {1 - v, v, 0};
+  }
+  const Vec3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return {0, 0, 1};
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+    const double w = d2 / (d2 - d6);
+    return {1 - w, 0, w};
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return {0, 1 - w, w};
+  }
+  const double denom = 1 / (va + vb + vc);
+  const double v = vb * denom, w = vc * denom;
+  return {1 - v - w, v, w};
+}
+
+}  // namespace
+
+BodyContacts::BodyContacts(const SoftBodyWorld& world) {
+  const std::vector<SoftBodyRange> ranges = body_ranges(world);
+  for (const SoftBodyRange& r : ranges) {
+    Mesh m;
+    m.vertex_begin = r.vertex_begin;
+    m.vertex_end = r.vertex_end;
+    m.surface = r.surface;
+    for (const auto& t : r.surface) m.boundary_vertices.insert(m.boundary_vertices.end(), t.begin(), t.end());
+    std::sort(m.boundary_vertices.begin(), m.boundary_vertices.end());
+    m.boundary_vertices.erase(std::unique(m.boundary_vertices.begin(), m.boundary_vertices.end()), m.boundary_vertices.end());
+    m.tets.assign(world.tets.begin() + r.tet_begin, world.tets.begin() + r.tet_end);
+    meshes_.push_back(std::move(m));
+  }
+}
+
+Aabb BodyContacts::box(int b, const Vec3d* x) const {
+  Aabb box;
+  const Mesh& m = meshes_[static_cast<std::size_t>(b)];
+  for (int i = m.vertex_begin; i < m.vertex_end; ++i) box.extend(x[i]);
+  return box;
+}
+
+int BodyContacts::resolve(int a, int b, Vec3d* x, const double* inv_mass, char* touched) const {
+  return resolve(a, b, box(a, x), box(b, x), x, inv_mass, touched);
+}
+
+int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass,
+                          char* touched) const {
+  const Mesh& A = meshes_[static_cast<std::size_t>(a)];
+  const Mesh& B = meshes_[static_cast<std::size_t>(b)];
+  if (B.tets.empty() || B.surface.empty()) return 0;
+  // Only where the two boxes overlap can a vertex of A be inside B: the vertices of A and the
+  // tets of B that meet that region, boxes taken at the start of the pair (a tet moved by an
+  // earlier push of the same pass is tested against its box from before; the rule is the same
+  // for both solvers).
+  const Aabb region = Aabb::intersect(box_a, box_b);
+  if (region.empty()) return 0;
+  std::vector<int> candidates;
+  for (int i : A.boundary_vertices)
+    if (region.contains(x[i])) candidates.push_back(i);
+  if (candidates.empty()) return 0;
+  // A tet misses the region when, on some axis, its four corners all lie below it or all above it:
+  // six bits per corner, and the AND of a tet's four (the test of its box against the region).
+  std::vector<unsigned char> side(static_cast<std::size_t>(B.vertex_end - B.vertex_begin));
+  for (int v = B.vertex_begin; v < B.vertex_end; ++v) {
+    unsigned char m = 0;
+    for (int d = 0; d < 3; ++d) {
+      if (x[v][d] < region.lo[d]) m |= static_cast<unsigned char>(1u << (2 * d));
+      if (x[v][d] > region.hi[d]) m |= static_cast<unsigned char>(2u << (2 * d));
+    }
+    side[static_cast<std::size_t>(v - B.vertex_begin)] = m;
+  }
+  std::vector<std::size_t> tets;
+  std::vector<Aabb> tet_boxes;
+  for (std::size_t k = 0; k < B.tets.size(); ++k) {
+    const auto& t = B.tets[k];
+    unsigned char all = 0x3f;
+    for (int v : t) all &= side[static_cast<std::size_t>(v - B.vertex_begin)];
+    if (all != 0) continue;
+    Aabb tb;
+    for (int v : t) tb.extend(x[v]);
+    tets.push_back(k);
+    tet_boxes.push_back(tb);
+  }
+  if (tets.empty()) return 0;
+  // A uniform grid over the region, about one tet per cell, each tet listed in the cells its box
+  // meets; a vertex tests the tets of its cell only (which tets contain it does not change).
+  const int g = std::clamp(static_cast<int>(std::cbrt(static_cast<double>(tets.size()))), 1, 32);
+  const Vec3d extent = region.extent();
+  auto cell_of = [&](double v, int d) {
+    const double t = extent[d] > 0 ? (v - region.lo[d]) / extent[d] : 0.0;
+    return std::clamp(static_cast<int>(t * g), 0, g - 1);
+  };
+  std::vector<int> start(static_cast<std::size_t>(g * g * g) + 1, 0), members;
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<int> fill;
+    if (pass == 1) {
+      for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
+      members.resize(static_cast<std::size_t>(start.back()));
+      fill.assign(start.begin(), start.end() - 1);
+    }
+    for (std::size_t k = 0; k < tets.size(); ++k) {
+      const Aabb& tb = tet_boxes[k];
+      int lo[3], hi[3];
+      for (int d = 0; d < 3; ++d) {
+        lo[d] = cell_of(tb.lo[d], d);
+        hi[d] = cell_of(tb.hi[d], d);
+      }
+      for (int cz = lo[2]; cz <= hi[2]; ++cz)
+        for (int cy = lo[1]; cy <= hi[1]; ++cy)
+          for (int cx = lo[0]; cx <= hi[0]; ++cx) {
+            const auto c = static_cast<std::size_t>((cz * g + cy) * g + cx);
+            if (pass == 0) ++start[c + 1];
+            else members[static_cast<std::size_t>(fill[c]++)] = static_cast<int>(k);
+          }
+    }
+  }
+  int pushed = 0;
+  std::vector<Aabb> tri_boxes;  // B's boundary triangles' boxes, made at the first inside vertex
+  double moved = 0;             // the most any vertex of B has moved since
+  for (int i : candidates) {
+    const Vec3d p = x[i];
+    const auto c = static_cast<std::size_t>((cell_of(p[2], 2) * g + cell_of(p[1], 1)) * g + cell_of(p[0], 0));
+    bool inside = false;
+    for (int m = start[c]; m < start[c + 1] && !inside; ++m) {
+      const auto k = static_cast<std::size_t>(members[static_cast<std::size_t>(m)]);
+      if (!tet_boxes[k].contains(p)) continue;
+      const auto& t = B.tets[tets[k]];
+      const Vec3d &x0 = x[t[0]], &x1 = x[t[1]], &x2 = x[t[2]], &x3 = x[t[3]];
+      const double V = volume6(x0, x1, x2, x3);
+      if (!(V > 0)) continue;
+      inside = volume6(p, x1, x2, x3) >= 0 && volume6(x0, p, x2, x3) >= 0 && volume6(x0, x1, p, x3) >= 0 &&
+               volume6(x0, x1, x2, p) >= 0;
+    }
+    if (!inside) continue;
+    // The nearest boundary triangle of B (the first of the nearest, in triangle order). A triangle
+    // is skipped when its box, taken before this pair's first push and grown by how far the pushes
+    // since have moved B's vertices at most (`moved`), is no nearer than the best so far: exact.
+    if (tri_boxes.empty()) {
+      for (const auto& f : B.surface) {
+        Aabb tb;
+        for (int v : f) tb.extend(x[v]);
+        tri_boxes.push_back(tb);
+      }
+    }
+    double best = kInf;
+    std::size_t best_t = 0;
+    Vec3d best_beta = Vec3d::Zero();
+    for (std::size_t k = 0; k < B.surface.size(); ++k) {
+      const Aabb& tb = tri_boxes[k];
+      const double lb = std::max(0.0, (p - p.cwiseMax(tb.lo).cwiseMin(tb.hi)).norm() - moved);
+      if (lb * lb >= best) continue;
+      const auto& f = B.surface[k];
+      const Vec3d beta = closest_barycentric(p, x[f[0]], x[f[1]], x[f[2]]);
+      const Vec3d q = beta[0] * x[f[0]] + beta[1] * x[f[1]] + beta[2] * x[f[2]];
+      const double d2 = (p - q).squaredNorm();
+      if (d2 < best) {
+        best = d2;
+        best_t = k;
+        best_beta = beta;
+      }
+    }
+    const auto& f = B.surface[best_t];
+    const Vec3d nrm = (x[f[1]] - x[f[0]]).cross(x[f[2]] - x[f[0]]);
+    const double len = nrm.norm();
+    if (!(len > 0)) continue;
+    const Vec3d n = nrm / len;
+    const Vec3d q = best_beta[0] * x[f[0]] + best_beta[1] * x[f[1]] + best_beta[2] * x[f[2]];
+    const double C = n.dot(p - q);
+    if (!(C < 0)) continue;
+    double denom = inv_mass[i];
+    for (int k = 0; k < 3; ++k) denom += best_beta[k] * best_beta[k] * inv_mass[f[static_cast<std::size_t>(k)]];
+    if (!(denom > 0)) continue;
+    const double dlambda = -C / denom;
+    x[i] += inv_mass[i] * dlambda * n;
+    double step = 0;
+    for (int k = 0; k < 3; ++k) {
+      const int j = f[static_cast<std::size_t>(k)];
+      x[j] -= inv_mass[j] * best_beta[k] * dlambda * n;
+      step = std::max(step, std::abs(inv_mass[j] * best_beta[k] * dlambda));
+      touched[j] = 1;
+    }
+    moved += step * (1 + 1e-12) + 1e-15;  // rounded up: the bound must not be short
+    touched[i] = 1;
+    ++pushed;
+  }
+  return pushed;
+}
+
+}  // namespace softmarch::ref

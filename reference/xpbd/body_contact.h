@@ -1,0 +1,43 @@
+// softmarch/reference/xpbd/body_contact.h — contacts between soft bodies: a boundary vertex of one
+// body that has entered another is pushed out through the other's nearest boundary triangle. One
+// routine in double for both solvers (the optimized one converts the few bodies in contact to
+// double and back), so the rule and its order are the same. body_contact.cpp derives it.
+#pragma once
+
+#include <array>
+#include <vector>
+
+#include "core/math.h"
+#include "core/xpbd.h"
+
+namespace softmarch::ref {
+
+class BodyContacts {
+ public:
+  explicit BodyContacts(const SoftBodyWorld& world);
+  int bodies() const { return static_cast<int>(meshes_.size()); }
+  // The box of body b's vertices, positions x (global particle indices).
+  Aabb box(int b, const Vec3d* x) const;
+  // Pushes every boundary vertex of body a that lies inside a tet of body b out through b's
+  // nearest boundary triangle (a ≠ b), in vertex order. Returns how many vertices were pushed;
+  // marks them and the triangles' vertices in `touched` (global indices).
+  int resolve(int a, int b, Vec3d* x, const double* inv_mass, char* touched) const;
+  // The same with the two bodies' boxes given (box(a, x) and box(b, x), taken by the caller).
+  int resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass, char* touched) const;
+  // Body b's boundary vertices, ascending (global indices).
+  const std::vector<int>& boundary_vertices(int b) const { return meshes_[static_cast<std::size_t>(b)].boundary_vertices; }
+  // The vertex range of body b.
+  int vertex_begin(int b) const { return meshes_[static_cast<std::size_t>(b)].vertex_begin; }
+  int vertex_end(int b) const { return meshes_[static_cast<std::size_t>(b)].vertex_end; }
+
+ private:
+  struct Mesh {
+    int vertex_begin = 0, vertex_end = 0;
+    std::vector<int> boundary_vertices;            // ascending
+    std::vector<std::array<int, 3>> surface;       // outward
+    std::vector<std::array<int, 4>> tets;
+  };
+  std::vector<Mesh> meshes_;
+};
+
+}  // namespace softmarch::ref
