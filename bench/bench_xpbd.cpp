@@ -115,7 +115,9 @@ void BM_Landscape(benchmark::State& st) {
 
 // Run time against error at equal cost: substeps s and iterations k with s·k = 40 constraint sweeps
 // a frame. Time: one frame of 10 bunnies on the landscape (optimized). Errors, computed once before
-// timing, by the optimized solver:
+// timing, by the optimized solver (chain_err, volume_err) and by the reference in double
+// (chain_err_ref, volume_err_ref; the float chain is limited by rounding at many substeps, where
+// x += h v moves by h² g = 1.7e-6 m at 40 substeps against float's 6e-8 m at 1 m):
 // - chain_err: a chain of 10 masses of 1 kg on springs of compliance 1e-4 m/N hanging 10 s with
 //   damping 4/s, its elongation against the closed form α g m N(N+1)/2 (relative);
 // - volume_err: the worst |V/V0 − 1| over 2 s while one bunny (volume compliance 0, edges 1e-6)
@@ -147,6 +149,9 @@ void BM_Sweep(benchmark::State& st) {
   const double g = -chain.physics.gravity.y();
   const double exact = 1e-4 * g * 1.0 * n * (n + 1) / 2;
   const double elongation = -chain_sim->state().x.back().y() - n * 0.1;
+  ref::ReferenceSimulation chain_ref(chain);
+  for (int f = 0; f < 600; ++f) chain_ref.step_frame();
+  const double elongation_ref = -chain_ref.state().x.back().y() - n * 0.1;
 
   SoftBodyWorld drop;
   drop.physics.substeps = s;
@@ -159,10 +164,13 @@ void BM_Sweep(benchmark::State& st) {
   b.volume_compliance = 0;
   add_body(drop, io::read_tetgen(kBunny), b, "/bodies/0");
   auto drop_sim = opt::make_optimized_simulation(drop);
-  double volume_err = 0;
+  ref::ReferenceSimulation drop_ref(drop);
+  double volume_err = 0, volume_err_ref = 0;
   for (int f = 0; f < 120; ++f) {
     drop_sim->step_frame();
+    drop_ref.step_frame();
     volume_err = std::max(volume_err, std::abs(diagnose(drop, drop_sim->state(), f, 0).volume_ratio - 1));
+    volume_err_ref = std::max(volume_err_ref, std::abs(diagnose(drop, drop_ref.state(), f, 0).volume_ratio - 1));
   }
 
   const SoftBodyWorld w = bunnies_on_landscape(10, s, k);
@@ -170,7 +178,9 @@ void BM_Sweep(benchmark::State& st) {
   for (int f = 0; f < 30; ++f) sim->step_frame();
   for (auto _ : st) sim->step_frame();
   st.counters["chain_err"] = std::abs(elongation / exact - 1);
+  st.counters["chain_err_ref"] = std::abs(elongation_ref / exact - 1);
   st.counters["volume_err"] = volume_err;
+  st.counters["volume_err_ref"] = volume_err_ref;
 }
 
 }  // namespace
