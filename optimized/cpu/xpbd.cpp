@@ -17,8 +17,9 @@
 //   - sleeping (physics.sleep_speed > 0; the reference never sleeps): a body whose particles all
 //     moved slower than sleep_speed for sleep_frames frames is no longer stepped, velocities 0,
 //     until a body contact touches it;
-//   - body against body (physics.body_contacts): the reference's routine (reference/xpbd/body_contact.h, in double on the
-//     two bodies of each pair, converted from float and back), in the same place and order. A
+//   - body against body (physics.body_contacts): the reference's routine
+//     (reference/xpbd/body_contact.h, in double on the two bodies of each pair, converted from
+//     float and back), in the same place and order. A
 //     frame in which no two bodies can meet (their boxes, grown by how far their particles can
 //     move in the frame, overlap nowhere) steps each body's whole frame as one task; otherwise
 //     the bodies are stepped substep by substep, the contact pass between, one thread.

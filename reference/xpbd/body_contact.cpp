@@ -128,8 +128,9 @@ int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Ve
   const int g = std::clamp(static_cast<int>(std::cbrt(static_cast<double>(tets.size()))), 1, 32);
   const Vec3d extent = region.extent();
   auto cell_of = [&](double v, int d) {
-    const double t = extent[d] > 0 ? (v - region.lo[d]) / extent[d] : 0.0;
-    return std::clamp(static_cast<int>(t * g), 0, g - 1);
+    // Clamped before the conversion: a tet box far outside a thin region would overflow int.
+    const double t = extent[d] > 0 ? std::clamp((v - region.lo[d]) / extent[d], 0.0, 1.0) : 0.0;
+    return std::min(static_cast<int>(t * g), g - 1);
   };
   std::vector<int> start(static_cast<std::size_t>(g * g * g) + 1, 0), members;
   for (int pass = 0; pass < 2; ++pass) {

@@ -713,3 +713,24 @@ TEST(XpbdBodies, HeadOnCollisionConservesMomentum) {
   EXPECT_EQ(d.inverted_tets, 0);
   std::printf("head-on: max |P| %.3g kg m/s of M = %.1f kg, contacts over the run %d\n", max_p, M, contacts);
 }
+
+// Bug (found reading the code): the contact grid converted (v − lo)/extent · g to int before
+// clamping, so where the pair's box overlap is very thin (1e-11 m) a tet of B reaching far beyond
+// it overflowed int, was filed in the wrong cells, and a vertex inside it was missed. Here A's top
+// face is 1e-11 m inside B's bottom face: its four top corners inside B must be found and pushed.
+TEST(XpbdBodies, VertexJustInsideAThinOverlapIsFound) {
+  SoftBodyWorld w;
+  w.physics.body_contacts = true;
+  Body a;
+  a.mesh = "a";
+  a.translate = Vec3d(0.15, 1e-11, 0.15);  // a 0.1 m cube, top at y = 1e-11
+  add_body(w, test::box_tets(1, 1, 1, 0.1), a, "/bodies/0");
+  Body b;
+  b.mesh = "b";
+  b.translate = Vec3d(0, 0.1, 0);  // 4 × 1 × 4 cubes of 0.1 m, bottom at y = 0
+  add_body(w, test::box_tets(4, 1, 4, 0.1), b, "/bodies/1");
+  const ref::BodyContacts bc(w);
+  std::vector<Vec3d> x = w.x;
+  std::vector<char> touched(x.size(), 0);
+  EXPECT_EQ(bc.resolve(0, 1, x.data(), w.inv_mass.data(), touched.data()), 4);
+}
