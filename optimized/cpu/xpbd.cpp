@@ -152,7 +152,6 @@ struct Lanes<float> {
     const auto k = static_cast<std::size_t>(i[0]);
     return {p.x[k], p.y[k], p.z[k]};
   }
-  static float w(const Particles& p, const int* i) { return p.w[static_cast<std::size_t>(i[0])]; }
   static float load(const float* a) { return a[0]; }
   static void store(float v, float* a) { a[0] = v; }
   static void add(Particles& p, const int* i, const V3<float>& d) {
@@ -174,11 +173,6 @@ struct Lanes<F8> {
     }
     return {F8::load(x), F8::load(y), F8::load(z)};
   }
-  static F8 w(const Particles& p, const int* i) {
-    alignas(32) float a[kLanes];
-    for (int l = 0; l < kLanes; ++l) a[l] = p.w[static_cast<std::size_t>(i[l])];
-    return F8::load(a);
-  }
   static F8 load(const float* a) { return F8::load(a); }
   static void store(F8 v, float* a) { v.store(a); }
   static void add(Particles& p, const int* i, const V3<F8>& d) {
@@ -199,10 +193,12 @@ struct Lanes<F8> {
 struct EdgeSoA {
   std::vector<int> a, b;
   std::vector<float> rest, alpha, lambda;
+  std::vector<float> wa, wb;  // the particles' inverse masses, copied per constraint (constant)
   std::vector<int> starts;
 };
 struct TetSoA {
   std::vector<int> i0, i1, i2, i3;
+  std::vector<float> w[4];  // the corners' inverse masses, copied per constraint (constant)
   std::vector<float> rest, alpha, lambda, lambda2;  // volume: λ; Neo-Hookean: λ_D, λ_H
   std::vector<float> mu, lam;                       // Neo-Hookean (0: a volume constraint)
   std::vector<float> dm[9];                         // D_m⁻¹, row-major
@@ -216,7 +212,7 @@ void solve_edges(Particles& p, EdgeSoA& e, std::size_t k) {
   const int* ia = &e.a[k];
   const int* ib = &e.b[k];
   const V3<T> xa = Lanes<T>::pos(p, ia), xb = Lanes<T>::pos(p, ib);
-  const T wa = Lanes<T>::w(p, ia), wb = Lanes<T>::w(p, ib);
+  const T wa = Lanes<T>::load(&e.wa[k]), wb = Lanes<T>::load(&e.wb[k]);
   const T l0 = Lanes<T>::load(&e.rest[k]);
   const V3<T> d = xa - xb;
   const T l = vsqrt_(dot(d, d));
@@ -252,7 +248,7 @@ void solve_volume(Particles& p, TetSoA& t, std::size_t k) {
   const T V = dot(cross(x1 - x0, x2 - x0), x3 - x0) * sixth;
   T w[4], denom = T(0.0f);
   for (int c = 0; c < 4; ++c) {
-    w[c] = Lanes<T>::w(p, idx[c]);
+    w[c] = Lanes<T>::load(&t.w[c][k]);
     denom = denom + w[c] * dot(g[c], g[c]);
   }
   const T alpha_tilde = Lanes<T>::load(&t.alpha[k]);
@@ -293,7 +289,7 @@ void solve_neo_hookean(Particles& p, TetSoA& t, std::size_t k, float inv_h2) {
   const T aD = T(inv_h2) / (mu * V0), aH = T(inv_h2) / (lam * V0);
   T A = aD, B = T(0.0f), D = aH, w[4];
   for (int c = 0; c < 4; ++c) {
-    w[c] = Lanes<T>::w(p, idx[c]);
+    w[c] = Lanes<T>::load(&t.w[c][k]);
     A = A + w[c] * dot(gD[c], gD[c]);
     B = B + w[c] * dot(gD[c], gH[c]);
     D = D + w[c] * dot(gH[c], gH[c]);
@@ -431,6 +427,8 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
       b.edges.b.push_back(w.edges[u][1]);
       b.edges.rest.push_back(static_cast<float>(w.edge_rest[u]));
       b.edges.alpha.push_back(static_cast<float>(w.edge_compliance[u] / (h * h)));
+      b.edges.wa.push_back(p_.w[static_cast<std::size_t>(w.edges[u][0])]);
+      b.edges.wb.push_back(p_.w[static_cast<std::size_t>(w.edges[u][1])]);
     }
     b.edges.lambda.assign(b.edges.a.size(), 0.0f);
     b.tets.starts = o.tet_starts;
@@ -440,6 +438,7 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
       b.tets.i1.push_back(w.tets[u][1]);
       b.tets.i2.push_back(w.tets[u][2]);
       b.tets.i3.push_back(w.tets[u][3]);
+      for (int c = 0; c < 4; ++c) b.tets.w[c].push_back(p_.w[static_cast<std::size_t>(w.tets[u][static_cast<std::size_t>(c)])]);
       b.tets.rest.push_back(static_cast<float>(w.tet_rest_volume[u]));
       const bool nh = w.nh_mu[u] > 0;
       b.tets.any_nh |= nh;
