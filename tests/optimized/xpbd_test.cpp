@@ -395,35 +395,8 @@ TEST(XpbdTwin, RestingBodyFallsAsleep) {
 }
 
 // Body against body in the optimized solver: the reference's routine between the substep's two
-// halves. A bunny dropped onto another resting on the ground.
+// halves. A bunny dropped onto a slab lying on the ground (test::slab_and_bunny_world).
 namespace {
-
-// A slab 1.2 m × 0.2 m × 1.2 m on the ground and a bunny above its centre, lowest point `gap`
-// above the slab's top (as tests/reference/xpbd_test.cpp).
-SoftBodyWorld slab_and_bunny(double gap) {
-  SoftBodyWorld w;
-  w.physics.ground_height = 0;
-  w.physics.damping = 2;
-  w.physics.body_contacts = true;
-  Body slab;
-  slab.mesh = "slab";
-  slab.translate = Vec3d(-0.6, 0.2, -0.6);
-  slab.edge_compliance = 1e-6;
-  slab.volume_compliance = 0;
-  slab.static_friction = 0.5;
-  slab.dynamic_friction = 0.3;
-  add_body(w, test::box_tets(12, 2, 12, 0.1), slab, "/bodies/0");
-  const TetMesh mesh = io::read_tetgen(kBunny);
-  double ymin = kInf;
-  for (const auto& p : mesh.vertices) ymin = std::min(ymin, p.y());
-  Body b;
-  b.mesh = kBunny;
-  b.translate = Vec3d(0, 0.2 + gap - ymin, 0);
-  b.edge_compliance = 1e-6;
-  b.volume_compliance = 0;
-  add_body(w, mesh, b, "/bodies/1");
-  return w;
-}
 
 double com_y(const SoftBodyWorld& w, const SimState& s, int b) {
   const SoftBodyRange& r = w.bodies[static_cast<std::size_t>(b)];
@@ -442,7 +415,7 @@ double com_y(const SoftBodyWorld& w, const SimState& s, int b) {
 // mass above the slab's by the reference's lift within 1 cm (trajectories part at contact
 // thresholds, so not a trajectory bound; measured 0.4353 m against 0.4355 m), no inverted tet.
 TEST(XpbdBodies, BunnyOnASlabSameBitsAndTheReferencesOutcome) {
-  const SoftBodyWorld w = slab_and_bunny(0.1);
+  const SoftBodyWorld w = test::slab_and_bunny_world(kBunny, 0.1);
   std::vector<SimState> results;
   for (int threads : {1, 2, 8}) {
     tbb::task_arena arena(threads);
@@ -468,7 +441,7 @@ TEST(XpbdBodies, BunnyOnASlabSameBitsAndTheReferencesOutcome) {
 // longer 0), and the bunny ends resting on it as without sleeping (lift within 1 cm of the run
 // with sleeping off). Measured: asleep at frame 13, woken at frame 58, lift 0.4353 m both ways.
 TEST(XpbdBodies, SleepingBodyIsWokenByAContact) {
-  SoftBodyWorld w = slab_and_bunny(1.5);
+  SoftBodyWorld w = test::slab_and_bunny_world(kBunny, 1.5);
   w.physics.damping = 5;
   w.physics.sleep_speed = 1e-2;
   w.physics.sleep_frames = 10;

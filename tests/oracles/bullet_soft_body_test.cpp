@@ -45,6 +45,20 @@ double com_height(const SoftBodyWorld& w, const SimState& s) {
   return y / m;
 }
 
+// Steps the world `frames` frames on the peer and on the reference; their final states.
+void run_peer_and_reference(const SoftBodyWorld& w, int frames, SimState* peer_state, SimState* ref_state) {
+  std::string why;
+  auto peer = bullet_backend().create(w, &why);
+  ASSERT_NE(peer, nullptr) << why;
+  ref::ReferenceSimulation ref_sim(w);
+  for (int f = 0; f < frames; ++f) {
+    peer->step_frame();
+    ref_sim.step_frame();
+  }
+  *peer_state = peer->state();
+  *ref_state = ref_sim.state();
+}
+
 }  // namespace
 
 // A bunny dropped 0.1 m comes to rest on the ground in both: no inverted tet, the volume within 1%
@@ -55,15 +69,8 @@ double com_height(const SoftBodyWorld& w, const SimState& s) {
 // reason (measured 0.321 m against 0.337 m; XPBD's particles rest exactly on the ground).
 TEST(BulletPeer, BunnyComesToRestLikeTheReference) {
   const SoftBodyWorld w = dropped_bunny();
-  std::string why;
-  auto peer = bullet_backend().create(w, &why);
-  ASSERT_NE(peer, nullptr) << why;
-  ref::ReferenceSimulation ref_sim(w);
-  for (int f = 0; f < 240; ++f) {
-    peer->step_frame();
-    ref_sim.step_frame();
-  }
-  const SimState s = peer->state();
+  SimState s, r;
+  ASSERT_NO_FATAL_FAILURE(run_peer_and_reference(w, 240, &s, &r));
   const FrameDiagnostics d = diagnose(w, s, 240, 4.0);
   EXPECT_EQ(d.non_finite, 0);
   EXPECT_EQ(d.inverted_tets, 0);
@@ -73,9 +80,9 @@ TEST(BulletPeer, BunnyComesToRestLikeTheReference) {
   double lowest = kInf;
   for (const auto& x : s.x) lowest = std::min(lowest, x.y());
   EXPECT_NEAR(lowest, 0.0, 0.03) << "resting on the ground";
-  EXPECT_NEAR(com_height(w, s), com_height(w, ref_sim.state()), 0.03);
+  EXPECT_NEAR(com_height(w, s), com_height(w, r), 0.03);
   std::printf("bullet: COM %.4f m (reference %.4f m), volume ratio %.5f, KE %.3g J, contacts %d\n", com_height(w, s),
-              com_height(w, ref_sim.state()), d.volume_ratio, d.kinetic_energy, d.contacts);
+              com_height(w, r), d.volume_ratio, d.kinetic_energy, d.contacts);
 }
 
 // What the peer cannot map is refused with the reason, never simulated differently in silence.
@@ -126,15 +133,8 @@ TEST(BulletPeer, BunnyRestsOnAnSdfWorldOfPrimitives) {
   world.kind = SdfKind::Union;
   world.children = {box, ball};
   w.sdf = world;
-  std::string why;
-  auto peer = bullet_backend().create(w, &why);
-  ASSERT_NE(peer, nullptr) << why;
-  ref::ReferenceSimulation ref_sim(w);
-  for (int f = 0; f < 240; ++f) {
-    peer->step_frame();
-    ref_sim.step_frame();
-  }
-  const SimState s = peer->state();
+  SimState s, r;
+  ASSERT_NO_FATAL_FAILURE(run_peer_and_reference(w, 240, &s, &r));
   const FrameDiagnostics d = diagnose(w, s, 240, 4.0);
   EXPECT_EQ(d.non_finite, 0);
   EXPECT_EQ(d.inverted_tets, 0);
@@ -143,7 +143,7 @@ TEST(BulletPeer, BunnyRestsOnAnSdfWorldOfPrimitives) {
   double lowest = kInf;
   for (const auto& x : s.x) lowest = std::min(lowest, ref::distance(*w.sdf, x));
   EXPECT_NEAR(lowest, 0.0, 0.03) << "resting on the SDF world";
-  EXPECT_NEAR(com_height(w, s), com_height(w, ref_sim.state()), 0.03);
+  EXPECT_NEAR(com_height(w, s), com_height(w, r), 0.03);
   std::printf("bullet on SDF primitives: lowest node at f = %.4f m, COM %.4f m (reference %.4f m), volume ratio %.5f, contacts %d\n",
-              lowest, com_height(w, s), com_height(w, ref_sim.state()), d.volume_ratio, d.contacts);
+              lowest, com_height(w, s), com_height(w, r), d.volume_ratio, d.contacts);
 }

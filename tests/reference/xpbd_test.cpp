@@ -607,32 +607,9 @@ TEST(XpbdFixtures, FineBunnyFromTheProjectsTetrahedralizer) {
               mesh.tets.size(), worst);
 }
 
-// Body against body (reference/xpbd/body_contact.cpp): a bunny dropped onto another resting on the
-// ground. Without body contacts the top one falls through to the ground.
+// Body against body (reference/xpbd/body_contact.cpp): a bunny dropped onto a slab lying on the
+// ground (test::slab_and_bunny_world), and two bunnies thrown at each other.
 namespace {
-
-// A slab 1.2 m × 0.2 m × 1.2 m (12 × 2 × 12 cubes of 0.1 m, 1728 tets) on the ground, and the
-// bunny above its centre with its lowest point `gap` above the slab's top.
-SoftBodyWorld slab_and_bunny(double gap) {
-  SoftBodyWorld w;
-  w.physics.ground_height = 0;
-  w.physics.damping = 2;
-  w.physics.body_contacts = true;
-  Body slab;
-  slab.mesh = "slab";
-  slab.translate = Vec3d(-0.6, 0.2, -0.6);
-  slab.edge_compliance = 1e-6;
-  slab.volume_compliance = 0;
-  slab.static_friction = 0.5;
-  slab.dynamic_friction = 0.3;
-  add_body(w, test::box_tets(12, 2, 12, 0.1), slab, "/bodies/0");
-  const TetMesh mesh = io::read_tetgen(kBunny);
-  double ymin = kInf;
-  for (const auto& p : mesh.vertices) ymin = std::min(ymin, p.y());
-  Body b = bunny_body(1e-6, 0, Vec3d(0, 0.2 + gap - ymin, 0));
-  add_body(w, mesh, b, "/bodies/1");
-  return w;
-}
 
 double lowest_y(const SoftBodyWorld& w, const SimState& s, int b) {
   const SoftBodyRange& r = w.bodies[static_cast<std::size_t>(b)];
@@ -658,7 +635,7 @@ int penetrating_vertices(const SoftBodyWorld& w, const SimState& s) {
 // again), where without body contacts it would lie on the ground; no tet inverted, no boundary
 // vertex inside the other body. Measured: lowest point 0.1972 m, 0 vertices inside.
 TEST(XpbdBodies, BunnyDroppedOnASlabRestsOnIt) {
-  const SoftBodyWorld w = slab_and_bunny(0.1);
+  const SoftBodyWorld w = test::slab_and_bunny_world(kBunny, 0.1);
   ref::ReferenceSimulation sim(w);
   for (int f = 0; f < 180; ++f) sim.step_frame();
   const SimState s = sim.state();
