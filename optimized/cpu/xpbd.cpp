@@ -762,15 +762,10 @@ void OptimizedSimulation::body_contact_pass() {
       p_.z[i] = static_cast<float>(xd_[i].z());
     }
   };
+  // Its previous positions were set before the push (below), so the push enters its velocity.
   auto wake = [&](Body& b) {
-    if (!b.asleep) return;
     b.asleep = false;
     b.calm_frames = 0;
-    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
-      p_.px[i] = p_.x[i];
-      p_.py[i] = p_.y[i];
-      p_.pz[i] = p_.z[i];
-    }
   };
   for (int a = 0; a < nb; ++a)
     for (int c = 0; c < nb; ++c) {

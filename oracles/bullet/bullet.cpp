@@ -1,6 +1,6 @@
 #include "oracles/bullet/bullet.h"
 
-#include <LinearMath/btScalar.h>
+#include "oracles/bullet/shapes.h"
 
 #ifdef BT_USE_DOUBLE_PRECISION
 #error "softmarch_oracle_bullet is Bullet's float build (contact.cpp is the double one)"
@@ -8,8 +8,6 @@
 
 namespace softmarch::bullet {
 
-std::string version() {
-  return "Bullet " + std::to_string(BT_BULLET_VERSION / 100) + "." + std::to_string(BT_BULLET_VERSION % 100) + " (float)";
-}
+std::string version() { return version_string(); }
 
 }  // namespace softmarch::bullet

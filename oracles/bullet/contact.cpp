@@ -15,9 +15,7 @@
 
 namespace softmarch::bullet {
 
-std::string version() {
-  return "Bullet " + std::to_string(BT_BULLET_VERSION / 100) + "." + std::to_string(BT_BULLET_VERSION % 100) + " (double)";
-}
+std::string version() { return version_string(); }
 
 std::optional<double> signed_distance(const SdfNode& n, const Vec3d& p) {
   if (n.kind == SdfKind::Plane) return std::nullopt;  // not convex to Bullet

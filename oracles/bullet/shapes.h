@@ -8,11 +8,22 @@
 
 #include <memory>
 #include <optional>
+#include <string>
 
 #include "core/math.h"
 #include "core/sdf_node.h"
 
 namespace softmarch::bullet {
+
+// "Bullet 3.24 (float)" or "(double)", for the build this file is compiled in.
+inline std::string version_string() {
+  return "Bullet " + std::to_string(BT_BULLET_VERSION / 100) + "." + std::to_string(BT_BULLET_VERSION % 100) +
+#ifdef BT_USE_DOUBLE_PRECISION
+         " (double)";
+#else
+         " (float)";
+#endif
+}
 
 inline btVector3 bt(const Vec3d& v) {
   return btVector3(static_cast<btScalar>(v.x()), static_cast<btScalar>(v.y()), static_cast<btScalar>(v.z()));
