@@ -28,6 +28,8 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <numeric>
 #include <optional>
 
@@ -42,16 +44,21 @@ namespace {
 
 using simd::F8;
 using simd::kLanes;
+constexpr float kInfF = std::numeric_limits<float>::infinity();
+constexpr std::size_t kPadFrom = 6;
 
 // ---- colouring ------------------------------------------------------------------------------
 
-// Greedy colouring of constraints [begin, end) in index order: each takes the smallest colour
-// none of its particles has yet. Returns the constraint indices sorted by (colour, index) and
-// the start of each colour in that list.
+// Greedy colouring of constraints `which`, whose particles lie in [v_begin, v_end), in index
+// order: each takes the smallest colour none of its particles has yet. Returns the constraint
+// indices sorted by (colour, index) and the start of each colour in that list. (Rebalancing the
+// colours so that fewer partial groups of 8 remain was tried: no gain measured at 100 bunnies.)
 template <std::size_t K>
-void colour(const std::vector<std::array<int, K>>& cons, const std::vector<int>& which, int n_particles,
+void colour(const std::vector<std::array<int, K>>& cons, const std::vector<int>& which, int v_begin, int v_end,
             std::vector<int>* order, std::vector<int>* starts) {
-  std::vector<std::vector<int>> used(static_cast<std::size_t>(n_particles));  // colours taken, per particle
+  const auto n_local = static_cast<std::size_t>(std::max(0, v_end - v_begin));
+  auto local = [&](int p) { return static_cast<std::size_t>(p - v_begin); };
+  std::vector<std::vector<int>> used(n_local);  // colours taken, per particle
   std::vector<int> col(which.size());
   int n_colours = 0;
   for (std::size_t k = 0; k < which.size(); ++k) {
@@ -60,7 +67,7 @@ void colour(const std::vector<std::array<int, K>>& cons, const std::vector<int>&
     for (;; ++pick) {
       bool free = true;
       for (int p : c) {
-        const auto& u = used[static_cast<std::size_t>(p)];
+        const auto& u = used[local(p)];
         if (std::find(u.begin(), u.end(), pick) != u.end()) {
           free = false;
           break;
@@ -68,7 +75,7 @@ void colour(const std::vector<std::array<int, K>>& cons, const std::vector<int>&
       }
       if (free) break;
     }
-    for (int p : c) used[static_cast<std::size_t>(p)].push_back(pick);
+    for (int p : c) used[local(p)].push_back(pick);
     col[k] = pick;
     n_colours = std::max(n_colours, pick + 1);
   }
@@ -92,7 +99,6 @@ struct BodyOrder {
 std::vector<BodyOrder> plan(const SoftBodyWorld& w) {
   const std::vector<SoftBodyRange> ranges = body_ranges(w);
   std::vector<BodyOrder> out;
-  const int n = static_cast<int>(w.x.size());
   for (const auto& r : ranges) {
     BodyOrder b;
     b.v_begin = r.vertex_begin;
@@ -104,8 +110,8 @@ std::vector<BodyOrder> plan(const SoftBodyWorld& w) {
       if (w.edge_compliance[static_cast<std::size_t>(i)] >= 0) e.push_back(i);
     for (int i = r.tet_begin; i < r.tet_end; ++i)
       if (w.nh_mu[static_cast<std::size_t>(i)] > 0 || w.volume_compliance[static_cast<std::size_t>(i)] >= 0) t.push_back(i);
-    colour(w.edges, e, n, &b.edges, &b.edge_starts);
-    colour(w.tets, t, n, &b.tets, &b.tet_starts);
+    colour(w.edges, e, r.vertex_begin, r.vertex_end, &b.edges, &b.edge_starts);
+    colour(w.tets, t, r.vertex_begin, r.vertex_end, &b.tets, &b.tet_starts);
     out.push_back(std::move(b));
   }
   return out;
@@ -141,52 +147,39 @@ inline V3<T> cross(const V3<T>& a, const V3<T>& b) {
 // Particle storage, float SoA.
 struct Particles {
   std::vector<float> x, y, z, px, py, pz, vx, vy, vz, w;
+  std::vector<float> q;  // the positions during the sweeps, (x, y, z, 0) per particle
 };
 
-// Loads lane values of particle indices idx[0..L) into T (L = 1 or 8).
+// Loads lane values of particle indices idx[0..L) into T (L = 1 or 8). The sweeps read and write
+// positions in q, 4 floats per particle (x, y, z, 0), so that 8 particles load as 8 vector loads and
+// a transpose, and their corrections add back the same way (simd::gather3, simd::scatter_add3).
 template <class T>
 struct Lanes;
 template <>
 struct Lanes<float> {
-  static V3<float> pos(const Particles& p, const int* i) {
-    const auto k = static_cast<std::size_t>(i[0]);
-    return {p.x[k], p.y[k], p.z[k]};
+  static V3<float> pos(const float* q, const int* i) {
+    const float* a = q + 4 * static_cast<std::size_t>(i[0]);
+    return {a[0], a[1], a[2]};
   }
   static float load(const float* a) { return a[0]; }
   static void store(float v, float* a) { a[0] = v; }
-  static void add(Particles& p, const int* i, const V3<float>& d) {
-    const auto k = static_cast<std::size_t>(i[0]);
-    p.x[k] += d.x;
-    p.y[k] += d.y;
-    p.z[k] += d.z;
+  static void add(float* q, const int* i, const V3<float>& d) {
+    float* a = q + 4 * static_cast<std::size_t>(i[0]);
+    a[0] += d.x;
+    a[1] += d.y;
+    a[2] += d.z;
   }
 };
 template <>
 struct Lanes<F8> {
-  static V3<F8> pos(const Particles& p, const int* i) {
-    alignas(32) float x[kLanes], y[kLanes], z[kLanes];
-    for (int l = 0; l < kLanes; ++l) {
-      const auto k = static_cast<std::size_t>(i[l]);
-      x[l] = p.x[k];
-      y[l] = p.y[k];
-      z[l] = p.z[k];
-    }
-    return {F8::load(x), F8::load(y), F8::load(z)};
+  [[gnu::always_inline]] static V3<F8> pos(const float* q, const int* i) {
+    V3<F8> r;
+    simd::gather3(q, i, &r.x, &r.y, &r.z);
+    return r;
   }
   static F8 load(const float* a) { return F8::load(a); }
   static void store(F8 v, float* a) { v.store(a); }
-  static void add(Particles& p, const int* i, const V3<F8>& d) {
-    alignas(32) float x[kLanes], y[kLanes], z[kLanes];
-    d.x.store(x);
-    d.y.store(y);
-    d.z.store(z);
-    for (int l = 0; l < kLanes; ++l) {
-      const auto k = static_cast<std::size_t>(i[l]);
-      p.x[k] += x[l];
-      p.y[k] += y[l];
-      p.z[k] += z[l];
-    }
-  }
+  static void add(float* q, const int* i, const V3<F8>& d) { simd::scatter_add3(q, i, d.x, d.y, d.z); }
 };
 
 // Constraint data of one body, in colour order, SoA.
@@ -208,7 +201,7 @@ struct TetSoA {
 
 // Distance constraints k .. k+L of one colour (reference solve_distance and project).
 template <class T>
-void solve_edges(Particles& p, EdgeSoA& e, std::size_t k) {
+void solve_edges(float* p, EdgeSoA& e, std::size_t k) {
   const int* ia = &e.a[k];
   const int* ib = &e.b[k];
   const V3<T> xa = Lanes<T>::pos(p, ia), xb = Lanes<T>::pos(p, ib);
@@ -234,7 +227,7 @@ void solve_edges(Particles& p, EdgeSoA& e, std::size_t k) {
 // Tet constraints of one colour: the volume constraint (reference solve_volume) or the
 // Neo-Hookean pair solved together (reference solve_neo_hookean).
 template <class T>
-void solve_volume(Particles& p, TetSoA& t, std::size_t k) {
+void solve_volume(float* p, TetSoA& t, std::size_t k) {
   const int* idx[4] = {&t.i0[k], &t.i1[k], &t.i2[k], &t.i3[k]};
   const V3<T> x0 = Lanes<T>::pos(p, idx[0]), x1 = Lanes<T>::pos(p, idx[1]), x2 = Lanes<T>::pos(p, idx[2]),
               x3 = Lanes<T>::pos(p, idx[3]);
@@ -262,7 +255,7 @@ void solve_volume(Particles& p, TetSoA& t, std::size_t k) {
 }
 
 template <class T>
-void solve_neo_hookean(Particles& p, TetSoA& t, std::size_t k, float inv_h2) {
+void solve_neo_hookean(float* p, TetSoA& t, std::size_t k, float inv_h2) {
   const int* idx[4] = {&t.i0[k], &t.i1[k], &t.i2[k], &t.i3[k]};
   const V3<T> x0 = Lanes<T>::pos(p, idx[0]);
   const V3<T> e[3] = {Lanes<T>::pos(p, idx[1]) - x0, Lanes<T>::pos(p, idx[2]) - x0, Lanes<T>::pos(p, idx[3]) - x0};
@@ -364,6 +357,7 @@ class OptimizedSimulation final : public Simulation {
     enum class Form { Program, Sphere, Plane } form = Form::Program;
     std::unique_ptr<SdfProgram> program;  // Form::Program
     Aabb box;
+    float lo[3], hi[3];  // box grown by the 2 mm culling slack, rounded outward to float
     // Sphere: centre (a, b, c) and radius r, world units. Plane: the world normal (a, b, c) and
     // offset r, so f = (a, b, c)·x − r.
     float a = 0, b = 0, c = 0, r = 0;
@@ -407,6 +401,7 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     p_.vz[i] = static_cast<float>(w.v[i].z());
     p_.w[i] = static_cast<float>(w.inv_mass[i]);
   }
+  p_.q.assign(4 * (n + 1), 0.0f);  // and the dummy particle n
   active_.assign(n, 0);
   touched_.assign(n, 0);
   nx_.assign(n, 0);
@@ -420,33 +415,65 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     b.v_end = o.v_end;
     b.mu_s = static_cast<float>(o.mu_s);
     b.mu_d = static_cast<float>(o.mu_d);
-    b.edges.starts = o.edge_starts;
-    for (int e : o.edges) {
-      const auto u = static_cast<std::size_t>(e);
-      b.edges.a.push_back(w.edges[u][0]);
-      b.edges.b.push_back(w.edges[u][1]);
-      b.edges.rest.push_back(static_cast<float>(w.edge_rest[u]));
-      b.edges.alpha.push_back(static_cast<float>(w.edge_compliance[u] / (h * h)));
-      b.edges.wa.push_back(p_.w[static_cast<std::size_t>(w.edges[u][0])]);
-      b.edges.wb.push_back(p_.w[static_cast<std::size_t>(w.edges[u][1])]);
+    // A colour whose last group of 8 would have kPadFrom lanes or more is padded to a full
+    // group with constraints on the dummy particle n (inverse mass 0, at the origin), which
+    // move nothing: their lanes cost less than that many single-lane solves.
+    const int dummy = static_cast<int>(n);
+    auto pad = [](std::size_t count) { return count % kLanes >= kPadFrom ? kLanes - count % kLanes : 0; };
+    b.edges.starts.assign(1, 0);
+    for (std::size_t c = 0; c + 1 < o.edge_starts.size(); ++c) {
+      const auto cb = static_cast<std::size_t>(o.edge_starts[c]), ce = static_cast<std::size_t>(o.edge_starts[c + 1]);
+      for (std::size_t k = cb; k < ce; ++k) {
+        const auto u = static_cast<std::size_t>(o.edges[k]);
+        b.edges.a.push_back(w.edges[u][0]);
+        b.edges.b.push_back(w.edges[u][1]);
+        b.edges.rest.push_back(static_cast<float>(w.edge_rest[u]));
+        b.edges.alpha.push_back(static_cast<float>(w.edge_compliance[u] / (h * h)));
+        b.edges.wa.push_back(p_.w[static_cast<std::size_t>(w.edges[u][0])]);
+        b.edges.wb.push_back(p_.w[static_cast<std::size_t>(w.edges[u][1])]);
+      }
+      for (std::size_t k = pad(ce - cb); k > 0; --k) {  // l = 0: skipped as coincident
+        b.edges.a.push_back(dummy);
+        b.edges.b.push_back(dummy);
+        b.edges.rest.push_back(0.0f);
+        b.edges.alpha.push_back(0.0f);
+        b.edges.wa.push_back(0.0f);
+        b.edges.wb.push_back(0.0f);
+      }
+      b.edges.starts.push_back(static_cast<int>(b.edges.a.size()));
     }
     b.edges.lambda.assign(b.edges.a.size(), 0.0f);
-    b.tets.starts = o.tet_starts;
-    for (int t : o.tets) {
-      const auto u = static_cast<std::size_t>(t);
-      b.tets.i0.push_back(w.tets[u][0]);
-      b.tets.i1.push_back(w.tets[u][1]);
-      b.tets.i2.push_back(w.tets[u][2]);
-      b.tets.i3.push_back(w.tets[u][3]);
-      for (int c = 0; c < 4; ++c) b.tets.w[c].push_back(p_.w[static_cast<std::size_t>(w.tets[u][static_cast<std::size_t>(c)])]);
-      b.tets.rest.push_back(static_cast<float>(w.tet_rest_volume[u]));
-      const bool nh = w.nh_mu[u] > 0;
-      b.tets.any_nh |= nh;
-      b.tets.any_volume |= !nh;
-      b.tets.alpha.push_back(nh ? 0.0f : static_cast<float>(w.volume_compliance[u] / (h * h)));
-      b.tets.mu.push_back(static_cast<float>(w.nh_mu[u]));
-      b.tets.lam.push_back(static_cast<float>(w.nh_lambda[u]));
-      for (int r = 0; r < 9; ++r) b.tets.dm[r].push_back(static_cast<float>(w.tet_inv_rest[u](r / 3, r % 3)));
+    b.tets.starts.assign(1, 0);
+    for (std::size_t c = 0; c + 1 < o.tet_starts.size(); ++c) {
+      const auto cb = static_cast<std::size_t>(o.tet_starts[c]), ce = static_cast<std::size_t>(o.tet_starts[c + 1]);
+      for (std::size_t k = cb; k < ce; ++k) {
+        const auto u = static_cast<std::size_t>(o.tets[k]);
+        b.tets.i0.push_back(w.tets[u][0]);
+        b.tets.i1.push_back(w.tets[u][1]);
+        b.tets.i2.push_back(w.tets[u][2]);
+        b.tets.i3.push_back(w.tets[u][3]);
+        for (int q = 0; q < 4; ++q) b.tets.w[q].push_back(p_.w[static_cast<std::size_t>(w.tets[u][static_cast<std::size_t>(q)])]);
+        b.tets.rest.push_back(static_cast<float>(w.tet_rest_volume[u]));
+        const bool nh = w.nh_mu[u] > 0;
+        b.tets.any_nh |= nh;
+        b.tets.any_volume |= !nh;
+        b.tets.alpha.push_back(nh ? 0.0f : static_cast<float>(w.volume_compliance[u] / (h * h)));
+        b.tets.mu.push_back(static_cast<float>(w.nh_mu[u]));
+        b.tets.lam.push_back(static_cast<float>(w.nh_lambda[u]));
+        for (int r = 0; r < 9; ++r) b.tets.dm[r].push_back(static_cast<float>(w.tet_inv_rest[u](r / 3, r % 3)));
+      }
+      // Volume: the gradients are 0, so the denominator is 0 and the lane inactive. Neo-Hookean:
+      // D_m⁻¹ = 0 gives F = 0, C_D = 0, and the lane is inactive the same way.
+      for (std::size_t k = pad(ce - cb); k > 0; --k) {
+        for (auto* v : {&b.tets.i0, &b.tets.i1, &b.tets.i2, &b.tets.i3}) v->push_back(dummy);
+        for (auto& v : b.tets.w) v.push_back(0.0f);
+        b.tets.rest.push_back(1.0f);
+        b.tets.alpha.push_back(0.0f);
+        b.tets.mu.push_back(1.0f);
+        b.tets.lam.push_back(1.0f);
+        for (auto& v : b.tets.dm) v.push_back(0.0f);
+      }
+      b.tets.starts.push_back(static_cast<int>(b.tets.i0.size()));
     }
     b.tets.lambda.assign(b.tets.i0.size(), 0.0f);
     b.tets.lambda2.assign(b.tets.i0.size(), 0.0f);
@@ -469,6 +496,10 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     for (const SdfNode* part : parts) {
       SdfPart sp;
       sp.box = ref::bounds(*part);
+      for (int k = 0; k < 3; ++k) {
+        sp.lo[k] = std::nextafter(static_cast<float>(sp.box.lo[k] - 2e-3), -kInfF);
+        sp.hi[k] = std::nextafter(static_cast<float>(sp.box.hi[k] + 2e-3), kInfF);
+      }
       const Transform& t = part->transform;
       if (part->kind == SdfKind::Sphere) {
         // f = s (|R^T (x − t)| / s − r) = |x − t| − s r: the rotation does not matter.
@@ -529,19 +560,38 @@ void OptimizedSimulation::collisions(const Body& b) {
   std::vector<const SdfPart*> parts;
   std::vector<int> near;
   if (cull_sdf_) {
-    Aabb box;
-    for (std::size_t i = lo; i < hi; ++i) box.extend(Vec3d(p_.x[i], p_.y[i], p_.z[i]));
-    for (const SdfPart& part : sdf_parts_)
-      if (!Aabb::intersect(part.box, box.expanded(2e-3)).empty()) parts.push_back(&part);
+    // In float, against each part's box grown by 2 mm and rounded outward, so a particle the
+    // double test would keep is kept (an extra one changes nothing: no part is negative outside
+    // its box).
+    float blo[3] = {kInfF, kInfF, kInfF}, bhi[3] = {-kInfF, -kInfF, -kInfF};
+    for (std::size_t i = lo; i < hi; ++i) {
+      const float c[3] = {p_.x[i], p_.y[i], p_.z[i]};
+      for (int k = 0; k < 3; ++k) {
+        blo[k] = std::min(blo[k], c[k]);
+        bhi[k] = std::max(bhi[k], c[k]);
+      }
+    }
+    bool all = false;  // one part's box holds the whole body: every particle is tested
+    for (const SdfPart& part : sdf_parts_) {
+      bool meets = true, holds = true;
+      for (int k = 0; k < 3; ++k) {
+        meets = meets && part.lo[k] <= bhi[k] && blo[k] <= part.hi[k];
+        holds = holds && part.lo[k] <= blo[k] && bhi[k] <= part.hi[k];
+      }
+      if (meets) parts.push_back(&part);
+      all = all || holds;
+    }
     if (parts.empty()) return;
     for (std::size_t i = lo; i < hi; ++i) {
       if (p_.w[i] == 0) continue;
-      const Vec3d q(p_.x[i], p_.y[i], p_.z[i]);
-      for (const SdfPart* part : parts)
-        if (part->box.contains(q, 2e-3)) {
-          near.push_back(static_cast<int>(i));
-          break;
-        }
+      bool in = all;
+      const float c[3] = {p_.x[i], p_.y[i], p_.z[i]};
+      for (std::size_t k = 0; k < parts.size() && !in; ++k) {
+        const SdfPart& part = *parts[k];
+        in = part.lo[0] <= c[0] && c[0] <= part.hi[0] && part.lo[1] <= c[1] && c[1] <= part.hi[1] &&
+             part.lo[2] <= c[2] && c[2] <= part.hi[2];
+      }
+      if (in) near.push_back(static_cast<int>(i));
     }
   } else {
     for (const SdfPart& part : sdf_parts_) parts.push_back(&part);
@@ -658,19 +708,30 @@ void OptimizedSimulation::substep_positions(Body& b) {
         depth_[i] = 0;
       }
     // 3. sweeps: edge colours, tet colours, collisions
+    float* q = p_.q.data();
     for (int it = 0; it < ph_.iterations; ++it) {
+      for (std::size_t i = lo; i < hi; ++i) {
+        q[4 * i] = p_.x[i];
+        q[4 * i + 1] = p_.y[i];
+        q[4 * i + 2] = p_.z[i];
+      }
       for (std::size_t c = 0; c + 1 < b.edges.starts.size(); ++c)
         for_colour(static_cast<std::size_t>(b.edges.starts[c]), static_cast<std::size_t>(b.edges.starts[c + 1]),
-                   [&](std::size_t k) { solve_edges<F8>(p_, b.edges, k); },
-                   [&](std::size_t k) { solve_edges<float>(p_, b.edges, k); });
+                   [&](std::size_t k) { solve_edges<F8>(q, b.edges, k); },
+                   [&](std::size_t k) { solve_edges<float>(q, b.edges, k); });
       for (std::size_t c = 0; c + 1 < b.tets.starts.size(); ++c) {
         const auto tb = static_cast<std::size_t>(b.tets.starts[c]), te = static_cast<std::size_t>(b.tets.starts[c + 1]);
         if (b.tets.any_nh)
-          for_colour(tb, te, [&](std::size_t k) { solve_neo_hookean<F8>(p_, b.tets, k, inv_h2); },
-                     [&](std::size_t k) { solve_neo_hookean<float>(p_, b.tets, k, inv_h2); });
+          for_colour(tb, te, [&](std::size_t k) { solve_neo_hookean<F8>(q, b.tets, k, inv_h2); },
+                     [&](std::size_t k) { solve_neo_hookean<float>(q, b.tets, k, inv_h2); });
         else
-          for_colour(tb, te, [&](std::size_t k) { solve_volume<F8>(p_, b.tets, k); },
-                     [&](std::size_t k) { solve_volume<float>(p_, b.tets, k); });
+          for_colour(tb, te, [&](std::size_t k) { solve_volume<F8>(q, b.tets, k); },
+                     [&](std::size_t k) { solve_volume<float>(q, b.tets, k); });
+      }
+      for (std::size_t i = lo; i < hi; ++i) {
+        p_.x[i] = q[4 * i];
+        p_.y[i] = q[4 * i + 1];
+        p_.z[i] = q[4 * i + 2];
       }
       if (collide) collisions(b);
     }
