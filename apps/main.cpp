@@ -16,6 +16,7 @@
 #include "oracles/bullet/bullet.h"
 #include "oracles/cgal/cgal.h"
 #include "oracles/embree/embree.h"
+#include "oracles/openvdb/level_set.h"
 #include "oracles/osmesa/osmesa.h"
 
 namespace {
@@ -37,7 +38,7 @@ commands:
   bench      run the benchmarks (run time against error)              [not built yet]
   report     build the HTML report from results.json                  [not built yet]
 
-  --version  print the versions of softmarch and of the oracle libraries (CGAL, Embree, Bullet, OSMesa)
+  --version  print the versions of softmarch and of the oracle libraries (CGAL, Embree, Bullet, OpenVDB, OSMesa)
   --help     this text
 
 exit codes: 0 success, 1 a conformance or comparison failure, 2 bad input or usage.
@@ -195,7 +196,7 @@ int run(int argc, char** argv) {
   }
   if (cmd == "--version") {
     std::cout << "softmarch 0.1.0\n  " << softmarch::cgal::version() << "\n  " << softmarch::embree::version() << "\n  "
-              << softmarch::bullet::version() << "\n  ";
+              << softmarch::bullet::version() << "\n  " << softmarch::vdb::version() << "\n  ";
     try {
       std::cout << "OSMesa: " << softmarch::osmesa::version() << "\n";
     } catch (const std::exception& e) {

@@ -122,7 +122,7 @@ Case read_case(const nlohmann::json& j, const std::string& src, const std::strin
       o.fail("against", "expected \"reference\", \"embree\" or \"golden\"");
     if (!o.has("inputs")) o.fail("inputs", "required object is missing");
     const Object in(o.raw("inputs"), src, o.child("inputs"));
-    in.only({"scene", "spheres", "seed", "width", "height", "golden", "skip"});
+    in.only({"scene", "spheres", "seed", "width", "height", "golden", "skip", "exclude_creases"});
     if (in.has("skip")) {
       const Object sk(in.raw("skip"), src, in.child("skip"));
       for (auto it = sk.self().begin(); it != sk.self().end(); ++it) c.skip[it.key()] = sk.string(it.key());
@@ -144,6 +144,7 @@ Case read_case(const nlohmann::json& j, const std::string& src, const std::strin
       if (in.has("width") || in.has("height")) in.fail_here("width and height go in the scene's camera");
     }
     c.golden = in.string("golden", "");
+    c.exclude_creases = in.boolean("exclude_creases", false);
     if ((c.against == "golden") != !c.golden.empty()) in.fail("golden", "a golden name is given exactly when \"against\" is \"golden\"");
     if (c.metric == Metric::DepthBracket && c.against != "embree") o.fail("against", "depth_bracket is measured against \"embree\"");
     if (c.metric == Metric::NormalAngle && c.against == "golden") o.fail("against", "the goldens hold no normals");

@@ -61,6 +61,7 @@ struct Case {
   std::string scenario;                 // simulate: conformance/simulate_runner.cpp
   std::shared_ptr<const Scene> scene;   // render: the scene (inline, a file, or random spheres)
   std::string golden;                   // render: the golden image's name under fixtures/golden
+  bool exclude_creases = false;         // render: depth and colour compared away from creases too
   std::map<std::string, std::string> skip;  // render: backends not run on this case, and why
   std::map<std::string, std::size_t> samples;  // per suite
   std::uint64_t seed = 1;

@@ -203,7 +203,11 @@ Result measure(const Case& c, const RenderBackend& b, const Truth& truth, const 
                     static_cast<long long>(bad), static_cast<long long>(compared), pixel, pixel, worst,
                     static_cast<long long>(caps));
     } else {
-      const Image mask = interior_mask(truth.depth, &img.depth);
+      Image mask = interior_mask(truth.depth, &img.depth);
+      // A mesh of a CSG object cuts its creases by up to half a triangle: such cases compare
+      // depth and colour away from the truth's creases too, as normals always are.
+      if (c.exclude_creases && c.metric != Metric::NormalAngle && !truth.normal.data.empty())
+        mask = smooth_mask(truth.normal, mask);
       if (c.metric == Metric::NormalAngle) {
         if (img.normal.data.empty()) return done(Status::Skip, "this backend gives no normals");
         const Image smooth = smooth_mask(truth.normal, mask);  // creases excluded as silhouettes are

@@ -325,7 +325,8 @@ std::vector<Vec3d> corner_normals(const Mesh& mesh, double crease_deg) {
 
 std::optional<std::vector<SceneObjectMesh>> tessellate_world(const SdfNode& root, double relative_error,
                                                               bool spheres_as_meshes, const Vec3d& centre,
-                                                              double plane_half_size, std::string* why) {
+                                                              double plane_half_size, std::string* why,
+                                                              const ObjectMesher& mesher) {
   std::vector<const SdfNode*> nodes;
   union_objects(root, &nodes);
   std::vector<SceneObjectMesh> out;
@@ -350,11 +351,23 @@ std::optional<std::vector<SceneObjectMesh>> tessellate_world(const SdfNode& root
       o.normals = corner_normals(o.mesh);
     } else {
       std::string w;
-      auto t = tessellate(*n, relative_error, &w);
+      std::optional<Tessellation> t;
+      if (is_primitive(n->kind)) {
+        t = tessellate(*n, relative_error, &w);
+      } else if (mesher) {
+        t = mesher(*n, &w);
+        if (!t) {
+          if (why) *why = w;
+          return std::nullopt;
+        }
+      } else {
+        w = "an operator";
+      }
       if (!t) {
-        if (why) *why = n->pointer + ": " + w + " (the mesh oracles take unions of primitives)";
+        if (why) *why = n->pointer + ": " + w + " (without a level-set mesher the mesh oracles take unions of primitives)";
         return std::nullopt;
       }
+      if (!n->color && t->color) o.color = *t->color;
       o.mesh = std::move(t->mesh);
       o.hausdorff_bound = t->hausdorff_bound;
       o.normals = corner_normals(o.mesh);

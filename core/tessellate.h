@@ -4,6 +4,7 @@
 // rasters) use these meshes, so their tolerances are derived from `hausdorff_bound`.
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -16,6 +17,7 @@ struct Tessellation {
   Mesh mesh;                    // closed, manifold, outward-oriented
   double hausdorff_bound = 0;   // metres, in world units (after the node's transform)
   std::string derivation;       // one line: how the bound was obtained
+  std::optional<Vec3d> color;   // a mesher's object of one colour (its material, wherever set)
 };
 
 // Tessellates a primitive node (any primitive but the unbounded plane), with its transform, so
@@ -36,8 +38,8 @@ namespace softmarch {
 std::vector<Vec3d> corner_normals(const Mesh& mesh, double crease_deg = 30.0);
 
 // The triangle-mesh version of a scene's SDF world, for the ray-tracing and raster oracles: the
-// world must be a union (nested unions without transform or material are flattened) of
-// primitives. Spheres are kept analytic unless `spheres_as_meshes`; a plane becomes a square of
+// world is split into its objects (union_objects: nested unions without transform or material
+// are flattened), each a primitive or, with a mesher, any bounded object. Spheres are kept analytic unless `spheres_as_meshes`; a plane becomes a square of
 // half-size `plane_half_size` centred under `centre`. Returns nullopt and sets *why (naming the
 // node's JSON pointer) for anything else.
 struct SceneObjectMesh {
@@ -48,8 +50,12 @@ struct SceneObjectMesh {
   Vec3d color{0.8, 0.8, 0.8};
   double hausdorff_bound = 0;         // metres
 };
+// `mesher`, when given, meshes the objects that are not primitives (CSG, blends, offsets: the
+// oracles pass OpenVDB's level-set mesher, oracles/openvdb/level_set.h); without it they are refused.
+using ObjectMesher = std::function<std::optional<Tessellation>(const SdfNode& object, std::string* why)>;
 std::optional<std::vector<SceneObjectMesh>> tessellate_world(const SdfNode& root, double relative_error,
                                                               bool spheres_as_meshes, const Vec3d& centre,
-                                                              double plane_half_size, std::string* why);
+                                                              double plane_half_size, std::string* why,
+                                                              const ObjectMesher& mesher = {});
 
 }  // namespace softmarch

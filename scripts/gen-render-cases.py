@@ -108,8 +108,8 @@ OPT_NORMAL = tol(0.001, "float taps: f rounded by 8 ulp of |p| <= 6 m (2.9e-6 m)
                  "by <= eps along the ray, turning the normal by eps x curvature <= 1e-4 / 0.1 = 1e-3 rad: 4e-3 rad, except at ties between objects", 4e-3)
 
 
-def add(cid, desc, sc, metric, against, tols, suites=None, golden=None, skip=None, spheres=None):
-    inputs = {}
+def add(cid, desc, sc, metric, against, tols, suites=None, golden=None, skip=None, spheres=None, inputs_extra=None):
+    inputs = dict(inputs_extra or {})
     if spheres:
         inputs.update(spheres)
     else:
@@ -154,6 +154,40 @@ standard("primitive.plane_grazing", "a ground plane seen at grazing angles (eye 
                eye=(0, 0.05, -1), target=(0, 0.04, 3), render={"max_distance": 40}), 0.6)
 for name, sdf in CSG.items():
     standard(name, name.replace("_", " "), scene(sdf), 1.5, mesh_oracles=False)
+
+# The same CSG scenes through the mesh oracles: OpenVDB's level-set mesh of each object
+# (oracles/openvdb/level_set.h, voxel h = the object's largest extent / 256), compared away from
+# silhouettes and creases (exclude_creases). The bound: vertices lie on the surface; an edge joins
+# points of neighbouring voxels (<= 3h apart) each moved <= sqrt(3) h by the projection, so
+# l <= (3 + 2 sqrt 3) h = 6.5 h; where the surface is smooth with curvature <= kappa, a triangle
+# strays by <= (l/2) tan(l kappa / 2).
+VOX = 256
+# (largest object extent, m; largest curvature away from creases, 1/m; single colour?)
+CSG_MESH = {"csg_subtraction": (1.2, 1 / 0.75, True), "csg_intersection": (1.6, 1 / 0.8, True),
+            "csg_smooth": (1.0, 1 / 0.1, False), "csg_offsets": (1.0, 1 / 0.1, True),
+            "displaced_sphere": (1.52, 0.06 * 14 ** 2 + 1 / 0.7, True), "csg_mask": (1.0, 1 / 0.25, True)}
+MESH_ONLY = {"optimized": "these cases check the mesh oracles; the optimized renderer meets the reference in the scene's own cases"}
+for name, (extent, kappa, one_colour) in CSG_MESH.items():
+    hv = extent / VOX
+    l = 6.5 * hv
+    delta = 0.5 * l * math.tan(min(1.5, 0.5 * l * kappa))
+    sc = dict(scene(CSG[name]))
+    d = tol(0.002, f"level-set mesh, voxel h = {extent:g} m / {VOX} = {hv:.3g} m, edges l <= 6.5 h = {l:.3g} m, curvature <= {kappa:.3g}/m: "
+            f"triangles within delta = (l/2) tan(l kappa/2) = {delta:.2g} m of the surface away from creases; the tracer within eps: "
+            f"|dt| <= (delta + eps) / cos(theta), 20 x for cos(theta) >= 0.05; pixels past that are grazing: at most 0.2%",
+            20 * (delta + EPS) + FLOAT_T)
+    add(f"render.{name}.mesh_depth", f"{name.replace('_', ' ')}: the level-set mesh oracles' depth against the reference, away from creases",
+        sc, "depth_difference", "reference", {"embree": d, "embree-mesh": d, "osmesa": d}, skip=MESH_ONLY, inputs_extra={"exclude_creases": True})
+    dphi = min(1.5, l * kappa)
+    n = tol(0.002, f"the reference's tetrahedron normal is off by <= h_n x curvature = {H_N * kappa:.2g} rad; the mesh's interpolated "
+            f"corner normals by <= the turn across a facet, l kappa = {dphi:.2g} rad; creases excluded", H_N * kappa + dphi)
+    add(f"render.{name}.mesh_normal", f"{name.replace('_', ' ')}: the level-set mesh oracles' normals against the reference",
+        sc, "normal_angle", "reference", {"embree": n, "embree-mesh": n}, skip=MESH_ONLY)
+    if one_colour:
+        c = tol(0.01, f"Lambert and Blinn-Phong turn by at most the normal's error ({H_N * kappa + dphi:.2g} rad) times the lights' "
+                "intensity; beyond 5/255 only where the curvature is largest: at most 1% of pixels", 5 / 255)
+        add(f"render.{name}.mesh_color", f"{name.replace('_', ' ')}: the level-set mesh oracles' colour against the reference, away from creases",
+            sc, "color_difference", "reference", {"embree": c, "embree-mesh": c, "osmesa": c}, skip=MESH_ONLY, inputs_extra={"exclude_creases": True})
 
 standard("thin_plate", "a plate 4 mm thick, seen nearly edge-on", scene({"shape": "box", "half_extents": [0.8, 0.002, 0.6], "rotate_deg": [8, 20, 0], **col([0.4, 0.7, 0.9])},
                                                                           eye=(0, 0.4, -2.5)), 1.6)

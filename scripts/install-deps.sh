@@ -14,6 +14,7 @@ PACKAGES=(
   libembree-dev                                     # Embree 3
   libbullet-dev                                     # Bullet (float build)
   libosmesa6-dev                                    # OSMesa (llvmpipe)
+  libopenvdb-dev                                    # OpenVDB: level-set meshes of CSG for the mesh oracles
   # tests, coverage, benchmarks, plots
   libgtest-dev libgmock-dev librapidcheck-dev lcov libbenchmark-dev gnuplot-nox
   tetgen                                            # the peer in scripts/bench-tetra.sh (TetGen -pq)

@@ -33,7 +33,8 @@ softmarch_test(test_optimized
   LIBS softmarch_optimized softmarch_conformance TBB::tbb)
 softmarch_test(test_oracles
   SOURCES oracles/oracles_test.cpp oracles/delaunay_oracle_test.cpp oracles/bullet_soft_body_test.cpp oracles/render_oracle_test.cpp
-  LIBS softmarch_conformance)
+          oracles/level_set_test.cpp
+  LIBS softmarch_conformance softmarch_oracle_openvdb)
 # Bullet's double build (the contact oracle) cannot share a program with the float build the
 # conformance library links: its own program, with the reference SDF only.
 softmarch_test(test_oracles_bullet64

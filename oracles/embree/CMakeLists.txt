@@ -1,2 +1,2 @@
 add_library(softmarch_oracle_embree STATIC embree.cpp render.cpp)
-target_link_libraries(softmarch_oracle_embree PUBLIC softmarch_core PRIVATE softmarch_reference embree TBB::tbb)
+target_link_libraries(softmarch_oracle_embree PUBLIC softmarch_core PRIVATE softmarch_reference softmarch_oracle_openvdb embree TBB::tbb)

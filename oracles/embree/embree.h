@@ -25,7 +25,7 @@ std::vector<double> sphere_hits(std::span<const Vec4d> spheres, std::span<const 
 inline constexpr double kRelativeError = 1e-3;
 
 // An Embree renderer of the scene at the given tessellation accuracy (the benchmark's triangle
-// peer uses a coarser one than the backends); nullptr and *why for soft shadows, AO or CSG.
+// peer uses a coarser one than the backends); nullptr and *why for soft shadows, or AO.
 std::unique_ptr<Renderer> make_renderer(const Scene& scene, double relative_error, bool spheres_as_meshes,
                                         std::string* why);
 

@@ -2,7 +2,8 @@
 // (RTC_GEOMETRY_TYPE_SPHERE_POINT), other primitives as their tessellations (core/tessellate.h,
 // each with a Hausdorff bound), a plane as a large square — in one RTC_SCENE_FLAG_ROBUST scene.
 // The first hit of a union is the first hit over its parts, so a union of primitives is exact;
-// other CSG is refused. Shading is core/render.h's shade() with Embree's normal (the sphere's
+// any other object (CSG, blends, offsets) is OpenVDB's level-set mesh of its reference SDF
+// (oracles/openvdb/level_set.h). Shading is core/render.h's shade() with Embree's normal (the sphere's
 // exact normal; interpolated corner normals on meshes); hard shadows are occlusion rays from the
 // same offset origin as the sphere tracers; soft shadows and ambient occlusion are refused.
 #include <embree3/rtcore.h>
@@ -15,6 +16,7 @@
 
 #include "core/tessellate.h"
 #include "oracles/embree/embree.h"
+#include "oracles/openvdb/level_set.h"
 #include "reference/raymarch/raymarch.h"
 
 namespace softmarch::embree {
@@ -201,7 +203,7 @@ std::unique_ptr<Renderer> make_renderer(const Scene& scene, double relative_erro
   std::vector<SceneObjectMesh> objects;
   if (scene.sdf) {
     auto o = tessellate_world(*scene.sdf, relative_error, spheres_as_meshes, scene.camera.eye,
-                              2 * scene.render.max_distance, why);
+                              2 * scene.render.max_distance, why, vdb::level_set_mesher());
     if (!o) return nullptr;
     objects = std::move(*o);
   }

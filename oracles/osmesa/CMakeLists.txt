@@ -1,2 +1,2 @@
 add_library(softmarch_oracle_osmesa STATIC osmesa.cpp render.cpp)
-target_link_libraries(softmarch_oracle_osmesa PUBLIC softmarch_core PRIVATE PkgConfig::OSMESA)
+target_link_libraries(softmarch_oracle_osmesa PUBLIC softmarch_core PRIVATE softmarch_oracle_openvdb PkgConfig::OSMESA)

@@ -35,7 +35,7 @@ void load_camera(const Camera& cam, int W, int H, int viewport_w, int viewport_h
 inline constexpr double kRelativeError = 1e-3;
 
 // A raster renderer of the scene's tessellated world at the given accuracy (the benchmark uses a
-// coarser one); nullptr and *why for shadows, ambient occlusion, CSG or more than 8 lights.
+// coarser one); nullptr and *why for shadows, ambient occlusion or more than 8 lights.
 std::unique_ptr<Renderer> make_raster_renderer(const Scene& scene, double relative_error, std::string* why);
 // Registers `osmesa` (kRelativeError) for the render capability.
 void register_render_backend(Registry& r);

@@ -1,5 +1,6 @@
 // The `osmesa` render backend: the triangle-mesh version of the scene (core/tessellate.h:
-// primitives by their parametric tessellations, spheres included, a plane as a large square)
+// primitives by their parametric tessellations, spheres included, a plane as a large square, any
+// other object by OpenVDB's level-set mesh of its reference SDF, oracles/openvdb/level_set.h)
 // rasterized by Mesa's llvmpipe through OSMesa, with the same camera and the same shading
 // equation (core/render.h shade()) in a GLSL fragment shader, per pixel, with interpolated
 // corner normals. Depth is the fragment's distance t to the eye, written linearly into the
@@ -20,6 +21,7 @@
 #include <stdexcept>
 
 #include "core/tessellate.h"
+#include "oracles/openvdb/level_set.h"
 #include "oracles/osmesa/osmesa.h"
 
 namespace softmarch::osmesa {
@@ -299,7 +301,8 @@ std::unique_ptr<Renderer> make_raster_renderer(const Scene& scene, double relati
   }
   std::vector<SceneObjectMesh> objects;
   if (scene.sdf) {
-    auto o = tessellate_world(*scene.sdf, relative_error, true, scene.camera.eye, scene.render.max_distance, why);
+    auto o = tessellate_world(*scene.sdf, relative_error, true, scene.camera.eye, scene.render.max_distance, why,
+                              vdb::level_set_mesher());
     if (!o) return nullptr;
     objects = std::move(*o);
   }

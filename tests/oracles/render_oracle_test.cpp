@@ -103,10 +103,11 @@ TEST(EmbreeRender, HardShadowsAndWhatItRefuses) {
   s.lights[0].shadow = Light::Shadow::Soft;
   EXPECT_FALSE(backend("embree").prepare(s, &why));
   EXPECT_NE(why.find("soft shadows"), std::string::npos);
-  Scene csg = parse_scene(R"({"sdf": {"op": "subtraction", "children": [{"shape": "box", "half_extents": [1, 1, 1]},
+  // CSG is meshed by OpenVDB, but only when bounded: a plane minus a sphere is not.
+  Scene csg = parse_scene(R"({"sdf": {"op": "subtraction", "children": [{"shape": "plane", "normal": [0, 1, 0], "offset": 0},
                                                                          {"shape": "sphere", "radius": 1.2}]}})", "c.json");
   EXPECT_FALSE(backend("embree").prepare(csg, &why));
-  EXPECT_NE(why.find("/sdf"), std::string::npos) << why;
+  EXPECT_NE(why.find("/sdf: the object is unbounded"), std::string::npos) << why;
 }
 
 TEST(OsmesaRender, SphereDepthColourAndRefusals) {
