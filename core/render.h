@@ -85,7 +85,7 @@ struct RenderResult {
   Image color;   // 3 channels, linear RGB (not clamped)
   Image depth;   // 1 channel, t; +inf miss; NaN capped
   Image normal;  // 3 channels, the unit normal of the pixel-centre ray's hit (0 elsewhere); empty
-                 // for a backend that gives none (osmesa) or with depth_only
+                 // with depth_only
   RenderStats stats;
 };
 

@@ -124,19 +124,19 @@ def add(cid, desc, sc, metric, against, tols, suites=None, golden=None, skip=Non
         c["suites"] = suites
     cases.append(c)
 
-def standard(name, desc, sc, size=1.5, mesh_oracles=True, suites=None, eps=EPS, extent=20.0, curvature=10.0, h=H_N):
+def standard(name, desc, sc, size=1.5, mesh_oracles=True, suites=None, eps=EPS, extent=20.0, curvature=10.0, h=H_N, skip=None):
     """optimized vs reference (colour, depth); the oracles vs reference; optimized vs embree."""
     t_c = {"optimized": OPT_COLOR}
     t_d = {"optimized": opt_depth(eps, extent)}
     if mesh_oracles:
         t_c.update({"embree": mesh_color(), "embree-mesh": mesh_color(), "osmesa": RASTER_COLOR})
         t_d.update({"embree": mesh_depth(size), "embree-mesh": mesh_depth(size), "osmesa": mesh_depth(size)})
-    add(f"render.{name}.color", desc + ": colour against the reference", sc, "color_difference", "reference", t_c, suites)
-    add(f"render.{name}.depth", desc + ": depth and hit/miss against the reference", sc, "depth_difference", "reference", t_d, suites)
+    add(f"render.{name}.color", desc + ": colour against the reference", sc, "color_difference", "reference", t_c, suites, skip=skip)
+    add(f"render.{name}.depth", desc + ": depth and hit/miss against the reference", sc, "depth_difference", "reference", t_d, suites, skip=skip)
     t_n = {"optimized": OPT_NORMAL}
     if mesh_oracles:
-        t_n.update({"embree": mesh_normal(curvature, h), "embree-mesh": mesh_normal(curvature, h)})
-    add(f"render.{name}.normal", desc + ": normals against the reference's tetrahedron normals", sc, "normal_angle", "reference", t_n, suites)
+        t_n.update({"embree": mesh_normal(curvature, h), "embree-mesh": mesh_normal(curvature, h), "osmesa": mesh_normal(curvature, h)})
+    add(f"render.{name}.normal", desc + ": normals against the reference's tetrahedron normals", sc, "normal_angle", "reference", t_n, suites, skip=skip)
     if mesh_oracles:
         add(f"render.{name}.embree", desc + ": depth and hit/miss against Embree's hits", sc, "depth_difference", "embree",
             {"optimized": mesh_depth(size), "reference": mesh_depth(size)}, suites)
@@ -153,7 +153,9 @@ standard("primitive.plane_grazing", "a ground plane seen at grazing angles (eye 
          scene(u({"shape": "plane", "normal": [0, 1, 0], "offset": 0}, {"shape": "sphere", "radius": 0.3, "translate": [0, 0.3, 2]}),
                eye=(0, 0.05, -1), target=(0, 0.04, 3), render={"max_distance": 40}), 0.6)
 for name, sdf in CSG.items():
-    standard(name, name.replace("_", " "), scene(sdf), 1.5, mesh_oracles=False)
+    why = f"the level-set mesh oracles are checked by render.{name}.mesh_* (away from creases)"
+    standard(name, name.replace("_", " "), scene(sdf), 1.5, mesh_oracles=False,
+             skip={"embree": why, "embree-mesh": why, "osmesa": why})
 
 # The same CSG scenes through the mesh oracles: OpenVDB's level-set mesh of each object
 # (oracles/openvdb/level_set.h, voxel h = the object's largest extent / 256), compared away from
@@ -182,7 +184,7 @@ for name, (extent, kappa, one_colour) in CSG_MESH.items():
     n = tol(0.002, f"the reference's tetrahedron normal is off by <= h_n x curvature = {H_N * kappa:.2g} rad; the mesh's interpolated "
             f"corner normals by <= the turn across a facet, l kappa = {dphi:.2g} rad; creases excluded", H_N * kappa + dphi)
     add(f"render.{name}.mesh_normal", f"{name.replace('_', ' ')}: the level-set mesh oracles' normals against the reference",
-        sc, "normal_angle", "reference", {"embree": n, "embree-mesh": n}, skip=MESH_ONLY)
+        sc, "normal_angle", "reference", {"embree": n, "embree-mesh": n, "osmesa": n}, skip=MESH_ONLY)
     if one_colour:
         c = tol(0.01, f"Lambert and Blinn-Phong turn by at most the normal's error ({H_N * kappa + dphi:.2g} rad) times the lights' "
                 "intensity; beyond 5/255 only where the curvature is largest: at most 1% of pixels", 5 / 255)

@@ -3,7 +3,7 @@
 // other object by OpenVDB's level-set mesh of its reference SDF, oracles/openvdb/level_set.h)
 // rasterized by Mesa's llvmpipe through OSMesa, with the same camera and the same shading
 // equation (core/render.h shade()) in a GLSL fragment shader, per pixel, with interpolated
-// corner normals. Depth is the fragment's distance t to the eye, written linearly into the
+// corner normals; the normal image is a second pass into a float framebuffer. Depth is the fragment's distance t to the eye, written linearly into the
 // 24-bit depth buffer as t / far (far: 1.5 × the farthest corner of the world's box, a quantum
 // of far / 2^24) and read back; the near plane is half the distance to the box (1e-6 × far
 // when the eye is inside it).
@@ -75,6 +75,22 @@ void main() {
 }
 )";
 
+// The normal image: the same surface (the same depth write), its unit normal facing the eye as
+// the colour, into a 32-bit float colour buffer (a framebuffer object), so that it is not rounded
+// to 8 bits.
+const char* kNormalShader = R"(#version 120
+varying vec3 v_pos;
+varying vec3 v_normal;
+uniform vec3 u_eye;
+uniform float u_far_t;
+void main() {
+  vec3 n = normalize(v_normal);
+  if (dot(n, v_pos - u_eye) > 0.0) n = -n;  // seen from inside
+  gl_FragColor = vec4(n, 1.0);
+  gl_FragDepth = length(v_pos - u_eye) / u_far_t;
+}
+)";
+
 GLuint compile(GLenum type, const char* src) {
   const GLuint s = glCreateShader(type);
   glShaderSource(s, 1, &src, nullptr);
@@ -134,6 +150,7 @@ class OsmesaRenderer final : public Renderer {
       draw(camera, W, H, W, H, &unused, &out.depth, &st);
       out.stats.rays += st.rays;
     }
+    if (!opts.depth_only) out.normal = draw_normals(camera, W, H);  // the context is W × H now
     out.stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return out;
   }
@@ -145,6 +162,9 @@ class OsmesaRenderer final : public Renderer {
       if (vbo_) glDeleteBuffers(1, &vbo_);
       if (ibo_) glDeleteBuffers(1, &ibo_);
       if (program_) glDeleteProgram(program_);
+      if (normal_program_) glDeleteProgram(normal_program_);
+      if (fbo_) glDeleteFramebuffers(1, &fbo_);
+      if (rbo_[0]) glDeleteRenderbuffers(2, rbo_);
       OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0);
       OSMesaDestroyContext(ctx_);
     }
@@ -152,6 +172,96 @@ class OsmesaRenderer final : public Renderer {
     vbo_ = 0;
     ibo_ = 0;
     program_ = 0;
+    normal_program_ = 0;
+    fbo_ = 0;
+    rbo_[0] = rbo_[1] = 0;
+  }
+
+  static GLuint link(const char* vertex, const char* fragment) {
+    const GLuint vs = compile(GL_VERTEX_SHADER, vertex), fs = compile(GL_FRAGMENT_SHADER, fragment);
+    const GLuint p = glCreateProgram();
+    glAttachShader(p, vs);
+    glAttachShader(p, fs);
+    glLinkProgram(p);
+    glDeleteShader(vs);
+    glDeleteShader(fs);
+    GLint ok = 0;
+    glGetProgramiv(p, GL_LINK_STATUS, &ok);
+    if (!ok) throw std::runtime_error("OSMesa: shader link failed");
+    return p;
+  }
+
+  // Near and far planes from the world's box as seen from the eye.
+  void clip_planes(const Camera& cam, double* near, double* far) const {
+    *far = 1.0;
+    *near = 1e-3;
+    if (box_.empty()) return;
+    double dmax = 0;
+    for (int c = 0; c < 8; ++c) {
+      const Vec3d q((c & 1) ? box_.hi.x() : box_.lo.x(), (c & 2) ? box_.hi.y() : box_.lo.y(), (c & 4) ? box_.hi.z() : box_.lo.z());
+      dmax = std::max(dmax, (q - cam.eye).norm());
+    }
+    const Vec3d nearest = cam.eye.cwiseMax(box_.lo).cwiseMin(box_.hi);
+    *far = 1.5 * dmax;
+    *near = std::max(0.5 * (nearest - cam.eye).norm(), 1e-6 * *far);
+  }
+
+  void draw_mesh() const {
+    glBindBuffer(GL_ARRAY_BUFFER, vbo_);
+    glEnableClientState(GL_VERTEX_ARRAY);
+    glEnableClientState(GL_NORMAL_ARRAY);
+    glEnableClientState(GL_COLOR_ARRAY);
+    glVertexPointer(3, GL_FLOAT, kStride * sizeof(float), nullptr);
+    glNormalPointer(GL_FLOAT, kStride * sizeof(float), reinterpret_cast<const void*>(3 * sizeof(float)));
+    glColorPointer(3, GL_FLOAT, kStride * sizeof(float), reinterpret_cast<const void*>(6 * sizeof(float)));
+    // One draw call for the whole world (the albedo is a vertex attribute).
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo_);
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(indices_.size()), GL_UNSIGNED_INT, nullptr);
+    glFinish();
+  }
+
+  // The unit normal at each pixel centre (zero where nothing is hit), W × H, the current context's size.
+  Image draw_normals(const Camera& cam, int W, int H) const {
+    if (!fbo_) {
+      glGenFramebuffers(1, &fbo_);
+      glGenRenderbuffers(2, rbo_);
+      glBindRenderbuffer(GL_RENDERBUFFER, rbo_[0]);
+      glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA32F, W, H);
+      glBindRenderbuffer(GL_RENDERBUFFER, rbo_[1]);
+      glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, W, H);
+      glBindFramebuffer(GL_FRAMEBUFFER, fbo_);
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, rbo_[0]);
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, rbo_[1]);
+      if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+        throw std::runtime_error("OSMesa: the float normal framebuffer is incomplete");
+      normal_program_ = link(kVertexShader, kNormalShader);
+    }
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo_);
+    double near = 0, far = 0;
+    clip_planes(cam, &near, &far);
+    load_camera(cam, W, H, W, H, near, far);
+    glClearColor(0, 0, 0, 0);
+    glClearDepth(1.0);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glUseProgram(normal_program_);
+    glUniform3f(glGetUniformLocation(normal_program_, "u_eye"), float(cam.eye.x()), float(cam.eye.y()), float(cam.eye.z()));
+    glUniform1f(glGetUniformLocation(normal_program_, "u_far_t"), float(far));
+    draw_mesh();
+    std::vector<float> px(static_cast<std::size_t>(W) * H * 4);
+    glReadPixels(0, 0, W, H, GL_RGBA, GL_FLOAT, px.data());
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    Image n(W, H, 3, 0.0f);
+    for (int j = 0; j < H; ++j)
+      for (int i = 0; i < W; ++i) {
+        const std::size_t k = 4 * (static_cast<std::size_t>(H - 1 - j) * W + i);  // row 0 is the bottom
+        if (px[k + 3] == 0) continue;
+        Vec3d v(px[k], px[k + 1], px[k + 2]);
+        v.normalize();  // the float buffer keeps the shader's unit vector; normalized again in double
+        for (int c = 0; c < 3; ++c) n.at(i, j, c) = static_cast<float>(v[c]);
+      }
+    return n;
   }
 
   // The context, the program and the vertex buffer, made once per image size.
@@ -167,16 +277,7 @@ class OsmesaRenderer final : public Renderer {
     ctx_ = OSMesaCreateContextExt(OSMESA_RGBA, 24, 0, 0, nullptr);
     if (!ctx_) throw std::runtime_error("OSMesa: OSMesaCreateContextExt failed");
     if (!OSMesaMakeCurrent(ctx_, buffer_.data(), GL_UNSIGNED_BYTE, w, h)) throw std::runtime_error("OSMesa: MakeCurrent failed");
-    const GLuint vs = compile(GL_VERTEX_SHADER, kVertexShader), fs = compile(GL_FRAGMENT_SHADER, kFragmentShader);
-    program_ = glCreateProgram();
-    glAttachShader(program_, vs);
-    glAttachShader(program_, fs);
-    glLinkProgram(program_);
-    glDeleteShader(vs);
-    glDeleteShader(fs);
-    GLint ok = 0;
-    glGetProgramiv(program_, GL_LINK_STATUS, &ok);
-    if (!ok) throw std::runtime_error("OSMesa: shader link failed");
+    program_ = link(kVertexShader, kFragmentShader);
     glGenBuffers(1, &vbo_);
     glBindBuffer(GL_ARRAY_BUFFER, vbo_);
     glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices_.size() * sizeof(float)), vertices_.data(), GL_STATIC_DRAW);
@@ -188,18 +289,8 @@ class OsmesaRenderer final : public Renderer {
 
   void draw(const Camera& cam, int W, int H, int Wb, int Hb, Image* color, Image* depth, RenderStats* st) const {
     ensure(Wb, Hb);
-    // Clip planes from the world's box as seen from the eye.
     double far = 1.0, near = 1e-3;
-    if (!box_.empty()) {
-      double dmax = 0;
-      for (int c = 0; c < 8; ++c) {
-        const Vec3d q((c & 1) ? box_.hi.x() : box_.lo.x(), (c & 2) ? box_.hi.y() : box_.lo.y(), (c & 4) ? box_.hi.z() : box_.lo.z());
-        dmax = std::max(dmax, (q - cam.eye).norm());
-      }
-      const Vec3d nearest = cam.eye.cwiseMax(box_.lo).cwiseMin(box_.hi);
-      far = 1.5 * dmax;
-      near = std::max(0.5 * (nearest - cam.eye).norm(), 1e-6 * far);
-    }
+    clip_planes(cam, &near, &far);
     load_camera(cam, W, H, Wb, Hb, near, far);
     const Vec3d bg = scene_.render.background;
     glClearColor(static_cast<GLfloat>(bg.x()), static_cast<GLfloat>(bg.y()), static_cast<GLfloat>(bg.z()), 0);
@@ -227,17 +318,7 @@ class OsmesaRenderer final : public Renderer {
       glUniform3f(glGetUniformLocation(program_, ("u_vec" + k).c_str()), float(v.x()), float(v.y()), float(v.z()));
       glUniform3f(glGetUniformLocation(program_, ("u_radiance" + k).c_str()), float(rad.x()), float(rad.y()), float(rad.z()));
     }
-    glBindBuffer(GL_ARRAY_BUFFER, vbo_);
-    glEnableClientState(GL_VERTEX_ARRAY);
-    glEnableClientState(GL_NORMAL_ARRAY);
-    glEnableClientState(GL_COLOR_ARRAY);
-    glVertexPointer(3, GL_FLOAT, kStride * sizeof(float), nullptr);
-    glNormalPointer(GL_FLOAT, kStride * sizeof(float), reinterpret_cast<const void*>(3 * sizeof(float)));
-    glColorPointer(3, GL_FLOAT, kStride * sizeof(float), reinterpret_cast<const void*>(6 * sizeof(float)));
-    // One draw call for the whole world (the albedo is a vertex attribute).
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo_);
-    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(indices_.size()), GL_UNSIGNED_INT, nullptr);
-    glFinish();
+    draw_mesh();
     std::vector<float> z(static_cast<std::size_t>(Wb) * Hb);
     if (depth) glReadPixels(0, 0, Wb, Hb, GL_DEPTH_COMPONENT, GL_FLOAT, z.data());
     *color = Image(Wb, Hb, 3);
@@ -264,7 +345,7 @@ class OsmesaRenderer final : public Renderer {
   mutable OSMesaContext ctx_ = nullptr;
   mutable std::vector<unsigned char> buffer_;
   mutable int width_ = 0, height_ = 0;
-  mutable GLuint vbo_ = 0, ibo_ = 0, program_ = 0;
+  mutable GLuint vbo_ = 0, ibo_ = 0, program_ = 0, normal_program_ = 0, fbo_ = 0, rbo_[2] = {0, 0};
 };
 
 class OsmesaRenderBackend final : public RenderBackend {
@@ -273,7 +354,7 @@ class OsmesaRenderBackend final : public RenderBackend {
   std::string name() const override { return "osmesa"; }
   BackendRole role() const override { return BackendRole::Oracle; }
   std::string description() const override {
-    return "Mesa OSMesa (llvmpipe) raster of the tessellated world, GLSL shade(), no shadows or AO";
+    return "Mesa OSMesa (llvmpipe) raster of the tessellated world, GLSL shade(), float normal pass, no shadows or AO";
   }
   std::unique_ptr<Renderer> prepare(const Scene& scene, std::string* why) const override {
     return make_raster_renderer(scene, rel_, why);

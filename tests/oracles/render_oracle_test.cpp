@@ -123,6 +123,21 @@ TEST(OsmesaRender, SphereDepthColourAndRefusals) {
   // The shader is shade(): at the centre, albedo (ambient + 1) + specular, in 8 bits.
   EXPECT_NEAR(img.color.at(10, 5, 1), 0.4 * 1.15 + 0.25, 1.0 / 255);
   EXPECT_NEAR(img.color.at(0, 0, 2), s.render.background.z(), 0.5 / 255 + 1e-6);  // 8-bit rounding
+  // The float normal pass: at the centre the tessellated sphere faces the camera (its corner
+  // normals are exact at the vertices, so within the facet angle 2 acos(1 − 1e-3) = 0.089 rad);
+  // a miss has no normal; every hit's normal is a unit vector (not rounded to 8 bits).
+  ASSERT_EQ(img.normal.width, 21);
+  EXPECT_LT(std::acos(-img.normal.at(10, 5, 2)), 0.09);
+  EXPECT_EQ(img.normal.at(0, 0, 0), 0.0f);
+  for (int j = 0; j < 11; ++j)
+    for (int i = 0; i < 21; ++i)
+      if (std::isfinite(img.depth.at(i, j))) {
+        const double len = std::hypot(img.normal.at(i, j, 0), img.normal.at(i, j, 1), img.normal.at(i, j, 2));
+        EXPECT_NEAR(len, 1.0, 1e-6) << i << "," << j;
+      }
+  RenderOptions depth_only;
+  depth_only.depth_only = true;
+  EXPECT_TRUE(r->render(s.camera, depth_only).normal.data.empty());
   Scene sh = s;
   sh.lights[0].shadow = Light::Shadow::Hard;
   EXPECT_FALSE(backend("osmesa").prepare(sh, &why));
