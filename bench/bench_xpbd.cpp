@@ -11,6 +11,8 @@
 // One benchmark iteration is one frame, measured after `warmup` frames (30: every bunny has landed
 // by frame 20; the reference at 1000 bunnies, about 10 s a frame, starts measuring at frame 0), over
 // a fixed number of frames (the registrations below), so every backend measures the same window.
+// BM_XpbdOptimizedBodyContacts: the same with physics.body_contacts on (the bunnies slide off the
+// hills into each other in this window), optimized only.
 // Counters: fps and tet_substeps_per_s from the wall time of the measured frames; contacts, the
 // volume error and inverted tets after them (so they are read after different frame counts on
 // different backends). Quote medians: --benchmark_repetitions=5 --benchmark_report_aggregates_only=true.
@@ -54,8 +56,9 @@ SdfNode landscape(int n) {
   return world;
 }
 
-SoftBodyWorld bunnies_on_landscape(int n, int substeps = 10, int iterations = 1) {
+SoftBodyWorld bunnies_on_landscape(int n, int substeps = 10, int iterations = 1, bool body_contacts = false) {
   SoftBodyWorld w;
+  w.physics.body_contacts = body_contacts;
   w.physics.substeps = substeps;
   w.physics.iterations = iterations;
   const TetMesh mesh = io::read_tetgen(kBunny);
@@ -75,7 +78,7 @@ SoftBodyWorld bunnies_on_landscape(int n, int substeps = 10, int iterations = 1)
 }
 
 std::unique_ptr<Simulation> make(int which, const SoftBodyWorld& w) {
-  if (which == 1) return opt::make_optimized_simulation(w);
+  if (which == 1 || which == 3) return opt::make_optimized_simulation(w);
   if (which == 2) {
     Registry r;
     bullet::register_simulate_backend(r);
@@ -90,7 +93,7 @@ std::unique_ptr<Simulation> make(int which, const SoftBodyWorld& w) {
 template <int Which>
 void BM_Landscape(benchmark::State& st) {
   const int n = static_cast<int>(st.range(0));
-  const SoftBodyWorld w = bunnies_on_landscape(n);
+  const SoftBodyWorld w = bunnies_on_landscape(n, 10, 1, /*body_contacts=*/Which == 3);
   std::unique_ptr<Simulation> sim = make(Which, w);
   const int warmup = (Which == 0 && n >= 1000) ? 0 : 30;
   for (int f = 0; f < warmup; ++f) sim->step_frame();
@@ -200,6 +203,8 @@ BENCHMARK(BM_Landscape<1>)
     ->Iterations(10)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+// Body against body on (optimized): the contact pass between the halves of each substep.
+BENCHMARK(BM_Landscape<3>)->Name("BM_XpbdOptimizedBodyContacts")->Arg(10)->Arg(100)->Iterations(10)->Unit(benchmark::kMillisecond)->UseRealTime();
 // The peer: Bullet's btSoftBody on the same meshes, substeps, iterations and landscape (oracles/bullet).
 BENCHMARK(BM_Landscape<2>)->Name("BM_XpbdBullet")->Arg(1)->Arg(10)->Arg(100)->Iterations(10)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Landscape<2>)->Name("BM_XpbdBullet")->Arg(1000)->Iterations(5)->Repetitions(1)->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -22,7 +22,8 @@
 //     float and back), in the same place and order. A
 //     frame in which no two bodies can meet (their boxes, grown by how far their particles can
 //     move in the frame, overlap nowhere) steps each body's whole frame as one task; otherwise
-//     the bodies are stepped substep by substep, the contact pass between, one thread.
+//     the bodies are stepped substep by substep, the contact pass between (pairs that share no
+//     body in parallel, in rounds that keep the order of those that do: the serial pass's bits).
 #include "optimized/cpu/xpbd.h"
 
 #include <tbb/parallel_for.h>
@@ -801,7 +802,8 @@ bool OptimizedSimulation::bodies_may_meet() const {
 }
 
 // The reference's pass (its step 3b) on the float state: each ordered pair whose boxes overlap, in
-// body order, the pair's particles converted to double, pushed, and rounded back. A sleeping body
+// body order, the pair's particles converted to double, pushed, and rounded back; pairs without a
+// common body in parallel (below). A sleeping body
 // in a pair that makes a contact is woken; while asleep its previous positions are its positions.
 void OptimizedSimulation::body_contact_pass() {
   const int nb = static_cast<int>(bodies_.size());
@@ -828,37 +830,57 @@ void OptimizedSimulation::body_contact_pass() {
     b.asleep = false;
     b.calm_frames = 0;
   };
+  auto process = [&](int a, int c) {
+    const Aabb& box_a = boxes[static_cast<std::size_t>(a)];
+    const Aabb& box_c = boxes[static_cast<std::size_t>(c)];
+    Body &A = bodies_[static_cast<std::size_t>(a)], &B = bodies_[static_cast<std::size_t>(c)];
+    if (A.asleep && B.asleep) return;
+    // resolve() pushes only boundary vertices of A inside both boxes: none, nothing to do.
+    const Aabb region = Aabb::intersect(box_a, box_c);
+    bool any = false;
+    for (int i : body_contacts_->boundary_vertices(a)) {
+      const auto u = static_cast<std::size_t>(i);
+      if ((any = region.contains(Vec3d(p_.x[u], p_.y[u], p_.z[u])))) break;
+    }
+    if (!any) return;
+    load(A);
+    load(B);
+    // A sleeping body's previous positions are its positions before anything moves it.
+    for (Body* s : {&A, &B})
+      if (s->asleep)
+        for (auto i = static_cast<std::size_t>(s->v_begin); i < static_cast<std::size_t>(s->v_end); ++i) {
+          p_.px[i] = p_.x[i];
+          p_.py[i] = p_.y[i];
+          p_.pz[i] = p_.z[i];
+        }
+    if (body_contacts_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data()) == 0) return;
+    store(A);
+    store(B);
+    wake(A);
+    wake(B);
+  };
+  // The ordered pairs whose boxes overlap, in body order (the reference's order), each put in the
+  // round after the last round that holds one of its bodies. A pair reads and writes only its two
+  // bodies (their particles, touched flags and sleep state), so the pairs of one round commute
+  // and run in parallel, while two pairs that share a body keep their order: the result is the
+  // serial pass's, bit for bit, for any thread count.
+  std::vector<std::vector<std::pair<int, int>>> rounds;
+  std::vector<int> last(static_cast<std::size_t>(nb), -1);
   for (int a = 0; a < nb; ++a)
     for (int c = 0; c < nb; ++c) {
-      const Aabb& box_a = boxes[static_cast<std::size_t>(a)];
-      const Aabb& box_c = boxes[static_cast<std::size_t>(c)];
-      if (a == c || Aabb::intersect(box_a, box_c).empty()) continue;
-      Body &A = bodies_[static_cast<std::size_t>(a)], &B = bodies_[static_cast<std::size_t>(c)];
-      if (A.asleep && B.asleep) continue;
-      // resolve() pushes only boundary vertices of A inside both boxes: none, nothing to do.
-      const Aabb region = Aabb::intersect(box_a, box_c);
-      bool any = false;
-      for (int i : body_contacts_->boundary_vertices(a)) {
-        const auto u = static_cast<std::size_t>(i);
-        if ((any = region.contains(Vec3d(p_.x[u], p_.y[u], p_.z[u])))) break;
-      }
-      if (!any) continue;
-      load(A);
-      load(B);
-      // A sleeping body's previous positions are its positions before anything moves it.
-      for (Body* s : {&A, &B})
-        if (s->asleep)
-          for (auto i = static_cast<std::size_t>(s->v_begin); i < static_cast<std::size_t>(s->v_end); ++i) {
-            p_.px[i] = p_.x[i];
-            p_.py[i] = p_.y[i];
-            p_.pz[i] = p_.z[i];
-          }
-      if (body_contacts_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data()) == 0) continue;
-      store(A);
-      store(B);
-      wake(A);
-      wake(B);
+      if (a == c || Aabb::intersect(boxes[static_cast<std::size_t>(a)], boxes[static_cast<std::size_t>(c)]).empty()) continue;
+      const int r = std::max(last[static_cast<std::size_t>(a)], last[static_cast<std::size_t>(c)]) + 1;
+      if (r == static_cast<int>(rounds.size())) rounds.emplace_back();
+      rounds[static_cast<std::size_t>(r)].emplace_back(a, c);
+      last[static_cast<std::size_t>(a)] = last[static_cast<std::size_t>(c)] = r;
     }
+  for (const auto& round : rounds) {
+    if (round.size() == 1) {
+      process(round[0].first, round[0].second);
+      continue;
+    }
+    tbb::parallel_for(std::size_t{0}, round.size(), [&](std::size_t k) { process(round[k].first, round[k].second); });
+  }
 }
 
 void OptimizedSimulation::step_frame() {

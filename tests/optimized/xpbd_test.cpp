@@ -436,6 +436,50 @@ TEST(XpbdBodies, BunnyOnASlabSameBitsAndTheReferencesOutcome) {
   std::printf("on the slab, optimized: lift %.4f m (reference %.4f m)\n", lift, ref_lift);
 }
 
+// The contact pass runs the pairs that share no body in parallel (rounds that keep the order of
+// those that do). A pile — the slab, then three bunnies dropped one above the other, offset in x —
+// puts pairs such as (slab, bunny 1) and (bunny 2, bunny 3) in one round: the same bits for 1, 2
+// and 8 threads. Without friction between bodies the pile does not stand (the bunnies slide off
+// each other, in both solvers), so the physics asserted is only: finite, in contact, nothing
+// below the ground; the heights are printed beside the reference's.
+TEST(XpbdBodies, PileOfBunniesSameBitsForAnyThreadCount) {
+  SoftBodyWorld w = test::slab_and_bunny_world(kBunny, 0.1);
+  const TetMesh mesh = io::read_tetgen(kBunny);
+  for (int k = 2; k <= 3; ++k) {
+    Body b;
+    b.mesh = kBunny;
+    b.translate = Vec3d(k == 2 ? 0.15 : -0.1, 0.2 + 0.1 + 0.5 + 1.1 * (k - 1), 0.05 * k);
+    b.edge_compliance = 1e-6;
+    b.volume_compliance = 0;
+    b.static_friction = 0.5;
+    b.dynamic_friction = 0.3;
+    add_body(w, mesh, b, "/bodies/" + std::to_string(k));
+  }
+  constexpr int kFrames = 150;
+  std::vector<SimState> results;
+  for (int threads : {1, 2, 8}) {
+    tbb::task_arena arena(threads);
+    auto sim = opt::make_optimized_simulation(w);
+    arena.execute([&] {
+      for (int f = 0; f < kFrames; ++f) sim->step_frame();
+    });
+    results.push_back(sim->state());
+  }
+  EXPECT_TRUE(bitwise_equal(results[0], results[1])) << "1 vs 2 threads";
+  EXPECT_TRUE(bitwise_equal(results[0], results[2])) << "1 vs 8 threads";
+  const FrameDiagnostics d = diagnose(w, results[0], kFrames, 4);
+  EXPECT_EQ(d.non_finite, 0);
+  EXPECT_GT(d.contacts, 0);
+  ref::ReferenceSimulation ref_sim(w);
+  for (int f = 0; f < kFrames; ++f) ref_sim.step_frame();
+  double lowest = kInf;
+  for (const Vec3d& x : results[0].x) lowest = std::min(lowest, x.y());
+  EXPECT_GT(lowest, -1e-2);
+  for (int k = 1; k <= 3; ++k)
+    std::printf("pile: body %d's centre of mass %.4f m above the slab's (reference %.4f m)\n", k,
+                com_y(w, results[0], k) - com_y(w, results[0], 0), com_y(w, ref_sim.state(), k) - com_y(w, ref_sim.state(), 0));
+}
+
 // Sleeping bodies are woken on contact: the slab, at rest on the ground, falls asleep (velocities
 // exactly 0) while the bunny falls from 1.5 m above it; the bunny's arrival wakes it (velocities no
 // longer 0), and the bunny ends resting on it as without sleeping (lift within 1 cm of the run
