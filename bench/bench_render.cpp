@@ -10,10 +10,12 @@
 #include <cmath>
 #include <map>
 #include <memory>
+#include <string>
 
 #include "core/backend.h"
 #include "core/image_compare.h"
 #include "core/render.h"
+#include "core/scene.h"
 #include "oracles/embree/embree.h"
 #include "oracles/osmesa/osmesa.h"
 #include "optimized/cpu/raymarch.h"
@@ -91,6 +93,32 @@ BENCHMARK_TEMPLATE(BM_Frame, kEmbree)->Args({1000, 0, 1, 640})->Args({10000, 0, 
 BENCHMARK_TEMPLATE(BM_Frame, kReference)->Args({100, 0, 0, 160})->Args({1000, 0, 0, 80})->Unit(benchmark::kMillisecond)
     ->UseRealTime()->Iterations(1);
 BENCHMARK_TEMPLATE(BM_Frame, kOptimized)->Args({100, 0, 0, 160})->Args({1000, 0, 0, 80})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Program pruning (optimized/cpu/sdf_program.h prune): one object of many leaves, a box with
+// k³ spherical holes (a subtraction, so the BVH cannot split it), 640×360, shaded, one light;
+// args (k, prune on). The same image either way (tests/optimized/raymarch_test.cpp).
+Scene cheese_scene(int k) {
+  std::string sdf = R"({"op": "subtraction", "rotate_deg": [20, 30, 0], "children": [{"shape": "box", "half_extents": [1, 1, 1]}, {"op": "union", "children": [)";
+  const double spacing = 2.0 / k, r = 0.4 * spacing;
+  for (int i = 0; i < k * k * k; ++i)
+    sdf += (i ? ", " : "") + std::string(R"({"shape": "sphere", "radius": )") + std::to_string(r) + R"(, "translate": [)" +
+           std::to_string(-1 + spacing * (0.5 + i % k)) + ", " + std::to_string(-1 + spacing * (0.5 + (i / k) % k)) + ", " +
+           std::to_string(-1 + spacing * (0.5 + i / (k * k))) + "]}";
+  sdf += "]}]}";
+  return parse_scene(R"({"camera": {"eye": [0.6, 1.8, -4], "target": [0, 0, 0], "fov_y_deg": 40, "width": 640, "height": 360},
+    "lights": [{"type": "directional", "direction": [-0.5, -1, 0.4], "intensity": 0.85}], "sdf": )" + sdf + "}", "cheese");
+}
+
+void BM_Cheese(benchmark::State& st) {
+  const Scene s = cheese_scene(static_cast<int>(st.range(0)));
+  opt::OptimizedRaymarchOptions o;
+  o.prune = st.range(1) != 0;
+  const auto r = opt::make_optimized_renderer(s, nullptr, o);
+  RenderResult last;
+  for (auto _ : st) last = r->render(s.camera, {});
+  report(st, last);
+}
+BENCHMARK(BM_Cheese)->ArgNames({"k", "prune"})->ArgsProduct({{4, 8}, {0, 1}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // Run time against error: 1000 spheres, 640×360, depth only; args (−log10 ε, max_steps, relaxed).
 // The error is measured against Embree's analytic hits: mean and max |t − t_Embree| over pixels

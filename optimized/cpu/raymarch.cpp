@@ -4,8 +4,12 @@
 //   points stop overlapping (|r_i| + |r_{i−1}| < step), which never skips a surface.
 //   (Bálint & Valasek 2018 generalise the same idea.)
 // - Per-packet pruning of the union by bounding boxes: the objects a 4×2 block of rays can touch
-//   come from a BVH over the boxes of {f ≤ c}; the spatial part of Keeter 2020's per-tile pruning
-//   (its interval arithmetic inside an object's program is not done here).
+//   come from a BVH over the boxes of {f ≤ c}; the spatial part of Keeter 2020's per-tile pruning.
+// - Inside an object's program (M. Keeter, "Massively parallel rendering of complex closed-form
+//   implicit surfaces", SIGGRAPH 2020, with Lipschitz bounds in place of its interval arithmetic):
+//   a tree of pruned programs over the object's box (sdf_program.h PruneTree); each evaluation
+//   of a packet's lanes runs the program of the smallest cell that holds their points, which
+//   gives the full program's bits at those points (SdfProgram::prune says why).
 // Why pruning is exact: outside an object's box its f exceeds c, so (1) an object whose box no
 // ray of the packet crosses cannot be hit by those rays, and leaving it out of the minimum only
 // lengthens steps that still never pass a remaining surface; (2) with c ≥ L·4(ε + h) it cannot
@@ -16,6 +20,7 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <cfloat>
 #include <bit>
 #include <chrono>
 #include <cmath>
@@ -37,6 +42,7 @@ struct Object {
   bool sphere = false;
   float cx = 0, cy = 0, cz = 0, r = 0;  // sphere: world centre and radius
   int program = -1;                      // otherwise: index into programs
+  int tree = -1;                         // its pruned programs by cell (index into trees), or -1
   float inv_l = 1;                       // 1 / Lipschitz bound
   int leaves = 1;
   bool bounded = true;
@@ -76,6 +82,29 @@ struct Scratch {
   std::vector<int> stack;
 };
 
+// Programs of this many instructions or more get a tree of pruned programs (PruneTree).
+constexpr std::size_t kPruneMinInstructions = 16;
+
+// The box of the lanes of m (false when none).
+bool lane_box(F8 x, F8 y, F8 z, M8 m, float lo[3], float hi[3]) {
+  const int b = simd::bits(m);
+  if (!b) return false;
+  alignas(32) float v[3][8];
+  x.store(v[0]);
+  y.store(v[1]);
+  z.store(v[2]);
+  for (int k = 0; k < 3; ++k) {
+    lo[k] = kInfF;
+    hi[k] = -kInfF;
+    for (int l = 0; l < 8; ++l)
+      if (b >> l & 1) {
+        lo[k] = std::min(lo[k], v[k][l]);
+        hi[k] = std::max(hi[k], v[k][l]);
+      }
+  }
+  return true;
+}
+
 F8 powi(F8 x, int n) {
   F8 r(1.0f);
   while (n > 0) {
@@ -88,7 +117,7 @@ F8 powi(F8 x, int n) {
 
 class OptRenderer final : public Renderer {
  public:
-  explicit OptRenderer(const Scene& scene) : scene_(scene) { build(); }
+  OptRenderer(const Scene& scene, const OptimizedRaymarchOptions& opts) : scene_(scene), prune_(opts.prune) { build(); }
   RenderResult render(const Camera& camera, const RenderOptions& opts) const override;
   RaymarchLayout layout;
 
@@ -97,15 +126,19 @@ class OptRenderer final : public Renderer {
   void build_bvh(int node, int first, int count);
   void query(const Rays& R, F8 tmin, F8 tmax, M8 active, float pad, Scratch& s, std::vector<int>& out, F8* enter,
              F8* exit) const;
+  // `box`, when given, holds the points of the lanes that matter: each program is then its
+  // pruning for the smallest cell of its tree that holds the box (the same bits there).
   F8 eval(const std::vector<int>& ids, F8 px, F8 py, F8 pz, F8* arg, Scratch& s, std::int64_t* evals,
-          int nactive) const;
+          int nactive, const float (*box)[3] = nullptr) const;
   void trace_packet(const CameraFrame& fr, int I0, int J0, int Wb, int Hb, int s, bool shade_it, Image* color,
                     Image* depth, Image* normal, RenderStats* st, Scratch& sc) const;
   void shadow(const Light& l, const Rays& R, F8 tmax, M8 need, Scratch& sc, RenderStats* st, F8* factor) const;
 
   Scene scene_;
+  bool prune_ = true;
   std::vector<Object> objects_;
   std::vector<SdfProgram> programs_;
+  std::vector<PruneTree> trees_;
   std::vector<int> unbounded_;
   std::vector<BvhNode> nodes_;
   std::vector<int> order_;
@@ -148,6 +181,11 @@ void OptRenderer::build() {
     } else {
       o.program = static_cast<int>(programs_.size());
       programs_.emplace_back(*n);
+      if (prune_ && o.bounded && programs_.back().code().size() >= kPruneMinInstructions) {
+        o.tree = static_cast<int>(trees_.size());
+        trees_.emplace_back(programs_.back(), o.lo, o.hi);
+        layout.pruned_cells += static_cast<int>(trees_.back().cells());
+      }
       max_point_regs_ = std::max(max_point_regs_, programs_.back().point_registers());
       max_dist_regs_ = std::max(max_dist_regs_, programs_.back().distance_registers());
       ++layout.programs;
@@ -268,23 +306,26 @@ void OptRenderer::query(const Rays& R, F8 tmin, F8 tmax, M8 active, float pad, S
 }
 
 F8 OptRenderer::eval(const std::vector<int>& ids, F8 px, F8 py, F8 pz, F8* arg, Scratch& s, std::int64_t* evals,
-                     int nactive) const {
+                     int nactive, const float (*box)[3]) const {
   F8 best(kInfF);
   for (int id : ids) {
     const Object& o = objects_[static_cast<std::size_t>(id)];
     F8 f;
+    int leaves = o.leaves;
     if (o.sphere) {
       const F8 x = px - F8(o.cx), y = py - F8(o.cy), z = pz - F8(o.cz);
       f = simd::sqrt(x * x + y * y + z * z) - F8(o.r);
     } else {
       const SdfProgram& p = programs_[static_cast<std::size_t>(o.program)];
+      const std::vector<Instr>& code =
+          (box && o.tree >= 0) ? trees_[static_cast<std::size_t>(o.tree)].code_for(box[0], box[1], &leaves) : p.code();
       s.P[0] = {px, py, pz};
-      interpret<F8, M8>(p.code().data(), static_cast<int>(p.code().size()), s.P.data(), s.D.data());
+      interpret<F8, M8>(code.data(), static_cast<int>(code.size()), s.P.data(), s.D.data());
       f = s.D[static_cast<std::size_t>(p.root())] * F8(o.inv_l);
     }
     if (arg) *arg = simd::select(f < best, F8(static_cast<float>(id)), *arg);
     best = simd::min(best, f);
-    *evals += static_cast<std::int64_t>(o.leaves) * nactive;
+    *evals += static_cast<std::int64_t>(leaves) * nactive;
   }
   return best;
 }
@@ -299,13 +340,18 @@ void OptRenderer::shadow(const Light& l, const Rays& R, F8 tmax, M8 need, Scratc
   query(R, F8(0.0f), tmax, need, soft ? soft_pad_ : 0.0f, sc, sc.ids2, &enter, &exit);
   M8 active = need && (enter <= exit);
   F8 t = simd::select(active, enter, F8(0.0f));
+  bool any_tree = false;
+  for (int id : sc.ids2) any_tree = any_tree || objects_[static_cast<std::size_t>(id)].tree >= 0;
   const F8 tend = exit, eps(static_cast<float>(rs.hit_epsilon)), k(static_cast<float>(l.softness));
   F8 res(1.0f), ph(1e20f);
   const F8 zero(0.0f);
   int it = 0;
   for (; it < rs.max_steps && simd::any(active); ++it) {
     const int na = std::popcount(static_cast<unsigned>(simd::bits(active)));
-    const F8 h = eval(sc.ids2, R.ox + t * R.dx, R.oy + t * R.dy, R.oz + t * R.dz, nullptr, sc, &st->sdf_evaluations, na);
+    const F8 qx = R.ox + t * R.dx, qy = R.oy + t * R.dy, qz = R.oz + t * R.dz;
+    float box[2][3];
+    const bool boxed = any_tree && lane_box(qx, qy, qz, active, box[0], box[1]);
+    const F8 h = eval(sc.ids2, qx, qy, qz, nullptr, sc, &st->sdf_evaluations, na, boxed ? box : nullptr);
     const M8 blocked = active && (h < eps);
     res = simd::select(blocked, zero, res);
     active = simd::andnot(active, blocked);
@@ -357,13 +403,18 @@ void OptRenderer::trace_packet(const CameraFrame& fr, int I0, int J0, int Wb, in
   else
     sc.ids.clear();
   M8 active = valid && (enter <= exit);
+  bool any_tree = false;
+  for (int id : sc.ids) any_tree = any_tree || objects_[static_cast<std::size_t>(id)].tree >= 0;
   M8 hit = simd::from_bits(0), inside = hit;
   F8 t = simd::select(active, enter, zero);
   const F8 tend = exit;
   F8 omega(rs.relaxed ? static_cast<float>(rs.relaxation) : 1.0f), prev = zero, step = zero, steps = zero;
   for (int it = 0; it < rs.max_steps && simd::any(active); ++it) {
     const int na = std::popcount(static_cast<unsigned>(simd::bits(active)));
-    const F8 r = eval(sc.ids, R.ox + t * R.dx, R.oy + t * R.dy, R.oz + t * R.dz, nullptr, sc, &st->sdf_evaluations, na);
+    const F8 qx = R.ox + t * R.dx, qy = R.oy + t * R.dy, qz = R.oz + t * R.dz;
+    float box[2][3];
+    const bool boxed = any_tree && lane_box(qx, qy, qz, active, box[0], box[1]);
+    const F8 r = eval(sc.ids, qx, qy, qz, nullptr, sc, &st->sdf_evaluations, na, boxed ? box : nullptr);
     steps = simd::select(active, steps + one, steps);
     if (it == 0) {  // the ray starts inside a solid (its box was entered at t = 0)
       inside = active && (t == zero) && (r < zero);
@@ -419,9 +470,17 @@ void OptRenderer::trace_packet(const CameraFrame& fr, int I0, int J0, int Wb, in
     F8 nx = zero, ny = zero, nz = zero;
     const int nh = std::popcount(static_cast<unsigned>(hb));
     if (hb) {
+      // The taps of the hit lanes lie in the box of their points grown by h (and a few ulps).
+      float box[2][3];
+      bool boxed = any_tree && lane_box(px, py, pz, hit, box[0], box[1]);
+      for (int c = 0; boxed && c < 3; ++c) {
+        const float pad = h + 4 * FLT_EPSILON * std::max(std::abs(box[0][c]), std::abs(box[1][c]));
+        box[0][c] -= pad;
+        box[1][c] += pad;
+      }
       for (const auto& k : K) {
         const F8 f = eval(sc.ids, px + F8(h * k[0]), py + F8(h * k[1]), pz + F8(h * k[2]), nullptr, sc,
-                          &st->sdf_evaluations, nh);
+                          &st->sdf_evaluations, nh, boxed ? box : nullptr);
         nx = nx + F8(k[0]) * f;
         ny = ny + F8(k[1]) * f;
         nz = nz + F8(k[2]) * f;
@@ -612,8 +671,9 @@ class OptRenderBackend final : public RenderBackend {
 
 }  // namespace
 
-std::unique_ptr<Renderer> make_optimized_renderer(const Scene& scene, RaymarchLayout* layout) {
-  auto r = std::make_unique<OptRenderer>(scene);
+std::unique_ptr<Renderer> make_optimized_renderer(const Scene& scene, RaymarchLayout* layout,
+                                                  const OptimizedRaymarchOptions& opts) {
+  auto r = std::make_unique<OptRenderer>(scene, opts);
   if (layout) *layout = r->layout;
   return r;
 }

@@ -13,6 +13,35 @@
 
 namespace softmarch::opt {
 
+class SdfProgram;
+
+// Pruned programs over a box (the object's), in an octree (after Keeter 2020's hierarchical
+// tiles and the per-cell pruned programs of Lipschitz pruning): each cell holds the pruning of
+// its parent's program for the ball around the cell, so finding the program for a set of points
+// is a descent to the smallest cell that holds their box, not a pruning per use.
+class PruneTree {
+ public:
+  PruneTree() = default;
+  // Builds the octree over [lo, hi] for `program`: cells are split while their program has at
+  // least `min_size` instructions and the depth is below `max_depth`.
+  PruneTree(const SdfProgram& program, const float lo[3], const float hi[3], int max_depth = 4, std::size_t min_size = 16);
+  // The code to evaluate at points inside [lo, hi] (the full program's when no cell holds the
+  // box), and its primitive count.
+  const std::vector<Instr>& code_for(const float lo[3], const float hi[3], int* leaves) const;
+  std::size_t cells() const { return nodes_.size(); }
+
+ private:
+  struct Node {
+    float lo[3], hi[3];
+    int child = -1;     // first of 8 children, or -1
+    int code = 0;       // index into codes_
+  };
+  std::vector<Node> nodes_;
+  std::vector<std::vector<Instr>> codes_;
+  std::vector<int> leaves_;
+  const SdfProgram* program_ = nullptr;
+};
+
 class SdfProgram {
  public:
   explicit SdfProgram(const SdfNode& tree);
@@ -23,6 +52,20 @@ class SdfProgram {
   void distance8(const float* x, const float* y, const float* z, float* d) const;
   std::size_t size() const { return code_.size(); }
 
+  // Pruning for a region (after Keeter 2020's per-tile interval pruning, with Lipschitz bounds in
+  // place of interval arithmetic): the instructions needed to evaluate the program at any point
+  // within `radius` of `centre` (world units). A min or max whose one operand lies below (above)
+  // the other over the whole ball — the operand's float value at the centre ± its world Lipschitz
+  // bound × radius, widened by twice a float error bound — keeps only that operand (a copy, or a
+  // negation for a subtraction's second operand), and what only the other operand needed is
+  // dropped. At every point of the ball the pruned program gives the same bits as the full one.
+  // Returns false (and leaves *out alone) when nothing is pruned; *leaves: primitives kept.
+  bool prune(const float centre[3], float radius, std::vector<Instr>* out, int* leaves) const;
+  // The same, starting from `from` (the program or a pruning of it, for a ball that holds this one).
+  bool prune(const std::vector<Instr>& from, const float centre[3], float radius, std::vector<Instr>* out,
+             int* leaves) const;
+  int leaves() const { return leaves_; }
+
   const std::vector<Instr>& code() const { return code_; }
   int distance_registers() const { return n_dist_; }
   int point_registers() const { return n_point_; }
@@ -30,8 +73,11 @@ class SdfProgram {
 
  private:
   int compile(const SdfNode& n, int point_reg);
+  int emit(const Instr& in, double lipschitz);
   std::vector<Instr> code_;
-  int n_dist_ = 0, n_point_ = 1, root_ = 0;
+  int n_dist_ = 0, n_point_ = 1, root_ = 0, leaves_ = 0;
+  std::vector<double> point_scale_{1.0};  // per point register: the product of the scales above it
+  std::vector<double> lip_, frame_;       // per distance register: world Lipschitz bound, frame scale
 };
 
 }  // namespace softmarch::opt

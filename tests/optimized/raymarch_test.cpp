@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <string>
 
 #include "core/image_compare.h"
 #include "core/render.h"
@@ -79,6 +80,37 @@ TEST(OptimizedRender, BitwiseTheSameForAnyThreadCount) {
   EXPECT_EQ(std::memcmp(a.depth.data.data(), c.depth.data.data(), a.depth.data.size() * sizeof(float)), 0);
   EXPECT_EQ(a.stats.sdf_evaluations, c.stats.sdf_evaluations);
   EXPECT_EQ(a.stats.steps_histogram, c.stats.steps_histogram);
+}
+
+// Per-packet program pruning (SdfProgram::prune) on one object of many leaves: a box with 64
+// spherical holes (a subtraction, so the BVH cannot split it). The same bits with and without it
+// (colour, depth, normals: normals and shading use the full programs, and the march the pruned
+// ones only inside the ball they hold in), and fewer primitive evaluations.
+TEST(OptimizedRender, ProgramPruningChangesNoBitAndSavesEvaluations) {
+  std::string sdf = R"({"op": "subtraction", "rotate_deg": [20, 30, 0], "children": [{"shape": "box", "half_extents": [1, 1, 1]}, {"op": "union", "children": [)";
+  for (int i = 0; i < 64; ++i)
+    sdf += (i ? ", " : "") + std::string(R"({"shape": "sphere", "radius": 0.2, "translate": [)") + std::to_string(-0.75 + 0.5 * (i % 4)) +
+           ", " + std::to_string(-0.75 + 0.5 * ((i / 4) % 4)) + ", " + std::to_string(-0.75 + 0.5 * (i / 16)) + "]}";
+  sdf += "]}]}";
+  const Scene s = parse_scene(R"({"camera": {"eye": [0.6, 1.8, -4], "target": [0, 0, 0], "fov_y_deg": 40, "width": 96, "height": 54},
+    "lights": [{"type": "directional", "direction": [-0.5, -1, 0.4], "intensity": 0.85, "shadow": "hard"}], "sdf": )" + sdf + "}", "cheese");
+  const RenderResult on = opt::make_optimized_renderer(s)->render(s.camera, {});
+  opt::OptimizedRaymarchOptions off_opts;
+  off_opts.prune = false;
+  const RenderResult off = opt::make_optimized_renderer(s, nullptr, off_opts)->render(s.camera, {});
+  ASSERT_EQ(on.color.data.size(), off.color.data.size());
+  EXPECT_EQ(std::memcmp(on.color.data.data(), off.color.data.data(), on.color.data.size() * sizeof(float)), 0);
+  EXPECT_EQ(std::memcmp(on.depth.data.data(), off.depth.data.data(), on.depth.data.size() * sizeof(float)), 0);
+  EXPECT_EQ(std::memcmp(on.normal.data.data(), off.normal.data.data(), on.normal.data.size() * sizeof(float)), 0);
+  EXPECT_EQ(on.stats.steps_histogram, off.stats.steps_histogram);
+  EXPECT_GT(on.stats.hits, 1000);
+  EXPECT_LT(on.stats.sdf_evaluations * 4, off.stats.sdf_evaluations * 3);  // measured: 1.5x fewer at this size, 3x at 640x360
+  std::printf("cheese: %lld primitive evaluations pruned, %lld without (%.1fx), %.2f ms vs %.2f ms\n",
+              static_cast<long long>(on.stats.sdf_evaluations), static_cast<long long>(off.stats.sdf_evaluations),
+              static_cast<double>(off.stats.sdf_evaluations) / static_cast<double>(on.stats.sdf_evaluations),
+              1e3 * on.stats.seconds, 1e3 * off.stats.seconds);
+  // And still the reference's twin.
+  expect_twins(s, 0.001);
 }
 
 TEST(OptimizedRender, PruningKeepsEveryHitOfManySpheres) {

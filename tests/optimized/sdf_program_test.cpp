@@ -106,3 +106,72 @@ RC_GTEST_PROP(SdfProgram, AgreesWithReferenceOnRandomPrimitives, ()) {
   prog.distance(std::span<const Vec3d>(&p, 1), std::span<double>(&out, 1));
   RC_ASSERT(std::abs(out - ref::distance(n, p)) < 3e-5);
 }
+
+namespace {
+
+// A box with 64 holes: one object (a subtraction), so the BVH cannot split it; a ball near one
+// hole reaches few of the 64 spheres, and pruning drops the rest.
+SdfNode cheese() {
+  std::string s = R"({"op": "subtraction", "children": [{"shape": "box", "half_extents": [1, 1, 1]}, {"op": "union", "children": [)";
+  for (int i = 0; i < 64; ++i) {
+    const double x = -0.75 + 0.5 * (i % 4), y = -0.75 + 0.5 * ((i / 4) % 4), z = -0.75 + 0.5 * (i / 16);
+    s += (i ? ", " : "") + std::string(R"({"shape": "sphere", "radius": 0.2, "translate": [)") + std::to_string(x) + ", " +
+         std::to_string(y) + ", " + std::to_string(z) + "]}";
+  }
+  return parse_sdf_json(s + "]}]}", "cheese", "");
+}
+
+// Evaluates `code` (the program's or a pruning of it) at p, one float lane.
+float run(const opt::SdfProgram& prog, const std::vector<opt::Instr>& code, const Vec3f& p) {
+  std::vector<opt::Pt<float>> P(static_cast<std::size_t>(prog.point_registers()));
+  std::vector<float> D(static_cast<std::size_t>(prog.distance_registers()));
+  P[0] = {p.x(), p.y(), p.z()};
+  opt::interpret<float, bool>(code.data(), static_cast<int>(code.size()), P.data(), D.data());
+  return D[static_cast<std::size_t>(prog.root())];
+}
+
+}  // namespace
+
+// Pruning (SdfProgram::prune) for random balls: at random points inside each ball the pruned
+// program gives the bits of the full one, for the tree of every node kind (transforms, scales,
+// smooth operators: only min/max prune) and for the cheese, where a small ball keeps few holes.
+TEST(SdfProgram, PrunedProgramGivesTheSameBitsInsideItsBall) {
+  std::mt19937_64 rng(2026);
+  std::uniform_real_distribution<float> u(-1.5f, 1.5f), r01(0.0f, 1.0f);
+  for (const SdfNode& tree : {every_node_tree(), cheese()}) {
+    const opt::SdfProgram prog(tree);
+    int pruned = 0, balls = 0;
+    double kept = 0;
+    for (int b = 0; b < 300; ++b) {
+      const float c[3] = {u(rng), u(rng), u(rng)};
+      const float radius = 0.02f + 0.6f * r01(rng) * r01(rng);
+      std::vector<opt::Instr> code;
+      int leaves = 0;
+      ++balls;
+      if (!prog.prune(c, radius, &code, &leaves)) continue;
+      ++pruned;
+      kept += static_cast<double>(leaves) / prog.leaves();
+      EXPECT_LT(code.size(), prog.code().size());
+      for (int k = 0; k < 64; ++k) {
+        // A point of the ball: a random direction, a random distance up to the radius.
+        Vec3f d(u(rng), u(rng), u(rng));
+        if (d.norm() == 0) continue;
+        const Vec3f p = Vec3f(c[0], c[1], c[2]) + d.normalized() * (radius * r01(rng) * 0.999f);
+        const float full = run(prog, prog.code(), p), part = run(prog, code, p);
+        ASSERT_EQ(std::memcmp(&full, &part, sizeof full), 0)
+            << "ball " << b << " centre " << c[0] << " " << c[1] << " " << c[2] << " radius " << radius << " point "
+            << p.transpose() << ": " << full << " vs " << part << " (seed 2026)";
+      }
+    }
+    EXPECT_GT(pruned, balls / 10);
+    std::printf("pruning: %d of %d balls pruned, keeping %.1f%% of %d leaves on average\n", pruned, balls,
+                100 * kept / std::max(pruned, 1), prog.leaves());
+  }
+  // The cheese seen by a ball of 5 cm around one hole's rim: at most the 8 holes around it remain.
+  const opt::SdfProgram prog(cheese());
+  const float c[3] = {-0.75f + 0.2f, -0.75f, -0.75f};
+  std::vector<opt::Instr> code;
+  int leaves = 0;
+  ASSERT_TRUE(prog.prune(c, 0.05f, &code, &leaves));
+  EXPECT_LE(leaves, 1 + 8);
+}
