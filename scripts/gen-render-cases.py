@@ -180,6 +180,8 @@ for name, (extent, kappa, one_colour) in CSG_MESH.items():
             20 * (delta + EPS) + FLOAT_T)
     add(f"render.{name}.mesh_depth", f"{name.replace('_', ' ')}: the level-set mesh oracles' depth against the reference, away from creases",
         sc, "depth_difference", "reference", {"embree": d, "embree-mesh": d, "osmesa": d}, skip=MESH_ONLY, inputs_extra={"exclude_creases": True})
+    add(f"render.{name}.mesh_embree", f"{name.replace('_', ' ')}: both tracers' depth against Embree's hits on the level-set mesh, away from creases",
+        sc, "depth_difference", "embree", {"reference": d, "optimized": d}, inputs_extra={"exclude_creases": True})
     dphi = min(1.5, l * kappa)
     n = tol(0.002, f"the reference's tetrahedron normal is off by <= h_n x curvature = {H_N * kappa:.2g} rad; the mesh's interpolated "
             f"corner normals by <= the turn across a facet, l kappa = {dphi:.2g} rad; creases excluded", H_N * kappa + dphi)
