@@ -133,6 +133,10 @@ class OptRenderer final : public Renderer {
   void trace_packet(const CameraFrame& fr, int I0, int J0, int Wb, int Hb, int s, bool shade_it, Image* color,
                     Image* depth, Image* normal, RenderStats* st, Scratch& sc) const;
   void shadow(const Light& l, const Rays& R, F8 tmax, M8 need, Scratch& sc, RenderStats* st, F8* factor) const;
+  // Whether any of these objects has a tree of pruned programs.
+  bool any_tree(const std::vector<int>& ids) const {
+    return std::any_of(ids.begin(), ids.end(), [&](int id) { return objects_[static_cast<std::size_t>(id)].tree >= 0; });
+  }
 
   Scene scene_;
   bool prune_ = true;
@@ -340,8 +344,7 @@ void OptRenderer::shadow(const Light& l, const Rays& R, F8 tmax, M8 need, Scratc
   query(R, F8(0.0f), tmax, need, soft ? soft_pad_ : 0.0f, sc, sc.ids2, &enter, &exit);
   M8 active = need && (enter <= exit);
   F8 t = simd::select(active, enter, F8(0.0f));
-  bool any_tree = false;
-  for (int id : sc.ids2) any_tree = any_tree || objects_[static_cast<std::size_t>(id)].tree >= 0;
+  const bool pruning = any_tree(sc.ids2);
   const F8 tend = exit, eps(static_cast<float>(rs.hit_epsilon)), k(static_cast<float>(l.softness));
   F8 res(1.0f), ph(1e20f);
   const F8 zero(0.0f);
@@ -350,7 +353,7 @@ void OptRenderer::shadow(const Light& l, const Rays& R, F8 tmax, M8 need, Scratc
     const int na = std::popcount(static_cast<unsigned>(simd::bits(active)));
     const F8 qx = R.ox + t * R.dx, qy = R.oy + t * R.dy, qz = R.oz + t * R.dz;
     float box[2][3];
-    const bool boxed = any_tree && lane_box(qx, qy, qz, active, box[0], box[1]);
+    const bool boxed = pruning && lane_box(qx, qy, qz, active, box[0], box[1]);
     const F8 h = eval(sc.ids2, qx, qy, qz, nullptr, sc, &st->sdf_evaluations, na, boxed ? box : nullptr);
     const M8 blocked = active && (h < eps);
     res = simd::select(blocked, zero, res);
@@ -403,8 +406,7 @@ void OptRenderer::trace_packet(const CameraFrame& fr, int I0, int J0, int Wb, in
   else
     sc.ids.clear();
   M8 active = valid && (enter <= exit);
-  bool any_tree = false;
-  for (int id : sc.ids) any_tree = any_tree || objects_[static_cast<std::size_t>(id)].tree >= 0;
+  const bool pruning = any_tree(sc.ids);
   M8 hit = simd::from_bits(0), inside = hit;
   F8 t = simd::select(active, enter, zero);
   const F8 tend = exit;
@@ -413,7 +415,7 @@ void OptRenderer::trace_packet(const CameraFrame& fr, int I0, int J0, int Wb, in
     const int na = std::popcount(static_cast<unsigned>(simd::bits(active)));
     const F8 qx = R.ox + t * R.dx, qy = R.oy + t * R.dy, qz = R.oz + t * R.dz;
     float box[2][3];
-    const bool boxed = any_tree && lane_box(qx, qy, qz, active, box[0], box[1]);
+    const bool boxed = pruning && lane_box(qx, qy, qz, active, box[0], box[1]);
     const F8 r = eval(sc.ids, qx, qy, qz, nullptr, sc, &st->sdf_evaluations, na, boxed ? box : nullptr);
     steps = simd::select(active, steps + one, steps);
     if (it == 0) {  // the ray starts inside a solid (its box was entered at t = 0)
@@ -472,7 +474,7 @@ void OptRenderer::trace_packet(const CameraFrame& fr, int I0, int J0, int Wb, in
     if (hb) {
       // The taps of the hit lanes lie in the box of their points grown by h (and a few ulps).
       float box[2][3];
-      bool boxed = any_tree && lane_box(px, py, pz, hit, box[0], box[1]);
+      bool boxed = pruning && lane_box(px, py, pz, hit, box[0], box[1]);
       for (int c = 0; boxed && c < 3; ++c) {
         const float pad = h + 4 * FLT_EPSILON * std::max(std::abs(box[0][c]), std::abs(box[1][c]));
         box[0][c] -= pad;

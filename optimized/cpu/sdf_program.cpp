@@ -22,12 +22,15 @@ using simd::M8;
 
 namespace {
 float f(double v) { return static_cast<float>(v); }
+// A primitive's instruction (not a transform, scale, copy or operator).
+bool is_leaf(const Instr& in) {
+  return in.op != kTransform && in.op != kScale && in.op != kCopy && is_primitive(static_cast<SdfKind>(in.op));
+}
 }  // namespace
 
 SdfProgram::SdfProgram(const SdfNode& tree) {
   root_ = compile(tree, 0);
-  for (const Instr& in : code_) leaves_ += (in.op != kTransform && in.op != kScale && in.op != kCopy &&
-                                            is_primitive(static_cast<SdfKind>(in.op))) ? 1 : 0;
+  for (const Instr& in : code_) leaves_ += is_leaf(in) ? 1 : 0;
 }
 
 // Appends `in` (dst is set here, a new distance register) with the world Lipschitz bound of its
@@ -231,7 +234,7 @@ bool SdfProgram::prune(const std::vector<Instr>& from, const float centre[3], fl
     if (!keep[static_cast<std::size_t>(i)]) continue;
     const Instr& in = code[static_cast<std::size_t>(i)];
     out->push_back(in);
-    nl += (in.op != kTransform && in.op != kScale && in.op != kCopy && is_primitive(static_cast<SdfKind>(in.op))) ? 1 : 0;
+    nl += is_leaf(in) ? 1 : 0;
   }
   *leaves = nl;
   return true;
