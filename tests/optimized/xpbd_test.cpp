@@ -238,6 +238,84 @@ TEST(XpbdTwin, TimeStepTenTimesTooLargeStaysFinite) {
   EXPECT_GT(M, 0);
 }
 
+// The two recoveries of the reference's stress tests, in float: (1) after the frame 10x too long,
+// the normal step in free space (no gravity, no ground, damping 2/s, 10 s) gives back the rest
+// shape: no inverted tet, volume within 0.1%, edges within 0.1% (measured 0, 1.0000, 3e-6 after
+// 52 inverted); (2) the mirrored compliant bunny (edges 1e-5 m/N, volumes 1e-10 m⁵/N) recovers
+// with its kinetic energy below the mirror's elastic energy U0 = 7.25e5 J (measured max 3.7e4 J;
+// the bounds are derived in tests/reference/xpbd_test.cpp).
+TEST(XpbdTwin, StressedBunnyRecoversItsRestShape) {
+  const TetMesh mesh = io::read_tetgen(kBunny);
+  auto run = [](const SoftBodyWorld& w, int frames, double& max_kinetic) {
+    auto sim = opt::make_optimized_simulation(w);
+    FrameDiagnostics d;
+    for (int f = 1; f <= frames; ++f) {
+      sim->step_frame();
+      d = diagnose(w, sim->state(), f, f * w.physics.dt);
+      if (d.non_finite) break;
+      max_kinetic = std::max(max_kinetic, d.kinetic_energy);
+    }
+    return std::pair{d, sim->state()};
+  };
+  {
+    SoftBodyWorld w;
+    w.physics.ground_height = 0;
+    w.physics.dt = 10.0 / 60;
+    Body b;
+    b.mesh = kBunny;
+    b.translate = Vec3d(0, 1, 0);
+    add_body(w, mesh, b, "/bodies/0");
+    double M = 0, supply = 0, max_kinetic = 0;
+    for (std::size_t i = 0; i < w.x.size(); ++i) {
+      M += 1 / w.inv_mass[i];
+      supply += 9.81 * w.x[i].y() / w.inv_mass[i];
+    }
+    const auto [d, s] = run(w, 60, max_kinetic);
+    ASSERT_EQ(d.non_finite, 0);
+    EXPECT_LE(max_kinetic, supply);
+    SoftBodyWorld back = w;
+    back.x = s.x;
+    back.v = s.v;
+    back.physics.dt = 1.0 / 60;
+    back.physics.damping = 2;
+    back.physics.gravity = Vec3d::Zero();
+    back.physics.ground_height.reset();
+    max_kinetic = 0;
+    const auto [e, s2] = run(back, 600, max_kinetic);
+    ASSERT_EQ(e.non_finite, 0);
+    EXPECT_LE(max_kinetic, supply);
+    EXPECT_EQ(e.inverted_tets, 0);
+    EXPECT_NEAR(e.volume_ratio, 1.0, 1e-3);
+    EXPECT_LT(e.max_edge_strain, 1e-3);
+    std::printf("dt x10: %d inverted; then free: %d inverted, volume %.5f, edge strain %.3g, max KE %.3g J (bound %.3g)\n",
+                d.inverted_tets, e.inverted_tets, e.volume_ratio, e.max_edge_strain, max_kinetic, supply);
+    EXPECT_GT(M, 0);
+  }
+  {
+    SoftBodyWorld w;
+    w.physics.gravity = Vec3d::Zero();
+    w.physics.damping = 2;
+    Body b;
+    b.mesh = kBunny;
+    b.edge_compliance = 1e-5;
+    b.volume_compliance = 1e-10;
+    add_body(w, mesh, b, "/bodies/0");
+    Vec3d c = Vec3d::Zero();
+    for (const auto& p : w.x) c += p / static_cast<double>(w.x.size());
+    for (auto& p : w.x) p.x() = 2 * c.x() - p.x();
+    double U0 = 0, max_kinetic = 0;
+    for (double V0 : w.tet_rest_volume) U0 += (2 * V0) * (2 * V0) / (2 * 1e-10);
+    const auto [d, s] = run(w, 300, max_kinetic);
+    ASSERT_EQ(d.non_finite, 0);
+    EXPECT_LE(max_kinetic, U0);
+    EXPECT_EQ(d.inverted_tets, 0);
+    EXPECT_NEAR(d.volume_ratio, 1.0, 1e-3);
+    EXPECT_LT(d.max_edge_strain, 0.02);
+    std::printf("mirrored, compliant: %d inverted, volume %.5f, edge strain %.3g, max KE %.3g J (U0 %.3g)\n",
+                d.inverted_tets, d.volume_ratio, d.max_edge_strain, max_kinetic, U0);
+  }
+}
+
 namespace {
 
 // The Ten Minute Physics anchors (../shared/anchors, MIT): verts "x y z" and tets "a b c d" per line.

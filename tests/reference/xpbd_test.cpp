@@ -460,18 +460,52 @@ double initial_drop_energy(const SoftBodyWorld& w) {
 }
 }  // namespace
 
-TEST(XpbdStress, TimeStepTenTimesTooLargeStaysFiniteAndBounded) {
+// A frame 10x too long (h = 1/60 s per substep): the bunny hits the ground at 4.4 m/s and moves
+// 7.4 cm per substep, more than half its median edge (12.4 cm) and twice its shortest (3.1 cm), so
+// its upper layers pass through the lower ones before one Gauss–Seidel sweep carries the ground's
+// push up the body: some tets invert (50 of 1348, measured) and stay so while the step stays
+// this large (the step's fixed point). It must stay finite, out of the ground, and below the
+// energy gravity can supply. Then the damage must not be permanent: given back the normal step
+// (dt = 1/60 s, damping 2/s) in free space — no gravity and no ground, so that neither static
+// friction nor the weight can hold a deformation in — for 10 s, it recovers its rest shape: no
+// inverted tet, volume within 0.1%, every edge within 0.1% of its rest length (measured 0, 1.0000,
+// 2.5e-5; the energy in that phase stays below the same bound: 700 J against 1650 J).
+// Resting on the ground instead, it keeps 8% of edge strain where friction holds its foot
+// (docs/xpbd.md).
+TEST(XpbdStress, TimeStepTenTimesTooLargeStaysFiniteAndRecovers) {
   Physics ph;
   ph.ground_height = 0;
   ph.dt = 10.0 / 60;  // 10x the default frame, so h = 1/60 s per substep
   const SoftBodyWorld w = bunny_world(bunny_body(0, 0, Vec3d(0, 1, 0)), ph);
-  const StressOutcome o = run_stress(w, 60);
+  const double bound = initial_drop_energy(w);
+  ref::ReferenceSimulation sim(w);
+  double max_kinetic = 0;
+  FrameDiagnostics d;
+  for (int f = 1; f <= 60; ++f) {
+    sim.step_frame();
+    d = diagnose(w, sim.state(), f, f * w.physics.dt);
+    ASSERT_EQ(d.non_finite, 0) << "frame " << f;
+    EXPECT_EQ(d.max_ground_penetration, 0.0) << "frame " << f;
+    max_kinetic = std::max(max_kinetic, d.kinetic_energy);
+  }
+  EXPECT_LE(max_kinetic, bound);
+  std::printf("dt x10: max KE %.3g J (bound %.3g), inverted %d, volume ratio %.4f\n", max_kinetic, bound,
+              d.inverted_tets, d.volume_ratio);
+  SoftBodyWorld back = w;
+  back.x = sim.state().x;
+  back.v = sim.state().v;
+  back.physics.dt = 1.0 / 60;
+  back.physics.damping = 2;
+  back.physics.gravity = Vec3d::Zero();
+  back.physics.ground_height.reset();
+  const StressOutcome o = run_stress(back, 600);
   EXPECT_TRUE(o.finite);
-  EXPECT_LE(o.max_kinetic, initial_drop_energy(w));
-  EXPECT_EQ(o.last.max_ground_penetration, 0.0);
-  // Measured: 50 of 1348 tets stay inverted after 10 s and the volume ratio is 0.918 (docs/xpbd.md).
-  std::printf("dt x10: max KE %.3g J (bound %.3g), final inverted %d, volume ratio %.4f\n", o.max_kinetic,
-              initial_drop_energy(w), o.last.inverted_tets, o.last.volume_ratio);
+  EXPECT_LE(o.max_kinetic, bound);
+  EXPECT_EQ(o.last.inverted_tets, 0);
+  EXPECT_NEAR(o.last.volume_ratio, 1.0, 1e-3);
+  EXPECT_LT(o.last.max_edge_strain, 1e-3);
+  std::printf("then the normal step in free space: inverted %d, volume ratio %.5f, edge strain %.3g, max KE %.3g J\n",
+              o.last.inverted_tets, o.last.volume_ratio, o.last.max_edge_strain, o.max_kinetic);
 }
 
 TEST(XpbdStress, ComplianceZeroAndHugeStayFiniteAndBounded) {
@@ -490,22 +524,64 @@ TEST(XpbdStress, ComplianceZeroAndHugeStayFiniteAndBounded) {
   }
 }
 
-// Mass ratio 10^6 along a chain (1 t and 1 g alternating). Gauss–Seidel's lag grows with the mass
-// ratio (the light particle takes nearly all of each correction), so the chain over-stretches;
-// it must stay finite.
-TEST(XpbdStress, MassRatioMillionStaysFinite) {
-  SoftBodyWorld w = chain(10, 1, 0.1, 1e-6);
-  for (std::size_t i = 1; i < w.inv_mass.size(); ++i) w.inv_mass[i] = (i % 2) ? 1e3 : 1e-3;
-  w.physics.damping = 4;
-  const StressOutcome o = run_stress(w, 600);
-  EXPECT_TRUE(o.finite);
-  std::printf("mass ratio 1e6: final KE %.3g J, max edge strain %.3g\n", o.last.kinetic_energy, o.last.max_edge_strain);
+// Mass ratio 10^6 along a chain (1 t and 1 g alternating, compliance 1e-6 m/N, damping 4/s).
+// Gauss–Seidel's lag grows with the mass ratio, and it has a closed form. Extending the fixed point
+// of HangingChainStaticElongation to any masses (one top-down sweep per substep; ask for every
+// position unchanged over a substep): spring j pulls with the impulse p_j = g h² M_j, M_j the mass
+// below it, as the physics says; but it is solved after particle j was moved up by w_j p_{j−1}, so
+// its static stretch is
+//   s_j = α g M_j + g h² (w_{j+1} M_j − 1),
+// the physical α g M_j plus a lag that is w_{j+1} M_j g h²: the light particle under a heavy load
+// takes nearly all of each correction. (For equal masses it is (N − 1 − j) g h², as before.)
+// At 10 substeps the lag of spring 0 would be 136 m, 1362 rest lengths: the chain never reaches
+// that state and keeps moving (kinetic energy 1.2e4 J after 10 s, measured); it must stay finite.
+// The closed form tells how many substeps a mass ratio needs: at 1000 per frame (h = 1/60000 s)
+// the lag is at most 1.4 cm, and the settled chain matches s_j to 1e-8 m per spring (measured
+// 1.4e-9 m: the oscillation left after 10 s at damping 4/s, KE 3e-12 J) — within that lag of the
+// physical elongation α g M_j.
+TEST(XpbdStress, MassRatioMillionChainSettlesAtTheGaussSeidelFixedPoint) {
+  auto heavy_light = [] {
+    SoftBodyWorld w = chain(10, 1, 0.1, 1e-6);
+    for (std::size_t i = 1; i < w.inv_mass.size(); ++i) w.inv_mass[i] = (i % 2) ? 1e3 : 1e-3;
+    w.physics.damping = 4;
+    return w;
+  };
+  {
+    const StressOutcome o = run_stress(heavy_light(), 600);
+    EXPECT_TRUE(o.finite);
+    std::printf("mass ratio 1e6, 10 substeps: final KE %.3g J, max edge strain %.3g\n", o.last.kinetic_energy,
+                o.last.max_edge_strain);
+  }
+  SoftBodyWorld w = heavy_light();
+  w.physics.substeps = 1000;
+  ref::ReferenceSimulation sim(w);
+  for (int f = 0; f < 600; ++f) sim.step_frame();
+  const double h = w.physics.dt / w.physics.substeps, alpha = 1e-6;
+  const std::vector<Vec3d> x = sim.state().x;
+  double worst = 0;
+  for (int j = 0; j < 10; ++j) {
+    double M = 0;
+    for (int k = j + 1; k <= 10; ++k) M += 1 / w.inv_mass[static_cast<std::size_t>(k)];
+    const double lag = kG * h * h * (w.inv_mass[static_cast<std::size_t>(j + 1)] * M - 1);
+    const double s_j = alpha * kG * M + lag;
+    const double got = (x[static_cast<std::size_t>(j)] - x[static_cast<std::size_t>(j + 1)]).norm() - 0.1;
+    EXPECT_NEAR(got, s_j, 1e-8) << "spring " << j;
+    EXPECT_LE(lag, 0.014) << "spring " << j;
+    worst = std::max(worst, std::abs(got - s_j));
+  }
+  std::printf("mass ratio 1e6, 1000 substeps: worst |stretch - closed form| %.3g m\n", worst);
 }
 
 // Degenerate initial states, no gravity, damping 2/s, 3 s: flattened onto a plane (every tet of
 // volume 0) and pairs of coincident particles recover the rest shape: no inverted tet, total
 // volume within 0.1%, every edge within 2% of its rest length (measured 5e-6, 2e-5 and 0.7%,
-// 1.3%). Mirrored (every tet inverted, every edge at rest length) does not: see docs/xpbd.md.
+// 1.3%). Mirrored (every tet inverted, every edge at rest length) with compliance 0 does not, and
+// cannot be asked to: with rigid edges each tet's |V| is fixed by its six edge lengths (the
+// Cayley–Menger determinant), so the exact constrained motion can never take a tet through flat,
+// and the mirror is as valid a state of the edges as the rest shape; the volume constraints fight
+// it, and with both compliances 0 the energy of that fight has no finite bound to hold the kinetic
+// energy to (measured: 612 of 1348 tets still inverted after 3 s, max KE 4.7e6 J). It must stay
+// finite. The compliant body of MirroredCompliantBodyRecoversWithinItsEnergy does recover.
 TEST(XpbdStress, FlattenedAndCoincidentStatesRecover) {
   Physics free;
   free.gravity = Vec3d::Zero();
@@ -532,6 +608,36 @@ TEST(XpbdStress, FlattenedAndCoincidentStatesRecover) {
                   w.tets.size(), o.last.volume_ratio, o.max_kinetic);
     }
   }
+}
+
+// Mirrored, with compliant edges (1e-5 m/N) and volumes (1e-10 m⁵/N): the mirrored state's elastic
+// energy is then finite, U0 = Σ (2 V0)²/(2 α_V) = 7.25e5 J (the edges are at rest), and the
+// rest shape is the only state of energy 0. Converged, XPBD's step is a backward Euler step of that
+// energy, which dissipates (and damping takes more), so the kinetic energy could never exceed U0;
+// one Gauss–Seidel sweep per substep is not converged, so the test holds it to that bound. And the
+// body recovers its rest shape (no gravity, damping 2/s, 5 s): no inverted tet, volume within
+// 0.1%, edges within 2%. Measured: max KE 4.6e4 J, 0 inverted, 1.0000, 1.6e-6.
+TEST(XpbdStress, MirroredCompliantBodyRecoversWithinItsEnergy) {
+  Physics free;
+  free.gravity = Vec3d::Zero();
+  free.damping = 2;
+  SoftBodyWorld w = bunny_world(bunny_body(1e-5, 1e-10), free);
+  Vec3d c = Vec3d::Zero();
+  for (const auto& p : w.x) c += p / static_cast<double>(w.x.size());
+  for (auto& p : w.x) p.x() = 2 * c.x() - p.x();
+  const FrameDiagnostics d0 = diagnose(w, SimState{w.x, w.v, 0}, 0, 0);
+  EXPECT_EQ(d0.inverted_tets, static_cast<int>(w.tets.size()));
+  double U0 = 0;
+  for (double V0 : w.tet_rest_volume) U0 += (2 * V0) * (2 * V0) / (2 * 1e-10);
+  EXPECT_NEAR(d0.elastic_energy, U0, 1e-9 * U0);
+  const StressOutcome o = run_stress(w, 300);
+  EXPECT_TRUE(o.finite);
+  EXPECT_LE(o.max_kinetic, U0);
+  EXPECT_EQ(o.last.inverted_tets, 0);
+  EXPECT_NEAR(o.last.volume_ratio, 1.0, 1e-3);
+  EXPECT_LT(o.last.max_edge_strain, 0.02);
+  std::printf("mirrored, compliant: max KE %.3g J (U0 %.3g J), inverted %d, volume ratio %.5f, edge strain %.3g\n",
+              o.max_kinetic, U0, o.last.inverted_tets, o.last.volume_ratio, o.last.max_edge_strain);
 }
 
 // Mirrored (every tet inverted, every edge at rest length) with the Neo-Hookean pair instead of
