@@ -72,6 +72,17 @@ std::optional<SphereContact> sphere_contact(const SdfNode& n, const Vec3d& c, do
   world.contactPairTest(&a, &b, cb);
   world.removeCollisionObject(&b);
   world.removeCollisionObject(&a);
+  if (cb.best && s->shape->isConvex()) {
+    // The support point of the primitive along the normal, by Bullet's own support mapping (in
+    // the shape's frame: the direction rotated in, the point placed out).
+    const btVector3 axis = bt(cb.best->normal.normalized());
+    const btVector3 local_dir = s->placement.getBasis().transpose() * axis;
+    const btVector3 support = s->placement(static_cast<const btConvexShape*>(s->shape.get())->localGetSupportingVertex(local_dir));
+    cb.best->separation_along_normal = static_cast<double>(axis.dot(bt(c)) - static_cast<btScalar>(r) - axis.dot(support));
+  } else if (cb.best) {
+    // The plane (concave to Bullet): its support is the plane itself, so the bracket is exact.
+    cb.best->separation_along_normal = cb.best->distance;
+  }
   return cb.best;
 }
 

@@ -43,6 +43,10 @@ SdfNode primitive(SdfKind kind) {
 struct Stats {
   int tested = 0, missing = 0;
   double max_distance_error = 0, max_angle = 0;
+  // Bullet's own bracket (contact.h): how far the SDF's value falls outside [separation along
+  // Bullet's normal, Bullet's distance] (≤ 0 inside it), the widest gap, and — with the centre
+  // outside — how far the normal's angle exceeds the angle that gap allows.
+  double bracket_excess = -1, max_gap = 0, angle_excess = -1, max_angle_bound = 0;
 };
 
 // Points c = p + δ n near the surface point p (n the outward normal), δ ∈ [−0.6 r, 0.3 r] (|δ| ≥
@@ -82,7 +86,20 @@ Stats run(SdfKind kind, std::uint64_t seed, int samples, bool centre_outside) {
     // The angle by atan2(|a × b|, a · b), exact near 0 (acos of a dot product near 1 cannot
     // resolve angles below sqrt(2u) = 2.1e-8 rad in double).
     const Vec3d a = got->normal.normalized(), b = at_c.gradient.normalized();
-    st.max_angle = std::max(st.max_angle, std::atan2(a.cross(b).norm(), a.dot(b)));
+    const double angle = std::atan2(a.cross(b).norm(), a.dot(b));
+    st.max_angle = std::max(st.max_angle, angle);
+    const double lo = got->separation_along_normal, hi = got->distance;
+    st.bracket_excess = std::max({st.bracket_excess, lo - expected, expected - hi});
+    st.max_gap = std::max(st.max_gap, hi - lo);
+    if (centre_outside) {
+      // With p the primitive's point nearest c, h(n) ≥ n·p, so the separation along n is at most
+      // |c − p| cos θ − r (θ the angle from the true normal (c − p)/|c − p|), while the signed
+      // distance is |c − p| − r: a gap g allows 1 − cos θ ≤ g / |c − p|, |c − p| = f(c).
+      const double g = std::max(hi - lo, 0.0) + 1e-12;
+      const double bound = std::acos(std::max(-1.0, 1 - g / at_c.distance));
+      st.angle_excess = std::max(st.angle_excess, angle - bound);
+      st.max_angle_bound = std::max(st.max_angle_bound, bound);
+    }
   }
   return st;
 }
@@ -125,21 +142,34 @@ TEST(BulletContact, DepthAndNormalAgreeWithTheSdf) {
   }
 }
 
-// Where Bullet does not reach its own convergence tolerance, measured and kept visible
-// (docs/xpbd.md): the capped cylinder, GJK + EPA on btCylinderShape. The double build's GJK stops at
-// a relative squared-distance gain of 1e-12 (REL_ERROR2) and its EPA at 1e-12, which would put the
-// depth within 1e-12 m; measured: 5.8e-6 m and 5e-3 rad with the centre outside, 1.3e-4 m and
-// 6e-3 rad inside. The test asserts only that Bullet reports a contact for every case, and bounds
-// the error by the sphere's radius (1 cm), so a gross mapping error (axis, height) still fails.
-TEST(BulletContact, CylinderIsBulletsWeakSpot) {
+// The capped cylinder goes through GJK (centre outside) and EPA (inside) on btCylinderShape, and
+// Bullet's GJK stops before its own REL_ERROR2 test (relative gap 1e-12) is met: on the round side
+// its Voronoi simplex solver finds the simplex degenerate and it keeps the previous iterate (exit
+// "degenerate 3", 1999 of 2000 points 0.1–10 mm off the side, measured with btGjkPairDetector
+// directly; the equal-vertex threshold, 1e-12 in the double build, plays no part: setting it to 0
+// changes nothing). So the tolerance is not Bullet's stated one but the duality gap of the iterate
+// it stopped at, which its own answer certifies (contact.h): the SDF's signed distance, exact for
+// the capped cylinder, must lie in [separation along Bullet's normal, Bullet's distance], to
+// double rounding (1e-12 m, as for the analytic paths above). With the centre outside the gap also
+// bounds the normal: θ ≤ acos(1 − g / f(c)) (see run()). Inside, EPA's normal has no such bound
+// from the gap alone; it is printed, and held only to 0.05 rad, a gross check (axis, height).
+// Measured, seed 2026: the gap at most 6.4e-6 m outside and 3.6e-4 m inside; the SDF inside the
+// bracket on every sample (at most 2.8e-16 m beyond an end); the depth error 5.8e-6 m outside and
+// 1.3e-4 m inside; the normal within 5.0e-3 rad outside (bounds up to 0.084 rad) and 6.0e-3 inside.
+TEST(BulletContact, CylinderWithinTheGapBulletsAnswerCertifies) {
   const std::uint64_t seed = 2026;
   for (const bool outside : {true, false}) {
     const Stats s = run(SdfKind::CappedCylinder, seed, 300, outside);
-    EXPECT_EQ(s.missing, 0);
-    EXPECT_GE(s.tested, 50);
-    EXPECT_LT(s.max_distance_error, 0.01);
-    std::printf("capped_cylinder, centre %s: %d contacts, max depth error %.3g m, max normal angle %.3g rad\n",
-                outside ? "outside" : "inside", s.tested, s.max_distance_error, s.max_angle);
+    const std::string what = std::string("capped_cylinder, centre ") + (outside ? "outside" : "inside") + ", seed " +
+                             std::to_string(seed);
+    EXPECT_EQ(s.missing, 0) << what;
+    EXPECT_GE(s.tested, 50) << what;
+    EXPECT_LE(s.bracket_excess, 1e-12) << what;
+    if (outside) EXPECT_LE(s.angle_excess, 0.0) << what;
+    else EXPECT_LT(s.max_angle, 0.05) << what;
+    std::printf("%s: %d contacts, max depth error %.3g m, max gap %.3g m, bracket excess %.3g m, max normal angle %.3g rad"
+                " (largest bound %.3g)\n",
+                what.c_str(), s.tested, s.max_distance_error, s.max_gap, s.bracket_excess, s.max_angle, s.max_angle_bound);
   }
 }
 
