@@ -10,6 +10,17 @@
 //   bunny_drop_volume     max over frames of |V/V0 − 1|: the coarse bunny dropped 0.5 m with
 //                         compliance 0, 40 substeps × 4 iterations (the 0.1%)
 //   resting_bunny         the kinetic energy (J) after 5 s on the ground, damping 5/s
+// and three stress cases (tests/reference/xpbd_test.cpp derives each):
+//   mass_ratio_chain      max over springs of |s_j − (α g M_j + g h² (w_{j+1} M_j − 1))| (m): a
+//                         chain of 1 t and 1 g alternating, 1000 substeps, against Gauss–Seidel's
+//                         closed-form fixed point
+//   time_step_recovery    a bunny dropped 0.5 m with a frame 10x too long (10 s), then 10 s at the
+//                         normal step in free space (damping 2/s): the recovery error below
+//   mirrored_recovery     a mirrored bunny (every tet inverted) with compliances 1e-5 m/N and
+//                         1e-10 m⁵/N, 5 s, no gravity, damping 2/s: the recovery error below
+// The recovery error is max(max edge strain, |V/V0 − 1|) at the end, 1 when any tet is still
+// inverted, and infinite when a particle went non-finite or the kinetic energy passed its bound
+// (the energy gravity can supply; the mirror's elastic energy).
 // A backend that cannot build the scenario (Bullet: Neo-Hookean bodies, SDF objects it has no
 // shape for) is a SKIP with its reason; a backend without a stated tolerance is run and its value
 // reported as a SKIP.
@@ -49,7 +60,34 @@ struct Scenario {
   SoftBodyWorld world;
   int frames = 0;
   std::string note;
+  SoftBodyWorld second;  // time_step_recovery: the world of the second phase (its x, v replaced)
 };
+
+// Reflects every vertex through the plane x = mean x: each tet inverted, each edge at rest.
+void mirror(SoftBodyWorld& w) {
+  double cx = 0;
+  for (const auto& p : w.x) cx += p.x() / static_cast<double>(w.x.size());
+  for (auto& p : w.x) p.x() = 2 * cx - p.x();
+}
+
+double gravity_supply(const SoftBodyWorld& w) {
+  double e = 0;
+  for (std::size_t i = 0; i < w.x.size(); ++i)
+    if (w.inv_mass[i] > 0) e += kG * (w.x[i].y() - w.physics.ground_height.value_or(0)) / w.inv_mass[i];
+  return e;
+}
+
+// The recovery error of the header, over `frames` frames of `sim` on world w.
+double recovery_error(const SoftBodyWorld& w, Simulation& sim, int frames, double energy_bound) {
+  FrameDiagnostics d;
+  for (int f = 1; f <= frames; ++f) {
+    sim.step_frame();
+    d = diagnose(w, sim.state(), f, f * w.physics.dt);
+    if (d.non_finite || d.kinetic_energy > energy_bound) return kInf;
+  }
+  if (d.inverted_tets > 0) return 1;
+  return std::max(d.max_edge_strain, std::abs(d.volume_ratio - 1));
+}
 
 Scenario build(const std::string& name) {
   Scenario s;
@@ -106,6 +144,37 @@ Scenario build(const std::string& name) {
     s.world.physics.substeps = 40;
     s.world.physics.iterations = 4;
     s.frames = 120;
+  } else if (name == "mass_ratio_chain") {
+    const int n = 10;
+    for (int i = 0; i <= n; ++i) {
+      s.world.x.emplace_back(0, -i * 0.1, 0);
+      s.world.v.emplace_back(0, 0, 0);
+      s.world.inv_mass.push_back(i == 0 ? 0.0 : (i % 2) ? 1e3 : 1e-3);
+    }
+    for (int i = 0; i < n; ++i) {
+      s.world.edges.push_back({i, i + 1});
+      s.world.edge_rest.push_back(0.1);
+      s.world.edge_compliance.push_back(1e-6);
+    }
+    s.world.physics.damping = 4;
+    s.world.physics.substeps = 1000;
+    s.frames = 600;
+  } else if (name == "time_step_recovery") {
+    s.world = bunny(0.505, 0, 0, 0);  // as in the test; from 1 m up it does not recover (docs/xpbd.md)
+    s.world.physics.ground_height = 0;
+    s.world.physics.dt = 10.0 / 60;
+    s.frames = 60;  // then 600 at the normal step (run_simulate_case)
+    s.second = s.world;
+    s.second.physics.dt = 1.0 / 60;
+    s.second.physics.damping = 2;
+    s.second.physics.gravity = Vec3d::Zero();
+    s.second.physics.ground_height.reset();
+  } else if (name == "mirrored_recovery") {
+    s.world = bunny(0.0, 1e-5, 1e-10, 0);
+    mirror(s.world);
+    s.world.physics.gravity = Vec3d::Zero();
+    s.world.physics.damping = 2;
+    s.frames = 300;
   } else if (name == "resting_bunny") {
     s.world = bunny(0.0, 0, 0, 0.8);
     s.world.bodies[0].dynamic_friction = 0.5;
@@ -177,6 +246,24 @@ double measure(const std::string& name, const Scenario& s, Simulation& sim) {
     }
     return worst;
   }
+  if (name == "mass_ratio_chain") {
+    for (int f = 0; f < s.frames; ++f) sim.step_frame();
+    const std::vector<Vec3d> x = sim.state().x;
+    double worst = 0;
+    for (std::size_t j = 0; j + 1 < x.size(); ++j) {
+      double M = 0;
+      for (std::size_t k = j + 1; k < x.size(); ++k) M += 1 / w.inv_mass[k];
+      const double closed = 1e-6 * kG * M + kG * h * h * (w.inv_mass[j + 1] * M - 1);
+      const double got = (x[j] - x[j + 1]).norm() - 0.1;
+      worst = std::max(worst, std::isfinite(got) ? std::abs(got - closed) : kInf);
+    }
+    return worst;
+  }
+  if (name == "mirrored_recovery") {
+    double U0 = 0;
+    for (std::size_t t = 0; t < w.tets.size(); ++t) U0 += 2 * w.tet_rest_volume[t] * w.tet_rest_volume[t] / w.volume_compliance[t];
+    return recovery_error(w, sim, s.frames, U0);
+  }
   // resting_bunny
   for (int f = 0; f < s.frames; ++f) sim.step_frame();
   return diagnose(w, sim.state(), s.frames, s.frames * w.physics.dt).kinetic_energy;
@@ -186,7 +273,8 @@ double measure(const std::string& name, const Scenario& s, Simulation& sim) {
 
 const std::vector<std::string>& simulate_scenarios() {
   static const std::vector<std::string> names = {"hanging_chain",        "spring_period",     "incline_friction",
-                                                 "free_flight_momentum", "bunny_drop_volume", "resting_bunny"};
+                                                 "free_flight_momentum", "bunny_drop_volume", "resting_bunny",
+                                                 "mass_ratio_chain",     "time_step_recovery", "mirrored_recovery"};
   return names;
 }
 
@@ -202,7 +290,24 @@ Result run_simulate_case(const Case& c, const SimulateBackend& backend, const st
     if (!sim) return done(Status::Skip, why);
     r.samples = static_cast<std::size_t>(s.frames);
     const auto b0 = std::chrono::steady_clock::now();
-    const double value = measure(c.scenario, s, *sim);
+    double value;
+    if (c.scenario == "time_step_recovery") {
+      // Two phases: 60 frames of the oversized step, then a fresh simulation of the same backend
+      // from that state at the normal step in free space.
+      const double bound = gravity_supply(s.world);
+      value = recovery_error(s.world, *sim, s.frames, bound);
+      if (std::isfinite(value)) {
+        SoftBodyWorld second = s.second;
+        second.x = sim->state().x;
+        second.v = sim->state().v;
+        std::unique_ptr<Simulation> sim2 = backend.create(second, &why);
+        if (!sim2) return done(Status::Skip, why);
+        value = recovery_error(second, *sim2, 600, bound);
+      }
+      r.samples = static_cast<std::size_t>(s.frames + 600);
+    } else {
+      value = measure(c.scenario, s, *sim);
+    }
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count();
     r.value = value;
     const Tolerance* tol = pending.tolerance(c);

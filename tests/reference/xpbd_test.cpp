@@ -460,9 +460,9 @@ double initial_drop_energy(const SoftBodyWorld& w) {
 }
 }  // namespace
 
-// A frame 10x too long (h = 1/60 s per substep): the bunny hits the ground at 4.4 m/s and moves
-// 7.4 cm per substep, more than half its median edge (12.4 cm) and twice its shortest (3.1 cm), so
-// its upper layers pass through the lower ones before one Gauss–Seidel sweep carries the ground's
+// A frame 10x too long (h = 1/60 s per substep), the bunny's lowest point 0.5 m up: it hits the
+// ground at 3.1 m/s and moves 5.2 cm per substep, 0.42 of its median edge (12.4 cm) and 1.7 times
+// its shortest (3.1 cm), so its upper layers pass through the lower ones before one Gauss–Seidel sweep carries the ground's
 // push up the body: some tets invert (50 of 1348, measured) and stay so while the step stays
 // this large (the step's fixed point). It must stay finite, out of the ground, and below the
 // energy gravity can supply. Then the damage must not be permanent: given back the normal step
@@ -506,6 +506,30 @@ TEST(XpbdStress, TimeStepTenTimesTooLargeStaysFiniteAndRecovers) {
   EXPECT_LT(o.last.max_edge_strain, 1e-3);
   std::printf("then the normal step in free space: inverted %d, volume ratio %.5f, edge strain %.3g, max KE %.3g J\n",
               o.last.inverted_tets, o.last.volume_ratio, o.last.max_edge_strain, o.max_kinetic);
+}
+
+// The same frame 10x too long from higher drops (lowest point 1, 2 and 3 m up): the bunny hits at
+// 4.4–7.7 m/s and half of it passes through the other half: about 630 of 1348 tets end inverted,
+// a mixed state of the kind the mirrored test below shows cannot be recovered from with rigid
+// edges, and the one-sweep step is then not dissipative: the kinetic energy peaks at 2.5–6x the
+// energy gravity supplies (measured 1.3e4, 2.7e4 and 1.6e4 J against 2618, 4566 and 6514 J), and
+// given the normal step in free space the body does not recover (629–645 inverted). Kept visible
+// (docs/xpbd.md, known limitations); asserted: finite, out of the ground.
+TEST(XpbdStress, TimeStepTenTimesTooLargeFromHigherDropsStaysFinite) {
+  const TetMesh mesh = io::read_tetgen(kBunny);
+  double ymin = kInf;
+  for (const auto& p : mesh.vertices) ymin = std::min(ymin, p.y());
+  for (double H : {1.0, 2.0, 3.0}) {
+    Physics ph;
+    ph.ground_height = 0;
+    ph.dt = 10.0 / 60;
+    const SoftBodyWorld w = bunny_world(bunny_body(0, 0, Vec3d(0, H - ymin, 0)), ph);
+    const StressOutcome o = run_stress(w, 60);
+    EXPECT_TRUE(o.finite) << "drop " << H << " m";
+    EXPECT_EQ(o.last.max_ground_penetration, 0.0) << "drop " << H << " m";
+    std::printf("dt x10 from %.0f m: max KE %.3g J (gravity supplies %.3g), inverted %d\n", H, o.max_kinetic,
+                initial_drop_energy(w), o.last.inverted_tets);
+  }
 }
 
 TEST(XpbdStress, ComplianceZeroAndHugeStayFiniteAndBounded) {
