@@ -367,6 +367,7 @@ class OptimizedSimulation final : public Simulation {
   bool cull_sdf_ = true;
   std::optional<ref::BodyContacts> body_contacts_;  // with two bodies or more
   std::vector<Vec3d> xd_;                           // double positions for the contact pass
+  std::vector<Vec3d> xpd_;                          // and the substep's start positions (friction)
   std::vector<double> wd_;
   std::vector<SdfPart> sdf_parts_;
   bool has_sdf_ = false;
@@ -487,6 +488,7 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     if (body_contacts_->bodies() != static_cast<int>(bodies_.size()))
       throw std::logic_error("optimized xpbd: body order differs from the contact meshes'");
     xd_.resize(n);
+    xpd_.resize(n);
     wd_.resize(n);
     for (std::size_t i = 0; i < n; ++i) wd_[i] = p_.w[i];
   }
@@ -815,8 +817,10 @@ void OptimizedSimulation::body_contact_pass() {
     boxes.push_back(box);
   }
   auto load = [&](const Body& b) {
-    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i)
+    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
       xd_[i] = Vec3d(p_.x[i], p_.y[i], p_.z[i]);
+      xpd_[i] = Vec3d(p_.px[i], p_.py[i], p_.pz[i]);  // the substep's start, for friction
+    }
   };
   auto store = [&](const Body& b) {
     for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
@@ -843,8 +847,6 @@ void OptimizedSimulation::body_contact_pass() {
       if ((any = region.contains(Vec3d(p_.x[u], p_.y[u], p_.z[u])))) break;
     }
     if (!any) return;
-    load(A);
-    load(B);
     // A sleeping body's previous positions are its positions before anything moves it.
     for (Body* s : {&A, &B})
       if (s->asleep)
@@ -853,7 +855,9 @@ void OptimizedSimulation::body_contact_pass() {
           p_.py[i] = p_.y[i];
           p_.pz[i] = p_.z[i];
         }
-    if (body_contacts_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data()) == 0) return;
+    load(A);
+    load(B);
+    if (body_contacts_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data(), xpd_.data()) == 0) return;
     store(A);
     store(B);
     wake(A);

@@ -8,7 +8,21 @@
 // compliance 0, projected as every XPBD constraint is: ∇_p C = n, ∇_k C = −β_k n, so
 //   Δλ = −C / (w_p + β_a² w_a + β_b² w_b + β_c² w_c),  p += w_p Δλ n,  x_k −= w_k β_k Δλ n.
 // Momentum is conserved (Σ m Δx = Δλ n (1 − Σ β_k) = 0). A vertex whose nearest triangle faces away
-// (C ≥ 0) is left alone. No friction between bodies. Where it sits in the loop: once per
+// (C ≥ 0) is left alone.
+//
+// Friction, at the position level after Macklin et al., "Unified Particle Physics for Real-Time
+// Applications", SIGGRAPH 2014, §6.1 (one rule for static and dynamic friction, so that it needs
+// no velocity pass of its own): after the push, the relative motion of p against the triangle's
+// point over the substep, Δ = (p − p_prev) − Σ β_k (x_k − x_k,prev), has the tangential part
+// Δ_t = Δ − (Δ·n) n; with d = −C the depth pushed out, Δ_t is removed entirely when
+// |Δ_t| < μ_s d (static: the vertex sticks) and otherwise shortened by μ_d d (dynamic: Coulomb's
+// bound, the normal impulse being m d / h). The removal s (a vector along the tangent) is
+// projected with the same weights as the push: p −= w_p s / W, x_k += w_k β_k s / W,
+// W = w_p + Σ β_k² w_k, which changes the relative motion by exactly −s and conserves momentum.
+// The pair's coefficients are the means of the two bodies' (μ_s and μ_d each); with both 0 the
+// step is skipped.
+//
+// Where it sits in the loop: once per
 // substep, after the Gauss–Seidel sweeps and before the velocities, over the ordered pairs (A, B)
 // of bodies whose boxes overlap, A then B in body order; the positions the velocities are taken
 // from include it, so an approach is stopped (restitution 0 along n).
@@ -65,6 +79,8 @@ BodyContacts::BodyContacts(const SoftBodyWorld& world) {
     m.vertex_begin = r.vertex_begin;
     m.vertex_end = r.vertex_end;
     m.surface = r.surface;
+    m.static_friction = r.static_friction;
+    m.dynamic_friction = r.dynamic_friction;
     for (const auto& t : r.surface) m.boundary_vertices.insert(m.boundary_vertices.end(), t.begin(), t.end());
     std::sort(m.boundary_vertices.begin(), m.boundary_vertices.end());
     m.boundary_vertices.erase(std::unique(m.boundary_vertices.begin(), m.boundary_vertices.end()), m.boundary_vertices.end());
@@ -80,14 +96,17 @@ Aabb BodyContacts::box(int b, const Vec3d* x) const {
   return box;
 }
 
-int BodyContacts::resolve(int a, int b, Vec3d* x, const double* inv_mass, char* touched) const {
-  return resolve(a, b, box(a, x), box(b, x), x, inv_mass, touched);
+int BodyContacts::resolve(int a, int b, Vec3d* x, const double* inv_mass, char* touched, const Vec3d* x_prev) const {
+  return resolve(a, b, box(a, x), box(b, x), x, inv_mass, touched, x_prev);
 }
 
 int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass,
-                          char* touched) const {
+                          char* touched, const Vec3d* x_prev) const {
   const Mesh& A = meshes_[static_cast<std::size_t>(a)];
   const Mesh& B = meshes_[static_cast<std::size_t>(b)];
+  const double mu_s = 0.5 * (A.static_friction + B.static_friction);
+  const double mu_d = 0.5 * (A.dynamic_friction + B.dynamic_friction);
+  const bool friction = x_prev != nullptr && (mu_s > 0 || mu_d > 0);
   if (B.tets.empty() || B.surface.empty()) return 0;
   // Only where the two boxes overlap can a vertex of A be inside B: the vertices of A and the
   // tets of B that meet that region, boxes taken at the start of the pair (a tet moved by an
@@ -220,6 +239,25 @@ int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Ve
       x[j] -= inv_mass[j] * best_beta[k] * dlambda * n;
       step = std::max(step, std::abs(inv_mass[j] * best_beta[k] * dlambda));
       touched[j] = 1;
+    }
+    if (friction) {
+      Vec3d rel = x[i] - x_prev[i];
+      for (int k = 0; k < 3; ++k) {
+        const int j = f[static_cast<std::size_t>(k)];
+        rel -= best_beta[k] * (x[j] - x_prev[j]);
+      }
+      const Vec3d rel_t = rel - rel.dot(n) * n;
+      const double slip = rel_t.norm(), depth = -C;
+      if (slip > 0) {
+        const double keep = slip < mu_s * depth ? 0.0 : std::max(0.0, slip - mu_d * depth) / slip;
+        const Vec3d s_over_w = (1 - keep) * rel_t / denom;
+        x[i] -= inv_mass[i] * s_over_w;
+        for (int k = 0; k < 3; ++k) {
+          const int j = f[static_cast<std::size_t>(k)];
+          x[j] += inv_mass[j] * best_beta[k] * s_over_w;
+          step = std::max(step, inv_mass[j] * best_beta[k] * s_over_w.norm());
+        }
+      }
     }
     moved += step * (1 + 1e-12) + 1e-15;  // rounded up: the bound must not be short
     touched[i] = 1;

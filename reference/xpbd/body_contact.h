@@ -20,10 +20,12 @@ class BodyContacts {
   Aabb box(int b, const Vec3d* x) const;
   // Pushes every boundary vertex of body a that lies inside a tet of body b out through b's
   // nearest boundary triangle (a ≠ b), in vertex order. Returns how many vertices were pushed;
-  // marks them and the triangles' vertices in `touched` (global indices).
-  int resolve(int a, int b, Vec3d* x, const double* inv_mass, char* touched) const;
+  // marks them and the triangles' vertices in `touched` (global indices). Without x_prev (the
+  // positions at the start of the substep) there is no friction.
+  int resolve(int a, int b, Vec3d* x, const double* inv_mass, char* touched, const Vec3d* x_prev = nullptr) const;
   // The same with the two bodies' boxes given (box(a, x) and box(b, x), taken by the caller).
-  int resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass, char* touched) const;
+  int resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass, char* touched,
+              const Vec3d* x_prev = nullptr) const;
   // Body b's boundary vertices, ascending (global indices).
   const std::vector<int>& boundary_vertices(int b) const { return meshes_[static_cast<std::size_t>(b)].boundary_vertices; }
   // The vertex range of body b.
@@ -36,6 +38,7 @@ class BodyContacts {
     std::vector<int> boundary_vertices;            // ascending
     std::vector<std::array<int, 3>> surface;       // outward
     std::vector<std::array<int, 4>> tets;
+    double static_friction = 0, dynamic_friction = 0;
   };
   std::vector<Mesh> meshes_;
 };

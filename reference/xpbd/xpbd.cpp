@@ -27,8 +27,9 @@
 //        better, but a bunny resting on the ground then never comes to rest (a limit cycle of
 //        4e-4 J against damping 5/s; test BodyRestingOnTheGroundComesToRest).
 //     3b. body against body (physics.body_contacts; body_contact.cpp): boundary vertices that
-//        entered another body are pushed out through its nearest boundary triangle, once, over the
-//        ordered pairs of bodies whose boxes overlap
+//        entered another body are pushed out through its nearest boundary triangle, with static
+//        and dynamic friction at the position level, once, over the ordered pairs of bodies whose
+//        boxes overlap
 //     4. velocities:  v = (x − x_prev) / h
 //     5. velocity pass for the particles in contact: restitution 0 and dynamic friction ([M20] §3.6)
 //     6. damping:     v *= max(0, 1 − damping h)   (linear drag of rate `damping`, 1/s)
@@ -256,7 +257,7 @@ void ReferenceSimulation::substep(double h) {
       for (int b = 0; b < nb; ++b)
         if (a != b && !Aabb::intersect(boxes[static_cast<std::size_t>(a)], boxes[static_cast<std::size_t>(b)]).empty())
           body_contacts_->resolve(a, b, boxes[static_cast<std::size_t>(a)], boxes[static_cast<std::size_t>(b)], x_.data(),
-                                  w_.inv_mass.data(), touched_.data());
+                                  w_.inv_mass.data(), touched_.data(), x_prev_.data());
   }
   // 4. velocities from positions
   for (std::size_t i = 0; i < n; ++i) v_[i] = (x_[i] - x_prev_[i]) / h;

@@ -762,8 +762,10 @@ int penetrating_vertices(const SoftBodyWorld& w, const SimState& s) {
 // A bunny dropped 0.1 m onto a soft slab lying on the ground rests on the slab: after 3 s its
 // lowest point is within 1 cm of the slab's top (0.2 m; the slab's top sags under the bunny by a
 // few mm and a vertex re-enters by about h² g = 2.7e-5 m each substep before it is pushed out
-// again), where without body contacts it would lie on the ground; no tet inverted, no boundary
-// vertex inside the other body. Measured: lowest point 0.1972 m, 0 vertices inside.
+// again), where without body contacts it would lie on the ground; no tet inverted, at most 5
+// boundary vertices inside the other body (the friction between them, bunny 0, slab 0.5/0.3,
+// moves a pushed-out vertex along the slab's triangle, which can take it back in under a
+// neighbouring one). Measured: lowest point 0.1968 m, 4 vertices inside (0 without friction).
 TEST(XpbdBodies, BunnyDroppedOnASlabRestsOnIt) {
   const SoftBodyWorld w = test::slab_and_bunny_world(kBunny, 0.1);
   ref::ReferenceSimulation sim(w);
@@ -787,44 +789,120 @@ TEST(XpbdBodies, BunnyDroppedOnASlabRestsOnIt) {
 }
 
 // Body contacts conserve momentum: two bunnies thrown at each other in zero gravity (±1 m/s along
-// x) collide; the total momentum stays 0 to round-off (every push has Σ m Δx = 0, so only
-// rounding is left), and at the end no boundary vertex is inside the other body and no tet is
-// inverted. Measured: |P| at most 1.8e-10 kg m/s for M = 397 kg.
+// x, and ∓0.5 m/s along y so that they also shear past each other) collide; the total momentum
+// stays 0 to round-off (every push and every friction correction has Σ m Δx = 0, so only rounding
+// is left), and at the end no boundary vertex is inside the other body and no tet is inverted.
+// With friction (μ_s 0.5, μ_d 0.3) the shear between their centres of mass after the collision is
+// smaller than without (friction takes relative tangential motion out, it never adds it).
+// Measured: |P| at most 9.3e-11 kg m/s for M = 397 kg; the relative y velocity after 1.5 s
+// (−1 m/s at the start; the bunnies' curved faces turn part of the x impact into y) −1.47 m/s
+// without friction, −1.17 m/s with.
 TEST(XpbdBodies, HeadOnCollisionConservesMomentum) {
-  SoftBodyWorld w;
-  w.physics.gravity = Vec3d::Zero();
-  w.physics.body_contacts = true;
-  const TetMesh mesh = io::read_tetgen(kBunny);
-  for (int k = 0; k < 2; ++k) {
-    Body b = bunny_body(1e-6, 0, Vec3d(k == 0 ? -0.7 : 0.7, 0, 0.02 * k));
-    b.velocity = Vec3d(k == 0 ? 1 : -1, 0, 0);
-    add_body(w, mesh, b, "/bodies/" + std::to_string(k));
+  double shear[2] = {0, 0};
+  for (int fr = 0; fr < 2; ++fr) {
+    SoftBodyWorld w;
+    w.physics.gravity = Vec3d::Zero();
+    w.physics.body_contacts = true;
+    const TetMesh mesh = io::read_tetgen(kBunny);
+    for (int k = 0; k < 2; ++k) {
+      Body b = bunny_body(1e-6, 0, Vec3d(k == 0 ? -0.7 : 0.7, 0, 0.02 * k));
+      b.velocity = Vec3d(k == 0 ? 1 : -1, k == 0 ? 0.5 : -0.5, 0);
+      b.static_friction = fr ? 0.5 : 0;
+      b.dynamic_friction = fr ? 0.3 : 0;
+      add_body(w, mesh, b, "/bodies/" + std::to_string(k));
+    }
+    ref::ReferenceSimulation sim(w);
+    double max_p = 0;
+    int contacts = 0;
+    for (int f = 0; f < 90; ++f) {
+      sim.step_frame();
+      const FrameDiagnostics d = diagnose(w, sim.state(), f, 0);
+      max_p = std::max(max_p, d.momentum.norm());
+      contacts += d.contacts;
+    }
+    const std::string what = fr ? "with friction" : "without friction";
+    EXPECT_GT(contacts, 0) << "they should meet, " << what;
+    // Scale: Σ m |v0| = 2 M · 1.1 m/s; double rounding of 900 substeps of corrections: 1e-10 of it.
+    double M = 0;
+    for (double wi : w.inv_mass) M += 1 / wi;
+    EXPECT_LT(max_p, 1e-10 * M) << "momentum, kg m/s, " << what;
+    const SimState s = sim.state();
+    EXPECT_EQ(penetrating_vertices(w, s), 0) << what;
+    const FrameDiagnostics d = diagnose(w, s, 90, 1.5);
+    EXPECT_EQ(d.inverted_tets, 0) << what;
+    Vec3d v[2] = {Vec3d::Zero(), Vec3d::Zero()};
+    for (int k = 0; k < 2; ++k) {
+      double m = 0;
+      for (int i = w.bodies[static_cast<std::size_t>(k)].vertex_begin; i < w.bodies[static_cast<std::size_t>(k)].vertex_end; ++i) {
+        v[k] += s.v[static_cast<std::size_t>(i)] / w.inv_mass[static_cast<std::size_t>(i)];
+        m += 1 / w.inv_mass[static_cast<std::size_t>(i)];
+      }
+      v[k] /= m;
+    }
+    shear[fr] = v[1].y() - v[0].y();
+    std::printf("head-on, %s: max |P| %.3g kg m/s of M = %.1f kg, contacts over the run %d, relative y velocity %.3f m/s\n",
+                what.c_str(), max_p, M, contacts, shear[fr]);
   }
-  ref::ReferenceSimulation sim(w);
-  double max_p = 0;
-  int contacts = 0;
-  for (int f = 0; f < 90; ++f) {
-    sim.step_frame();
-    const FrameDiagnostics d = diagnose(w, sim.state(), f, 0);
-    max_p = std::max(max_p, d.momentum.norm());
-    contacts += d.contacts;
-  }
-  EXPECT_GT(contacts, 0) << "they should meet";
-  // Scale: Σ m |v0| = 2 M · 1 m/s; double rounding of 900 substeps of corrections: 1e-10 of it.
-  double M = 0;
-  for (double wi : w.inv_mass) M += 1 / wi;
-  EXPECT_LT(max_p, 1e-10 * M) << "momentum, kg m/s";
-  const SimState s = sim.state();
-  EXPECT_EQ(penetrating_vertices(w, s), 0);
-  const FrameDiagnostics d = diagnose(w, s, 90, 1.5);
-  EXPECT_EQ(d.inverted_tets, 0);
-  std::printf("head-on: max |P| %.3g kg m/s of M = %.1f kg, contacts over the run %d\n", max_p, M, contacts);
+  EXPECT_LT(std::abs(shear[1]), std::abs(shear[0]) - 0.1) << "friction should take shear out";
 }
 
-// Bug (found reading the code): the contact grid converted (v − lo)/extent · g to int before
-// clamping, so where the pair's box overlap is very thin (1e-11 m) a tet of B reaching far beyond
-// it overflowed int, was filed in the wrong cells, and a vertex inside it was missed. Here A's top
-// face is 1e-11 m inside B's bottom face: its four top corners inside B must be found and pushed.
+// Friction between bodies against Coulomb: a block (one 0.1 m cube of 6 tets) on a pinned slab,
+// gravity tilted by θ, both bodies μ_s 0.5 and μ_d 0.3 (the pair's are their means), 40 substeps,
+// 0.5 s. Above the static angle (tan θ = 0.7 and 1) it slides; the distance is bracketed by
+// Coulomb's continuous ½ a t², a = g (sin θ − μ_d cos θ), and the discrete solution of a single
+// particle sliding from the first substep, ½ a t (t − h) + g sin θ h t (derived for the incline
+// test), which leads the block by at most g sin θ h t: the block's vertices reach the contact
+// over its first substeps instead of all at once. Measured: 0.40222 in [0.40183, 0.40267] and
+// 0.60749 in [0.60696, 0.60790] (at 10 substeps also inside: 0.40341, 0.60958). Below it (tan θ
+// = 0.4) a single particle would stick; the block does not (docs/xpbd.md: static friction for
+// bodies of many particles): it slides as with μ_d alone, ½ a t² = 0.1139 m, measured 0.1135 m;
+// the test asserts it is no faster than that and slower than without friction.
+TEST(XpbdBodies, BlockSlidingOnASlabFollowsCoulomb) {
+  auto slide = [](double tan_theta, int substeps) {
+    const double theta = std::atan(tan_theta);
+    SoftBodyWorld w;
+    w.physics.gravity = kG * Vec3d(std::sin(theta), -std::cos(theta), 0);
+    w.physics.body_contacts = true;
+    w.physics.substeps = substeps;
+    Body slab;
+    slab.mesh = "slab";
+    slab.static_friction = 0.5;
+    slab.dynamic_friction = 0.3;
+    add_body(w, test::box_tets(8, 1, 4, 0.1), slab, "/bodies/0");
+    for (int i = w.bodies[0].vertex_begin; i < w.bodies[0].vertex_end; ++i) w.inv_mass[static_cast<std::size_t>(i)] = 0;
+    Body block = slab;
+    block.mesh = "block";
+    block.translate = Vec3d(0.05, 0.1, 0.15);  // resting on the slab's top, y = 0
+    add_body(w, test::box_tets(1, 1, 1, 0.1), block, "/bodies/1");
+    const int b0 = w.bodies[1].vertex_begin, b1 = w.bodies[1].vertex_end;
+    auto mean_x = [&](const std::vector<Vec3d>& x) {
+      double c = 0;
+      for (int i = b0; i < b1; ++i) c += x[static_cast<std::size_t>(i)].x() / (b1 - b0);
+      return c;
+    };
+    ref::ReferenceSimulation sim(w);
+    for (int f = 0; f < 30; ++f) sim.step_frame();
+    return mean_x(sim.state().x) - mean_x(w.x);
+  };
+  const double t = 0.5;
+  for (double tan_theta : {0.7, 1.0}) {
+    const double theta = std::atan(tan_theta), h = 1.0 / 60 / 40;
+    const double a = kG * (std::sin(theta) - 0.3 * std::cos(theta));
+    const double lo = 0.5 * a * t * t, hi = 0.5 * a * t * (t - h) + kG * std::sin(theta) * h * t;
+    const double s = slide(tan_theta, 40);
+    EXPECT_GE(s, lo) << "tan θ " << tan_theta;
+    EXPECT_LE(s, hi) << "tan θ " << tan_theta;
+    std::printf("block on slab, tan θ %.1f: slid %.5f m, Coulomb %.5f, single particle %.5f\n", tan_theta, s, lo, hi);
+  }
+  const double theta = std::atan(0.4);
+  const double kinetic = 0.5 * kG * (std::sin(theta) - 0.3 * std::cos(theta)) * t * t;
+  const double frictionless = 0.5 * kG * std::sin(theta) * t * t;
+  const double s = slide(0.4, 40);
+  EXPECT_LE(s, kinetic * 1.01);
+  EXPECT_LT(s, 0.5 * frictionless);
+  std::printf("block on slab, tan θ 0.4 (below μ_s): slid %.5f m (μ_d alone %.5f, frictionless %.5f)\n", s, kinetic, frictionless);
+}
+
 TEST(XpbdBodies, VertexJustInsideAThinOverlapIsFound) {
   SoftBodyWorld w;
   w.physics.body_contacts = true;
