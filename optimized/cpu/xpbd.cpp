@@ -351,6 +351,7 @@ class OptimizedSimulation final : public Simulation {
   // Contacts, per particle.
   std::vector<char> active_, touched_;
   std::vector<float> nx_, ny_, nz_, depth_;
+  std::vector<float> ground_depth_, sdf_depth_;  // per contact, accumulated over the sweeps (static friction)
   // The SDF world in parts: its objects (union_objects: the nodes below plain unions,
   // recursively), each its own program with its bounding box, so a body evaluates only the parts
   // near it.
@@ -410,6 +411,8 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
   ny_.assign(n, 0);
   nz_.assign(n, 0);
   depth_.assign(n, 0);
+  ground_depth_.assign(n, 0);
+  sdf_depth_.assign(n, 0);
   const double h = w.physics.dt / w.physics.substeps;
   for (const BodyOrder& o : plan(w)) {
     Body b;
@@ -530,7 +533,7 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
 
 void OptimizedSimulation::collisions(const Body& b) {
   const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
-  auto contact = [&](std::size_t i, float nx, float ny, float nz, float depth) {
+  auto contact = [&](std::size_t i, float nx, float ny, float nz, float depth, float& own) {
     p_.x[i] += depth * nx;
     p_.y[i] += depth * ny;
     p_.z[i] += depth * nz;
@@ -539,11 +542,12 @@ void OptimizedSimulation::collisions(const Body& b) {
     ny_[i] = ny;
     nz_[i] = nz;
     depth_[i] += depth;
+    own += depth;
     if (b.mu_s > 0) {  // static friction
       const float dx = p_.x[i] - p_.px[i], dy = p_.y[i] - p_.py[i], dz = p_.z[i] - p_.pz[i];
       const float dn = dx * nx + dy * ny + dz * nz;
       const float tx = dx - dn * nx, ty = dy - dn * ny, tz = dz - dn * nz;
-      if (std::sqrt(tx * tx + ty * ty + tz * tz) < b.mu_s * depth) {
+      if (std::sqrt(tx * tx + ty * ty + tz * tz) < b.mu_s * own) {  // this contact's depth over the substep, as the reference
         p_.x[i] -= tx;
         p_.y[i] -= ty;
         p_.z[i] -= tz;
@@ -553,7 +557,7 @@ void OptimizedSimulation::collisions(const Body& b) {
   if (ph_.ground_height) {
     const float g = static_cast<float>(*ph_.ground_height);
     for (std::size_t i = lo; i < hi; ++i)
-      if (p_.w[i] != 0 && p_.y[i] < g) contact(i, 0, 1, 0, g - p_.y[i]);
+      if (p_.w[i] != 0 && p_.y[i] < g) contact(i, 0, 1, 0, g - p_.y[i], ground_depth_[i]);
   }
   if (!has_sdf_) return;
   // Cull: the parts whose box meets the body's box, then the particles inside one of those boxes.
@@ -667,7 +671,10 @@ void OptimizedSimulation::collisions(const Body& b) {
     for (std::size_t l = 0; l < m; ++l) {
       if (!(d[l] < 0)) continue;
       const float gn = std::sqrt(gx[l] * gx[l] + gy[l] * gy[l] + gz[l] * gz[l]);
-      if (gn > 0) contact(static_cast<std::size_t>(near[s + l]), gx[l] / gn, gy[l] / gn, gz[l] / gn, -d[l] * sdf_inv_L_);
+      if (gn > 0) {
+        const auto i = static_cast<std::size_t>(near[s + l]);
+        contact(i, gx[l] / gn, gy[l] / gn, gz[l] / gn, -d[l] * sdf_inv_L_, sdf_depth_[i]);
+      }
     }
   }
 }
@@ -709,6 +716,8 @@ void OptimizedSimulation::substep_positions(Body& b) {
       for (std::size_t i = lo; i < hi; ++i) {
         active_[i] = 0;
         depth_[i] = 0;
+        ground_depth_[i] = 0;
+        sdf_depth_[i] = 0;
       }
     // 3. sweeps: edge colours, tet colours, collisions
     float* q = p_.q.data();

@@ -53,7 +53,12 @@
 //     later sweeps and substeps finish the job). The move, of depth d, is a contact constraint
 //     with compliance 0. Static friction ([M20] eq. 26–27 for a particle against static geometry):
 //     Δp = x − x_prev, its tangential part Δp_t; when |Δp_t| < μ_s d the particle is put back
-//     tangentially, x −= Δp_t.
+//     tangentially, x −= Δp_t. Here d is this contact's (the ground's, or the SDF world's) depth
+//     accumulated over the substep's sweeps so far, the normal λ of [M20] (which XPBD
+//     accumulates per constraint), not the last push alone: with the
+//     last push a block of 8 particles on an incline below the static angle crept (4 mm in 0.5 s
+//     at 10 × 10), since after the first sweep each push is small (test
+//     BlockOnAnInclineSticksBelowTheStaticAngle).
 //   - dynamic friction ([M20] eq. 30): the normal impulse of a contact of total depth d over the
 //     substep is m d / h, so Coulomb's bound on the tangential velocity change is μ_d d / h:
 //     v_t −= v_t/|v_t| · min(μ_d d / h, |v_t|). Restitution 0: an approaching normal velocity
@@ -188,23 +193,24 @@ void ReferenceSimulation::solve_collisions(std::size_t i) {
   if (w_.inv_mass[i] == 0) return;
   const int b = body_of_[i];
   const double mu_s = b >= 0 ? w_.bodies[static_cast<std::size_t>(b)].static_friction : 0.0;
-  auto contact = [&](const Vec3d& n, double depth) {
+  auto contact = [&](const Vec3d& n, double depth, double Contact::*own) {
     x_[i] += depth * n;
     Contact& c = contact_[i];
     c.active = true;
     c.normal = n;
     c.depth += depth;
+    c.*own += depth;
     // Static friction: undo the tangential motion of this substep while it is within the cone.
     const Vec3d dp = x_[i] - x_prev_[i];
     const Vec3d dp_t = dp - dp.dot(n) * n;
-    if (dp_t.norm() < mu_s * depth) x_[i] -= dp_t;
+    if (dp_t.norm() < mu_s * c.*own) x_[i] -= dp_t;
   };
   if (w_.physics.ground_height && x_[i].y() < *w_.physics.ground_height)
-    contact(Vec3d::UnitY(), *w_.physics.ground_height - x_[i].y());
+    contact(Vec3d::UnitY(), *w_.physics.ground_height - x_[i].y(), &Contact::ground_depth);
   if (w_.sdf) {
     const SdfSample s = evaluate_with_gradient(*w_.sdf, x_[i]);
     const double gn = s.gradient.norm();
-    if (s.distance < 0 && gn > 0) contact(s.gradient / gn, -s.distance / sdf_lipschitz_);
+    if (s.distance < 0 && gn > 0) contact(s.gradient / gn, -s.distance / sdf_lipschitz_, &Contact::sdf_depth);
   }
 }
 

@@ -44,6 +44,7 @@ class ReferenceSimulation final : public Simulation {
     bool active = false;
     Vec3d normal = Vec3d::Zero();
     double depth = 0;  // m, how far the particle was moved out along the normal
+    double ground_depth = 0, sdf_depth = 0;  // the same per contact (static friction)
   };
   std::vector<Contact> contact_;
   double sdf_lipschitz_ = 1;  // the SDF world's L: a projection moves by |f| / L

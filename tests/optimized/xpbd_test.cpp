@@ -316,6 +316,41 @@ TEST(XpbdTwin, StressedBunnyRecoversItsRestShape) {
   }
 }
 
+// The reference's BlockOnAnInclineSticksBelowTheStaticAngle in float: a 0.1 m block on the ground,
+// gravity tilted to tan θ = 0.45 below μ_s = 0.5, 10 substeps × 4 iterations: once in contact it
+// does not move between 0.33 s and 1 s beyond float rounding — a stuck particle is put back to
+// x_prev through x −= (x − x_prev)_t, which lands within ½ ulp (6e-9 m at |x| ≤ 0.2 m) of it, so
+// the mean position can walk by at most that per substep: 400 substeps × 6e-9 m = 2.4e-6 m. And
+// its total shift stays below 1e-4 m, as the reference's. Measured: see the printout.
+TEST(XpbdTwin, BlockOnAnInclineSticksInFloat) {
+  const double theta = std::atan(0.45);
+  SoftBodyWorld w;
+  w.physics.gravity = 9.81 * Vec3d(std::sin(theta), -std::cos(theta), 0);
+  w.physics.iterations = 4;
+  w.physics.ground_height = 0;
+  Body block;
+  block.mesh = "block";
+  block.translate = Vec3d(0.05, 0.1, 0.15);
+  block.static_friction = 0.5;
+  block.dynamic_friction = 0.3;
+  add_body(w, test::box_tets(1, 1, 1, 0.1), block, "/bodies/0");
+  auto mean_x = [](const std::vector<Vec3d>& x) {
+    double c = 0;
+    for (const auto& p : x) c += p.x() / static_cast<double>(x.size());
+    return c;
+  };
+  auto sim = opt::make_optimized_simulation(w);
+  double early = 0;
+  for (int f = 1; f <= 60; ++f) {
+    sim->step_frame();
+    if (f == 20) early = mean_x(sim->state().x) - mean_x(w.x);
+  }
+  const double stuck = mean_x(sim->state().x) - mean_x(w.x);
+  EXPECT_LT(std::abs(stuck), 1e-4);
+  EXPECT_NEAR(stuck, early, 2.4e-6);
+  std::printf("float block on an incline: stuck at %.3g m, moved %.3g m after 0.33 s\n", stuck, stuck - early);
+}
+
 namespace {
 
 // The Ten Minute Physics anchors (../shared/anchors, MIT): verts "x y z" and tets "a b c d" per line.

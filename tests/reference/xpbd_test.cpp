@@ -364,6 +364,56 @@ TEST(XpbdPhysics, StaticAndDynamicFrictionOnAnIncline) {
 }
 
 
+// Static friction on a body of many particles: a 0.1 m block (one cube, 8 particles, 6 tets,
+// compliance 0) on the ground, gravity tilted by θ, μ_s 0.5, μ_d 0.3, 10 substeps × 4 iterations.
+// Below the static angle (tan θ = 0.45) it must stick: after settling into contact (a shift of
+// the order of the first substeps' g h², measured 6.3e-6 m) it does not move at all between 0.33 s
+// and 1 s (to 1e-9 m, rounding). Above it (tan θ = 0.7) it slides, bracketed as the block on the
+// slab (BlockSlidingOnASlabFollowsCoulomb) by Coulomb's ½ a t² and the single particle's discrete
+// solution: measured 0.40303 m in [0.40183, 0.40518]. This needs the static test against each
+// contact's depth accumulated over the substep's sweeps (xpbd.cpp); with the last push alone the
+// block crept 4 mm in 0.5 s at 10 × 10. At one iteration the block slides even below the static
+// angle (docs/xpbd.md); printed.
+TEST(XpbdPhysics, BlockOnAnInclineSticksBelowTheStaticAngle) {
+  auto run = [](double tan_theta, int iterations, int frames, double* at20) {
+    const double theta = std::atan(tan_theta);
+    SoftBodyWorld w;
+    w.physics.gravity = kG * Vec3d(std::sin(theta), -std::cos(theta), 0);
+    w.physics.iterations = iterations;
+    w.physics.ground_height = 0;
+    Body block;
+    block.mesh = "block";
+    block.translate = Vec3d(0.05, 0.1, 0.15);  // resting on the ground, y = 0
+    block.static_friction = 0.5;
+    block.dynamic_friction = 0.3;
+    add_body(w, test::box_tets(1, 1, 1, 0.1), block, "/bodies/0");
+    auto mean_x = [](const std::vector<Vec3d>& x) {
+      double c = 0;
+      for (const auto& p : x) c += p.x() / static_cast<double>(x.size());
+      return c;
+    };
+    ref::ReferenceSimulation sim(w);
+    for (int f = 1; f <= frames; ++f) {
+      sim.step_frame();
+      if (f == 20 && at20) *at20 = mean_x(sim.state().x) - mean_x(w.x);
+    }
+    return mean_x(sim.state().x) - mean_x(w.x);
+  };
+  double early = 0;
+  const double stuck = run(0.45, 4, 60, &early);
+  EXPECT_LT(std::abs(stuck), 1e-4);
+  EXPECT_NEAR(stuck, early, 1e-9) << "it must not move once in contact";
+  const double theta = std::atan(0.7), t = 0.5, h = 1.0 / 600;
+  const double a = kG * (std::sin(theta) - 0.3 * std::cos(theta));
+  const double slid = run(0.7, 4, 30, nullptr);
+  EXPECT_GE(slid, 0.5 * a * t * t);
+  EXPECT_LE(slid, 0.5 * a * t * (t - h) + kG * std::sin(theta) * h * t);
+  const double one_sweep = run(0.45, 1, 30, nullptr);
+  std::printf("block on an incline: tan 0.45 stuck at %.3g m (moved %.3g m after 0.33 s); tan 0.7 slid %.5f m in 0.5 s; "
+              "one iteration, tan 0.45: slid %.4f m in 0.5 s\n",
+              stuck, stuck - early, slid, one_sweep);
+}
+
 // A Neo-Hookean bar (E, ν = 0) hanging under its own weight from its pinned top face. With ν = 0,
 // λ = 0, λ' = μ, γ = 2; for uniaxial stretch s with free sides the stable Neo-Hookean energy gives
 // the lateral stretch a = √(2s − 1)/s and the first Piola stress P(s) = μ (s − (2s − 1)/s³)
