@@ -233,11 +233,11 @@ int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Ve
     if (!(denom > 0)) continue;
     const double dlambda = -C / denom;
     x[i] += inv_mass[i] * dlambda * n;
-    double step = 0;
+    double moves[3];  // how far each of the triangle's vertices moves (push, then friction)
     for (int k = 0; k < 3; ++k) {
       const int j = f[static_cast<std::size_t>(k)];
       x[j] -= inv_mass[j] * best_beta[k] * dlambda * n;
-      step = std::max(step, std::abs(inv_mass[j] * best_beta[k] * dlambda));
+      moves[k] = std::abs(inv_mass[j] * best_beta[k] * dlambda);
       touched[j] = 1;
     }
     if (friction) {
@@ -255,10 +255,11 @@ int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Ve
         for (int k = 0; k < 3; ++k) {
           const int j = f[static_cast<std::size_t>(k)];
           x[j] += inv_mass[j] * best_beta[k] * s_over_w;
-          step = std::max(step, inv_mass[j] * best_beta[k] * s_over_w.norm());
+          moves[k] += inv_mass[j] * best_beta[k] * s_over_w.norm();  // |a + b| ≤ |a| + |b|
         }
       }
     }
+    const double step = std::max({moves[0], moves[1], moves[2]});
     moved += step * (1 + 1e-12) + 1e-15;  // rounded up: the bound must not be short
     touched[i] = 1;
     ++pushed;
