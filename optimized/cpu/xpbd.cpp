@@ -342,8 +342,10 @@ class OptimizedSimulation final : public Simulation {
   void substep_positions(Body& b);
   void substep_velocities(Body& b);
   void collisions(const Body& b);
-  bool bodies_may_meet() const;
-  void body_contact_pass();
+  // The bodies that may touch another in this frame, ascending (none without body contacts).
+  std::vector<int> bodies_that_may_meet() const;
+  // The reference's body pass over the listed bodies (ascending), once.
+  void body_contact_pass(const std::vector<int>& which);
   const Physics ph_;
   const float h_;
   Particles p_;
@@ -366,6 +368,7 @@ class OptimizedSimulation final : public Simulation {
     void distance8(const float* X, const float* Y, const float* Z, float* out) const;
   };
   bool cull_sdf_ = true;
+  bool lockstep_all_ = false;
   std::optional<ref::BodyContacts> body_contacts_;  // with two bodies or more
   std::vector<Vec3d> xd_;                           // double positions for the contact pass
   std::vector<Vec3d> xpd_;                          // and the substep's start positions (friction)
@@ -392,7 +395,7 @@ void OptimizedSimulation::SdfPart::distance8(const float* X, const float* Y, con
 }
 
 OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const OptimizedXpbdOptions& opts)
-    : ph_(w.physics), h_(static_cast<float>(w.physics.dt / w.physics.substeps)), cull_sdf_(opts.cull_sdf) {
+    : ph_(w.physics), h_(static_cast<float>(w.physics.dt / w.physics.substeps)), cull_sdf_(opts.cull_sdf), lockstep_all_(opts.lockstep_all) {
   const std::size_t n = w.x.size();
   for (auto* a : {&p_.x, &p_.y, &p_.z, &p_.px, &p_.py, &p_.pz, &p_.vx, &p_.vy, &p_.vz, &p_.w}) a->resize(n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -790,11 +793,12 @@ void OptimizedSimulation::substep_velocities(Body& b) {
   }
 }
 
-// Whether two bodies can touch in this frame: their boxes, each grown by how far its particles can
-// move in dt (the fastest speed times dt plus |g| dt², which bounds a free particle's travel, plus
-// 1 cm for what the constraints add), overlap. If not, the bodies are stepped independently.
-bool OptimizedSimulation::bodies_may_meet() const {
-  if (!body_contacts_) return false;
+// The bodies that can touch another in this frame: those whose box, grown by how far its particles
+// can move in dt (the fastest speed times dt plus |g| dt², which bounds a free particle's travel,
+// plus 1 cm for what the constraints add), overlaps another's. The others are stepped
+// independently, each its whole frame at once.
+std::vector<int> OptimizedSimulation::bodies_that_may_meet() const {
+  if (!body_contacts_) return {};
   const double dt = ph_.dt, g = ph_.gravity.norm();
   std::vector<Aabb> boxes;
   for (const Body& b : bodies_) {
@@ -806,24 +810,29 @@ bool OptimizedSimulation::bodies_may_meet() const {
     }
     boxes.push_back(box.expanded(std::sqrt(static_cast<double>(v2)) * dt + g * dt * dt + 1e-2));
   }
+  std::vector<char> meets(boxes.size(), 0);
   for (std::size_t a = 0; a < boxes.size(); ++a)
     for (std::size_t c = a + 1; c < boxes.size(); ++c)
-      if (!Aabb::intersect(boxes[a], boxes[c]).empty()) return true;
-  return false;
+      if (!Aabb::intersect(boxes[a], boxes[c]).empty()) meets[a] = meets[c] = 1;
+  std::vector<int> out;
+  for (std::size_t a = 0; a < boxes.size(); ++a)
+    if (meets[a]) out.push_back(static_cast<int>(a));
+  return out;
 }
 
 // The reference's pass (its step 3b) on the float state: each ordered pair whose boxes overlap, in
 // body order, the pair's particles converted to double, pushed, and rounded back; pairs without a
 // common body in parallel (below). A sleeping body
 // in a pair that makes a contact is woken; while asleep its previous positions are its positions.
-void OptimizedSimulation::body_contact_pass() {
+void OptimizedSimulation::body_contact_pass(const std::vector<int>& which) {
   const int nb = static_cast<int>(bodies_.size());
-  std::vector<Aabb> boxes;
-  for (const Body& b : bodies_) {
+  std::vector<Aabb> boxes(bodies_.size());  // of the listed bodies (the others stay empty)
+  for (int k : which) {
+    const Body& b = bodies_[static_cast<std::size_t>(k)];
     Aabb box;
     for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i)
       box.extend(Vec3d(p_.x[i], p_.y[i], p_.z[i]));
-    boxes.push_back(box);
+    boxes[static_cast<std::size_t>(k)] = box;
   }
   auto load = [&](const Body& b) {
     for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
@@ -879,8 +888,8 @@ void OptimizedSimulation::body_contact_pass() {
   // serial pass's, bit for bit, for any thread count.
   std::vector<std::vector<std::pair<int, int>>> rounds;
   std::vector<int> last(static_cast<std::size_t>(nb), -1);
-  for (int a = 0; a < nb; ++a)
-    for (int c = 0; c < nb; ++c) {
+  for (int a : which)
+    for (int c : which) {
       if (a == c || Aabb::intersect(boxes[static_cast<std::size_t>(a)], boxes[static_cast<std::size_t>(c)]).empty()) continue;
       const int r = std::max(last[static_cast<std::size_t>(a)], last[static_cast<std::size_t>(c)]) + 1;
       if (r == static_cast<int>(rounds.size())) rounds.emplace_back();
@@ -898,20 +907,32 @@ void OptimizedSimulation::body_contact_pass() {
 
 void OptimizedSimulation::step_frame() {
   std::fill(touched_.begin(), touched_.end(), 0);
-  if (!bodies_may_meet()) {
-    tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) {
-      if (!bodies_[k].asleep) step_body(bodies_[k]);
+  // The bodies that cannot touch another this frame step their whole frame as one task each (a
+  // body's substeps read and write only its own particles); those that may touch one step
+  // substep by substep with the body pass between the halves. Pairs exist only among the latter
+  // (a body's positions stay within its grown box over the frame), so the result is that of
+  // stepping everything in lockstep, bit for bit.
+  std::vector<int> meet = bodies_that_may_meet();
+  if (lockstep_all_ && !meet.empty()) {
+    meet.resize(bodies_.size());
+    for (std::size_t k = 0; k < meet.size(); ++k) meet[k] = static_cast<int>(k);
+  }
+  std::vector<char> in_meet(bodies_.size(), 0);
+  for (int k : meet) in_meet[static_cast<std::size_t>(k)] = 1;
+  std::vector<std::size_t> alone;
+  for (std::size_t k = 0; k < bodies_.size(); ++k)
+    if (!in_meet[k] && !bodies_[k].asleep) alone.push_back(k);
+  tbb::parallel_for(std::size_t{0}, alone.size(), [&](std::size_t j) { step_body(bodies_[alone[j]]); });
+  for (int s = 0; s < ph_.substeps && !meet.empty(); ++s) {
+    tbb::parallel_for(std::size_t{0}, meet.size(), [&](std::size_t j) {
+      Body& b = bodies_[static_cast<std::size_t>(meet[j])];
+      if (!b.asleep) substep_positions(b);
     });
-  } else {
-    for (int s = 0; s < ph_.substeps; ++s) {
-      tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) {
-        if (!bodies_[k].asleep) substep_positions(bodies_[k]);
-      });
-      body_contact_pass();
-      tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) {
-        if (!bodies_[k].asleep) substep_velocities(bodies_[k]);
-      });
-    }
+    body_contact_pass(meet);
+    tbb::parallel_for(std::size_t{0}, meet.size(), [&](std::size_t j) {
+      Body& b = bodies_[static_cast<std::size_t>(meet[j])];
+      if (!b.asleep) substep_velocities(b);
+    });
   }
   if (ph_.sleep_speed > 0)
     tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) {

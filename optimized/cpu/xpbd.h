@@ -28,6 +28,9 @@ struct OptimizedXpbdOptions {
   // Cull the SDF world's objects by their boxes against each body's (on by default; off only to
   // test that culling changes no bit).
   bool cull_sdf = true;
+  // Step every body substep by substep whenever any two may meet, instead of only those that may
+  // (off by default; on only to test that stepping the others alone changes no bit).
+  bool lockstep_all = false;
 };
 std::unique_ptr<Simulation> make_optimized_simulation(const SoftBodyWorld& world, const OptimizedXpbdOptions& opts = {});
 

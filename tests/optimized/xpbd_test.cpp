@@ -552,9 +552,10 @@ TEST(XpbdBodies, BunnyOnASlabSameBitsAndTheReferencesOutcome) {
 // The contact pass runs the pairs that share no body in parallel (rounds that keep the order of
 // those that do). A pile — the slab, then three bunnies dropped one above the other, offset in x —
 // puts pairs such as (slab, bunny 1) and (bunny 2, bunny 3) in one round: the same bits for 1, 2
-// and 8 threads. Without friction between bodies the pile does not stand (the bunnies slide off
-// each other, in both solvers), so the physics asserted is only: finite, in contact, nothing
-// below the ground; the heights are printed beside the reference's.
+// and 8 threads. The pile does not stand (the bunnies slide off each other, in both solvers; the
+// friction between bodies is one pass per substep, see docs/xpbd.md), so the physics asserted is
+// only: finite, in contact, nothing below the ground; the heights are printed beside the
+// reference's.
 TEST(XpbdBodies, PileOfBunniesSameBitsForAnyThreadCount) {
   SoftBodyWorld w = test::slab_and_bunny_world(kBunny, 0.1);
   const TetMesh mesh = io::read_tetgen(kBunny);
@@ -591,6 +592,40 @@ TEST(XpbdBodies, PileOfBunniesSameBitsForAnyThreadCount) {
   for (int k = 1; k <= 3; ++k)
     std::printf("pile: body %d's centre of mass %.4f m above the slab's (reference %.4f m)\n", k,
                 com_y(w, results[0], k) - com_y(w, results[0], 0), com_y(w, ref_sim.state(), k) - com_y(w, ref_sim.state(), 0));
+}
+
+// Bodies that cannot touch another in a frame step their whole frame alone, the others substep by
+// substep with the body pass: the pile above plus a fourth bunny dropped 3 m to the side (it never
+// meets the others) gives the same bits as stepping every body in lockstep whenever two may meet
+// (lockstep_all, the behaviour before), for 1 and 2 threads.
+TEST(XpbdBodies, BodiesThatCannotMeetStepAloneWithTheSameBits) {
+  SoftBodyWorld w = test::slab_and_bunny_world(kBunny, 0.1);
+  const TetMesh mesh = io::read_tetgen(kBunny);
+  for (int k = 2; k <= 3; ++k) {
+    Body b;
+    b.mesh = kBunny;
+    b.translate = k == 2 ? Vec3d(0.15, 1.9, 0.1) : Vec3d(3, 1.0, 0);
+    b.edge_compliance = 1e-6;
+    b.static_friction = 0.5;
+    b.dynamic_friction = 0.3;
+    add_body(w, mesh, b, "/bodies/" + std::to_string(k));
+  }
+  std::vector<SimState> results;
+  for (const bool lockstep : {false, true})
+    for (int threads : {1, 2}) {
+      tbb::task_arena arena(threads);
+      opt::OptimizedXpbdOptions o;
+      o.lockstep_all = lockstep;
+      auto sim = opt::make_optimized_simulation(w, o);
+      arena.execute([&] {
+        for (int f = 0; f < 120; ++f) sim->step_frame();
+      });
+      results.push_back(sim->state());
+    }
+  EXPECT_TRUE(bitwise_equal(results[0], results[1])) << "split, 1 vs 2 threads";
+  EXPECT_TRUE(bitwise_equal(results[0], results[2])) << "split vs lockstep, 1 thread";
+  EXPECT_TRUE(bitwise_equal(results[0], results[3])) << "split, 1 thread, vs lockstep, 2 threads";
+  EXPECT_GT(results[0].contacts, 0);
 }
 
 // Sleeping bodies are woken on contact: the slab, at rest on the ground, falls asleep (velocities
