@@ -3,6 +3,7 @@
 #include "core/io/formats.h"
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <random>
 
@@ -97,6 +98,27 @@ SoftBodyWorld slab_and_bunny_world(const std::string& bunny, double gap) {
   b.volume_compliance = 0;
   add_body(w, mesh, b, "/bodies/1");
   return w;
+}
+
+SoftBodyWorld block_on_incline_world(double tan_theta, int iterations) {
+  const double theta = std::atan(tan_theta);
+  SoftBodyWorld w;
+  w.physics.gravity = 9.81 * Vec3d(std::sin(theta), -std::cos(theta), 0);
+  w.physics.iterations = iterations;
+  w.physics.ground_height = 0;
+  Body block;
+  block.mesh = "block";
+  block.translate = Vec3d(0.05, 0.1, 0.15);  // resting on the ground, y = 0
+  block.static_friction = 0.5;
+  block.dynamic_friction = 0.3;
+  add_body(w, box_tets(1, 1, 1, 0.1), block, "/bodies/0");
+  return w;
+}
+
+double mean_x(const std::vector<Vec3d>& x) {
+  double c = 0;
+  for (const auto& p : x) c += p.x() / static_cast<double>(x.size());
+  return c;
 }
 
 }  // namespace softmarch::test

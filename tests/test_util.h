@@ -40,4 +40,12 @@ SoftBodyWorld chain_world(int n, double m, double l0, double alpha);
 // 2/s, the slab's friction 0.5/0.3, physics.body_contacts on.
 SoftBodyWorld slab_and_bunny_world(const std::string& bunny, double gap);
 
+// A 0.1 m block (one cube of box_tets: 8 particles, 6 tets, compliance 0, μ_s 0.5, μ_d 0.3)
+// resting on the ground y = 0, with gravity tilted by θ = atan(tan_theta) about z (so it pulls
+// along +x), 10 substeps × `iterations`.
+SoftBodyWorld block_on_incline_world(double tan_theta, int iterations);
+
+// The mean x of the positions (the block's slide).
+double mean_x(const std::vector<Vec3d>& x);
+
 }  // namespace softmarch::test

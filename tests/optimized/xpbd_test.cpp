@@ -323,29 +323,14 @@ TEST(XpbdTwin, StressedBunnyRecoversItsRestShape) {
 // the mean position can walk by at most that per substep: 400 substeps × 6e-9 m = 2.4e-6 m. And
 // its total shift stays below 1e-4 m, as the reference's. Measured: see the printout.
 TEST(XpbdTwin, BlockOnAnInclineSticksInFloat) {
-  const double theta = std::atan(0.45);
-  SoftBodyWorld w;
-  w.physics.gravity = 9.81 * Vec3d(std::sin(theta), -std::cos(theta), 0);
-  w.physics.iterations = 4;
-  w.physics.ground_height = 0;
-  Body block;
-  block.mesh = "block";
-  block.translate = Vec3d(0.05, 0.1, 0.15);
-  block.static_friction = 0.5;
-  block.dynamic_friction = 0.3;
-  add_body(w, test::box_tets(1, 1, 1, 0.1), block, "/bodies/0");
-  auto mean_x = [](const std::vector<Vec3d>& x) {
-    double c = 0;
-    for (const auto& p : x) c += p.x() / static_cast<double>(x.size());
-    return c;
-  };
+  const SoftBodyWorld w = test::block_on_incline_world(0.45, 4);
   auto sim = opt::make_optimized_simulation(w);
   double early = 0;
   for (int f = 1; f <= 60; ++f) {
     sim->step_frame();
-    if (f == 20) early = mean_x(sim->state().x) - mean_x(w.x);
+    if (f == 20) early = test::mean_x(sim->state().x) - test::mean_x(w.x);
   }
-  const double stuck = mean_x(sim->state().x) - mean_x(w.x);
+  const double stuck = test::mean_x(sim->state().x) - test::mean_x(w.x);
   EXPECT_LT(std::abs(stuck), 1e-4);
   EXPECT_NEAR(stuck, early, 2.4e-6);
   std::printf("float block on an incline: stuck at %.3g m, moved %.3g m after 0.33 s\n", stuck, stuck - early);

@@ -376,28 +376,13 @@ TEST(XpbdPhysics, StaticAndDynamicFrictionOnAnIncline) {
 // angle (docs/xpbd.md); printed.
 TEST(XpbdPhysics, BlockOnAnInclineSticksBelowTheStaticAngle) {
   auto run = [](double tan_theta, int iterations, int frames, double* at20) {
-    const double theta = std::atan(tan_theta);
-    SoftBodyWorld w;
-    w.physics.gravity = kG * Vec3d(std::sin(theta), -std::cos(theta), 0);
-    w.physics.iterations = iterations;
-    w.physics.ground_height = 0;
-    Body block;
-    block.mesh = "block";
-    block.translate = Vec3d(0.05, 0.1, 0.15);  // resting on the ground, y = 0
-    block.static_friction = 0.5;
-    block.dynamic_friction = 0.3;
-    add_body(w, test::box_tets(1, 1, 1, 0.1), block, "/bodies/0");
-    auto mean_x = [](const std::vector<Vec3d>& x) {
-      double c = 0;
-      for (const auto& p : x) c += p.x() / static_cast<double>(x.size());
-      return c;
-    };
+    const SoftBodyWorld w = test::block_on_incline_world(tan_theta, iterations);
     ref::ReferenceSimulation sim(w);
     for (int f = 1; f <= frames; ++f) {
       sim.step_frame();
-      if (f == 20 && at20) *at20 = mean_x(sim.state().x) - mean_x(w.x);
+      if (f == 20 && at20) *at20 = test::mean_x(sim.state().x) - test::mean_x(w.x);
     }
-    return mean_x(sim.state().x) - mean_x(w.x);
+    return test::mean_x(sim.state().x) - test::mean_x(w.x);
   };
   double early = 0;
   const double stuck = run(0.45, 4, 60, &early);
