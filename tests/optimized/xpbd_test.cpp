@@ -534,6 +534,21 @@ TEST(XpbdBodies, BunnyOnASlabSameBitsAndTheReferencesOutcome) {
   std::printf("on the slab, optimized: lift %.4f m (reference %.4f m)\n", lift, ref_lift);
 }
 
+namespace {
+// Appends the coarse bunny at `at` (edges 1e-6 m/N, volume compliance 0, friction 0.5/0.3) as the
+// next body.
+void add_bunny(SoftBodyWorld& w, const Vec3d& at) {
+  Body b;
+  b.mesh = kBunny;
+  b.translate = at;
+  b.edge_compliance = 1e-6;
+  b.volume_compliance = 0;
+  b.static_friction = 0.5;
+  b.dynamic_friction = 0.3;
+  add_body(w, io::read_tetgen(kBunny), b, "/bodies/" + std::to_string(w.bodies.size()));
+}
+}  // namespace
+
 // The contact pass runs the pairs that share no body in parallel (rounds that keep the order of
 // those that do). A pile — the slab, then three bunnies dropped one above the other, offset in x —
 // puts pairs such as (slab, bunny 1) and (bunny 2, bunny 3) in one round: the same bits for 1, 2
@@ -543,17 +558,8 @@ TEST(XpbdBodies, BunnyOnASlabSameBitsAndTheReferencesOutcome) {
 // reference's.
 TEST(XpbdBodies, PileOfBunniesSameBitsForAnyThreadCount) {
   SoftBodyWorld w = test::slab_and_bunny_world(kBunny, 0.1);
-  const TetMesh mesh = io::read_tetgen(kBunny);
-  for (int k = 2; k <= 3; ++k) {
-    Body b;
-    b.mesh = kBunny;
-    b.translate = Vec3d(k == 2 ? 0.15 : -0.1, 0.2 + 0.1 + 0.5 + 1.1 * (k - 1), 0.05 * k);
-    b.edge_compliance = 1e-6;
-    b.volume_compliance = 0;
-    b.static_friction = 0.5;
-    b.dynamic_friction = 0.3;
-    add_body(w, mesh, b, "/bodies/" + std::to_string(k));
-  }
+  for (int k = 2; k <= 3; ++k)
+    add_bunny(w, Vec3d(k == 2 ? 0.15 : -0.1, 0.2 + 0.1 + 0.5 + 1.1 * (k - 1), 0.05 * k));
   constexpr int kFrames = 150;
   std::vector<SimState> results;
   for (int threads : {1, 2, 8}) {
@@ -580,21 +586,13 @@ TEST(XpbdBodies, PileOfBunniesSameBitsForAnyThreadCount) {
 }
 
 // Bodies that cannot touch another in a frame step their whole frame alone, the others substep by
-// substep with the body pass: the pile above plus a fourth bunny dropped 3 m to the side (it never
-// meets the others) gives the same bits as stepping every body in lockstep whenever two may meet
+// substep with the body pass: the slab and its bunny, a bunny dropped onto them, and one more
+// 3 m to the side (it never meets the others) gives the same bits as stepping every body in lockstep whenever two may meet
 // (lockstep_all, the behaviour before), for 1 and 2 threads.
 TEST(XpbdBodies, BodiesThatCannotMeetStepAloneWithTheSameBits) {
   SoftBodyWorld w = test::slab_and_bunny_world(kBunny, 0.1);
-  const TetMesh mesh = io::read_tetgen(kBunny);
-  for (int k = 2; k <= 3; ++k) {
-    Body b;
-    b.mesh = kBunny;
-    b.translate = k == 2 ? Vec3d(0.15, 1.9, 0.1) : Vec3d(3, 1.0, 0);
-    b.edge_compliance = 1e-6;
-    b.static_friction = 0.5;
-    b.dynamic_friction = 0.3;
-    add_body(w, mesh, b, "/bodies/" + std::to_string(k));
-  }
+  add_bunny(w, Vec3d(0.15, 1.9, 0.1));
+  add_bunny(w, Vec3d(3, 1.0, 0));
   std::vector<SimState> results;
   for (const bool lockstep : {false, true})
     for (int threads : {1, 2}) {
