@@ -79,6 +79,13 @@ struct Physics {
   // through the other's nearest boundary triangle (reference/xpbd/body_contact.cpp). Off by
   // default: bodies pass through each other, and the contact pass costs (bench/bench_xpbd).
   bool body_contacts = false;
+  // How the constraints of a substep are solved (reference/xpbd): Gauss–Seidel sweeps, one
+  // constraint at a time (XPBD as published; every backend), or `direct`: each iteration solves
+  // every constraint and contact of the substep together, one Gauss–Newton step of the same XPBD
+  // equations through a sparse Cholesky factorization (reference backend only; for mass ratios a
+  // local sweep cannot carry, reference/xpbd/direct.cpp).
+  enum class Solver { GaussSeidel, Direct };
+  Solver solver = Solver::GaussSeidel;
 };
 
 struct Scene {

@@ -26,7 +26,7 @@ softmarch_test(test_core
   SOURCES core/io_test.cpp core/scene_test.cpp core/mesh_test.cpp core/tessellate_test.cpp core/fixtures_test.cpp core/xpbd_world_test.cpp core/render_test.cpp
   LIBS softmarch_core)
 softmarch_test(test_reference
-  SOURCES reference/sdf_test.cpp reference/sdf_properties_test.cpp reference/delaunay_test.cpp reference/tetra_test.cpp reference/xpbd_test.cpp reference/raymarch_test.cpp
+  SOURCES reference/sdf_test.cpp reference/sdf_properties_test.cpp reference/delaunay_test.cpp reference/tetra_test.cpp reference/xpbd_test.cpp reference/xpbd_direct_test.cpp reference/raymarch_test.cpp
   LIBS softmarch_reference softmarch_conformance)
 softmarch_test(test_optimized
   SOURCES optimized/sdf_program_test.cpp optimized/delaunay_test.cpp optimized/xpbd_test.cpp optimized/raymarch_test.cpp
@@ -121,6 +121,8 @@ softmarch_cli(simulate_no_bodies 2 "/bodies: the scene has no soft bodies" simul
 softmarch_cli(simulate_missing_mesh 2 "/bodies/0/mesh" simulate ${ST}/missing_mesh.json --frames 1 --out ${OUT}/x)
 softmarch_cli(simulate_nan_mesh 2 "nan.node:4" simulate ${ST}/nan_mesh.json --frames 1 --out ${OUT}/x)
 softmarch_cli(simulate_bad_density 2 "/bodies/0/density" simulate ${ST}/bad_density.json --frames 1 --out ${OUT}/x)
+softmarch_cli(simulate_direct 0 "wrote ${OUT}/direct/diagnostics.csv" simulate ${ST}/direct_solver.json --frames 3 --out ${OUT}/direct)
+softmarch_cli(simulate_direct_optimized 2 "is built in the reference backend only" simulate ${ST}/direct_solver.json --frames 1 --out ${OUT}/x --impl optimized)
 softmarch_cli(simulate_stiff_warning 0 "warning: /bodies/0: Neo-Hookean stiffness number" simulate ${ST}/stiff_neo_hookean.json --frames 1 --out ${OUT}/stiff)
 
 # softmarch render and softmarch diff.

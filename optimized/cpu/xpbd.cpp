@@ -1030,6 +1030,10 @@ class OptimizedBackend final : public SimulateBackend {
            ", TBB over bodies (optimized/cpu/xpbd)";
   }
   std::unique_ptr<Simulation> create(const SoftBodyWorld& world, std::string* why) const override {
+    if (world.physics.solver != Physics::Solver::GaussSeidel) {
+      if (why) *why = "physics.solver \"direct\" is built in the reference backend only (reference/xpbd/direct.cpp)";
+      return nullptr;
+    }
     try {
       return std::make_unique<OptimizedSimulation>(world, OptimizedXpbdOptions{});
     } catch (const std::invalid_argument& e) {

@@ -192,6 +192,8 @@ class BulletBackend final : public SimulateBackend {
       if (why) *why = reason;
       return nullptr;
     };
+    if (world.physics.solver != Physics::Solver::GaussSeidel)
+      return refuse("physics.solver \"direct\" has no Bullet counterpart (btSoftBody's solvers are iterative)");
     std::vector<const SdfNode*> objects;
     if (const std::string no = sdf_objects(world, &objects); !no.empty()) {
       if (why) *why = no;

@@ -80,6 +80,8 @@
 //     is skipped for that sweep; a constraint whose denominator is 0 (all its particles pinned) too.
 #include "reference/xpbd/xpbd.h"
 
+#include <stdexcept>
+
 #include "reference/sdf/sdf.h"
 
 namespace softmarch::ref {
@@ -90,6 +92,11 @@ ReferenceSimulation::ReferenceSimulation(const SoftBodyWorld& world, XpbdOptions
   lambda_vol_.assign(w_.tets.size(), 0.0);
   lambda_dev_.assign(w_.tets.size(), 0.0);
   lambda_hyd_.assign(w_.tets.size(), 0.0);
+  lambda_ground_.assign(x_.size(), 0.0);
+  lambda_sdf_.assign(x_.size(), 0.0);
+  lambda_stick_.assign(x_.size(), {0.0, 0.0, 0.0, 0.0});
+  if (opts_.pbd && w_.physics.solver == Physics::Solver::Direct)
+    throw std::invalid_argument("the PBD comparison option applies to Gauss-Seidel sweeps, not to physics.solver direct");
   contact_.assign(x_.size(), Contact{});
   touched_.assign(x_.size(), 0);
   body_of_.assign(x_.size(), -1);
@@ -217,10 +224,10 @@ void ReferenceSimulation::solve_neo_hookean(std::size_t t, double h) {
   }
 }
 
-void ReferenceSimulation::solve_collisions(std::size_t i) {
+void ReferenceSimulation::solve_collisions(std::size_t i, bool friction) {
   if (w_.inv_mass[i] == 0) return;
   const int b = body_of_[i];
-  const double mu_s = b >= 0 ? w_.bodies[static_cast<std::size_t>(b)].static_friction : 0.0;
+  const double mu_s = b >= 0 && friction ? w_.bodies[static_cast<std::size_t>(b)].static_friction : 0.0;
   auto contact = [&](const Vec3d& n, double depth, double Contact::*own) {
     x_[i] += depth * n;
     Contact& c = contact_[i];
@@ -247,7 +254,11 @@ void ReferenceSimulation::solve_velocities(double h) {
     const Contact& c = contact_[i];
     if (!c.active) continue;
     const int b = body_of_[i];
-    const double mu_d = b >= 0 ? w_.bodies[static_cast<std::size_t>(b)].dynamic_friction : 0.0;
+    // The direct solve holds sticking contacts in its system (direct.cpp): dynamic friction here only
+    // for the contacts it found sliding.
+    const double mu_d = b >= 0 && (w_.physics.solver == Physics::Solver::GaussSeidel || c.sliding)
+                            ? w_.bodies[static_cast<std::size_t>(b)].dynamic_friction
+                            : 0.0;
     const double vn = v_[i].dot(c.normal);
     Vec3d vt = v_[i] - vn * c.normal;
     const double vt_len = vt.norm();
@@ -271,6 +282,9 @@ void ReferenceSimulation::substep(double h) {
   std::fill(lambda_vol_.begin(), lambda_vol_.end(), 0.0);
   std::fill(lambda_dev_.begin(), lambda_dev_.end(), 0.0);
   std::fill(lambda_hyd_.begin(), lambda_hyd_.end(), 0.0);
+  std::fill(lambda_ground_.begin(), lambda_ground_.end(), 0.0);
+  std::fill(lambda_sdf_.begin(), lambda_sdf_.end(), 0.0);
+  std::fill(lambda_stick_.begin(), lambda_stick_.end(), std::array<double, 4>{0.0, 0.0, 0.0, 0.0});
   std::fill(contact_.begin(), contact_.end(), Contact{});
   // 2b. inversion recovery: soften the edges of the tets that were inverted
   std::fill(edge_softened_.begin(), edge_softened_.end(), 0);
@@ -278,15 +292,21 @@ void ReferenceSimulation::substep(double h) {
     if (tet_inverted_[t])
       for (int e : tet_edges_[t])
         if (e >= 0) edge_softened_[static_cast<std::size_t>(e)] = 1;
-  // 3. Gauss–Seidel sweeps
-  for (int it = 0; it < ph.iterations; ++it) {
-    for (std::size_t e = 0; e < w_.edges.size(); ++e)
-      if (w_.edge_compliance[e] >= 0) solve_distance(e, h);
-    for (std::size_t t = 0; t < w_.tets.size(); ++t) {
-      if (w_.nh_mu[t] > 0) solve_neo_hookean(t, h);
-      else if (w_.volume_compliance[t] >= 0) solve_volume(t, h);
+  // 3. Gauss–Seidel sweeps, or (physics.solver direct, direct.cpp) every constraint and contact
+  // solved together per iteration, then one collision projection per particle
+  if (ph.solver == Physics::Solver::Direct) {
+    for (int it = 0; it < ph.iterations; ++it) solve_direct(h);
+    for (std::size_t i = 0; i < n; ++i) solve_collisions(i, false);
+  } else {
+    for (int it = 0; it < ph.iterations; ++it) {
+      for (std::size_t e = 0; e < w_.edges.size(); ++e)
+        if (w_.edge_compliance[e] >= 0) solve_distance(e, h);
+      for (std::size_t t = 0; t < w_.tets.size(); ++t) {
+        if (w_.nh_mu[t] > 0) solve_neo_hookean(t, h);
+        else if (w_.volume_compliance[t] >= 0) solve_volume(t, h);
+      }
+      for (std::size_t i = 0; i < n; ++i) solve_collisions(i);
     }
-    for (std::size_t i = 0; i < n; ++i) solve_collisions(i);
   }
   // 3b. body against body
   if (body_contacts_) {

@@ -30,8 +30,12 @@ class ReferenceSimulation final : public Simulation {
   void solve_distance(std::size_t e, double h);
   void solve_volume(std::size_t t, double h);
   void solve_neo_hookean(std::size_t t, double h);
-  void solve_collisions(std::size_t i);
+  // Projects particle i out of the ground and the SDF world; static friction unless `friction` is
+  // false (after the direct solve, which has friction in its system).
+  void solve_collisions(std::size_t i, bool friction = true);
   void solve_velocities(double h);
+  // physics.solver = direct: one iteration of every constraint and contact together (direct.cpp).
+  void solve_direct(double h);
   // Δλ = (−C − α̃ λ) / (Σ w_i |∇C_i|² + α̃) and x_i += w_i ∇C_i Δλ for the n particles in idx.
   void project(double C, const Vec3d* grad, const int* idx, int n, double alpha, double h, double& lambda);
 
@@ -39,6 +43,10 @@ class ReferenceSimulation final : public Simulation {
   XpbdOptions opts_;
   std::vector<Vec3d> x_, x_prev_, v_;
   std::vector<double> lambda_edge_, lambda_vol_, lambda_dev_, lambda_hyd_;
+  // The direct solve's contact multipliers per particle: normal (ground, SDF world) and static
+  // friction (ground t1, t2, then SDF world t1, t2).
+  std::vector<double> lambda_ground_, lambda_sdf_;
+  std::vector<std::array<double, 4>> lambda_stick_;
   std::vector<int> body_of_;  // body index per particle (friction coefficients)
   // Inversion recovery (xpbd.cpp): a tet whose volume constraint last saw V ≤ 0, and the edges of
   // such tets, which are solved softened in the next substep.
@@ -49,6 +57,7 @@ class ReferenceSimulation final : public Simulation {
     Vec3d normal = Vec3d::Zero();
     double depth = 0;  // m, how far the particle was moved out along the normal
     double ground_depth = 0, sdf_depth = 0;  // the same per contact (static friction)
+    bool sliding = false;  // the direct solve found it outside the static cone: dynamic friction applies
   };
   std::vector<Contact> contact_;
   double sdf_lipschitz_ = 1;  // the SDF world's L: a projection moves by |f| / L

@@ -1,0 +1,360 @@
+// softmarch/reference/xpbd/direct.cpp — physics.solver = "direct": every constraint and contact of
+// a substep solved together, instead of one at a time (the rest of the loop is xpbd.cpp's).
+//
+// Why. A Gauss–Seidel sweep moves the particles of one constraint in proportion to their inverse
+// masses, so a heavy particle hanging on a light one is held by corrections that go almost wholly
+// to the light one: the sweep's fixed point lags by w_light · M_below · g h² (the chain of
+// MassRatioMillionChainSettlesAtTheGaussSeidelFixedPoint: 136 m at 10 substeps for a mass ratio of
+// 10⁶), and a bunny of alternating 1 t / 1 g particles flattened (282–577 of 1348 tets inverted at
+// 10 and 100 substeps). More sweeps or substeps help only by the square of their number. XPBD's
+// update is the solution of one linear system for all constraints ([M16] eq. 18 with every
+// constraint at once); the sweeps are one way to approximate it, this file solves it.
+//
+// What. Per iteration, every active constraint j is linearized at the current x (C_j, ∇C_j, and
+// its α̃_j exactly as the sweeps would use it, the inversion recovery's softening included), and
+//   (J W Jᵀ + α̃) Δλ = b,   b = −C − α̃ λ,   Δx = W Jᵀ Δλ                      ([M16] eq. 18, 17)
+// is solved. With rigid edges and volumes a tet mesh has 7 constraints per tet against 3 degrees of
+// freedom per particle, so J W Jᵀ is singular (redundant rows). The same update is therefore solved
+// in the particles' space, through the identity (Woodbury; substitute Δλ = α̃⁻¹ (b − J Δx)):
+//   (M + Jᵀ α̃⁻¹ J) Δx = Jᵀ α̃⁻¹ b,   then   Δλ = α̃⁻¹ (b − J Δx),
+// M = diag(m) over the unpinned particles, a 3n × 3n symmetric positive definite matrix with one
+// 3×3 block per pair of particles that share a constraint, factorized by sparse Cholesky (Eigen's
+// SimplicialLDLT with its AMD ordering). A pinned particle (w = 0) has no unknowns.
+//
+// Regularization, derived. α̃ = 0 (compliance 0) has no inverse, so each α̃_j is floored at
+// δ Σ_k w_k |∇_k C_j|², δ = kDirectRegularization = 1e-9: alone, such a constraint closes the
+// fraction 1/(1 + δ) of its linearized error per iteration instead of all of it, a relative error
+// of 1e-9 (0.05 nm on a 5 cm edge), below anything the tests resolve. The price is conditioning:
+// scaled by M^½ the matrix is I plus at most (constraints per particle)/δ ≈ 4e10 (the coarse
+// bunny's busiest vertex is in about 40 constraints), and Cholesky's relative error is about that
+// times 1e-16, 4e-6 of a step of g h² (2.7e-5 m at 600 substeps per second); measured with δ = 1e-4
+// instead, the alternating-mass bunny below kept 61% of edge strain after its landing (1e-9: 1e-5).
+// A compliant
+// constraint whose α̃ is above the floor is solved exactly as the sweeps would solve it alone.
+//
+// Contacts. A particle below the ground, or inside the SDF world (f < 0), at the linearization gives
+// a row with compliance 0 (floored): C = y − height, ∇C = e_y; or C = f(x)/L, ∇C = ∇f/|∇f| (L the
+// tree's Lipschitz bound, as in the sweeps). Its multiplier must push (λ ≥ 0): a contact whose
+// accumulated λ would be negative after the solve is dropped and the system solved again, until
+// none is dropped (an active set, at most kDirectActiveSetPasses passes).
+// Static friction is in the system too. Each contact has two stick rows, its tangential motion over
+// the substep C_t = (x − x_prev)·t for two unit tangents t ⊥ n, held at 0 (compliance 0, floored):
+// static friction as [M20] §3.5 states it. Coulomb's cone is checked after the solve: where the
+// tangential multiplier exceeds the static bound, |λ_t| > μ_s λ_n, the two rows become the most
+// static friction can give, a known impulse μ_s λ_n against the direction the sticking force had
+// (a term J_cᵀ λ_c on the right-hand side: Δx = W (Jᵀ Δλ + J_cᵀ λ_c) gives
+// (M + Jᵀ α̃⁻¹ J) Δx = Jᵀ α̃⁻¹ b + J_cᵀ λ_c), solved again until it agrees with λ_n to
+// kFrictionAgreement. A clamped contact that the solve still moves along the surface by more than
+// kSlipFraction of its predicted motion slides (one held by its neighbours moves by the stick rows'
+// residual only): its rows go, and Coulomb's μ_d acts on it in the velocity pass of xpbd.cpp with
+// the depth w λ_n, as with the sweeps. Solved one contact at a time instead, the cone is tested
+// against each particle's own share of a load one sweep spreads unevenly, and a block of 8
+// particles slid at one iteration below the static angle (docs/xpbd.md).
+// The multipliers are α̃⁻¹ (b − J Δx), α̃⁻¹ times a residual of the order δ C, so Δx is refined
+// (kRefinements steps of iterative refinement) before they are taken.
+
+// After the last iteration the sweeps' collision projection (xpbd.cpp, solve_collisions) runs once
+// per particle, so that a particle the solve moved into the ground or the SDF world, or left there
+// by the linearization of a curved surface, ends the substep outside, as with the sweeps.
+// Body-against-body contacts (xpbd.cpp step 3b) follow unchanged, outside the system.
+//
+// physics.iterations is the number of these Gauss–Newton steps per substep, λ accumulated across
+// them as across the sweeps. The Neo-Hookean pair is two rows of the same system.
+#include <Eigen/SparseCholesky>
+
+#include "reference/sdf/sdf.h"
+#include "reference/xpbd/xpbd.h"
+
+namespace softmarch::ref {
+
+namespace {
+
+constexpr double kDirectRegularization = 1e-9;
+constexpr int kDirectActiveSetPasses = 30;
+constexpr double kSlipFraction = 1e-2;
+constexpr double kFrictionAgreement = 1e-3;
+constexpr int kContactReentries = 2;
+constexpr int kRefinements = 2;
+
+enum class RowKind { Constraint, Contact, Stick };
+
+struct Row {
+  int n = 0;
+  int idx[4] = {0, 0, 0, 0};
+  Vec3d g[4];
+  double C = 0, alpha_tilde = 0;
+  double* lambda = nullptr;  // the multiplier this row accumulates over the substep's iterations
+  RowKind kind = RowKind::Constraint;
+  int normal_row = -1;  // a Stick row: its contact's row
+  double* depth = nullptr;  // a Contact row: the contact record's per-contact depth (static friction)
+  bool active = true;
+  bool fixed = false;        // a Stick row outside the cone: its multiplier is fixed_lambda
+  bool sliding = false;
+  int dropped = 0;           // a Contact row: how many times the active set let it go      // … and the solve moves it: μ_d instead of μ_s
+  double fixed_lambda = 0;
+  Vec2d slide = Vec2d::Zero();  // the unit direction of the sticking force when the cone broke
+  double dlambda = 0;
+};
+
+}  // namespace
+
+void ReferenceSimulation::solve_direct(double h) {
+  const std::size_t n = x_.size();
+  const double h2 = h * h;
+  std::vector<Row> rows;
+  rows.reserve(w_.edges.size() + 2 * w_.tets.size() + 3 * n);
+  // One row per active constraint; a row whose particles are all pinned has nothing to move.
+  auto add = [&](double C, const Vec3d* g, const int* idx, int k, double alpha_tilde, double* lambda, RowKind kind) {
+    Row r;
+    r.n = k;
+    double denom = 0;
+    for (int a = 0; a < k; ++a) {
+      r.idx[a] = idx[a];
+      r.g[a] = g[a];
+      denom += w_.inv_mass[static_cast<std::size_t>(idx[a])] * g[a].squaredNorm();
+    }
+    if (!(denom > 0)) return -1;
+    r.C = C;
+    r.alpha_tilde = std::max(alpha_tilde, kDirectRegularization * denom);
+    r.lambda = lambda;
+    r.kind = kind;
+    rows.push_back(r);
+    return static_cast<int>(rows.size()) - 1;
+  };
+
+  // Distance constraints (the same C, ∇C and α as solve_distance, the inversion recovery included).
+  for (std::size_t e = 0; e < w_.edges.size(); ++e) {
+    if (w_.edge_compliance[e] < 0) continue;
+    const int a = w_.edges[e][0], b = w_.edges[e][1];
+    const Vec3d d = x_[static_cast<std::size_t>(a)] - x_[static_cast<std::size_t>(b)];
+    const double l = d.norm();
+    if (!(l > 1e-12 * w_.edge_rest[e])) continue;  // coincident particles: no direction this iteration
+    const Vec3d g[2] = {d / l, -d / l};
+    const int idx[2] = {a, b};
+    double alpha = w_.edge_compliance[e];
+    if (edge_softened_[e])
+      alpha += kInversionSoftening * (w_.inv_mass[static_cast<std::size_t>(a)] + w_.inv_mass[static_cast<std::size_t>(b)]) * h2;
+    add(l - w_.edge_rest[e], g, idx, 2, alpha / h2, &lambda_edge_[e], RowKind::Constraint);
+  }
+  // Tets: the volume constraint, or the Neo-Hookean pair as two rows.
+  for (std::size_t t = 0; t < w_.tets.size(); ++t) {
+    const auto& q = w_.tets[t];
+    const Vec3d &x0 = x_[static_cast<std::size_t>(q[0])], &x1 = x_[static_cast<std::size_t>(q[1])],
+                &x2 = x_[static_cast<std::size_t>(q[2])], &x3 = x_[static_cast<std::size_t>(q[3])];
+    if (w_.nh_mu[t] > 0) {
+      const Mat3d& Dm_inv = w_.tet_inv_rest[t];
+      const double V0 = w_.tet_rest_volume[t], mu = w_.nh_mu[t], lam = w_.nh_lambda[t];
+      const Mat3d F = tet_shape_matrix(x0, x1, x2, x3) * Dm_inv;
+      const double CD = F.norm();
+      if (!(CD > 0)) continue;
+      Mat3d cof;
+      cof.col(0) = F.col(1).cross(F.col(2));
+      cof.col(1) = F.col(2).cross(F.col(0));
+      cof.col(2) = F.col(0).cross(F.col(1));
+      auto positions_gradient = [&](const Mat3d& dCdF, Vec3d* g) {
+        const Mat3d G = dCdF * Dm_inv.transpose();
+        g[1] = G.col(0);
+        g[2] = G.col(1);
+        g[3] = G.col(2);
+        g[0] = -(g[1] + g[2] + g[3]);
+      };
+      Vec3d gD[4], gH[4];
+      positions_gradient(F / CD, gD);
+      positions_gradient(cof, gH);
+      add(CD, gD, q.data(), 4, 1.0 / (mu * V0 * h2), &lambda_dev_[t], RowKind::Constraint);
+      add(F.determinant() - (1 + mu / lam), gH, q.data(), 4, 1.0 / (lam * V0 * h2), &lambda_hyd_[t], RowKind::Constraint);
+    } else if (w_.volume_compliance[t] >= 0) {
+      Vec3d g[4];
+      g[1] = (x2 - x0).cross(x3 - x0) / 6.0;
+      g[2] = (x3 - x0).cross(x1 - x0) / 6.0;
+      g[3] = (x1 - x0).cross(x2 - x0) / 6.0;
+      g[0] = -(g[1] + g[2] + g[3]);
+      const double V = (x1 - x0).cross(x2 - x0).dot(x3 - x0) / 6.0;
+      tet_inverted_[t] = V <= 0;
+      add(V - w_.tet_rest_volume[t], g, q.data(), 4, w_.volume_compliance[t] / h2, &lambda_vol_[t], RowKind::Constraint);
+    }
+  }
+  // Contacts at the linearization, each with its static friction rows.
+  for (std::size_t i = 0; i < n; ++i) {
+    if (w_.inv_mass[i] == 0) continue;
+    const int b = body_of_[i];
+    const double mu_s = b >= 0 ? w_.bodies[static_cast<std::size_t>(b)].static_friction : 0.0;
+    const int idx[1] = {static_cast<int>(i)};
+    auto contact = [&](double C, const Vec3d& nrm, double* lambda, double Contact::*own, double* stick) {
+      const int r = add(C, &nrm, idx, 1, 0.0, lambda, RowKind::Contact);
+      if (r < 0) return;
+      rows[static_cast<std::size_t>(r)].depth = &(contact_[i].*own);
+      if (!(mu_s > 0)) return;
+      const Vec3d t1 = nrm.unitOrthogonal(), t2 = nrm.cross(t1);
+      const Vec3d dp = x_[i] - x_prev_[i];
+      const Vec3d t[2] = {t1, t2};
+      for (int k = 0; k < 2; ++k) {
+        const int s = add(dp.dot(t[k]), &t[k], idx, 1, 0.0, &stick[k], RowKind::Stick);
+        rows[static_cast<std::size_t>(s)].normal_row = r;
+      }
+    };
+    if (w_.physics.ground_height && x_[i].y() < *w_.physics.ground_height)
+      contact(x_[i].y() - *w_.physics.ground_height, Vec3d::UnitY(), &lambda_ground_[i], &Contact::ground_depth,
+              &lambda_stick_[i][0]);
+    if (w_.sdf) {
+      const SdfSample s = evaluate_with_gradient(*w_.sdf, x_[i]);
+      const double gn = s.gradient.norm();
+      if (s.distance < 0 && gn > 0)
+        contact(s.distance / sdf_lipschitz_, s.gradient / gn, &lambda_sdf_[i], &Contact::sdf_depth, &lambda_stick_[i][2]);
+    }
+  }
+
+  // Unknowns: three per unpinned particle.
+  std::vector<int> dof(n, -1);
+  int m = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (w_.inv_mass[i] > 0) dof[i] = 3 * m++;
+  if (m == 0) return;
+  // The constraints' part of the matrix and right-hand side is the same in every pass of the active
+  // set; contacts and their stick rows touch one particle each, so only the 3×3 diagonal blocks
+  // (present in the pattern from the start, so that one symbolic analysis serves every pass).
+  std::vector<Eigen::Triplet<double>> trip;
+  Eigen::VectorXd rhs0 = Eigen::VectorXd::Zero(3 * m);
+  for (std::size_t i = 0; i < n; ++i)
+    if (dof[i] >= 0)
+      for (int p = 0; p < 3; ++p)
+        for (int q = 0; q <= p; ++q) trip.emplace_back(dof[i] + p, dof[i] + q, p == q ? 1.0 / w_.inv_mass[i] : 0.0);
+  for (const Row& r : rows) {
+    if (r.kind != RowKind::Constraint) continue;
+    const double inv_at = 1.0 / r.alpha_tilde;
+    const double b = -r.C - r.alpha_tilde * *r.lambda;
+    for (int a = 0; a < r.n; ++a) {
+      const int da = dof[static_cast<std::size_t>(r.idx[a])];
+      if (da < 0) continue;
+      rhs0.segment<3>(da) += r.g[a] * (b * inv_at);
+      for (int c = 0; c < r.n; ++c) {
+        const int dc = dof[static_cast<std::size_t>(r.idx[c])];
+        if (dc < da) continue;  // the lower triangle (row ≥ column) is all SimplicialLDLT reads
+        const Mat3d blk = r.g[c] * r.g[a].transpose() * inv_at;  // rows of particle c, columns of a
+        for (int p = 0; p < 3; ++p)
+          for (int q = 0; q < 3; ++q)
+            if (dc + p >= da + q) trip.emplace_back(dc + p, da + q, blk(p, q));
+      }
+    }
+  }
+  Eigen::SparseMatrix<double> A0(3 * m, 3 * m);
+  A0.setFromTriplets(trip.begin(), trip.end());
+  trip = {};
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt;
+  ldlt.analyzePattern(A0);
+  Eigen::VectorXd dx;
+  for (int pass = 0; pass < kDirectActiveSetPasses; ++pass) {
+    Eigen::SparseMatrix<double> A = A0;
+    Eigen::VectorXd rhs = rhs0;
+    for (const Row& r : rows) {
+      if (r.kind == RowKind::Constraint) continue;
+      const int da = dof[static_cast<std::size_t>(r.idx[0])];
+      if (r.fixed) {  // a sliding contact's friction: a known impulse, Jᵀ Δλ on the right-hand side
+        rhs.segment<3>(da) += r.g[0] * (r.fixed_lambda - *r.lambda);
+        continue;
+      }
+      if (!r.active) continue;
+      const double inv_at = 1.0 / r.alpha_tilde;
+      rhs.segment<3>(da) += r.g[0] * ((-r.C - r.alpha_tilde * *r.lambda) * inv_at);
+      for (int p = 0; p < 3; ++p)
+        for (int q = 0; q <= p; ++q) A.coeffRef(da + p, da + q) += r.g[0][p] * r.g[0][q] * inv_at;
+    }
+    ldlt.factorize(A);
+    if (ldlt.info() != Eigen::Success) return;  // not positive definite: cannot happen with M > 0; leave x for the projection
+    dx = ldlt.solve(rhs);
+    // Iterative refinement (kRefinements steps): the multipliers below are α̃⁻¹ times the small
+    // residual b − J Δx, so Δx must be accurate to far better than Cholesky's cond · ε alone gives.
+    const Eigen::SparseMatrix<double> Afull = A.selfadjointView<Eigen::Lower>();
+    for (int k = 0; k < kRefinements; ++k) dx += ldlt.solve(rhs - Afull * dx);
+    // Multipliers, then the active set: contacts that pull, stick rows outside Coulomb's cone.
+    for (Row& r : rows) {
+      if (r.fixed) {
+        r.dlambda = r.fixed_lambda - *r.lambda;
+        continue;
+      }
+      if (!r.active) continue;
+      double Jdx = 0;
+      for (int a = 0; a < r.n; ++a) {
+        const int da = dof[static_cast<std::size_t>(r.idx[a])];
+        if (da >= 0) Jdx += r.g[a].dot(dx.segment<3>(da));
+      }
+      r.dlambda = (-r.C - r.alpha_tilde * *r.lambda - Jdx) / r.alpha_tilde;
+    }
+    bool changed = false;
+    for (Row& r : rows) {
+      if (r.kind != RowKind::Contact) continue;
+      if (r.active && *r.lambda + r.dlambda < 0) {
+        r.active = false;
+        ++r.dropped;
+        changed = true;
+      } else if (!r.active && r.dropped < kContactReentries) {
+        // Dropped, but the solve without it moved the particle back in: the contact is needed.
+        const int da = dof[static_cast<std::size_t>(r.idx[0])];
+        if (r.C + r.g[0].dot(dx.segment<3>(da)) < kSlipFraction * r.C) {
+          r.active = true;
+          changed = true;
+        }
+      }
+    }
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      Row& r = rows[k];
+      if (r.kind != RowKind::Stick) continue;
+      Row& r2 = rows[k + 1];  // both tangents of a contact are consecutive rows: the pair at its first
+      ++k;
+      const Row& nr = rows[static_cast<std::size_t>(r.normal_row)];
+      const double ln = nr.active ? *nr.lambda + nr.dlambda : 0.0;
+      const int body = body_of_[static_cast<std::size_t>(r.idx[0])];
+      const Vec2d lt(*r.lambda + r.dlambda, *r2.lambda + r2.dlambda);
+      if (r.active) {
+        if (lt.norm() <= w_.bodies[static_cast<std::size_t>(body)].static_friction * ln) continue;
+        // Outside the static cone: the most static friction can give, μ_s λ_n against the direction
+        // the sticking force had, becomes a known impulse (updated as λ_n changes).
+        r.active = r2.active = false;
+        r.fixed = r2.fixed = true;
+        r.slide = r2.slide = lt.norm() > 0 ? Vec2d(lt / lt.norm()) : Vec2d(0, 0);
+        changed = true;
+      }
+      if (!r.fixed) continue;
+      // A clamped contact that the solve still moves along the ground slides: Coulomb's μ_d from
+      // then on. One held by the contacts around it moves by the stick rows' residual only (δ of its
+      // predicted motion |C_t|), so kSlipFraction = 1e-2 of |C_t| tells them apart.
+      const int da = dof[static_cast<std::size_t>(r.idx[0])];
+      const double moved = std::hypot(r.C + r.g[0].dot(dx.segment<3>(da)), r2.C + r2.g[0].dot(dx.segment<3>(da)));
+      if (moved > kSlipFraction * std::hypot(r.C, r2.C)) {
+        // Sliding: the rows go, and Coulomb's μ_d acts in the velocity pass (xpbd.cpp), as with the
+        // sweeps, on the depth w λ_n of this contact's normal impulse.
+        r.fixed = r2.fixed = false;
+        r.sliding = r2.sliding = true;
+        changed = true;
+        continue;
+      }
+      const double f1 = w_.bodies[static_cast<std::size_t>(body)].static_friction * ln * r.slide.x();
+      const double f2 = w_.bodies[static_cast<std::size_t>(body)].static_friction * ln * r.slide.y();
+      // The friction moves λ_n, λ_n the friction: solved again until they agree to kFrictionAgreement.
+      if (std::hypot(f1 - r.fixed_lambda, f2 - r2.fixed_lambda) > kFrictionAgreement * std::hypot(f1, f2)) changed = true;
+      r.fixed_lambda = f1;
+      r2.fixed_lambda = f2;
+    }
+    if (!changed) break;
+  }
+  if (dx.size() == 0) return;
+  // Apply: positions, multipliers, and the contact records the velocity pass and the projection read.
+  for (std::size_t i = 0; i < n; ++i)
+    if (dof[i] >= 0) x_[i] += dx.segment<3>(dof[i]);
+  for (const Row& r : rows) {
+    if (!r.active && !r.fixed) continue;
+    *r.lambda += r.dlambda;
+    if (r.kind != RowKind::Contact) continue;
+    const auto i = static_cast<std::size_t>(r.idx[0]);
+    const double d = w_.inv_mass[i] * r.dlambda;  // the depth of the normal impulse, m
+    Contact& c = contact_[i];
+    c.active = true;
+    c.normal = r.g[0];
+    c.depth += d;
+    *r.depth += d;
+  }
+  for (const Row& r : rows)
+    if (r.kind == RowKind::Stick && r.sliding) contact_[static_cast<std::size_t>(r.idx[0])].sliding = true;
+}
+
+}  // namespace softmarch::ref

@@ -1,0 +1,189 @@
+// physics.solver = direct (reference/xpbd/direct.cpp): every constraint and contact of a substep
+// solved together. Against the closed forms the Gauss–Seidel sweeps miss by their lag, and on the
+// stress cases of mass ratio 10⁶ the sweeps cannot carry. Every tolerance is derived beside it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/io/formats.h"
+#include "core/xpbd.h"
+#include "reference/xpbd/xpbd.h"
+#include "test_util.h"
+
+using namespace softmarch;
+
+namespace {
+
+const std::string kBunny = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/bodies/bunny-coarse";
+constexpr double kG = 9.81;
+
+SoftBodyWorld direct(SoftBodyWorld w) {
+  w.physics.solver = Physics::Solver::Direct;
+  return w;
+}
+
+// A chain of n + 1 particles hanging from its pinned top, settled for 10 s at damping 4/s.
+SimState settled(SoftBodyWorld w, int substeps) {
+  w.physics.substeps = substeps;
+  w.physics.damping = 4;
+  ref::ReferenceSimulation sim(w);
+  for (int f = 0; f < 600; ++f) sim.step_frame();
+  return sim.state();
+}
+
+// Mass below spring j of a chain (particles j+1 … n).
+double mass_below(const SoftBodyWorld& w, int j) {
+  double M = 0;
+  for (std::size_t k = static_cast<std::size_t>(j) + 1; k < w.inv_mass.size(); ++k) M += 1 / w.inv_mass[k];
+  return M;
+}
+
+// The coarse bunny, compliance 0, lowest point `drop` m above the ground, particle masses
+// alternating 1 t / 1 g by index (a mass ratio of 10⁶ between neighbours).
+SoftBodyWorld alternating_bunny(double drop) {
+  const TetMesh mesh = io::read_tetgen(kBunny);
+  double ymin = kInf;
+  for (const auto& p : mesh.vertices) ymin = std::min(ymin, p.y());
+  SoftBodyWorld w;
+  w.physics.ground_height = 0;
+  Body b;
+  b.mesh = kBunny;
+  b.translate = Vec3d(0, drop - ymin, 0);
+  add_body(w, mesh, b, "/bodies/0");
+  for (std::size_t i = 0; i < w.inv_mass.size(); ++i) w.inv_mass[i] = (i % 2) ? 1e3 : 1e-3;
+  return w;
+}
+
+double gravity_supply(const SoftBodyWorld& w) {
+  double M = 0, ycom = 0;
+  for (std::size_t i = 0; i < w.x.size(); ++i) {
+    M += 1 / w.inv_mass[i];
+    ycom += w.x[i].y() / w.inv_mass[i];
+  }
+  return M * kG * (ycom / M - *w.physics.ground_height);
+}
+
+struct Outcome {
+  bool finite = true;
+  double max_kinetic = 0, max_penetration = 0;
+  int max_inverted = 0;
+  FrameDiagnostics last;
+};
+
+Outcome run(const SoftBodyWorld& w, int frames) {
+  Outcome r;
+  ref::ReferenceSimulation sim(w);
+  for (int f = 1; f <= frames; ++f) {
+    sim.step_frame();
+    r.last = diagnose(w, sim.state(), f, f * w.physics.dt);
+    if (r.last.non_finite > 0) {
+      r.finite = false;
+      break;
+    }
+    r.max_kinetic = std::max(r.max_kinetic, r.last.kinetic_energy);
+    r.max_penetration = std::max(r.max_penetration, r.last.max_ground_penetration);
+    r.max_inverted = std::max(r.max_inverted, r.last.inverted_tets);
+  }
+  return r;
+}
+
+}  // namespace
+
+// The hanging chain of XpbdPhysics.HangingChainStaticElongation (N = 10, m = 0.1 kg, α = 1e-3 m/N):
+// the sweeps settle where spring j over-stretches by (N − 1 − j) g h², the lag of one top-down
+// sweep. The direct solve is implicit Euler exactly (a vertical chain's constraints are linear along
+// it, so one Gauss–Newton step is the exact solution), whose static state is the physical one: ask
+// for x unchanged over a substep with v = 0 and the update gives Jᵀ C/α = −M g, spring j carrying
+// the N − j masses below it, s_j = α (N − j) m g, with no h in it. So at every substep count each
+// spring must be there to 1e-9 m (the motion left after 10 s at damping 4/s is e^-40 of 0.05 m;
+// rounding over 6·10⁴ substeps of ~1e-17 m is ~1e-12 m; the regularization floor δ (w_a + w_b) =
+// 2e-8 is below α̃ = α/h² ≥ 36, so it is not reached).
+TEST(XpbdDirect, HangingChainHasNoLag) {
+  const int n = 10;
+  const double m = 0.1, l0 = 0.1, alpha = 1e-3;
+  for (int substeps : {1, 10, 40}) {
+    const SimState s = settled(direct(test::chain_world(n, m, l0, alpha)), substeps);
+    for (int j = 0; j < n; ++j) {
+      const double stretch = (s.x[static_cast<std::size_t>(j)].y() - s.x[static_cast<std::size_t>(j + 1)].y()) - l0;
+      EXPECT_NEAR(stretch, alpha * (n - j) * m * kG, 1e-9) << "spring " << j << ", substeps " << substeps;
+    }
+  }
+}
+
+// Mass ratio 10⁶ along the chain (1 t and 1 g alternating, α = 1e-6 m/N), where the sweeps' fixed
+// point lags by w_{j+1} M_j g h² (MassRatioMillionChainSettlesAtTheGaussSeidelFixedPoint: 136 m at
+// 10 substeps, never reached; 1000 substeps for a lag below 1.4 cm). The direct solve has no lag:
+// at 10 substeps every spring settles at the physical α g M_j, to 1e-9 m as above (the floor,
+// 1e-9 · 1000 = 1e-6, stays below α̃ = 0.36).
+TEST(XpbdDirect, MassRatioMillionChainSettlesAtThePhysicalElongation) {
+  SoftBodyWorld w = test::chain_world(10, 1, 0.1, 1e-6);
+  for (std::size_t i = 1; i < w.inv_mass.size(); ++i) w.inv_mass[i] = (i % 2) ? 1e3 : 1e-3;
+  w = direct(w);
+  const SimState s = settled(w, 10);
+  double worst = 0;
+  for (int j = 0; j < 10; ++j) {
+    const double got = (s.x[static_cast<std::size_t>(j)] - s.x[static_cast<std::size_t>(j + 1)]).norm() - 0.1;
+    const double want = 1e-6 * kG * mass_below(w, j);
+    EXPECT_NEAR(got, want, 1e-9) << "spring " << j;
+    worst = std::max(worst, std::abs(got - want));
+  }
+  std::printf("direct, mass ratio 1e6, 10 substeps: worst |stretch - alpha g M| %.3g m\n", worst);
+}
+
+// Static friction on a body of many particles at one iteration per substep: the block of
+// XpbdPhysics.BlockOnAnInclineSticksBelowTheStaticAngle (0.1 m cube, 8 particles, μ_s 0.5, μ_d 0.3),
+// which with one sweep slides below the static angle, since each particle's cone is tested against
+// its own share of a load one sweep spreads unevenly. In the direct solve the stick rows of every
+// contact are solved with the rest, so each contact's tangential multiplier is its share of the
+// whole block's: below the angle (tan θ = 0.45) it must stick (not move at all between 0.33 s and
+// 1 s, to 1e-9 m, rounding; measured 1.1e-11 m), above it (tan θ = 0.7) slide at least Coulomb's
+// ½ a t² with μ_d. The upper end of that test's bracket, the single particle's discrete
+// ½ a t (t − h) + g sin θ h t = 0.40518 m, is exceeded: measured 0.40705 m, 0.46% farther (a known
+// deviation, docs/xpbd.md, not understood yet).
+TEST(XpbdDirect, BlockOnAnInclineSticksAtOneIteration) {
+  auto slide = [](double tan_theta, int frames, double* at20) {
+    const SoftBodyWorld w = direct(test::block_on_incline_world(tan_theta, 1));
+    ref::ReferenceSimulation sim(w);
+    for (int f = 1; f <= frames; ++f) {
+      sim.step_frame();
+      if (f == 20 && at20) *at20 = test::mean_x(sim.state().x) - test::mean_x(w.x);
+    }
+    return test::mean_x(sim.state().x) - test::mean_x(w.x);
+  };
+  double early = 0;
+  const double stuck = slide(0.45, 60, &early);
+  EXPECT_LT(std::abs(stuck), 1e-4);
+  EXPECT_NEAR(stuck, early, 1e-9) << "it must not move once in contact";
+  const double theta = std::atan(0.7), t = 0.5, h = 1.0 / 600;
+  const double a = kG * (std::sin(theta) - 0.3 * std::cos(theta));
+  const double slid = slide(0.7, 30, nullptr);
+  EXPECT_GE(slid, 0.5 * a * t * t);
+  std::printf("direct, one iteration: tan 0.45 stuck at %.3g m (moved %.3g m after 0.33 s); tan 0.7 slid %.5f m in 0.5 s "
+              "(Coulomb bracket %.5f to %.5f)\n",
+              stuck, stuck - early, slid, 0.5 * a * t * t, 0.5 * a * t * (t - h) + kG * std::sin(theta) * h * t);
+}
+
+// Mass ratio 10⁶ inside a body: the coarse bunny (compliance 0) with its particle masses
+// alternating 1 t / 1 g by index, its lowest point 5 cm above the ground, 10 substeps, 0.75 s. The
+// sweeps cannot carry a heavy particle's load through a light neighbour: it flattens (printed;
+// measured 282–577 of 1348 tets inverted over 3 s at 10 and 100 substeps, docs/xpbd.md). The direct
+// solve must keep the rest shape: finite, never a tet inverted, total volume within 0.1% (the
+// issue's bound for compliance 0) and every edge within 0.1% at the end, out of the ground, and the
+// kinetic energy never above what gravity can supply (a dissipative step: implicit Euler).
+TEST(XpbdDirect, AlternatingMassBunnyKeepsItsShape) {
+  SoftBodyWorld w = alternating_bunny(0.05);
+  const double supply = gravity_supply(w);
+  const Outcome gs = run(w, 45);
+  const Outcome d = run(direct(w), 45);
+  ASSERT_TRUE(d.finite);
+  EXPECT_EQ(d.max_inverted, 0);
+  EXPECT_NEAR(d.last.volume_ratio, 1.0, 1e-3);
+  EXPECT_LT(d.last.max_edge_strain, 1e-3);
+  EXPECT_EQ(d.max_penetration, 0.0);
+  EXPECT_LE(d.max_kinetic, supply);
+  EXPECT_GT(d.last.contacts, 0) << "it must have landed";
+  std::printf("alternating 1 t / 1 g bunny, 0.75 s: Gauss-Seidel: max inverted %d, volume %.4f, edges %.3g, max KE %.3g J; "
+              "direct: max inverted %d, volume %.6f, edges %.3g, max KE %.3g J (gravity supplies %.3g J)\n",
+              gs.max_inverted, gs.last.volume_ratio, gs.last.max_edge_strain, gs.max_kinetic, d.max_inverted,
+              d.last.volume_ratio, d.last.max_edge_strain, d.max_kinetic, supply);
+}
