@@ -25,6 +25,12 @@
 //                         none with compliance 0); it needs the inversion recovery too
 //   mirrored_recovery     a mirrored bunny (every tet inverted) with compliances 1e-5 m/N and
 //                         1e-10 m⁵/N, 5 s, no gravity, damping 2/s: the recovery error below
+// and two for physics.solver direct (reference/xpbd/direct.cpp; the other backends refuse it, SKIP):
+//   mass_ratio_chain_direct  the same chain at 10 substeps: max over springs of |s_j − α g M_j| (m),
+//                         the physical elongation (the direct solve has no lag)
+//   alternating_bunny_direct  the coarse bunny (compliance 0) with masses alternating 1 t / 1 g,
+//                         dropped 5 cm, 0.75 s at 10 substeps: the recovery error below, held to the
+//                         gravity supply, 1 if a tet inverted in any frame (the sweeps: 523)
 // The recovery error is max(max edge strain, |V/V0 − 1|) at the end, 1 when any tet is still
 // inverted, and infinite when a particle went non-finite or the kinetic energy passed its bound
 // (the energy gravity can supply; the mirror's elastic energy).
@@ -152,7 +158,13 @@ Scenario build(const std::string& name) {
     s.world.physics.substeps = 40;
     s.world.physics.iterations = 4;
     s.frames = 120;
-  } else if (name == "mass_ratio_chain") {
+  } else if (name == "alternating_bunny_direct") {
+    s.world = bunny(0.05, 0, 0, 0);
+    for (std::size_t i = 0; i < s.world.inv_mass.size(); ++i) s.world.inv_mass[i] = (i % 2) ? 1e3 : 1e-3;
+    s.world.physics.ground_height = 0;
+    s.world.physics.solver = Physics::Solver::Direct;
+    s.frames = 45;
+  } else if (name == "mass_ratio_chain" || name == "mass_ratio_chain_direct") {
     const int n = 10;
     for (int i = 0; i <= n; ++i) {
       s.world.x.emplace_back(0, -i * 0.1, 0);
@@ -165,7 +177,8 @@ Scenario build(const std::string& name) {
       s.world.edge_compliance.push_back(1e-6);
     }
     s.world.physics.damping = 4;
-    s.world.physics.substeps = 1000;
+    s.world.physics.substeps = name == "mass_ratio_chain" ? 1000 : 10;
+    if (name == "mass_ratio_chain_direct") s.world.physics.solver = Physics::Solver::Direct;
     s.frames = 600;
   } else if (name == "time_step_recovery" || name == "time_step_recovery_high") {
     const bool high = name == "time_step_recovery_high";
@@ -257,14 +270,27 @@ double measure(const std::string& name, const Scenario& s, Simulation& sim) {
     }
     return worst;
   }
-  if (name == "mass_ratio_chain") {
+  if (name == "alternating_bunny_direct") {
+    const double bound = gravity_supply(w);
+    FrameDiagnostics d;
+    bool inverted = false;
+    for (int f = 1; f <= s.frames; ++f) {
+      sim.step_frame();
+      d = diagnose(w, sim.state(), f, f * w.physics.dt);
+      if (d.non_finite || d.kinetic_energy > bound) return kInf;
+      inverted = inverted || d.inverted_tets > 0;
+    }
+    return inverted ? 1 : std::max(d.max_edge_strain, std::abs(d.volume_ratio - 1));
+  }
+  if (name == "mass_ratio_chain" || name == "mass_ratio_chain_direct") {
+    const bool lag = name == "mass_ratio_chain";
     for (int f = 0; f < s.frames; ++f) sim.step_frame();
     const std::vector<Vec3d> x = sim.state().x;
     double worst = 0;
     for (std::size_t j = 0; j + 1 < x.size(); ++j) {
       double M = 0;
       for (std::size_t k = j + 1; k < x.size(); ++k) M += 1 / w.inv_mass[k];
-      const double closed = 1e-6 * kG * M + kG * h * h * (w.inv_mass[j + 1] * M - 1);
+      const double closed = 1e-6 * kG * M + (lag ? kG * h * h * (w.inv_mass[j + 1] * M - 1) : 0.0);
       const double got = (x[j] - x[j + 1]).norm() - 0.1;
       worst = std::max(worst, std::isfinite(got) ? std::abs(got - closed) : kInf);
     }
@@ -287,7 +313,8 @@ const std::vector<std::string>& simulate_scenarios() {
   static const std::vector<std::string> names = {"hanging_chain",        "spring_period",     "incline_friction",
                                                  "free_flight_momentum", "bunny_drop_volume", "resting_bunny",
                                                  "mass_ratio_chain",     "time_step_recovery", "mirrored_recovery",
-                                                 "time_step_recovery_high", "mirrored_rigid_recovery"};
+                                                 "time_step_recovery_high", "mirrored_rigid_recovery",
+                                                 "mass_ratio_chain_direct", "alternating_bunny_direct"};
   return names;
 }
 

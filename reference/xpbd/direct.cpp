@@ -98,6 +98,14 @@ struct Row {
 
 }  // namespace
 
+// What is kept from one call to the next: buffers, and the symbolic factorization of a pattern.
+struct DirectWorkspace {
+  std::vector<Eigen::Triplet<double>> trip;
+  Eigen::SparseMatrix<double> A0, A;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt;
+  std::vector<int> outer, inner;  // the pattern ldlt was analyzed for
+};
+
 void ReferenceSimulation::solve_direct(double h) {
   const std::size_t n = x_.size();
   const double h2 = h * h;
@@ -213,7 +221,10 @@ void ReferenceSimulation::solve_direct(double h) {
   // The constraints' part of the matrix and right-hand side is the same in every pass of the active
   // set; contacts and their stick rows touch one particle each, so only the 3×3 diagonal blocks
   // (present in the pattern from the start, so that one symbolic analysis serves every pass).
-  std::vector<Eigen::Triplet<double>> trip;
+  if (!direct_) direct_ = std::make_shared<DirectWorkspace>();
+  DirectWorkspace& ws = *direct_;
+  std::vector<Eigen::Triplet<double>>& trip = ws.trip;
+  trip.clear();
   Eigen::VectorXd rhs0 = Eigen::VectorXd::Zero(3 * m);
   for (std::size_t i = 0; i < n; ++i)
     if (dof[i] >= 0)
@@ -237,14 +248,24 @@ void ReferenceSimulation::solve_direct(double h) {
       }
     }
   }
-  Eigen::SparseMatrix<double> A0(3 * m, 3 * m);
+  Eigen::SparseMatrix<double>& A0 = ws.A0;
+  A0.resize(3 * m, 3 * m);
   A0.setFromTriplets(trip.begin(), trip.end());
-  trip = {};
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt;
-  ldlt.analyzePattern(A0);
+  A0.makeCompressed();
+  // The symbolic factorization (AMD ordering, elimination tree) is kept while the pattern is the
+  // same, which it is from substep to substep unless a constraint was skipped.
+  auto& ldlt = ws.ldlt;
+  const std::vector<int> outer(A0.outerIndexPtr(), A0.outerIndexPtr() + A0.outerSize() + 1);
+  const std::vector<int> inner(A0.innerIndexPtr(), A0.innerIndexPtr() + A0.nonZeros());
+  if (outer != ws.outer || inner != ws.inner) {
+    ldlt.analyzePattern(A0);
+    ws.outer = outer;
+    ws.inner = inner;
+  }
   Eigen::VectorXd dx;
   for (int pass = 0; pass < kDirectActiveSetPasses; ++pass) {
-    Eigen::SparseMatrix<double> A = A0;
+    Eigen::SparseMatrix<double>& A = ws.A;
+    A = A0;
     Eigen::VectorXd rhs = rhs0;
     for (const Row& r : rows) {
       if (r.kind == RowKind::Constraint) continue;
@@ -264,8 +285,10 @@ void ReferenceSimulation::solve_direct(double h) {
     dx = ldlt.solve(rhs);
     // Iterative refinement (kRefinements steps): the multipliers below are α̃⁻¹ times the small
     // residual b − J Δx, so Δx must be accurate to far better than Cholesky's cond · ε alone gives.
-    const Eigen::SparseMatrix<double> Afull = A.selfadjointView<Eigen::Lower>();
-    for (int k = 0; k < kRefinements; ++k) dx += ldlt.solve(rhs - Afull * dx);
+    for (int k = 0; k < kRefinements; ++k) {
+      const Eigen::VectorXd r = rhs - A.selfadjointView<Eigen::Lower>() * dx;
+      dx += ldlt.solve(r);
+    }
     // Multipliers, then the active set: contacts that pull, stick rows outside Coulomb's cone.
     for (Row& r : rows) {
       if (r.fixed) {
@@ -353,8 +376,6 @@ void ReferenceSimulation::solve_direct(double h) {
     c.depth += d;
     *r.depth += d;
   }
-  for (const Row& r : rows)
-    if (r.kind == RowKind::Stick && r.sliding) contact_[static_cast<std::size_t>(r.idx[0])].sliding = true;
 }
 
 }  // namespace softmarch::ref

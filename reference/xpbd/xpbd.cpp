@@ -254,11 +254,8 @@ void ReferenceSimulation::solve_velocities(double h) {
     const Contact& c = contact_[i];
     if (!c.active) continue;
     const int b = body_of_[i];
-    // The direct solve holds sticking contacts in its system (direct.cpp): dynamic friction here only
-    // for the contacts it found sliding.
-    const double mu_d = b >= 0 && (w_.physics.solver == Physics::Solver::GaussSeidel || c.sliding)
-                            ? w_.bodies[static_cast<std::size_t>(b)].dynamic_friction
-                            : 0.0;
+    // With the direct solve too (direct.cpp): a contact its stick rows held has v_t ≈ 0 here.
+    const double mu_d = b >= 0 ? w_.bodies[static_cast<std::size_t>(b)].dynamic_friction : 0.0;
     const double vn = v_[i].dot(c.normal);
     Vec3d vt = v_[i] - vn * c.normal;
     const double vt_len = vt.norm();

@@ -11,6 +11,8 @@
 
 namespace softmarch::ref {
 
+struct DirectWorkspace;  // direct.cpp
+
 struct XpbdOptions {
   // Classic PBD instead of XPBD, for the comparison test only: λ is not accumulated, compliance is
   // ignored, and each projection is scaled by `pbd_stiffness` in (0, 1] (Müller et al. 2007).
@@ -47,6 +49,7 @@ class ReferenceSimulation final : public Simulation {
   // friction (ground t1, t2, then SDF world t1, t2).
   std::vector<double> lambda_ground_, lambda_sdf_;
   std::vector<std::array<double, 4>> lambda_stick_;
+  std::shared_ptr<DirectWorkspace> direct_;  // buffers and the symbolic factorization, kept between substeps
   std::vector<int> body_of_;  // body index per particle (friction coefficients)
   // Inversion recovery (xpbd.cpp): a tet whose volume constraint last saw V ≤ 0, and the edges of
   // such tets, which are solved softened in the next substep.
@@ -57,7 +60,6 @@ class ReferenceSimulation final : public Simulation {
     Vec3d normal = Vec3d::Zero();
     double depth = 0;  // m, how far the particle was moved out along the normal
     double ground_depth = 0, sdf_depth = 0;  // the same per contact (static friction)
-    bool sliding = false;  // the direct solve found it outside the static cone: dynamic friction applies
   };
   std::vector<Contact> contact_;
   double sdf_lipschitz_ = 1;  // the SDF world's L: a projection moves by |f| / L

@@ -187,3 +187,4 @@ TEST(XpbdDirect, AlternatingMassBunnyKeepsItsShape) {
               gs.max_inverted, gs.last.volume_ratio, gs.last.max_edge_strain, gs.max_kinetic, d.max_inverted,
               d.last.volume_ratio, d.last.max_edge_strain, d.max_kinetic, supply);
 }
+
