@@ -115,6 +115,23 @@ SoftBodyWorld block_on_incline_world(double tan_theta, int iterations) {
   return w;
 }
 
+SoftBodyWorld particle_on_incline_world(double theta, double mu_s, double mu_d) {
+  SoftBodyWorld w;
+  w.x = {Vec3d::Zero()};
+  w.v = {Vec3d::Zero()};
+  w.inv_mass = {1.0};
+  SoftBodyRange r;
+  r.vertex_end = 1;
+  r.static_friction = mu_s;
+  r.dynamic_friction = mu_d;
+  w.bodies.push_back(r);
+  SdfNode plane;
+  plane.kind = SdfKind::Plane;
+  plane.normal = Vec3d(-std::sin(theta), std::cos(theta), 0);
+  w.sdf = plane;
+  return w;
+}
+
 SoftBodyWorld normal_step_in_free_space(SoftBodyWorld w, const SimState& s) {
   w.x = s.x;
   w.v = s.v;

@@ -44,6 +44,9 @@ SoftBodyWorld slab_and_bunny_world(const std::string& bunny, double gap);
 // resting on the ground y = 0, with gravity tilted by θ = atan(tan_theta) about z (so it pulls
 // along +x), 10 substeps × `iterations`.
 SoftBodyWorld block_on_incline_world(double tan_theta, int iterations);
+// One particle of 1 kg at the origin, resting on an SDF plane through it tilted by theta about z,
+// with friction coefficients mu_s, mu_d; no ground, gravity straight down.
+SoftBodyWorld particle_on_incline_world(double theta, double mu_s, double mu_d);
 
 // The second phase of the oversized-step stress tests: world w from state s, given the normal step
 // (dt = 1/60 s, damping 2/s) in free space (no gravity, no ground).

@@ -50,8 +50,10 @@
 // the depth w λ_n, as with the sweeps. Solved one contact at a time instead, the cone is tested
 // against each particle's own share of a load one sweep spreads unevenly, and a block of 8
 // particles slid at one iteration below the static angle (docs/xpbd.md).
-// The multipliers are α̃⁻¹ (b − J Δx), α̃⁻¹ times a residual of the order δ C, so Δx is refined
-// (kRefinements steps of iterative refinement) before they are taken.
+// The multipliers are α̃⁻¹ (b − J Δx), α̃⁻¹ times a residual of the order δ C formed from terms
+// of the order C: Δx is refined first (kRefinements steps of iterative refinement), and even so a
+// floored row's λ is accurate to u/δ ≈ 1e-7 relative only (u the unit roundoff), which bounds the
+// friction's accuracy (test ParticleOnAnSdfInclineFollowsCoulomb).
 
 // After the last iteration the sweeps' collision projection (xpbd.cpp, solve_collisions) runs once
 // per particle, so that a particle the solve moved into the ground or the SDF world, or left there

@@ -130,6 +130,40 @@ TEST(XpbdDirect, MassRatioMillionChainSettlesAtThePhysicalElongation) {
   std::printf("direct, mass ratio 1e6, 10 substeps: worst |stretch - alpha g M| %.3g m\n", worst);
 }
 
+// One particle on a 30° SDF plane (μ_s 0.5, μ_d 0.3) and on a 20° one: the closed forms of
+// XpbdPhysics.StaticAndDynamicFrictionOnAnIncline, through the direct solve's SDF contact row
+// (C = f/L along ∇f) and its stick rows. At 20° (tan 20° = 0.36 < μ_s) the stick rows hold it;
+// each closes all but δ = 1e-9 of the substep's h² g sin θ = 9.3e-6 m, and the residual stays in
+// the velocity, so after N = 600 substeps it is at most δ h² g sin θ N² / 2 = 1.7e-9 m from the
+// origin (asserted to 2e-9 m). At 30° the cone breaks and the particle slides with μ_d applied in
+// the velocity pass on the depth w λ_n: the distance is the sweeps' ½ a t (t − h) + g sin θ h t up
+// to the error of λ_n = α̃⁻¹ (b − J Δx), a residual of size δ C formed from terms of size C, so
+// accurate to u/δ = 1.1e-7 relative (u the unit roundoff), whatever Δx's accuracy. The friction
+// impulse μ_d g cos θ h per substep, off by that much with the same sign every substep in the worst
+// case, moves the particle by μ_d g cos θ t²/2 · 1.1e-7 = 1.4e-7 m in t = 1 s (asserted to 1.5e-7 m;
+// measured 2.4e-8 m).
+TEST(XpbdDirect, ParticleOnAnSdfInclineFollowsCoulomb) {
+  const double deg = kPi / 180;
+  {
+    ref::ReferenceSimulation sim(direct(test::particle_on_incline_world(20 * deg, 0.5, 0.3)));
+    for (int f = 0; f < 60; ++f) sim.step_frame();
+    EXPECT_LT(sim.state().x[0].norm(), 2e-9) << "static friction should hold";
+    std::printf("direct, particle at 20 deg: %.3g m from the origin after 1 s\n", sim.state().x[0].norm());
+  }
+  const double theta = 30 * deg, mu_d = 0.3;
+  const SoftBodyWorld w = direct(test::particle_on_incline_world(theta, 0.5, mu_d));
+  ref::ReferenceSimulation sim(w);
+  for (int f = 0; f < 60; ++f) sim.step_frame();
+  const double h = w.physics.dt / w.physics.substeps, t = 1.0;
+  const double a = kG * (std::sin(theta) - mu_d * std::cos(theta));
+  const Vec3d down_slope(-std::cos(theta), -std::sin(theta), 0);
+  const Vec3d x = sim.state().x[0];
+  const double want = 0.5 * a * t * (t - h) + kG * std::sin(theta) * h * t;
+  EXPECT_NEAR(x.dot(down_slope), want, 1.5e-7);
+  EXPECT_NEAR(x.dot(w.sdf->normal), 0.0, 1e-12) << "on the plane";
+  std::printf("direct, particle at 30 deg: slid %.12f m, closed form %.12f m\n", x.dot(down_slope), want);
+}
+
 // Static friction on a body of many particles at one iteration per substep: the block of
 // XpbdPhysics.BlockOnAnInclineSticksBelowTheStaticAngle (0.1 m cube, 8 particles, μ_s 0.5, μ_d 0.3),
 // which with one sweep slides below the static angle, since each particle's cone is tested against

@@ -314,22 +314,6 @@ TEST(XpbdPhysics, StiffnessDoesNotDependOnIterationsUnlikePbd) {
 namespace {
 
 // One particle on a plane tilted by θ about z (the SDF world), solid below it, with friction.
-SoftBodyWorld particle_on_incline(double theta, double mu_s, double mu_d) {
-  SoftBodyWorld w;
-  w.x = {Vec3d::Zero()};
-  w.v = {Vec3d::Zero()};
-  w.inv_mass = {1.0};
-  SoftBodyRange r;
-  r.vertex_end = 1;
-  r.static_friction = mu_s;
-  r.dynamic_friction = mu_d;
-  w.bodies.push_back(r);
-  SdfNode plane;
-  plane.kind = SdfKind::Plane;
-  plane.normal = Vec3d(-std::sin(theta), std::cos(theta), 0);
-  w.sdf = plane;
-  return w;
-}
 
 }  // namespace
 
@@ -343,14 +327,14 @@ SoftBodyWorld particle_on_incline(double theta, double mu_s, double mu_d) {
 TEST(XpbdPhysics, StaticAndDynamicFrictionOnAnIncline) {
   const double deg = kPi / 180;
   {
-    const SoftBodyWorld w = particle_on_incline(20 * deg, 0.5, 0.3);  // tan 20° = 0.36 < 0.5
+    const SoftBodyWorld w = test::particle_on_incline_world(20 * deg, 0.5, 0.3);  // tan 20° = 0.36 < 0.5
     ref::ReferenceSimulation sim(w);
     for (int f = 0; f < 60; ++f) sim.step_frame();
     EXPECT_LT(sim.state().x[0].norm(), 1e-15) << "static friction should hold";
   }
   {
     const double theta = 30 * deg, mu_d = 0.3;  // tan 30° = 0.58 > μ_s = 0.5
-    const SoftBodyWorld w = particle_on_incline(theta, 0.5, mu_d);
+    const SoftBodyWorld w = test::particle_on_incline_world(theta, 0.5, mu_d);
     ref::ReferenceSimulation sim(w);
     for (int f = 0; f < 60; ++f) sim.step_frame();
     const double h = w.physics.dt / w.physics.substeps, t = 1.0;
