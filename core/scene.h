@@ -82,8 +82,8 @@ struct Physics {
   // How the constraints of a substep are solved (reference/xpbd): Gauss–Seidel sweeps, one
   // constraint at a time (XPBD as published; every backend), or `direct`: each iteration solves
   // every constraint and contact of the substep together, one Gauss–Newton step of the same XPBD
-  // equations through a sparse Cholesky factorization (reference backend only; for mass ratios a
-  // local sweep cannot carry, reference/xpbd/direct.cpp).
+  // equations through a sparse Cholesky factorization (reference backend only, and not with
+  // body_contacts; for mass ratios a local sweep cannot carry, reference/xpbd/direct.cpp).
   enum class Solver { GaussSeidel, Direct };
   Solver solver = Solver::GaussSeidel;
 };

@@ -58,7 +58,8 @@
 // After the last iteration the sweeps' collision projection (xpbd.cpp, solve_collisions) runs once
 // per particle, so that a particle the solve moved into the ground or the SDF world, or left there
 // by the linearization of a curved surface, ends the substep outside, as with the sweeps.
-// Body-against-body contacts (xpbd.cpp step 3b) follow unchanged, outside the system.
+// Body-against-body contacts are refused (the constructor in xpbd.cpp says why, with what was
+// measured): this solve is for a body or bodies that do not touch each other.
 //
 // physics.iterations is the number of these Gauss–Newton steps per substep, λ accumulated across
 // them as across the sweeps. The Neo-Hookean pair is two rows of the same system.

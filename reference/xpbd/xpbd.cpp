@@ -97,6 +97,14 @@ ReferenceSimulation::ReferenceSimulation(const SoftBodyWorld& world, XpbdOptions
   lambda_stick_.assign(x_.size(), {0.0, 0.0, 0.0, 0.0});
   if (opts_.pbd && w_.physics.solver == Physics::Solver::Direct)
     throw std::invalid_argument("the PBD comparison option applies to Gauss-Seidel sweeps, not to physics.solver direct");
+  // Measured, not yet solved: with the body pass after the direct solve, a bunny dropped on a slab
+  // blew up (kinetic energy 1.7e125 J within 1.5 s, with or without friction); with the body
+  // contacts as rows of its system it rested at equal densities but blew up with the bunny 10³
+  // times denser (2.5e11 J at the impact). docs/xpbd.md, known limitations.
+  if (w_.physics.solver == Physics::Solver::Direct && w_.physics.body_contacts && w_.bodies.size() >= 2)
+    throw std::invalid_argument(
+        "physics.solver \"direct\" does not handle physics.body_contacts (measured unstable, docs/xpbd.md): "
+        "use the gauss_seidel solver for bodies in contact with each other");
   contact_.assign(x_.size(), Contact{});
   touched_.assign(x_.size(), 0);
   body_of_.assign(x_.size(), -1);
@@ -347,8 +355,13 @@ class ReferenceBackend final : public SimulateBackend {
   std::string description() const override {
     return "XPBD, double, Gauss-Seidel in a fixed order (reference/xpbd)";
   }
-  std::unique_ptr<Simulation> create(const SoftBodyWorld& world, std::string*) const override {
-    return std::make_unique<ReferenceSimulation>(world);
+  std::unique_ptr<Simulation> create(const SoftBodyWorld& world, std::string* why) const override {
+    try {
+      return std::make_unique<ReferenceSimulation>(world);
+    } catch (const std::invalid_argument& e) {
+      if (why) *why = e.what();
+      return nullptr;
+    }
   }
 };
 }  // namespace
