@@ -28,15 +28,16 @@
 // scaled by M^½ the matrix is I plus at most (constraints per particle)/δ ≈ 4e10 (the coarse
 // bunny's busiest vertex is in about 40 constraints), and Cholesky's relative error is about that
 // times 1e-16, 4e-6 of a step of g h² (2.7e-5 m at 600 substeps per second); measured with δ = 1e-4
-// instead, the alternating-mass bunny below kept 61% of edge strain after its landing (1e-9: 1e-5).
-// A compliant
-// constraint whose α̃ is above the floor is solved exactly as the sweeps would solve it alone.
+// instead, the alternating-mass bunny kept 61% of edge strain after its landing (1e-9: 1e-5). A
+// compliant constraint whose α̃ is above the floor is solved exactly as the sweeps would solve it
+// alone.
 //
 // Contacts. A particle below the ground, or inside the SDF world (f < 0), at the linearization gives
 // a row with compliance 0 (floored): C = y − height, ∇C = e_y; or C = f(x)/L, ∇C = ∇f/|∇f| (L the
 // tree's Lipschitz bound, as in the sweeps). Its multiplier must push (λ ≥ 0): a contact whose
-// accumulated λ would be negative after the solve is dropped and the system solved again, until
-// none is dropped (an active set, at most kDirectActiveSetPasses passes).
+// accumulated λ would be negative after the solve is dropped and the system solved again; one that
+// the solve without it moves back inside (by more than kSlipFraction of its depth) is taken back,
+// at most kContactReentries times (an active set, at most kDirectActiveSetPasses passes).
 // Static friction is in the system too. Each contact has two stick rows, its tangential motion over
 // the substep C_t = (x − x_prev)·t for two unit tangents t ⊥ n, held at 0 (compliance 0, floored):
 // static friction as [M20] §3.5 states it. Coulomb's cone is checked after the solve: where the
@@ -54,9 +55,9 @@
 // of the order C: Δx is refined first (kRefinements steps of iterative refinement), and even so a
 // floored row's λ is accurate to u/δ ≈ 1e-7 relative only (u the unit roundoff), which bounds the
 // friction's accuracy (test ParticleOnAnSdfInclineFollowsCoulomb).
-
-// After the last iteration the sweeps' collision projection (xpbd.cpp, solve_collisions) runs once
-// per particle, so that a particle the solve moved into the ground or the SDF world, or left there
+//
+// After the last iteration the sweeps' collision projection (xpbd.cpp, solve_collisions, without its
+// static friction, which is in the system) runs once per particle, so that a particle the solve moved into the ground or the SDF world, or left there
 // by the linearization of a curved surface, ends the substep outside, as with the sweeps.
 // Body-against-body contacts are refused (the constructor in xpbd.cpp says why, with what was
 // measured): this solve is for a body or bodies that do not touch each other.
