@@ -143,45 +143,21 @@ void ReferenceSimulation::solve_direct(double h) {
     if (!(l > 1e-12 * w_.edge_rest[e])) continue;  // coincident particles: no direction this iteration
     const Vec3d g[2] = {d / l, -d / l};
     const int idx[2] = {a, b};
-    double alpha = w_.edge_compliance[e];
-    if (edge_softened_[e])
-      alpha += kInversionSoftening * (w_.inv_mass[static_cast<std::size_t>(a)] + w_.inv_mass[static_cast<std::size_t>(b)]) * h2;
-    add(l - w_.edge_rest[e], g, idx, 2, alpha / h2, &lambda_edge_[e], RowKind::Constraint);
+    add(l - w_.edge_rest[e], g, idx, 2, edge_compliance(e, h) / h2, &lambda_edge_[e], RowKind::Constraint);
   }
   // Tets: the volume constraint, or the Neo-Hookean pair as two rows.
   for (std::size_t t = 0; t < w_.tets.size(); ++t) {
     const auto& q = w_.tets[t];
-    const Vec3d &x0 = x_[static_cast<std::size_t>(q[0])], &x1 = x_[static_cast<std::size_t>(q[1])],
-                &x2 = x_[static_cast<std::size_t>(q[2])], &x3 = x_[static_cast<std::size_t>(q[3])];
     if (w_.nh_mu[t] > 0) {
-      const Mat3d& Dm_inv = w_.tet_inv_rest[t];
-      const double V0 = w_.tet_rest_volume[t], mu = w_.nh_mu[t], lam = w_.nh_lambda[t];
-      const Mat3d F = tet_shape_matrix(x0, x1, x2, x3) * Dm_inv;
-      const double CD = F.norm();
-      if (!(CD > 0)) continue;
-      Mat3d cof;
-      cof.col(0) = F.col(1).cross(F.col(2));
-      cof.col(1) = F.col(2).cross(F.col(0));
-      cof.col(2) = F.col(0).cross(F.col(1));
-      auto positions_gradient = [&](const Mat3d& dCdF, Vec3d* g) {
-        const Mat3d G = dCdF * Dm_inv.transpose();
-        g[1] = G.col(0);
-        g[2] = G.col(1);
-        g[3] = G.col(2);
-        g[0] = -(g[1] + g[2] + g[3]);
-      };
+      double CD, CH;
       Vec3d gD[4], gH[4];
-      positions_gradient(F / CD, gD);
-      positions_gradient(cof, gH);
-      add(CD, gD, q.data(), 4, 1.0 / (mu * V0 * h2), &lambda_dev_[t], RowKind::Constraint);
-      add(F.determinant() - (1 + mu / lam), gH, q.data(), 4, 1.0 / (lam * V0 * h2), &lambda_hyd_[t], RowKind::Constraint);
+      if (!neo_hookean_gradients(t, CD, CH, gD, gH)) continue;
+      const double V0 = w_.tet_rest_volume[t];
+      add(CD, gD, q.data(), 4, 1.0 / (w_.nh_mu[t] * V0 * h2), &lambda_dev_[t], RowKind::Constraint);
+      add(CH, gH, q.data(), 4, 1.0 / (w_.nh_lambda[t] * V0 * h2), &lambda_hyd_[t], RowKind::Constraint);
     } else if (w_.volume_compliance[t] >= 0) {
       Vec3d g[4];
-      g[1] = (x2 - x0).cross(x3 - x0) / 6.0;
-      g[2] = (x3 - x0).cross(x1 - x0) / 6.0;
-      g[3] = (x1 - x0).cross(x2 - x0) / 6.0;
-      g[0] = -(g[1] + g[2] + g[3]);
-      const double V = (x1 - x0).cross(x2 - x0).dot(x3 - x0) / 6.0;
+      const double V = volume_gradients(t, g);
       tet_inverted_[t] = V <= 0;
       add(V - w_.tet_rest_volume[t], g, q.data(), 4, w_.volume_compliance[t] / h2, &lambda_vol_[t], RowKind::Constraint);
     }

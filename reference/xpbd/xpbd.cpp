@@ -154,31 +154,39 @@ void ReferenceSimulation::solve_distance(std::size_t e, double h) {
   const Vec3d n = d / l;
   const Vec3d grad[2] = {n, -n};
   const int idx[2] = {a, b};
-  double alpha = w_.edge_compliance[e];
-  if (edge_softened_[e]) {
-    alpha += kInversionSoftening * (w_.inv_mass[static_cast<std::size_t>(a)] + w_.inv_mass[static_cast<std::size_t>(b)]) * h * h;
-  }
-  project(l - w_.edge_rest[e], grad, idx, 2, alpha, h, lambda_edge_[e]);
+  project(l - w_.edge_rest[e], grad, idx, 2, edge_compliance(e, h), h, lambda_edge_[e]);
 }
 
-void ReferenceSimulation::solve_volume(std::size_t t, double h) {
+double ReferenceSimulation::edge_compliance(std::size_t e, double h) const {
+  double alpha = w_.edge_compliance[e];
+  if (edge_softened_[e]) {
+    const auto a = static_cast<std::size_t>(w_.edges[e][0]), b = static_cast<std::size_t>(w_.edges[e][1]);
+    alpha += kInversionSoftening * (w_.inv_mass[a] + w_.inv_mass[b]) * h * h;
+  }
+  return alpha;
+}
+
+double ReferenceSimulation::volume_gradients(std::size_t t, Vec3d* grad) const {
   const auto& q = w_.tets[t];
   const Vec3d &x0 = x_[static_cast<std::size_t>(q[0])], &x1 = x_[static_cast<std::size_t>(q[1])],
               &x2 = x_[static_cast<std::size_t>(q[2])], &x3 = x_[static_cast<std::size_t>(q[3])];
-  Vec3d grad[4];
   grad[1] = (x2 - x0).cross(x3 - x0) / 6.0;
   grad[2] = (x3 - x0).cross(x1 - x0) / 6.0;
   grad[3] = (x1 - x0).cross(x2 - x0) / 6.0;
   grad[0] = -(grad[1] + grad[2] + grad[3]);
-  const double V = (x1 - x0).cross(x2 - x0).dot(x3 - x0) / 6.0;
-  tet_inverted_[t] = V <= 0;
-  project(V - w_.tet_rest_volume[t], grad, q.data(), 4, w_.volume_compliance[t], h, lambda_vol_[t]);
+  return (x1 - x0).cross(x2 - x0).dot(x3 - x0) / 6.0;
 }
 
-void ReferenceSimulation::solve_neo_hookean(std::size_t t, double h) {
+void ReferenceSimulation::solve_volume(std::size_t t, double h) {
+  Vec3d grad[4];
+  const double V = volume_gradients(t, grad);
+  tet_inverted_[t] = V <= 0;
+  project(V - w_.tet_rest_volume[t], grad, w_.tets[t].data(), 4, w_.volume_compliance[t], h, lambda_vol_[t]);
+}
+
+bool ReferenceSimulation::neo_hookean_gradients(std::size_t t, double& CD, double& CH, Vec3d* gD, Vec3d* gH) const {
   const auto& q = w_.tets[t];
   const Mat3d& Dm_inv = w_.tet_inv_rest[t];
-  const double V0 = w_.tet_rest_volume[t], mu = w_.nh_mu[t], lam = w_.nh_lambda[t];
   const Mat3d F = tet_shape_matrix(x_[static_cast<std::size_t>(q[0])], x_[static_cast<std::size_t>(q[1])],
                                x_[static_cast<std::size_t>(q[2])], x_[static_cast<std::size_t>(q[3])]) *
                   Dm_inv;
@@ -191,16 +199,24 @@ void ReferenceSimulation::solve_neo_hookean(std::size_t t, double h) {
     grad[0] = -(grad[1] + grad[2] + grad[3]);
   };
   // Deviatoric C_D = ‖F‖_F, ∂C_D/∂F = F/‖F‖_F; hydrostatic C_H = det F − γ, ∂C_H/∂F = cof F.
-  const double CD = F.norm();
-  if (!(CD > 0)) return;  // all four corners coincide: no gradient
+  CD = F.norm();
+  if (!(CD > 0)) return false;  // all four corners coincide: no gradient
   Mat3d cof;
   cof.col(0) = F.col(1).cross(F.col(2));
   cof.col(1) = F.col(2).cross(F.col(0));
   cof.col(2) = F.col(0).cross(F.col(1));
-  const double CH = F.determinant() - (1 + mu / lam);
-  Vec3d gD[4], gH[4];
+  CH = F.determinant() - (1 + w_.nh_mu[t] / w_.nh_lambda[t]);
   positions_gradient(F / CD, gD);
   positions_gradient(cof, gH);
+  return true;
+}
+
+void ReferenceSimulation::solve_neo_hookean(std::size_t t, double h) {
+  const auto& q = w_.tets[t];
+  const double V0 = w_.tet_rest_volume[t], mu = w_.nh_mu[t], lam = w_.nh_lambda[t];
+  double CD, CH;
+  Vec3d gD[4], gH[4];
+  if (!neo_hookean_gradients(t, CD, CH, gD, gH)) return;
   const double aD = 1.0 / (mu * V0 * h * h), aH = 1.0 / (lam * V0 * h * h);  // α̃ = α/h²
   if (opts_.pbd) {  // PBD has no Neo-Hookean model; the comparison test uses distance constraints
     project(CD, gD, q.data(), 4, 0.0, h, lambda_dev_[t]);

@@ -35,6 +35,12 @@ class ReferenceSimulation final : public Simulation {
   // Projects particle i out of the ground and the SDF world; static friction unless `friction` is
   // false (after the direct solve, which has friction in its system).
   void solve_collisions(std::size_t i, bool friction = true);
+  // A constraint's current value and position gradients (the conventions of xpbd.cpp), shared by
+  // the sweeps and the direct solve: edge e's compliance with the inversion recovery's softening;
+  // tet t's volume V (returned) and ∇V; its Neo-Hookean pair (false when F = 0: no gradient).
+  double edge_compliance(std::size_t e, double h) const;
+  double volume_gradients(std::size_t t, Vec3d* grad) const;
+  bool neo_hookean_gradients(std::size_t t, double& CD, double& CH, Vec3d* gD, Vec3d* gH) const;
   void solve_velocities(double h);
   // physics.solver = direct: one iteration of every constraint and contact together (direct.cpp).
   void solve_direct(double h);

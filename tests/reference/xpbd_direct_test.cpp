@@ -9,6 +9,7 @@
 #include "core/xpbd.h"
 #include "reference/xpbd/xpbd.h"
 #include "test_util.h"
+#include "xpbd_stress.h"
 
 using namespace softmarch;
 
@@ -61,30 +62,6 @@ double gravity_supply(const SoftBodyWorld& w) {
     ycom += w.x[i].y() / w.inv_mass[i];
   }
   return M * kG * (ycom / M - *w.physics.ground_height);
-}
-
-struct Outcome {
-  bool finite = true;
-  double max_kinetic = 0, max_penetration = 0;
-  int max_inverted = 0;
-  FrameDiagnostics last;
-};
-
-Outcome run(const SoftBodyWorld& w, int frames) {
-  Outcome r;
-  ref::ReferenceSimulation sim(w);
-  for (int f = 1; f <= frames; ++f) {
-    sim.step_frame();
-    r.last = diagnose(w, sim.state(), f, f * w.physics.dt);
-    if (r.last.non_finite > 0) {
-      r.finite = false;
-      break;
-    }
-    r.max_kinetic = std::max(r.max_kinetic, r.last.kinetic_energy);
-    r.max_penetration = std::max(r.max_penetration, r.last.max_ground_penetration);
-    r.max_inverted = std::max(r.max_inverted, r.last.inverted_tets);
-  }
-  return r;
 }
 
 }  // namespace
@@ -173,16 +150,11 @@ TEST(XpbdDirect, ParticleOnAnSdfInclineFollowsCoulomb) {
 // 1 s, to 1e-9 m, rounding; measured 1.1e-11 m), above it (tan θ = 0.7) slide at least Coulomb's
 // ½ a t² with μ_d. The upper end of that test's bracket, the single particle's discrete
 // ½ a t (t − h) + g sin θ h t = 0.40518 m, is exceeded: measured 0.40705 m, 0.46% farther (a known
-// deviation, docs/xpbd.md, not understood yet).
+// deviation, docs/xpbd.md: the block rocks, 2 or 3 of its 4 bottom particles in contact per
+// substep, and the normal impulse through its contacts averages 0.45% below its weight).
 TEST(XpbdDirect, BlockOnAnInclineSticksAtOneIteration) {
   auto slide = [](double tan_theta, int frames, double* at20) {
-    const SoftBodyWorld w = direct(test::block_on_incline_world(tan_theta, 1));
-    ref::ReferenceSimulation sim(w);
-    for (int f = 1; f <= frames; ++f) {
-      sim.step_frame();
-      if (f == 20 && at20) *at20 = test::mean_x(sim.state().x) - test::mean_x(w.x);
-    }
-    return test::mean_x(sim.state().x) - test::mean_x(w.x);
+    return test::mean_x_shift(direct(test::block_on_incline_world(tan_theta, 1)), frames, at20);
   };
   double early = 0;
   const double stuck = slide(0.45, 60, &early);
@@ -207,8 +179,8 @@ TEST(XpbdDirect, BlockOnAnInclineSticksAtOneIteration) {
 TEST(XpbdDirect, AlternatingMassBunnyKeepsItsShape) {
   SoftBodyWorld w = alternating_bunny(0.05);
   const double supply = gravity_supply(w);
-  const Outcome gs = run(w, 45);
-  const Outcome d = run(direct(w), 45);
+  const test::StressOutcome gs = test::run_stress(w, 45);
+  const test::StressOutcome d = test::run_stress(direct(w), 45);
   ASSERT_TRUE(d.finite);
   EXPECT_EQ(d.max_inverted, 0);
   EXPECT_NEAR(d.last.volume_ratio, 1.0, 1e-3);

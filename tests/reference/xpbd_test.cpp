@@ -17,6 +17,7 @@
 #include "reference/tetra/tetra.h"
 #include "reference/xpbd/xpbd.h"
 #include "test_util.h"
+#include "xpbd_stress.h"
 
 using namespace softmarch;
 
@@ -360,13 +361,7 @@ TEST(XpbdPhysics, StaticAndDynamicFrictionOnAnIncline) {
 // angle (docs/xpbd.md); printed.
 TEST(XpbdPhysics, BlockOnAnInclineSticksBelowTheStaticAngle) {
   auto run = [](double tan_theta, int iterations, int frames, double* at20) {
-    const SoftBodyWorld w = test::block_on_incline_world(tan_theta, iterations);
-    ref::ReferenceSimulation sim(w);
-    for (int f = 1; f <= frames; ++f) {
-      sim.step_frame();
-      if (f == 20 && at20) *at20 = test::mean_x(sim.state().x) - test::mean_x(w.x);
-    }
-    return test::mean_x(sim.state().x) - test::mean_x(w.x);
+    return test::mean_x_shift(test::block_on_incline_world(tan_theta, iterations), frames, at20);
   };
   double early = 0;
   const double stuck = run(0.45, 4, 60, &early);
@@ -502,26 +497,8 @@ TEST(XpbdPhysics, NeoHookeanStiffnessNumberMarksTheEnergyGain) {
 
 namespace {
 
-struct StressOutcome {
-  bool finite = true;
-  double max_kinetic = 0;
-  FrameDiagnostics last;
-};
-
-StressOutcome run_stress(const SoftBodyWorld& w, int frames) {
-  StressOutcome o;
-  ref::ReferenceSimulation sim(w);
-  for (int f = 1; f <= frames; ++f) {
-    sim.step_frame();
-    o.last = diagnose(w, sim.state(), f, f * w.physics.dt);
-    if (o.last.non_finite > 0) {
-      o.finite = false;
-      break;
-    }
-    o.max_kinetic = std::max(o.max_kinetic, o.last.kinetic_energy);
-  }
-  return o;
-}
+using test::run_stress;
+using test::StressOutcome;
 
 }  // namespace
 
