@@ -37,7 +37,13 @@
 // tree's Lipschitz bound, as in the sweeps). Its multiplier must push (λ ≥ 0): a contact whose
 // accumulated λ would be negative after the solve is dropped and the system solved again; one that
 // the solve without it moves back inside (by more than kSlipFraction of its depth) is taken back,
-// at most kContactReentries times (an active set, at most kDirectActiveSetPasses passes).
+// at most kContactReentries times (an active set, at most kDirectActiveSetPasses passes). A particle
+// with no contact row that the solve moves inside by more than kSlipFraction of its own motion is
+// given one, the surface linearized where it went in, and the system is solved again: without it
+// the projection after the solve pushed such a particle out alone, against the rigid constraints
+// that had moved it in, and a bunny landing at a frame 10x too long reached 2.32 times the kinetic
+// energy gravity supplies (test TimeStepTenTimesTooLargeStaysBelowGravitysSupply: 0.52 with it).
+// Contact and stick rows touch one particle each, so they add nothing to the matrix's pattern.
 // Static friction is in the system too. Each contact has two stick rows, its tangential motion over
 // the substep C_t = (x − x_prev)·t for two unit tangents t ⊥ n, held at 0 (compliance 0, floored):
 // static friction as [M20] §3.5 states it. Coulomb's cone is checked after the solve: where the
@@ -162,33 +168,43 @@ void ReferenceSimulation::solve_direct(double h) {
       add(V - w_.tet_rest_volume[t], g, q.data(), 4, w_.volume_compliance[t] / h2, &lambda_vol_[t], RowKind::Constraint);
     }
   }
-  // Contacts at the linearization, each with its static friction rows.
-  for (std::size_t i = 0; i < n; ++i) {
-    if (w_.inv_mass[i] == 0) continue;
+  // Contacts at the linearization, each with its static friction rows. A contact is a row C + n·Δx
+  // ≥ 0 on one particle; has_row tells which particles have one (ground: bit 1, SDF world: bit 2),
+  // so that a particle the solve moves inside is given one in the active set below.
+  std::vector<unsigned char> has_row(n, 0);
+  auto add_contact = [&](std::size_t i, double C, const Vec3d& nrm, double* lambda, double Contact::*own,
+                         double* stick) {
     const int b = body_of_[i];
     const double mu_s = b >= 0 ? w_.bodies[static_cast<std::size_t>(b)].static_friction : 0.0;
     const int idx[1] = {static_cast<int>(i)};
-    auto contact = [&](double C, const Vec3d& nrm, double* lambda, double Contact::*own, double* stick) {
-      const int r = add(C, &nrm, idx, 1, 0.0, lambda, RowKind::Contact);
-      if (r < 0) return;
-      rows[static_cast<std::size_t>(r)].depth = &(contact_[i].*own);
-      if (!(mu_s > 0)) return;
-      const Vec3d t1 = nrm.unitOrthogonal(), t2 = nrm.cross(t1);
-      const Vec3d dp = x_[i] - x_prev_[i];
-      const Vec3d t[2] = {t1, t2};
-      for (int k = 0; k < 2; ++k) {
-        const int s = add(dp.dot(t[k]), &t[k], idx, 1, 0.0, &stick[k], RowKind::Stick);
-        rows[static_cast<std::size_t>(s)].normal_row = r;
-      }
-    };
+    const int r = add(C, &nrm, idx, 1, 0.0, lambda, RowKind::Contact);
+    if (r < 0) return;
+    rows[static_cast<std::size_t>(r)].depth = &(contact_[i].*own);
+    if (!(mu_s > 0)) return;
+    const Vec3d t1 = nrm.unitOrthogonal(), t2 = nrm.cross(t1);
+    const Vec3d dp = x_[i] - x_prev_[i];
+    const Vec3d t[2] = {t1, t2};
+    for (int k = 0; k < 2; ++k) {
+      const int s = add(dp.dot(t[k]), &t[k], idx, 1, 0.0, &stick[k], RowKind::Stick);
+      rows[static_cast<std::size_t>(s)].normal_row = r;
+    }
+  };
+  auto add_ground = [&](std::size_t i, double C) {
+    has_row[i] |= 1;
+    add_contact(i, C, Vec3d::UnitY(), &lambda_ground_[i], &Contact::ground_depth, &lambda_stick_[i][0]);
+  };
+  auto add_sdf = [&](std::size_t i, double C, const Vec3d& nrm) {
+    has_row[i] |= 2;
+    add_contact(i, C, nrm, &lambda_sdf_[i], &Contact::sdf_depth, &lambda_stick_[i][2]);
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    if (w_.inv_mass[i] == 0) continue;
     if (w_.physics.ground_height && x_[i].y() < *w_.physics.ground_height)
-      contact(x_[i].y() - *w_.physics.ground_height, Vec3d::UnitY(), &lambda_ground_[i], &Contact::ground_depth,
-              &lambda_stick_[i][0]);
+      add_ground(i, x_[i].y() - *w_.physics.ground_height);
     if (w_.sdf) {
       const SdfSample s = evaluate_with_gradient(*w_.sdf, x_[i]);
       const double gn = s.gradient.norm();
-      if (s.distance < 0 && gn > 0)
-        contact(s.distance / sdf_lipschitz_, s.gradient / gn, &lambda_sdf_[i], &Contact::sdf_depth, &lambda_stick_[i][2]);
+      if (s.distance < 0 && gn > 0) add_sdf(i, s.distance / sdf_lipschitz_, s.gradient / gn);
     }
   }
 
@@ -284,6 +300,27 @@ void ReferenceSimulation::solve_direct(double h) {
       r.dlambda = (-r.C - r.alpha_tilde * *r.lambda - Jdx) / r.alpha_tilde;
     }
     bool changed = false;
+    // Particles the solve moved inside without a row get one (the header says why): the surface
+    // linearized where it went in, C = c(x + Δx) − n·Δx with n the normal there (exact for the ground).
+    for (std::size_t i = 0; i < n; ++i) {
+      if (dof[i] < 0 || has_row[i] == 3) continue;
+      const Vec3d step = dx.segment<3>(dof[i]);
+      const Vec3d to = x_[i] + step;
+      const double slack = kSlipFraction * step.norm();
+      if (!(has_row[i] & 1) && w_.physics.ground_height && to.y() < *w_.physics.ground_height - slack) {
+        add_ground(i, to.y() - *w_.physics.ground_height - step.y());
+        changed = true;
+      }
+      if (!(has_row[i] & 2) && w_.sdf) {
+        const SdfSample s = evaluate_with_gradient(*w_.sdf, to);
+        const double gn = s.gradient.norm();
+        if (s.distance / sdf_lipschitz_ < -slack && gn > 0) {
+          const Vec3d nrm = s.gradient / gn;
+          add_sdf(i, s.distance / sdf_lipschitz_ - nrm.dot(step), nrm);
+          changed = true;
+        }
+      }
+    }
     for (Row& r : rows) {
       if (r.kind != RowKind::Contact) continue;
       if (r.active && *r.lambda + r.dlambda < 0) {

@@ -194,3 +194,50 @@ TEST(XpbdDirect, AlternatingMassBunnyKeepsItsShape) {
               d.last.volume_ratio, d.last.max_edge_strain, d.max_kinetic, supply);
 }
 
+// A frame 10x too long (h = 1/60 s), the bunny's lowest point 2 m up, one Gauss–Newton step per
+// substep: it hits the ground at 6.3 m/s, 10 cm per substep. One linearization of 10 cm of motion
+// is far from converged, and in the substep of the impact the solve moved particles that had no
+// contact row at the linearization into the ground; the projection after the solve then pushed
+// each out alone, against the rigid constraints that had moved it in, and the kinetic energy rose
+// to 2.32 times what gravity supplies (1.06e4 J against 4566 J, measured before the direct solve
+// gave such particles rows in its active set). A dissipative step keeps it below the supply; with
+// the rows it peaks at 0.52 (the energy of the fall, as at 2 iterations). The impact frame ends
+// with edges strained by 28% at one step (before and after the change; 2 steps: 2e-8), so the shape
+// is checked one frame later and at the end (frame 20, 3.3 s): edges within 1e-3 (measured 5.7e-6 and
+// 2e-8); one tet is inverted at the end of the impact frame and none after it.
+TEST(XpbdDirect, TimeStepTenTimesTooLargeStaysBelowGravitysSupply) {
+  const TetMesh mesh = io::read_tetgen(kBunny);
+  double ymin = kInf;
+  for (const auto& p : mesh.vertices) ymin = std::min(ymin, p.y());
+  SoftBodyWorld w;
+  w.physics.ground_height = 0;
+  w.physics.dt = 10.0 / 60;
+  Body b;
+  b.mesh = kBunny;
+  b.translate = Vec3d(0, 2 - ymin, 0);
+  add_body(w, mesh, b, "/bodies/0");
+  w = direct(w);
+  const double supply = gravity_supply(w);
+  ref::ReferenceSimulation sim(w);
+  double max_kinetic = 0, strain_after_impact = 0;
+  int first_contact = 0, max_inverted = 0;
+  FrameDiagnostics d;
+  for (int f = 1; f <= 20; ++f) {
+    sim.step_frame();
+    d = diagnose(w, sim.state(), f, f * w.physics.dt);
+    ASSERT_EQ(d.non_finite, 0) << "frame " << f;
+    EXPECT_EQ(d.max_ground_penetration, 0.0) << "frame " << f;
+    max_kinetic = std::max(max_kinetic, d.kinetic_energy);
+    max_inverted = std::max(max_inverted, d.inverted_tets);
+    if (!first_contact && d.contacts > 0) first_contact = f;
+    if (first_contact && f == first_contact + 1) strain_after_impact = d.max_edge_strain;
+  }
+  ASSERT_GT(first_contact, 0) << "it must have landed";
+  EXPECT_LE(max_kinetic, supply);
+  EXPECT_LT(strain_after_impact, 1e-3);
+  EXPECT_EQ(d.inverted_tets, 0);
+  EXPECT_LT(d.max_edge_strain, 1e-3);
+  std::printf("direct, dt x10 from 2 m, 1 iteration: max KE %.4g J (gravity supplies %.4g, ratio %.3f), max inverted "
+              "%d, edges the frame after the impact %.3g, at the end %.3g\n",
+              max_kinetic, supply, max_kinetic / supply, max_inverted, strain_after_impact, d.max_edge_strain);
+}
