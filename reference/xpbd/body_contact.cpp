@@ -100,24 +100,21 @@ int BodyContacts::resolve(int a, int b, Vec3d* x, const double* inv_mass, char* 
   return resolve(a, b, box(a, x), box(b, x), x, inv_mass, touched, x_prev);
 }
 
-int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass,
-                          char* touched, const Vec3d* x_prev) const {
+template <class Visit>
+void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_b, const Vec3d* x, Visit&& visit) const {
   const Mesh& A = meshes_[static_cast<std::size_t>(a)];
   const Mesh& B = meshes_[static_cast<std::size_t>(b)];
-  const double mu_s = 0.5 * (A.static_friction + B.static_friction);
-  const double mu_d = 0.5 * (A.dynamic_friction + B.dynamic_friction);
-  const bool friction = x_prev != nullptr && (mu_s > 0 || mu_d > 0);
-  if (B.tets.empty() || B.surface.empty()) return 0;
+  if (B.tets.empty() || B.surface.empty()) return;
   // Only where the two boxes overlap can a vertex of A be inside B: the vertices of A and the
   // tets of B that meet that region, boxes taken at the start of the pair (a tet moved by an
   // earlier push of the same pass is tested against its box from before; the rule is the same
   // for both solvers).
   const Aabb region = Aabb::intersect(box_a, box_b);
-  if (region.empty()) return 0;
+  if (region.empty()) return;
   std::vector<int> candidates;
   for (int i : A.boundary_vertices)
     if (region.contains(x[i])) candidates.push_back(i);
-  if (candidates.empty()) return 0;
+  if (candidates.empty()) return;
   // A tet misses the region when, on some axis, its four corners all lie below it or all above it:
   // six bits per corner, and the AND of a tet's four (the test of its box against the region).
   std::vector<unsigned char> side(static_cast<std::size_t>(B.vertex_end - B.vertex_begin));
@@ -141,7 +138,7 @@ int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Ve
     tets.push_back(k);
     tet_boxes.push_back(tb);
   }
-  if (tets.empty()) return 0;
+  if (tets.empty()) return;
   // A uniform grid over the region, about one tet per cell, each tet listed in the cells its box
   // meets; a vertex tests the tets of its cell only (which tets contain it does not change).
   const int g = std::clamp(static_cast<int>(std::cbrt(static_cast<double>(tets.size()))), 1, 32);
@@ -175,7 +172,6 @@ int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Ve
           }
     }
   }
-  int pushed = 0;
   std::vector<Aabb> tri_boxes;  // B's boundary triangles' boxes, made at the first inside vertex
   double moved = 0;             // the most any vertex of B has moved since
   for (int i : candidates) {
@@ -228,9 +224,44 @@ int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Ve
     const Vec3d q = best_beta[0] * x[f[0]] + best_beta[1] * x[f[1]] + best_beta[2] * x[f[2]];
     const double C = n.dot(p - q);
     if (!(C < 0)) continue;
+    Found found;
+    found.p = i;
+    found.tri = f;
+    found.beta = best_beta;
+    found.n = n;
+    found.C = C;
+    const double step = visit(static_cast<const Found&>(found));
+    moved += step * (1 + 1e-12) + 1e-15;  // rounded up: the bound must not be short
+  }
+}
+
+std::vector<BodyContacts::Found> BodyContacts::find(int a, int b, const Aabb& box_a, const Aabb& box_b,
+                                                    const Vec3d* x) const {
+  std::vector<Found> out;
+  each_inside(a, b, box_a, box_b, x, [&](const Found& f) {
+    out.push_back(f);
+    return 0.0;
+  });
+  return out;
+}
+
+int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass,
+                          char* touched, const Vec3d* x_prev) const {
+  const Mesh& A = meshes_[static_cast<std::size_t>(a)];
+  const Mesh& B = meshes_[static_cast<std::size_t>(b)];
+  const double mu_s = 0.5 * (A.static_friction + B.static_friction);
+  const double mu_d = 0.5 * (A.dynamic_friction + B.dynamic_friction);
+  const bool friction = x_prev != nullptr && (mu_s > 0 || mu_d > 0);
+  int pushed = 0;
+  each_inside(a, b, box_a, box_b, x, [&](const Found& found) {
+    const int i = found.p;
+    const auto& f = found.tri;
+    const Vec3d& n = found.n;
+    const Vec3d& best_beta = found.beta;
+    const double C = found.C;
     double denom = inv_mass[i];
     for (int k = 0; k < 3; ++k) denom += best_beta[k] * best_beta[k] * inv_mass[f[static_cast<std::size_t>(k)]];
-    if (!(denom > 0)) continue;
+    if (!(denom > 0)) return 0.0;
     const double dlambda = -C / denom;
     x[i] += inv_mass[i] * dlambda * n;
     double moves[3];  // how far each of the triangle's vertices moves (push, then friction)
@@ -259,11 +290,10 @@ int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Ve
         }
       }
     }
-    const double step = std::max({moves[0], moves[1], moves[2]});
-    moved += step * (1 + 1e-12) + 1e-15;  // rounded up: the bound must not be short
     touched[i] = 1;
     ++pushed;
-  }
+    return std::max({moves[0], moves[1], moves[2]});
+  });
   return pushed;
 }
 

@@ -26,6 +26,18 @@ class BodyContacts {
   // The same with the two bodies' boxes given (box(a, x) and box(b, x), taken by the caller).
   int resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass, char* touched,
               const Vec3d* x_prev = nullptr) const;
+  // A vertex of one body inside another, as resolve would find it (nothing moved): vertex p, the
+  // other body's nearest boundary triangle tri and the barycentric coordinates beta of p's closest
+  // point on it, the triangle's outward unit normal n, and C = n·(p − q) < 0.
+  struct Found {
+    int p = 0;
+    std::array<int, 3> tri{};
+    Vec3d beta = Vec3d::Zero(), n = Vec3d::Zero();
+    double C = 0;
+  };
+  // Every vertex of body a inside body b at positions x, in the order resolve visits them
+  // (physics.solver direct makes them rows of its system, direct.cpp).
+  std::vector<Found> find(int a, int b, const Aabb& box_a, const Aabb& box_b, const Vec3d* x) const;
   // Body b's boundary vertices, ascending (global indices).
   const std::vector<int>& boundary_vertices(int b) const { return meshes_[static_cast<std::size_t>(b)].boundary_vertices; }
   // The vertex range of body b.
@@ -41,6 +53,10 @@ class BodyContacts {
     double static_friction = 0, dynamic_friction = 0;
   };
   std::vector<Mesh> meshes_;
+  // The search both share: visit(found) is called for each inside vertex in order and returns the
+  // most it moved any vertex of b (0 when it moves nothing), which keeps the triangle culling exact.
+  template <class Visit>
+  void each_inside(int a, int b, const Aabb& box_a, const Aabb& box_b, const Vec3d* x, Visit&& visit) const;
 };
 
 }  // namespace softmarch::ref

@@ -65,12 +65,23 @@
 // After the last iteration the sweeps' collision projection (xpbd.cpp, solve_collisions, without its
 // static friction, which is in the system) runs once per particle, so that a particle the solve moved into the ground or the SDF world, or left there
 // by the linearization of a curved surface, ends the substep outside, as with the sweeps.
-// Body-against-body contacts are refused (the constructor in xpbd.cpp says why, with what was
-// measured): this solve is for a body or bodies that do not touch each other.
+// Body against body (physics.body_contacts) is a row of the same system, without friction: a
+// boundary vertex p of one body inside another (found as body_contact.cpp finds it) gives
+// C = n·(p − q) ≥ 0, q = Σ β_k x_k on the other body's nearest boundary triangle with n and β held
+// at the linearization, ∇_p C = n, ∇_k C = −β_k n, compliance 0 (floored), in the active set as the
+// ground's rows, a vertex the solve moves into the other body given a row too. It replaces the
+// pass after the sweeps (xpbd.cpp, 3b): that pass after this solve, tried first, blew a bunny on a
+// slab up (1.7e125 J within 1.5 s). The pair's friction is not built here (simulate warns): a
+// bunny resting on a slab is held by the slab's deformation only. Measured (docs/xpbd.md): a bunny
+// 10³ times denser than the slab, the edges 10³ times stiffer so that the static state is the same,
+// rests on the slab (test HeavyBunnyRestsOnAStiffSlab); with the edges as compliant as at equal
+// densities the slab is crushed and the solve blew up (the sweeps let it through to the ground).
 //
 // physics.iterations is the number of these Gauss–Newton steps per substep, λ accumulated across
 // them as across the sweeps. The Neo-Hookean pair is two rows of the same system.
 #include <Eigen/SparseCholesky>
+#include <cmath>
+#include <set>
 
 #include "reference/sdf/sdf.h"
 #include "reference/xpbd/xpbd.h"
@@ -86,7 +97,7 @@ constexpr double kFrictionAgreement = 1e-3;
 constexpr int kContactReentries = 2;
 constexpr int kRefinements = 2;
 
-enum class RowKind { Constraint, Contact, Stick };
+enum class RowKind { Constraint, Contact, Stick, Body };
 
 struct Row {
   int n = 0;
@@ -208,6 +219,30 @@ void ReferenceSimulation::solve_direct(double h) {
     }
   }
 
+  // Body against body: a vertex p inside another body, C = n·(p − q) ≥ 0 with q = Σ β_k x_k on the
+  // other body's nearest boundary triangle (body_contact.cpp), ∇_p C = n, ∇_k C = −β_k n.
+  std::set<std::pair<int, int>> body_row;  // (vertex, body it is inside) that have a row
+  auto add_body_row = [&](const BodyContacts::Found& f, int other, double C) {
+    body_row.insert({f.p, other});
+    const int idx[4] = {f.p, f.tri[0], f.tri[1], f.tri[2]};
+    const Vec3d g[4] = {f.n, -f.beta[0] * f.n, -f.beta[1] * f.n, -f.beta[2] * f.n};
+    add(C, g, idx, 4, 0.0, &lambda_body_[{f.p, other}], RowKind::Body);
+  };
+  auto each_pair = [&](const std::vector<Vec3d>& at, auto&& fn) {
+    if (!body_contacts_) return;
+    const int nb = body_contacts_->bodies();
+    std::vector<Aabb> boxes;
+    for (int b = 0; b < nb; ++b) boxes.push_back(body_contacts_->box(b, at.data()));
+    for (int a = 0; a < nb; ++a)
+      for (int b = 0; b < nb; ++b) {
+        const Aabb& ba = boxes[static_cast<std::size_t>(a)];
+        const Aabb& bb = boxes[static_cast<std::size_t>(b)];
+        if (a == b || Aabb::intersect(ba, bb).empty()) continue;
+        for (const BodyContacts::Found& f : body_contacts_->find(a, b, ba, bb, at.data())) fn(f, b);
+      }
+  };
+  each_pair(x_, [&](const BodyContacts::Found& f, int other) { add_body_row(f, other, f.C); });
+
   // Unknowns: three per unpinned particle.
   std::vector<int> dof(n, -1);
   int m = 0;
@@ -219,45 +254,62 @@ void ReferenceSimulation::solve_direct(double h) {
   // (present in the pattern from the start, so that one symbolic analysis serves every pass).
   if (!direct_) direct_ = std::make_shared<DirectWorkspace>();
   DirectWorkspace& ws = *direct_;
-  std::vector<Eigen::Triplet<double>>& trip = ws.trip;
-  trip.clear();
-  Eigen::VectorXd rhs0 = Eigen::VectorXd::Zero(3 * m);
-  for (std::size_t i = 0; i < n; ++i)
-    if (dof[i] >= 0)
-      for (int p = 0; p < 3; ++p)
-        for (int q = 0; q <= p; ++q) trip.emplace_back(dof[i] + p, dof[i] + q, p == q ? 1.0 / w_.inv_mass[i] : 0.0);
-  for (const Row& r : rows) {
-    if (r.kind != RowKind::Constraint) continue;
+  // A row's blocks g_c g_aᵀ / α̃ in the lower triangle (row ≥ column: all SimplicialLDLT reads).
+  auto each_block = [&](const Row& r, auto&& fn) {
     const double inv_at = 1.0 / r.alpha_tilde;
-    const double b = -r.C - r.alpha_tilde * *r.lambda;
     for (int a = 0; a < r.n; ++a) {
       const int da = dof[static_cast<std::size_t>(r.idx[a])];
       if (da < 0) continue;
-      rhs0.segment<3>(da) += r.g[a] * (b * inv_at);
       for (int c = 0; c < r.n; ++c) {
         const int dc = dof[static_cast<std::size_t>(r.idx[c])];
-        if (dc < da) continue;  // the lower triangle (row ≥ column) is all SimplicialLDLT reads
+        if (dc < da) continue;
         const Mat3d blk = r.g[c] * r.g[a].transpose() * inv_at;  // rows of particle c, columns of a
         for (int p = 0; p < 3; ++p)
           for (int q = 0; q < 3; ++q)
-            if (dc + p >= da + q) trip.emplace_back(dc + p, da + q, blk(p, q));
+            if (dc + p >= da + q) fn(dc + p, da + q, blk(p, q));
       }
     }
-  }
-  Eigen::SparseMatrix<double>& A0 = ws.A0;
-  A0.resize(3 * m, 3 * m);
-  A0.setFromTriplets(trip.begin(), trip.end());
-  A0.makeCompressed();
-  // The symbolic factorization (AMD ordering, elimination tree) is kept while the pattern is the
-  // same, which it is from substep to substep unless a constraint was skipped.
+  };
+  auto add_rhs = [&](const Row& r, Eigen::VectorXd& rhs, double b) {
+    for (int a = 0; a < r.n; ++a) {
+      const int da = dof[static_cast<std::size_t>(r.idx[a])];
+      if (da >= 0) rhs.segment<3>(da) += r.g[a] * b;
+    }
+  };
+  Eigen::VectorXd rhs0 = Eigen::VectorXd::Zero(3 * m);
+  for (const Row& r : rows)
+    if (r.kind == RowKind::Constraint) add_rhs(r, rhs0, (-r.C - r.alpha_tilde * *r.lambda) / r.alpha_tilde);
+  // The matrix of the constraints, with the pattern (zeros) of the body-contact rows, which the
+  // passes switch on and off; built again when the active set adds a body-contact row.
   auto& ldlt = ws.ldlt;
-  const std::vector<int> outer(A0.outerIndexPtr(), A0.outerIndexPtr() + A0.outerSize() + 1);
-  const std::vector<int> inner(A0.innerIndexPtr(), A0.innerIndexPtr() + A0.nonZeros());
-  if (outer != ws.outer || inner != ws.inner) {
-    ldlt.analyzePattern(A0);
-    ws.outer = outer;
-    ws.inner = inner;
-  }
+  Eigen::SparseMatrix<double>& A0 = ws.A0;
+  auto build_A0 = [&] {
+    std::vector<Eigen::Triplet<double>>& trip = ws.trip;
+    trip.clear();
+    for (std::size_t i = 0; i < n; ++i)
+      if (dof[i] >= 0)
+        for (int p = 0; p < 3; ++p)
+          for (int q = 0; q <= p; ++q) trip.emplace_back(dof[i] + p, dof[i] + q, p == q ? 1.0 / w_.inv_mass[i] : 0.0);
+    for (const Row& r : rows) {
+      if (r.kind == RowKind::Constraint)
+        each_block(r, [&](int i, int j, double v) { trip.emplace_back(i, j, v); });
+      else if (r.kind == RowKind::Body)
+        each_block(r, [&](int i, int j, double) { trip.emplace_back(i, j, 0.0); });
+    }
+    A0.resize(3 * m, 3 * m);
+    A0.setFromTriplets(trip.begin(), trip.end());
+    A0.makeCompressed();
+    // The symbolic factorization (AMD ordering, elimination tree) is kept while the pattern is the
+    // same, which it is from substep to substep unless a constraint was skipped or bodies touch.
+    const std::vector<int> outer(A0.outerIndexPtr(), A0.outerIndexPtr() + A0.outerSize() + 1);
+    const std::vector<int> inner(A0.innerIndexPtr(), A0.innerIndexPtr() + A0.nonZeros());
+    if (outer != ws.outer || inner != ws.inner) {
+      ldlt.analyzePattern(A0);
+      ws.outer = outer;
+      ws.inner = inner;
+    }
+  };
+  build_A0();
   Eigen::VectorXd dx;
   for (int pass = 0; pass < kDirectActiveSetPasses; ++pass) {
     Eigen::SparseMatrix<double>& A = ws.A;
@@ -265,6 +317,12 @@ void ReferenceSimulation::solve_direct(double h) {
     Eigen::VectorXd rhs = rhs0;
     for (const Row& r : rows) {
       if (r.kind == RowKind::Constraint) continue;
+      if (r.kind == RowKind::Body) {
+        if (!r.active) continue;
+        add_rhs(r, rhs, (-r.C - r.alpha_tilde * *r.lambda) / r.alpha_tilde);
+        each_block(r, [&](int i, int j, double v) { A.coeffRef(i, j) += v; });
+        continue;
+      }
       const int da = dof[static_cast<std::size_t>(r.idx[0])];
       if (r.fixed) {  // a sliding contact's friction: a known impulse, Jᵀ Δλ on the right-hand side
         rhs.segment<3>(da) += r.g[0] * (r.fixed_lambda - *r.lambda);
@@ -321,16 +379,45 @@ void ReferenceSimulation::solve_direct(double h) {
         }
       }
     }
+    if (body_contacts_) {
+      std::vector<Vec3d> to = x_;
+      for (std::size_t i = 0; i < n; ++i)
+        if (dof[i] >= 0) to[i] += dx.segment<3>(dof[i]);
+      bool added = false;
+      each_pair(to, [&](const BodyContacts::Found& f, int other) {
+        if (body_row.count({f.p, other})) return;
+        double step2 = 0, moved_along = 0;  // |Δx_p|², and ∇C·Δx at the linearization
+        const int idx[4] = {f.p, f.tri[0], f.tri[1], f.tri[2]};
+        const Vec3d g[4] = {f.n, -f.beta[0] * f.n, -f.beta[1] * f.n, -f.beta[2] * f.n};
+        for (int k = 0; k < 4; ++k) {
+          const int d = dof[static_cast<std::size_t>(idx[k])];
+          if (d < 0) continue;
+          moved_along += g[k].dot(dx.segment<3>(d));
+          if (k == 0) step2 = dx.segment<3>(d).squaredNorm();
+        }
+        if (!(f.C < -kSlipFraction * std::sqrt(step2))) return;
+        add_body_row(f, other, f.C - moved_along);
+        added = true;
+      });
+      if (added) {
+        build_A0();
+        changed = true;
+      }
+    }
     for (Row& r : rows) {
-      if (r.kind != RowKind::Contact) continue;
+      if (r.kind != RowKind::Contact && r.kind != RowKind::Body) continue;
       if (r.active && *r.lambda + r.dlambda < 0) {
         r.active = false;
         ++r.dropped;
         changed = true;
       } else if (!r.active && r.dropped < kContactReentries) {
         // Dropped, but the solve without it moved the particle back in: the contact is needed.
-        const int da = dof[static_cast<std::size_t>(r.idx[0])];
-        if (r.C + r.g[0].dot(dx.segment<3>(da)) < kSlipFraction * r.C) {
+        double Jdx = 0;
+        for (int a = 0; a < r.n; ++a) {
+          const int da = dof[static_cast<std::size_t>(r.idx[a])];
+          if (da >= 0) Jdx += r.g[a].dot(dx.segment<3>(da));
+        }
+        if (r.C + Jdx < kSlipFraction * r.C) {
           r.active = true;
           changed = true;
         }
@@ -384,6 +471,8 @@ void ReferenceSimulation::solve_direct(double h) {
   for (const Row& r : rows) {
     if (!r.active && !r.fixed) continue;
     *r.lambda += r.dlambda;
+    if (r.kind == RowKind::Body)
+      for (int a = 0; a < r.n; ++a) touched_[static_cast<std::size_t>(r.idx[a])] = 1;
     if (r.kind != RowKind::Contact) continue;
     const auto i = static_cast<std::size_t>(r.idx[0]);
     const double d = w_.inv_mass[i] * r.dlambda;  // the depth of the normal impulse, m

@@ -42,7 +42,7 @@
 //     3b. body against body (physics.body_contacts; body_contact.cpp): boundary vertices that
 //        entered another body are pushed out through its nearest boundary triangle, with static
 //        and dynamic friction at the position level, once, over the ordered pairs of bodies whose
-//        boxes overlap
+//        boxes overlap (under physics.solver direct they are rows of its system instead, direct.cpp)
 //     4. velocities:  v = (x − x_prev) / h
 //     5. velocity pass for the particles in contact: restitution 0 and dynamic friction ([M20] §3.6)
 //     6. damping:     v *= max(0, 1 − damping h)   (linear drag of rate `damping`, 1/s)
@@ -97,14 +97,6 @@ ReferenceSimulation::ReferenceSimulation(const SoftBodyWorld& world, XpbdOptions
   lambda_stick_.assign(x_.size(), {0.0, 0.0, 0.0, 0.0});
   if (opts_.pbd && w_.physics.solver == Physics::Solver::Direct)
     throw std::invalid_argument("the PBD comparison option applies to Gauss-Seidel sweeps, not to physics.solver direct");
-  // Measured, not yet solved: with the body pass after the direct solve, a bunny dropped on a slab
-  // blew up (kinetic energy 1.7e125 J within 1.5 s, with or without friction); with the body
-  // contacts as rows of its system it rested at equal densities but blew up with the bunny 10³
-  // times denser (2.5e11 J at the impact). docs/xpbd.md, known limitations.
-  if (w_.physics.solver == Physics::Solver::Direct && w_.physics.body_contacts && w_.bodies.size() >= 2)
-    throw std::invalid_argument(
-        "physics.solver \"direct\" does not handle physics.body_contacts (measured unstable, docs/xpbd.md): "
-        "use the gauss_seidel solver for bodies in contact with each other");
   contact_.assign(x_.size(), Contact{});
   touched_.assign(x_.size(), 0);
   body_of_.assign(x_.size(), -1);
@@ -306,6 +298,7 @@ void ReferenceSimulation::substep(double h) {
   std::fill(lambda_ground_.begin(), lambda_ground_.end(), 0.0);
   std::fill(lambda_sdf_.begin(), lambda_sdf_.end(), 0.0);
   std::fill(lambda_stick_.begin(), lambda_stick_.end(), std::array<double, 4>{0.0, 0.0, 0.0, 0.0});
+  lambda_body_.clear();
   std::fill(contact_.begin(), contact_.end(), Contact{});
   // 2b. inversion recovery: soften the edges of the tets that were inverted
   std::fill(edge_softened_.begin(), edge_softened_.end(), 0);
@@ -329,8 +322,8 @@ void ReferenceSimulation::substep(double h) {
       for (std::size_t i = 0; i < n; ++i) solve_collisions(i);
     }
   }
-  // 3b. body against body
-  if (body_contacts_) {
+  // 3b. body against body (the direct solve has them as rows of its system)
+  if (body_contacts_ && ph.solver != Physics::Solver::Direct) {
     const int nb = body_contacts_->bodies();
     std::vector<Aabb> boxes;
     for (int b = 0; b < nb; ++b) boxes.push_back(body_contacts_->box(b, x_.data()));

@@ -2,6 +2,7 @@
 // arrays, Gauss–Seidel in a fixed order). The algorithm and every convention are in xpbd.cpp.
 #pragma once
 
+#include <map>
 #include <memory>
 #include <optional>
 
@@ -55,6 +56,8 @@ class ReferenceSimulation final : public Simulation {
   // friction (ground t1, t2, then SDF world t1, t2).
   std::vector<double> lambda_ground_, lambda_sdf_;
   std::vector<std::array<double, 4>> lambda_stick_;
+  // … and between bodies: per (vertex, the body it is inside), reset every substep.
+  std::map<std::pair<int, int>, double> lambda_body_;
   std::shared_ptr<DirectWorkspace> direct_;  // buffers and the symbolic factorization, kept between substeps
   std::vector<int> body_of_;  // body index per particle (friction coefficients)
   // Inversion recovery (xpbd.cpp): a tet whose volume constraint last saw V ≤ 0, and the edges of

@@ -241,3 +241,39 @@ TEST(XpbdDirect, TimeStepTenTimesTooLargeStaysBelowGravitysSupply) {
               "%d, edges the frame after the impact %.3g, at the end %.3g\n",
               max_kinetic, supply, max_kinetic / supply, max_inverted, strain_after_impact, d.max_edge_strain);
 }
+// Mass ratio between bodies: the bunny of XpbdBodies.BunnyDroppedOnASlabRestsOnIt made 10³ times
+// denser than the slab it falls on (1 cm), and every edge 10³ times stiffer (compliance 1e-9 m/N),
+// so that the static state is the one of equal densities: the slab's sag under the bunny is α F per
+// edge either way. Under the sweeps the slab's light particles take nearly all of each body
+// contact's correction and the slab's load reaches the ground through one sweep: the bunny sinks
+// into the slab (measured below and printed). The direct solve, with the contacts between the
+// bodies as rows of its system, must rest it on the slab as at equal densities: its lowest point
+// within 5 mm of the slab's top (0.2 m; at equal densities 0.1999 m), no tet inverted, at most 5
+// vertices inside the other body (as in BunnyDroppedOnASlabRestsOnIt). 20 frames: it lands at
+// frame 3.
+TEST(XpbdDirect, HeavyBunnyRestsOnAStiffSlab) {
+  SoftBodyWorld w = test::slab_and_bunny_world(kBunny, 0.01);
+  for (int i = w.bodies[1].vertex_begin; i < w.bodies[1].vertex_end; ++i) w.inv_mass[static_cast<std::size_t>(i)] *= 1e-3;
+  for (double& c : w.edge_compliance) c = 1e-9;
+  auto run = [&](const SoftBodyWorld& world, int frames, int* max_inverted) {
+    ref::ReferenceSimulation sim(world);
+    *max_inverted = 0;
+    for (int f = 1; f <= frames; ++f) {
+      sim.step_frame();
+      *max_inverted = std::max(*max_inverted, diagnose(world, sim.state(), f, f * world.physics.dt).inverted_tets);
+    }
+    return sim.state();
+  };
+  int inv_gs = 0, inv_d = 0;
+  const SimState gs = run(w, 20, &inv_gs);
+  const SimState d = run(direct(w), 20, &inv_d);
+  const FrameDiagnostics dd = diagnose(w, d, 20, 20 * w.physics.dt);
+  EXPECT_EQ(dd.non_finite, 0);
+  EXPECT_EQ(inv_d, 0);
+  EXPECT_NEAR(test::lowest_y(w, d, 1), 0.2, 5e-3);
+  EXPECT_LE(test::penetrating_vertices(w, d), 5);
+  std::printf("bunny 1e3 times denser on a slab, edges 1e-9 m/N, 20 frames: Gauss-Seidel: lowest %.4f m, %d inside, max "
+              "inverted %d; direct: lowest %.4f m, %d inside, max inverted %d, KE %.3g J\n",
+              test::lowest_y(w, gs, 1), test::penetrating_vertices(w, gs), inv_gs, test::lowest_y(w, d, 1),
+              test::penetrating_vertices(w, d), inv_d, dd.kinetic_energy);
+}

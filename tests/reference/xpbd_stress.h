@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "core/xpbd.h"
+#include "reference/xpbd/body_contact.h"
 #include "reference/xpbd/xpbd.h"
 #include "test_util.h"
 
@@ -43,6 +44,23 @@ inline double mean_x_shift(const SoftBodyWorld& w, int frames, double* at20) {
     if (f == 20 && at20) *at20 = mean_x(sim.state().x) - mean_x(w.x);
   }
   return mean_x(sim.state().x) - mean_x(w.x);
+}
+
+// Body b's lowest point.
+inline double lowest_y(const SoftBodyWorld& w, const SimState& s, int b) {
+  const SoftBodyRange& r = w.bodies[static_cast<std::size_t>(b)];
+  double y = kInf;
+  for (int i = r.vertex_begin; i < r.vertex_end; ++i) y = std::min(y, s.x[static_cast<std::size_t>(i)].y());
+  return y;
+}
+
+// Boundary vertices of either of bodies 0 and 1 inside the other (a push on a copy counts them).
+inline int penetrating_vertices(const SoftBodyWorld& w, const SimState& s) {
+  const ref::BodyContacts bc(w);
+  std::vector<Vec3d> x = s.x;
+  std::vector<char> touched(x.size(), 0);
+  return bc.resolve(0, 1, x.data(), w.inv_mass.data(), touched.data()) +
+         bc.resolve(1, 0, x.data(), w.inv_mass.data(), touched.data());
 }
 
 }  // namespace softmarch::test

@@ -808,26 +808,6 @@ TEST(XpbdFixtures, FineBunnyFromTheProjectsTetrahedralizer) {
 
 // Body against body (reference/xpbd/body_contact.cpp): a bunny dropped onto a slab lying on the
 // ground (test::slab_and_bunny_world), and two bunnies thrown at each other.
-namespace {
-
-double lowest_y(const SoftBodyWorld& w, const SimState& s, int b) {
-  const SoftBodyRange& r = w.bodies[static_cast<std::size_t>(b)];
-  double y = kInf;
-  for (int i = r.vertex_begin; i < r.vertex_end; ++i) y = std::min(y, s.x[static_cast<std::size_t>(i)].y());
-  return y;
-}
-
-// Boundary vertices of either body inside the other (a push on a copy counts them).
-int penetrating_vertices(const SoftBodyWorld& w, const SimState& s) {
-  const ref::BodyContacts bc(w);
-  std::vector<Vec3d> x = s.x;
-  std::vector<char> touched(x.size(), 0);
-  return bc.resolve(0, 1, x.data(), w.inv_mass.data(), touched.data()) +
-         bc.resolve(1, 0, x.data(), w.inv_mass.data(), touched.data());
-}
-
-}  // namespace
-
 // A bunny dropped 0.1 m onto a soft slab lying on the ground rests on the slab: after 3 s its
 // lowest point is within 1 cm of the slab's top (0.2 m; the slab's top sags under the bunny by a
 // few mm and a vertex re-enters by about h² g = 2.7e-5 m each substep before it is pushed out
@@ -841,8 +821,8 @@ TEST(XpbdBodies, BunnyDroppedOnASlabRestsOnIt) {
   for (int f = 0; f < 180; ++f) sim.step_frame();
   const SimState s = sim.state();
   const FrameDiagnostics d = diagnose(w, s, 180, 3.0);
-  const double lowest = lowest_y(w, s, 1);
-  const int inside = penetrating_vertices(w, s);
+  const double lowest = test::lowest_y(w, s, 1);
+  const int inside = test::penetrating_vertices(w, s);
   EXPECT_EQ(d.non_finite, 0);
   EXPECT_EQ(d.inverted_tets, 0);
   EXPECT_NEAR(lowest, 0.2, 0.01);
@@ -852,7 +832,7 @@ TEST(XpbdBodies, BunnyDroppedOnASlabRestsOnIt) {
   off.physics.body_contacts = false;
   ref::ReferenceSimulation through(off);
   for (int f = 0; f < 180; ++f) through.step_frame();
-  EXPECT_LT(lowest_y(off, through.state(), 1), 0.01);
+  EXPECT_LT(test::lowest_y(off, through.state(), 1), 0.01);
   std::printf("on the slab: bunny's lowest point %.4f m (slab top 0.2 m), %d vertices inside, KE %.3g J\n", lowest, inside,
               d.kinetic_energy);
 }
@@ -896,7 +876,7 @@ TEST(XpbdBodies, HeadOnCollisionConservesMomentum) {
     for (double wi : w.inv_mass) M += 1 / wi;
     EXPECT_LT(max_p, 1e-10 * M) << "momentum, kg m/s, " << what;
     const SimState s = sim.state();
-    EXPECT_EQ(penetrating_vertices(w, s), 0) << what;
+    EXPECT_EQ(test::penetrating_vertices(w, s), 0) << what;
     const FrameDiagnostics d = diagnose(w, s, 90, 1.5);
     EXPECT_EQ(d.inverted_tets, 0) << what;
     Vec3d v[2] = {Vec3d::Zero(), Vec3d::Zero()};
