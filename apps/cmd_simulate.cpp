@@ -147,12 +147,18 @@ int cmd_simulate(const std::vector<std::string>& args) {
   if (vtk) write_frame_vtk(0, s);
   FrameDiagnostics worst = d;
   int failed_frame = -1;
+  int trouble_frames = 0, first_trouble = 0;
+  std::string trouble;
   const auto t0 = std::chrono::steady_clock::now();
   for (int f = 1; f <= frames; ++f) {
     sim->step_frame();
     s = sim->state();
     d = diagnose(world, s, f, f * world.physics.dt);
     csv += diagnostics_csv_row(d);
+    if (std::string t = sim->trouble(); !t.empty() && trouble_frames++ == 0) {
+      first_trouble = f;
+      trouble = std::move(t);
+    }
     worst.max_abs_volume_error = std::max(worst.max_abs_volume_error, d.max_abs_volume_error);
     worst.max_edge_strain = std::max(worst.max_edge_strain, d.max_edge_strain);
     worst.inverted_tets = std::max(worst.inverted_tets, d.inverted_tets);
@@ -188,6 +194,9 @@ int cmd_simulate(const std::vector<std::string>& args) {
   std::printf("  worst over the run: |V-V0|/V0 %.3g, edge strain %.3g, inverted tets %d\n", worst.max_abs_volume_error,
               worst.max_edge_strain, worst.inverted_tets);
   std::printf("  wrote %s/diagnostics.csv%s\n", out_dir.c_str(), failed_frame < 0 ? ", final.node, final.ele, final.face" : "");
+  if (trouble_frames > 0)
+    std::fprintf(stderr, "simulate: warning: numerical trouble in %d frames, the first at frame %d: %s\n", trouble_frames,
+                 first_trouble, trouble.c_str());
   if (failed_frame >= 0) {
     std::fprintf(stderr, "simulate: numerical failure: %d particles have non-finite positions or velocities at frame %d "
                          "(t = %g s); the diagnostics up to that frame are written, final.node is not\n",

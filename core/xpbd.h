@@ -127,6 +127,9 @@ class Simulation {
   virtual ~Simulation() = default;
   virtual void step_frame() = 0;   // advances physics.dt
   virtual SimState state() const = 0;
+  // Numerical trouble the last frame's solve detected and carried on past (a step cap reached), in
+  // words; empty when none. softmarch simulate reports it.
+  virtual std::string trouble() const { return {}; }
 };
 
 }  // namespace softmarch

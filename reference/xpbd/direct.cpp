@@ -311,6 +311,8 @@ void ReferenceSimulation::solve_direct(double h) {
   };
   build_A0();
   Eigen::VectorXd dx;
+  bool settled = false;
+  ++direct_solves_;
   for (int pass = 0; pass < kDirectActiveSetPasses; ++pass) {
     Eigen::SparseMatrix<double>& A = ws.A;
     A = A0;
@@ -462,8 +464,12 @@ void ReferenceSimulation::solve_direct(double h) {
       r.fixed_lambda = f1;
       r2.fixed_lambda = f2;
     }
-    if (!changed) break;
+    if (!changed) {
+      settled = true;
+      break;
+    }
   }
+  if (!settled) ++direct_capped_;  // reported by trouble(), below
   if (dx.size() == 0) return;
   // Apply: positions, multipliers, and the contact records the velocity pass and the projection read.
   for (std::size_t i = 0; i < n; ++i)
@@ -482,6 +488,13 @@ void ReferenceSimulation::solve_direct(double h) {
     c.depth += d;
     *r.depth += d;
   }
+}
+
+std::string ReferenceSimulation::trouble() const {
+  if (direct_capped_ == 0) return {};
+  return "physics.solver direct: the contact active set did not settle within " + std::to_string(kDirectActiveSetPasses) +
+         " passes in " + std::to_string(direct_capped_) + " of the frame's " + std::to_string(direct_solves_) +
+         " solves (those solves went on with their last pass)";
 }
 
 }  // namespace softmarch::ref

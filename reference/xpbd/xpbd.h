@@ -26,6 +26,7 @@ class ReferenceSimulation final : public Simulation {
   explicit ReferenceSimulation(const SoftBodyWorld& world, XpbdOptions opts = {});
   void step_frame() override;
   SimState state() const override;
+  std::string trouble() const override;
   // One substep of length h (s); step_frame() makes physics.substeps of them.
   void substep(double h);
 
@@ -75,6 +76,9 @@ class ReferenceSimulation final : public Simulation {
   std::vector<char> touched_;  // 1 for a particle in contact in some substep of the frame
   std::optional<BodyContacts> body_contacts_;  // with two bodies or more
   int contacts_ = 0;
+  // The direct solve's solves in this frame, and those whose active set did not settle within its
+  // cap of passes (the last pass's solution is used).
+  int direct_solves_ = 0, direct_capped_ = 0;
 };
 
 // Registers the `reference` backend of the simulate capability.

@@ -261,6 +261,7 @@ TEST(XpbdDirect, HeavyBunnyRestsOnAStiffSlab) {
     for (int f = 1; f <= frames; ++f) {
       sim.step_frame();
       *max_inverted = std::max(*max_inverted, diagnose(world, sim.state(), f, f * world.physics.dt).inverted_tets);
+      EXPECT_EQ(sim.trouble(), "") << "frame " << f;
     }
     return sim.state();
   };
@@ -276,4 +277,24 @@ TEST(XpbdDirect, HeavyBunnyRestsOnAStiffSlab) {
               "inverted %d; direct: lowest %.4f m, %d inside, max inverted %d, KE %.3g J\n",
               test::lowest_y(w, gs, 1), test::penetrating_vertices(w, gs), inv_gs, test::lowest_y(w, d, 1),
               test::penetrating_vertices(w, d), inv_d, dd.kinetic_energy);
+}
+
+// The same heavy bunny with the slab's edges left at 1e-6 m/N: the 200-tonne bunny crushes the slab,
+// and the direct solve's active set stops settling (docs/xpbd.md: it then blew up). What it cannot
+// do must be reported, not passed over: trouble() names the cap from the first frame where a
+// solve's active set did not settle (measured: frame 5), and was empty before it.
+TEST(XpbdDirect, CrushedSlabReportsTheActiveSetCap) {
+  SoftBodyWorld w = direct(test::slab_and_bunny_world(kBunny, 0.01));
+  for (int i = w.bodies[1].vertex_begin; i < w.bodies[1].vertex_end; ++i) w.inv_mass[static_cast<std::size_t>(i)] *= 1e-3;
+  ref::ReferenceSimulation sim(w);
+  int first = 0;
+  std::string what;
+  for (int f = 1; f <= 12 && !first; ++f) {
+    sim.step_frame();
+    what = sim.trouble();
+    if (!what.empty()) first = f;
+  }
+  ASSERT_GT(first, 0) << "the active set settled in every solve of 12 frames";
+  EXPECT_NE(what.find("did not settle within 30 passes"), std::string::npos) << what;
+  std::printf("crushed slab: trouble from frame %d: %s\n", first, what.c_str());
 }
