@@ -110,16 +110,6 @@ int cmd_simulate(const std::vector<std::string>& args) {
                  "(now %d) or a smaller young_modulus\n",
                  st.body, st.number, st.tet, kNeoHookeanStableStiffness, needed, world.physics.substeps);
   }
-  // The direct solve has contacts between bodies without friction (reference/xpbd/direct.cpp).
-  if (world.physics.solver == Physics::Solver::Direct && world.physics.body_contacts && world.bodies.size() >= 2)
-    for (std::size_t b = 0; b < world.bodies.size(); ++b)
-      if (world.bodies[b].static_friction > 0 || world.bodies[b].dynamic_friction > 0) {
-        std::fprintf(stderr,
-                     "simulate: warning: /bodies/%zu: physics.solver direct has no friction between bodies; this "
-                     "body's friction acts on the ground and the SDF world only (gauss_seidel has both)\n",
-                     b);
-        break;
-      }
   std::string why;
   std::unique_ptr<Simulation> sim = backend.create(world, &why);
   if (!sim) throw UsageError("--impl " + impl + " cannot simulate this scene: " + why);

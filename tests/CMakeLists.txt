@@ -123,7 +123,7 @@ softmarch_cli(simulate_nan_mesh 2 "nan.node:4" simulate ${ST}/nan_mesh.json --fr
 softmarch_cli(simulate_bad_density 2 "/bodies/0/density" simulate ${ST}/bad_density.json --frames 1 --out ${OUT}/x)
 softmarch_cli(simulate_direct 0 "wrote ${OUT}/direct/diagnostics.csv" simulate ${ST}/direct_solver.json --frames 3 --out ${OUT}/direct)
 softmarch_cli(simulate_direct_optimized 2 "is built in the reference backend only" simulate ${ST}/direct_solver.json --frames 1 --out ${OUT}/x --impl optimized)
-softmarch_cli(simulate_direct_body_contacts 0 "warning: /bodies/0: physics.solver direct has no friction between bodies" simulate ${ST}/direct_body_contacts.json --frames 1 --out ${OUT}/direct_bodies)
+softmarch_cli(simulate_direct_body_contacts 0 "wrote ${OUT}/direct_bodies/diagnostics.csv" simulate ${ST}/direct_body_contacts.json --frames 1 --out ${OUT}/direct_bodies)
 softmarch_cli(simulate_stiff_warning 0 "warning: /bodies/0: Neo-Hookean stiffness number" simulate ${ST}/stiff_neo_hookean.json --frames 1 --out ${OUT}/stiff)
 
 # softmarch render and softmarch diff.

@@ -115,6 +115,25 @@ SoftBodyWorld block_on_incline_world(double tan_theta, int iterations) {
   return w;
 }
 
+SoftBodyWorld block_on_slab_world(double tan_theta, int substeps) {
+  const double theta = std::atan(tan_theta);
+  SoftBodyWorld w;
+  w.physics.gravity = 9.81 * Vec3d(std::sin(theta), -std::cos(theta), 0);
+  w.physics.body_contacts = true;
+  w.physics.substeps = substeps;
+  Body slab;
+  slab.mesh = "slab";
+  slab.static_friction = 0.5;
+  slab.dynamic_friction = 0.3;
+  add_body(w, box_tets(8, 1, 4, 0.1), slab, "/bodies/0");
+  for (int i = w.bodies[0].vertex_begin; i < w.bodies[0].vertex_end; ++i) w.inv_mass[static_cast<std::size_t>(i)] = 0;
+  Body block = slab;
+  block.mesh = "block";
+  block.translate = Vec3d(0.05, 0.1, 0.15);  // resting on the slab's top, y = 0
+  add_body(w, box_tets(1, 1, 1, 0.1), block, "/bodies/1");
+  return w;
+}
+
 SoftBodyWorld particle_on_incline_world(double theta, double mu_s, double mu_d) {
   SoftBodyWorld w;
   w.x = {Vec3d::Zero()};

@@ -44,6 +44,9 @@ SoftBodyWorld slab_and_bunny_world(const std::string& bunny, double gap);
 // resting on the ground y = 0, with gravity tilted by θ = atan(tan_theta) about z (so it pulls
 // along +x), 10 substeps × `iterations`.
 SoftBodyWorld block_on_incline_world(double tan_theta, int iterations);
+// The same block (body 1) resting on a pinned 0.8 × 0.1 × 0.4 m slab (body 0, top at y = 0), both
+// μ_s 0.5 and μ_d 0.3, gravity tilted by θ = atan(tan_theta), body contacts on, `substeps`.
+SoftBodyWorld block_on_slab_world(double tan_theta, int substeps);
 // One particle of 1 kg at the origin, resting on an SDF plane through it tilted by theta about z,
 // with friction coefficients mu_s, mu_d; no ground, gravity straight down.
 SoftBodyWorld particle_on_incline_world(double theta, double mu_s, double mu_d);

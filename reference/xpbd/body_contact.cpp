@@ -245,13 +245,42 @@ std::vector<BodyContacts::Found> BodyContacts::find(int a, int b, const Aabb& bo
   return out;
 }
 
-int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass,
-                          char* touched, const Vec3d* x_prev) const {
+std::array<double, 2> BodyContacts::friction(int a, int b) const {
   const Mesh& A = meshes_[static_cast<std::size_t>(a)];
   const Mesh& B = meshes_[static_cast<std::size_t>(b)];
-  const double mu_s = 0.5 * (A.static_friction + B.static_friction);
-  const double mu_d = 0.5 * (A.dynamic_friction + B.dynamic_friction);
-  const bool friction = x_prev != nullptr && (mu_s > 0 || mu_d > 0);
+  return {0.5 * (A.static_friction + B.static_friction), 0.5 * (A.dynamic_friction + B.dynamic_friction)};
+}
+
+double BodyContacts::apply_friction(const Found& f, double depth, double mu_s, double mu_d, Vec3d* x, const Vec3d* x_prev,
+                                    const double* inv_mass) {
+  const int i = f.p;
+  double denom = inv_mass[i];
+  for (int k = 0; k < 3; ++k) denom += f.beta[k] * f.beta[k] * inv_mass[f.tri[static_cast<std::size_t>(k)]];
+  if (!(denom > 0)) return 0.0;
+  Vec3d rel = x[i] - x_prev[i];
+  for (int k = 0; k < 3; ++k) {
+    const int j = f.tri[static_cast<std::size_t>(k)];
+    rel -= f.beta[k] * (x[j] - x_prev[j]);
+  }
+  const Vec3d rel_t = rel - rel.dot(f.n) * f.n;
+  const double slip = rel_t.norm();
+  if (!(slip > 0)) return 0.0;
+  const double keep = slip < mu_s * depth ? 0.0 : std::max(0.0, slip - mu_d * depth) / slip;
+  const Vec3d s_over_w = (1 - keep) * rel_t / denom;
+  x[i] -= inv_mass[i] * s_over_w;
+  double moved = 0;
+  for (int k = 0; k < 3; ++k) {
+    const int j = f.tri[static_cast<std::size_t>(k)];
+    x[j] += inv_mass[j] * f.beta[k] * s_over_w;
+    moved = std::max(moved, inv_mass[j] * std::abs(f.beta[k]) * s_over_w.norm());
+  }
+  return moved;
+}
+
+int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass,
+                          char* touched, const Vec3d* x_prev) const {
+  const auto [mu_s, mu_d] = friction(a, b);
+  const bool with_friction = x_prev != nullptr && (mu_s > 0 || mu_d > 0);
   int pushed = 0;
   each_inside(a, b, box_a, box_b, x, [&](const Found& found) {
     const int i = found.p;
@@ -271,28 +300,12 @@ int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Ve
       moves[k] = std::abs(inv_mass[j] * best_beta[k] * dlambda);
       touched[j] = 1;
     }
-    if (friction) {
-      Vec3d rel = x[i] - x_prev[i];
-      for (int k = 0; k < 3; ++k) {
-        const int j = f[static_cast<std::size_t>(k)];
-        rel -= best_beta[k] * (x[j] - x_prev[j]);
-      }
-      const Vec3d rel_t = rel - rel.dot(n) * n;
-      const double slip = rel_t.norm(), depth = -C;
-      if (slip > 0) {
-        const double keep = slip < mu_s * depth ? 0.0 : std::max(0.0, slip - mu_d * depth) / slip;
-        const Vec3d s_over_w = (1 - keep) * rel_t / denom;
-        x[i] -= inv_mass[i] * s_over_w;
-        for (int k = 0; k < 3; ++k) {
-          const int j = f[static_cast<std::size_t>(k)];
-          x[j] += inv_mass[j] * best_beta[k] * s_over_w;
-          moves[k] += inv_mass[j] * best_beta[k] * s_over_w.norm();  // |a + b| ≤ |a| + |b|
-        }
-      }
-    }
+    double most = std::max({moves[0], moves[1], moves[2]});
+    // |a + b| ≤ |a| + |b|: the push's most plus the friction's most bounds every vertex's move
+    if (with_friction) most += apply_friction(found, -C, mu_s, mu_d, x, x_prev, inv_mass);
     touched[i] = 1;
     ++pushed;
-    return std::max({moves[0], moves[1], moves[2]});
+    return most;
   });
   return pushed;
 }

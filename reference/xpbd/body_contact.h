@@ -38,6 +38,14 @@ class BodyContacts {
   // Every vertex of body a inside body b at positions x, in the order resolve visits them
   // (physics.solver direct makes them rows of its system, direct.cpp).
   std::vector<Found> find(int a, int b, const Aabb& box_a, const Aabb& box_b, const Vec3d* x) const;
+  // The pair's friction coefficients: the means of bodies a's and b's (μ_s, μ_d).
+  std::array<double, 2> friction(int a, int b) const;
+  // Friction of a contact f pushed out by `depth` (m; the normal correction, w_p + Σ β_k² w_k times
+  // its multiplier): the relative tangential motion of f.p against the triangle's point since x_prev
+  // is removed when shorter than μ_s depth, else shortened by μ_d depth (body_contact.cpp). Returns
+  // the most it moved any of the triangle's vertices.
+  static double apply_friction(const Found& f, double depth, double mu_s, double mu_d, Vec3d* x, const Vec3d* x_prev,
+                               const double* inv_mass);
   // Body b's boundary vertices, ascending (global indices).
   const std::vector<int>& boundary_vertices(int b) const { return meshes_[static_cast<std::size_t>(b)].boundary_vertices; }
   // The vertex range of body b.

@@ -65,14 +65,17 @@
 // After the last iteration the sweeps' collision projection (xpbd.cpp, solve_collisions, without its
 // static friction, which is in the system) runs once per particle, so that a particle the solve moved into the ground or the SDF world, or left there
 // by the linearization of a curved surface, ends the substep outside, as with the sweeps.
-// Body against body (physics.body_contacts) is a row of the same system, without friction: a
+// Body against body (physics.body_contacts) is a row of the same system: a
 // boundary vertex p of one body inside another (found as body_contact.cpp finds it) gives
 // C = n·(p − q) ≥ 0, q = Σ β_k x_k on the other body's nearest boundary triangle with n and β held
 // at the linearization, ∇_p C = n, ∇_k C = −β_k n, compliance 0 (floored), in the active set as the
 // ground's rows, a vertex the solve moves into the other body given a row too. It replaces the
 // pass after the sweeps (xpbd.cpp, 3b): that pass after this solve, tried first, blew a bunny on a
-// slab up (1.7e125 J within 1.5 s). The pair's friction is not built here (simulate warns): a
-// bunny resting on a slab is held by the slab's deformation only. Measured (docs/xpbd.md): a bunny
+// slab up (1.7e125 J within 1.5 s). The pair's friction is body_contact.cpp's rule, once per
+// substep after its last solve, with the depth d = (w_p + Σ β_k² w_k) λ the normal correction of the
+// row's multiplier over the substep (the sweeps' pass uses the −C it pushed out): the relative
+// tangential motion removed below μ_s d, shortened by μ_d d above (test BlockSlidingOnASlab-
+// FollowsCoulomb). Measured (docs/xpbd.md): a bunny
 // 10³ times denser than the slab, the edges 10³ times stiffer so that the static state is the same,
 // rests on the slab (test HeavyBunnyRestsOnAStiffSlab); with the edges as compliant as at equal
 // densities the slab is crushed and the solve blew up (the sweeps let it through to the ground).
@@ -107,6 +110,7 @@ struct Row {
   double* lambda = nullptr;  // the multiplier this row accumulates over the substep's iterations
   RowKind kind = RowKind::Constraint;
   int normal_row = -1;  // a Stick row: its contact's row
+  int body = -1;        // a Body row: its contact, body_found[body]
   double* depth = nullptr;  // a Contact row: the contact record's per-contact depth (static friction)
   bool active = true;
   bool fixed = false;        // a Stick row outside the cone: its multiplier is fixed_lambda
@@ -127,7 +131,7 @@ struct DirectWorkspace {
   std::vector<int> outer, inner;  // the pattern ldlt was analyzed for
 };
 
-void ReferenceSimulation::solve_direct(double h) {
+void ReferenceSimulation::solve_direct(double h, bool last) {
   const std::size_t n = x_.size();
   const double h2 = h * h;
   std::vector<Row> rows;
@@ -222,11 +226,24 @@ void ReferenceSimulation::solve_direct(double h) {
   // Body against body: a vertex p inside another body, C = n·(p − q) ≥ 0 with q = Σ β_k x_k on the
   // other body's nearest boundary triangle (body_contact.cpp), ∇_p C = n, ∇_k C = −β_k n.
   std::set<std::pair<int, int>> body_row;  // (vertex, body it is inside) that have a row
+  std::vector<std::pair<BodyContacts::Found, int>> body_found;  // each Body row's contact, and the body p is inside
+  auto body_gradient = [](const BodyContacts::Found& f, int* idx, Vec3d* g) {
+    idx[0] = f.p;
+    g[0] = f.n;
+    for (int k = 0; k < 3; ++k) {
+      idx[k + 1] = f.tri[static_cast<std::size_t>(k)];
+      g[k + 1] = -f.beta[k] * f.n;
+    }
+  };
   auto add_body_row = [&](const BodyContacts::Found& f, int other, double C) {
     body_row.insert({f.p, other});
-    const int idx[4] = {f.p, f.tri[0], f.tri[1], f.tri[2]};
-    const Vec3d g[4] = {f.n, -f.beta[0] * f.n, -f.beta[1] * f.n, -f.beta[2] * f.n};
-    add(C, g, idx, 4, 0.0, &lambda_body_[{f.p, other}], RowKind::Body);
+    int idx[4];
+    Vec3d g[4];
+    body_gradient(f, idx, g);
+    const int r = add(C, g, idx, 4, 0.0, &lambda_body_[{f.p, other}], RowKind::Body);
+    if (r < 0) return;
+    rows[static_cast<std::size_t>(r)].body = static_cast<int>(body_found.size());
+    body_found.emplace_back(f, other);
   };
   auto each_pair = [&](const std::vector<Vec3d>& at, auto&& fn) {
     if (!body_contacts_) return;
@@ -389,8 +406,9 @@ void ReferenceSimulation::solve_direct(double h) {
       each_pair(to, [&](const BodyContacts::Found& f, int other) {
         if (body_row.count({f.p, other})) return;
         double step2 = 0, moved_along = 0;  // |Δx_p|², and ∇C·Δx at the linearization
-        const int idx[4] = {f.p, f.tri[0], f.tri[1], f.tri[2]};
-        const Vec3d g[4] = {f.n, -f.beta[0] * f.n, -f.beta[1] * f.n, -f.beta[2] * f.n};
+        int idx[4];
+        Vec3d g[4];
+        body_gradient(f, idx, g);
         for (int k = 0; k < 4; ++k) {
           const int d = dof[static_cast<std::size_t>(idx[k])];
           if (d < 0) continue;
@@ -479,6 +497,17 @@ void ReferenceSimulation::solve_direct(double h) {
     *r.lambda += r.dlambda;
     if (r.kind == RowKind::Body)
       for (int a = 0; a < r.n; ++a) touched_[static_cast<std::size_t>(r.idx[a])] = 1;
+    if (r.kind == RowKind::Body && last && *r.lambda > 0) {
+      // The pair's friction, once per substep after its last solve, on the normal correction the
+      // substep's multiplier gives: depth (w_p + Σ β_k² w_k) λ, the push alone would be −C.
+      const auto& [f, other] = body_found[static_cast<std::size_t>(r.body)];
+      const auto [mu_s, mu_d] = body_contacts_->friction(body_of_[static_cast<std::size_t>(f.p)], other);
+      if (mu_s > 0 || mu_d > 0) {
+        double W = 0;
+        for (int a = 0; a < r.n; ++a) W += w_.inv_mass[static_cast<std::size_t>(r.idx[a])] * r.g[a].squaredNorm();
+        BodyContacts::apply_friction(f, W * *r.lambda, mu_s, mu_d, x_.data(), x_prev_.data(), w_.inv_mass.data());
+      }
+    }
     if (r.kind != RowKind::Contact) continue;
     const auto i = static_cast<std::size_t>(r.idx[0]);
     const double d = w_.inv_mass[i] * r.dlambda;  // the depth of the normal impulse, m

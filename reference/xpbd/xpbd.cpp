@@ -309,7 +309,7 @@ void ReferenceSimulation::substep(double h) {
   // 3. Gauss–Seidel sweeps, or (physics.solver direct, direct.cpp) every constraint and contact
   // solved together per iteration, then one collision projection per particle
   if (ph.solver == Physics::Solver::Direct) {
-    for (int it = 0; it < ph.iterations; ++it) solve_direct(h);
+    for (int it = 0; it < ph.iterations; ++it) solve_direct(h, it + 1 == ph.iterations);
     for (std::size_t i = 0; i < n; ++i) solve_collisions(i, false);
   } else {
     for (int it = 0; it < ph.iterations; ++it) {

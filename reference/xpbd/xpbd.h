@@ -45,7 +45,7 @@ class ReferenceSimulation final : public Simulation {
   bool neo_hookean_gradients(std::size_t t, double& CD, double& CH, Vec3d* gD, Vec3d* gH) const;
   void solve_velocities(double h);
   // physics.solver = direct: one iteration of every constraint and contact together (direct.cpp).
-  void solve_direct(double h);
+  void solve_direct(double h, bool last);  // last: the substep's last iteration (body friction)
   // Δλ = (−C − α̃ λ) / (Σ w_i |∇C_i|² + α̃) and x_i += w_i ∇C_i Δλ for the n particles in idx.
   void project(double C, const Vec3d* grad, const int* idx, int n, double alpha, double h, double& lambda);
 

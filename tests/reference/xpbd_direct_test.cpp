@@ -298,3 +298,55 @@ TEST(XpbdDirect, CrushedSlabReportsTheActiveSetCap) {
   EXPECT_NE(what.find("did not settle within 30 passes"), std::string::npos) << what;
   std::printf("crushed slab: trouble from frame %d: %s\n", first, what.c_str());
 }
+
+// Friction between bodies under the direct solve: the pair's rule of body_contact.cpp, applied once
+// per substep after its last solve on the normal correction the substep's multiplier gives
+// (direct.cpp), against Coulomb with the bracket of XpbdBodies.BlockSlidingOnASlabFollowsCoulomb:
+// the block on a pinned slab, gravity tilted by θ, μ_s 0.5 and μ_d 0.3, 40 substeps, 0.5 s. Above
+// the static angle (tan θ 0.7 and 1) the slide must lie between Coulomb's continuous ½ a t²,
+// a = g (sin θ − μ_d cos θ), and the single particle's discrete ½ a t (t − h) + g sin θ h t
+// (measured: 0.40184 in [0.40183, 0.40267], 0.60749 in [0.60696, 0.60790]). Below it (tan θ 0.4)
+// the block slides as under the sweeps, no faster than μ_d alone allows (measured 0.11234 against
+// 0.11385), for the reason docs/xpbd.md gives. Without friction (the coefficients 0) it slides
+// ½ g sin θ t² (the frictionless check: the friction is what holds it back).
+TEST(XpbdDirect, BlockSlidingOnASlabFollowsCoulomb) {
+  auto slide = [](double tan_theta, bool friction) {
+    SoftBodyWorld w = direct(test::block_on_slab_world(tan_theta, 40));
+    if (!friction)
+      for (auto& b : w.bodies) b.static_friction = b.dynamic_friction = 0;
+    const int b0 = w.bodies[1].vertex_begin, b1 = w.bodies[1].vertex_end;
+    auto mean_x = [&](const std::vector<Vec3d>& x) {
+      double c = 0;
+      for (int i = b0; i < b1; ++i) c += x[static_cast<std::size_t>(i)].x() / (b1 - b0);
+      return c;
+    };
+    ref::ReferenceSimulation sim(w);
+    for (int f = 1; f <= 30; ++f) {
+      sim.step_frame();
+      EXPECT_EQ(sim.trouble(), "") << "tan θ " << tan_theta << ", frame " << f;
+    }
+    EXPECT_EQ(diagnose(w, sim.state(), 30, 0.5).inverted_tets, 0) << "tan θ " << tan_theta;
+    return mean_x(sim.state().x) - mean_x(w.x);
+  };
+  const double t = 0.5, h = 1.0 / 60 / 40;
+  for (double tan_theta : {0.7, 1.0}) {
+    const double theta = std::atan(tan_theta);
+    const double a = kG * (std::sin(theta) - 0.3 * std::cos(theta));
+    const double lo = 0.5 * a * t * t, hi = 0.5 * a * t * (t - h) + kG * std::sin(theta) * h * t;
+    const double s = slide(tan_theta, true);
+    EXPECT_GE(s, lo) << "tan θ " << tan_theta;
+    EXPECT_LE(s, hi) << "tan θ " << tan_theta;
+    std::printf("direct, block on slab, tan θ %.1f: slid %.5f m, Coulomb %.5f, single particle %.5f\n", tan_theta, s, lo, hi);
+  }
+  const double theta = std::atan(0.4);
+  const double kinetic = 0.5 * kG * (std::sin(theta) - 0.3 * std::cos(theta)) * t * t;
+  const double frictionless = 0.5 * kG * std::sin(theta) * t * t;
+  const double s = slide(0.4, true), free = slide(0.4, false);
+  EXPECT_LE(s, kinetic * 1.01);
+  EXPECT_LT(s, 0.5 * frictionless);
+  // Frictionless, the discrete slide leads ½ g sin θ t² by at most g sin θ h t (as above, a = g sin θ).
+  EXPECT_GE(free, frictionless);
+  EXPECT_LE(free, frictionless + kG * std::sin(theta) * h * t);
+  std::printf("direct, block on slab, tan θ 0.4 (below μ_s): slid %.5f m (μ_d alone %.5f), frictionless %.5f (%.5f)\n", s,
+              kinetic, free, frictionless);
+}

@@ -908,21 +908,7 @@ TEST(XpbdBodies, HeadOnCollisionConservesMomentum) {
 // the test asserts it is no faster than that and slower than without friction.
 TEST(XpbdBodies, BlockSlidingOnASlabFollowsCoulomb) {
   auto slide = [](double tan_theta, int substeps) {
-    const double theta = std::atan(tan_theta);
-    SoftBodyWorld w;
-    w.physics.gravity = kG * Vec3d(std::sin(theta), -std::cos(theta), 0);
-    w.physics.body_contacts = true;
-    w.physics.substeps = substeps;
-    Body slab;
-    slab.mesh = "slab";
-    slab.static_friction = 0.5;
-    slab.dynamic_friction = 0.3;
-    add_body(w, test::box_tets(8, 1, 4, 0.1), slab, "/bodies/0");
-    for (int i = w.bodies[0].vertex_begin; i < w.bodies[0].vertex_end; ++i) w.inv_mass[static_cast<std::size_t>(i)] = 0;
-    Body block = slab;
-    block.mesh = "block";
-    block.translate = Vec3d(0.05, 0.1, 0.15);  // resting on the slab's top, y = 0
-    add_body(w, test::box_tets(1, 1, 1, 0.1), block, "/bodies/1");
+    const SoftBodyWorld w = test::block_on_slab_world(tan_theta, substeps);
     const int b0 = w.bodies[1].vertex_begin, b1 = w.bodies[1].vertex_end;
     auto mean_x = [&](const std::vector<Vec3d>& x) {
       double c = 0;
