@@ -144,11 +144,14 @@ int cmd_simulate(const std::vector<std::string>& args) {
     sim->step_frame();
     s = sim->state();
     d = diagnose(world, s, f, f * world.physics.dt);
-    csv += diagnostics_csv_row(d);
-    if (std::string t = sim->trouble(); !t.empty() && trouble_frames++ == 0) {
-      first_trouble = f;
-      trouble = std::move(t);
+    if (std::string t = sim->trouble(); !t.empty()) {
+      d.solver_trouble = 1;
+      if (trouble_frames++ == 0) {
+        first_trouble = f;
+        trouble = std::move(t);
+      }
     }
+    csv += diagnostics_csv_row(d);
     worst.max_abs_volume_error = std::max(worst.max_abs_volume_error, d.max_abs_volume_error);
     worst.max_edge_strain = std::max(worst.max_edge_strain, d.max_edge_strain);
     worst.inverted_tets = std::max(worst.inverted_tets, d.inverted_tets);

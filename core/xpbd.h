@@ -115,6 +115,9 @@ struct FrameDiagnostics {
   double max_ground_penetration = 0;  // m: max over particles of (ground height − y), 0 without ground
   int non_finite = 0;  // particles whose position or velocity is NaN or infinite
   Vec3d momentum = Vec3d::Zero();  // kg m/s: Σ m v over unpinned particles
+  // 1 when the frame's solve reported numerical trouble it went on past (Simulation::trouble():
+  // the direct solve's active set at its pass cap); diagnose() cannot see it, the caller sets it.
+  int solver_trouble = 0;
 };
 
 FrameDiagnostics diagnose(const SoftBodyWorld& world, const SimState& state, int frame, double time);

@@ -121,8 +121,14 @@ TEST(XpbdWorld, DiagnosticsOfTheRestStateAndCsv) {
   auto count = [](const std::string& t) { return std::count(t.begin(), t.end(), ','); };
   EXPECT_EQ(count(header), count(row));
   for (const char* col : {"frame", "time", "kinetic_energy", "potential_energy", "volume_ratio", "max_abs_volume_error",
-                          "max_edge_strain", "inverted_tets", "contacts"})
+                          "max_edge_strain", "inverted_tets", "contacts", "solver_trouble"})
     EXPECT_NE(header.find(col), std::string::npos) << col;
+  // solver_trouble is the last column, as the caller set it.
+  EXPECT_EQ(header.substr(header.rfind(',') + 1), "solver_trouble\n");
+  EXPECT_EQ(row.substr(row.rfind(',') + 1), "0\n");
+  d.solver_trouble = 1;
+  const std::string flagged = diagnostics_csv_row(d);
+  EXPECT_EQ(flagged.substr(flagged.rfind(',') + 1), "1\n");
 }
 
 TEST(XpbdWorld, SleepKeyParses) {
