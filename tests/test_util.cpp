@@ -167,4 +167,11 @@ double mean_x(const std::vector<Vec3d>& x) {
   return c;
 }
 
+double mean_x(const std::vector<Vec3d>& x, const SoftBodyRange& body) {
+  const int b0 = body.vertex_begin, b1 = body.vertex_end;
+  double c = 0;
+  for (int i = b0; i < b1; ++i) c += x[static_cast<std::size_t>(i)].x() / (b1 - b0);
+  return c;
+}
+
 }  // namespace softmarch::test

@@ -57,5 +57,7 @@ SoftBodyWorld normal_step_in_free_space(SoftBodyWorld w, const SimState& s);
 
 // The mean x of the positions (the block's slide).
 double mean_x(const std::vector<Vec3d>& x);
+// The mean x of one body's vertices (the block of block_on_slab_world: its body 1).
+double mean_x(const std::vector<Vec3d>& x, const SoftBodyRange& body);
 
 }  // namespace softmarch::test

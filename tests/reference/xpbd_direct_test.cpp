@@ -314,19 +314,13 @@ TEST(XpbdDirect, BlockSlidingOnASlabFollowsCoulomb) {
     SoftBodyWorld w = direct(test::block_on_slab_world(tan_theta, 40));
     if (!friction)
       for (auto& b : w.bodies) b.static_friction = b.dynamic_friction = 0;
-    const int b0 = w.bodies[1].vertex_begin, b1 = w.bodies[1].vertex_end;
-    auto mean_x = [&](const std::vector<Vec3d>& x) {
-      double c = 0;
-      for (int i = b0; i < b1; ++i) c += x[static_cast<std::size_t>(i)].x() / (b1 - b0);
-      return c;
-    };
     ref::ReferenceSimulation sim(w);
     for (int f = 1; f <= 30; ++f) {
       sim.step_frame();
       EXPECT_EQ(sim.trouble(), "") << "tan θ " << tan_theta << ", frame " << f;
     }
     EXPECT_EQ(diagnose(w, sim.state(), 30, 0.5).inverted_tets, 0) << "tan θ " << tan_theta;
-    return mean_x(sim.state().x) - mean_x(w.x);
+    return test::mean_x(sim.state().x, w.bodies[1]) - test::mean_x(w.x, w.bodies[1]);
   };
   const double t = 0.5, h = 1.0 / 60 / 40;
   for (double tan_theta : {0.7, 1.0}) {

@@ -909,15 +909,9 @@ TEST(XpbdBodies, HeadOnCollisionConservesMomentum) {
 TEST(XpbdBodies, BlockSlidingOnASlabFollowsCoulomb) {
   auto slide = [](double tan_theta, int substeps) {
     const SoftBodyWorld w = test::block_on_slab_world(tan_theta, substeps);
-    const int b0 = w.bodies[1].vertex_begin, b1 = w.bodies[1].vertex_end;
-    auto mean_x = [&](const std::vector<Vec3d>& x) {
-      double c = 0;
-      for (int i = b0; i < b1; ++i) c += x[static_cast<std::size_t>(i)].x() / (b1 - b0);
-      return c;
-    };
     ref::ReferenceSimulation sim(w);
     for (int f = 0; f < 30; ++f) sim.step_frame();
-    return mean_x(sim.state().x) - mean_x(w.x);
+    return test::mean_x(sim.state().x, w.bodies[1]) - test::mean_x(w.x, w.bodies[1]);
   };
   const double t = 0.5;
   for (double tan_theta : {0.7, 1.0}) {
