@@ -161,6 +161,12 @@ SoftBodyWorld normal_step_in_free_space(SoftBodyWorld w, const SimState& s) {
   return w;
 }
 
+CoulombSlide coulomb_slide(double theta, double mu_d, double t, double h) {
+  const double g = 9.81;
+  const double a = g * (std::sin(theta) - mu_d * std::cos(theta));
+  return {0.5 * a * t * t, 0.5 * a * t * (t - h) + g * std::sin(theta) * h * t};
+}
+
 double mean_x(const std::vector<Vec3d>& x) {
   double c = 0;
   for (const auto& p : x) c += p.x() / static_cast<double>(x.size());

@@ -55,6 +55,15 @@ SoftBodyWorld particle_on_incline_world(double theta, double mu_s, double mu_d);
 // (dt = 1/60 s, damping 2/s) in free space (no gravity, no ground).
 SoftBodyWorld normal_step_in_free_space(SoftBodyWorld w, const SimState& s);
 
+// Coulomb's slide down an incline of angle theta (dynamic friction mu_d, g = 9.81) after time t at
+// substep h: the continuous ½ a t², a = g (sin θ − μ_d cos θ), and a single particle's discrete
+// solution ½ a t (t − h) + g sin θ h t (derived in XpbdPhysics' incline test), which leads it by at
+// most g sin θ h t. The two ends of the bracket the friction tests hold a slide to.
+struct CoulombSlide {
+  double continuous, discrete;
+};
+CoulombSlide coulomb_slide(double theta, double mu_d, double t, double h);
+
 // The mean x of the positions (the block's slide).
 double mean_x(const std::vector<Vec3d>& x);
 // The mean x of one body's vertices (the block of block_on_slab_world: its body 1).

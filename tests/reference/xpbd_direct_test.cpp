@@ -132,10 +132,9 @@ TEST(XpbdDirect, ParticleOnAnSdfInclineFollowsCoulomb) {
   ref::ReferenceSimulation sim(w);
   for (int f = 0; f < 60; ++f) sim.step_frame();
   const double h = w.physics.dt / w.physics.substeps, t = 1.0;
-  const double a = kG * (std::sin(theta) - mu_d * std::cos(theta));
   const Vec3d down_slope(-std::cos(theta), -std::sin(theta), 0);
   const Vec3d x = sim.state().x[0];
-  const double want = 0.5 * a * t * (t - h) + kG * std::sin(theta) * h * t;
+  const double want = test::coulomb_slide(theta, mu_d, t, h).discrete;
   EXPECT_NEAR(x.dot(down_slope), want, 1.5e-7);
   EXPECT_NEAR(x.dot(w.sdf->normal), 0.0, 1e-12) << "on the plane";
   std::printf("direct, particle at 30 deg: slid %.12f m, closed form %.12f m\n", x.dot(down_slope), want);
@@ -161,12 +160,12 @@ TEST(XpbdDirect, BlockOnAnInclineSticksAtOneIteration) {
   EXPECT_LT(std::abs(stuck), 1e-4);
   EXPECT_NEAR(stuck, early, 1e-9) << "it must not move once in contact";
   const double theta = std::atan(0.7), t = 0.5, h = 1.0 / 600;
-  const double a = kG * (std::sin(theta) - 0.3 * std::cos(theta));
+  const test::CoulombSlide bracket = test::coulomb_slide(theta, 0.3, t, h);
   const double slid = slide(0.7, 30, nullptr);
-  EXPECT_GE(slid, 0.5 * a * t * t);
+  EXPECT_GE(slid, bracket.continuous);
   std::printf("direct, one iteration: tan 0.45 stuck at %.3g m (moved %.3g m after 0.33 s); tan 0.7 slid %.5f m in 0.5 s "
               "(Coulomb bracket %.5f to %.5f)\n",
-              stuck, stuck - early, slid, 0.5 * a * t * t, 0.5 * a * t * (t - h) + kG * std::sin(theta) * h * t);
+              stuck, stuck - early, slid, bracket.continuous, bracket.discrete);
 }
 
 // Mass ratio 10⁶ inside a body: the coarse bunny (compliance 0) with its particle masses
@@ -324,9 +323,7 @@ TEST(XpbdDirect, BlockSlidingOnASlabFollowsCoulomb) {
   };
   const double t = 0.5, h = 1.0 / 60 / 40;
   for (double tan_theta : {0.7, 1.0}) {
-    const double theta = std::atan(tan_theta);
-    const double a = kG * (std::sin(theta) - 0.3 * std::cos(theta));
-    const double lo = 0.5 * a * t * t, hi = 0.5 * a * t * (t - h) + kG * std::sin(theta) * h * t;
+    const auto [lo, hi] = test::coulomb_slide(std::atan(tan_theta), 0.3, t, h);
     const double s = slide(tan_theta, true);
     EXPECT_GE(s, lo) << "tan θ " << tan_theta;
     EXPECT_LE(s, hi) << "tan θ " << tan_theta;

@@ -339,10 +339,9 @@ TEST(XpbdPhysics, StaticAndDynamicFrictionOnAnIncline) {
     ref::ReferenceSimulation sim(w);
     for (int f = 0; f < 60; ++f) sim.step_frame();
     const double h = w.physics.dt / w.physics.substeps, t = 1.0;
-    const double a = kG * (std::sin(theta) - mu_d * std::cos(theta));
     const Vec3d down_slope(-std::cos(theta), -std::sin(theta), 0);
     const Vec3d x = sim.state().x[0];
-    EXPECT_NEAR(x.dot(down_slope), 0.5 * a * t * (t - h) + kG * std::sin(theta) * h * t, 1e-12);
+    EXPECT_NEAR(x.dot(down_slope), test::coulomb_slide(theta, mu_d, t, h).discrete, 1e-12);
     EXPECT_NEAR(x.dot(w.sdf->normal), 0.0, 1e-12) << "on the plane";
     EXPECT_EQ(sim.state().contacts, 1);
   }
@@ -368,10 +367,10 @@ TEST(XpbdPhysics, BlockOnAnInclineSticksBelowTheStaticAngle) {
   EXPECT_LT(std::abs(stuck), 1e-4);
   EXPECT_NEAR(stuck, early, 1e-9) << "it must not move once in contact";
   const double theta = std::atan(0.7), t = 0.5, h = 1.0 / 600;
-  const double a = kG * (std::sin(theta) - 0.3 * std::cos(theta));
+  const test::CoulombSlide bracket = test::coulomb_slide(theta, 0.3, t, h);
   const double slid = run(0.7, 4, 30, nullptr);
-  EXPECT_GE(slid, 0.5 * a * t * t);
-  EXPECT_LE(slid, 0.5 * a * t * (t - h) + kG * std::sin(theta) * h * t);
+  EXPECT_GE(slid, bracket.continuous);
+  EXPECT_LE(slid, bracket.discrete);
   const double one_sweep = run(0.45, 1, 30, nullptr);
   std::printf("block on an incline: tan 0.45 stuck at %.3g m (moved %.3g m after 0.33 s); tan 0.7 slid %.5f m in 0.5 s; "
               "one iteration, tan 0.45: slid %.4f m in 0.5 s\n",
@@ -915,9 +914,7 @@ TEST(XpbdBodies, BlockSlidingOnASlabFollowsCoulomb) {
   };
   const double t = 0.5;
   for (double tan_theta : {0.7, 1.0}) {
-    const double theta = std::atan(tan_theta), h = 1.0 / 60 / 40;
-    const double a = kG * (std::sin(theta) - 0.3 * std::cos(theta));
-    const double lo = 0.5 * a * t * t, hi = 0.5 * a * t * (t - h) + kG * std::sin(theta) * h * t;
+    const auto [lo, hi] = test::coulomb_slide(std::atan(tan_theta), 0.3, t, 1.0 / 60 / 40);
     const double s = slide(tan_theta, 40);
     EXPECT_GE(s, lo) << "tan θ " << tan_theta;
     EXPECT_LE(s, hi) << "tan θ " << tan_theta;
