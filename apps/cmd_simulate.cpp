@@ -14,6 +14,7 @@
 #include "core/io/formats.h"
 #include "core/scene.h"
 #include "core/xpbd.h"
+#include "reference/xpbd/body_contact.h"
 
 namespace softmarch::app {
 
@@ -25,7 +26,10 @@ collider) for N frames of physics.dt each, and writes
   DIR/diagnostics.csv   a header, then one row per frame (frame 0 is the initial state): time,
                         kinetic, potential (gravity), elastic and total energy, volume_ratio (all
                         tets, current over rest), max_abs_volume_error (max over tets |V-V0|/V0),
-                        max_edge_strain, inverted_tets, contacts, non_finite, momentum x y z
+                        max_edge_strain, inverted_tets, contacts, max_ground_penetration,
+                        body_penetrations and max_body_penetration (with physics.body_contacts:
+                        boundary vertices of a body inside another, the deepest one's depth),
+                        non_finite, momentum x y z, solver_trouble
   DIR/final.node        positions after the last frame, bodies in scene order, vertices in input
                         order (with final.ele and final.face: the tets and surfaces, global indices)
   DIR/surface_NNNNN.vtk and DIR/surface.vtk.series   with --vtk: the bodies' surfaces every K frames
@@ -131,8 +135,29 @@ int cmd_simulate(const std::vector<std::string>& args) {
     series << (first_vtk ? "" : ",\n") << "    {\"name\": \"" << name << "\", \"time\": " << f * world.physics.dt << "}";
     first_vtk = false;
   };
+  // Body against body: what each frame leaves inside (the contact pass's residue, or a body
+  // pushed through another), measured the same way for every backend.
+  std::unique_ptr<ref::BodyContacts> body_contacts;
+  if (world.physics.body_contacts) body_contacts = std::make_unique<ref::BodyContacts>(world);
+  int deepest_frame = 0, deepest_body = -1, deepest_other = -1;
+  double deepest = 0;
+  auto diagnose_frame = [&](const SimState& st, int f) {
+    FrameDiagnostics fd = diagnose(world, st, f, f * world.physics.dt);
+    if (body_contacts && fd.non_finite == 0) {
+      const ref::BodyContacts::Overlap o = body_contacts->overlap(st.x.data());
+      fd.body_penetrations = o.vertices;
+      fd.max_body_penetration = o.max_depth;
+      if (o.max_depth > deepest) {
+        deepest = o.max_depth;
+        deepest_frame = f;
+        deepest_body = o.body;
+        deepest_other = o.other;
+      }
+    }
+    return fd;
+  };
   SimState s = sim->state();
-  FrameDiagnostics d = diagnose(world, s, 0, 0.0);
+  FrameDiagnostics d = diagnose_frame(s, 0);
   csv += diagnostics_csv_row(d);
   if (vtk) write_frame_vtk(0, s);
   FrameDiagnostics worst = d;
@@ -143,7 +168,7 @@ int cmd_simulate(const std::vector<std::string>& args) {
   for (int f = 1; f <= frames; ++f) {
     sim->step_frame();
     s = sim->state();
-    d = diagnose(world, s, f, f * world.physics.dt);
+    d = diagnose_frame(s, f);
     if (std::string t = sim->trouble(); !t.empty()) {
       d.solver_trouble = 1;
       if (trouble_frames++ == 0) {
@@ -186,6 +211,13 @@ int cmd_simulate(const std::vector<std::string>& args) {
               d.kinetic_energy, d.contacts, d.inverted_tets);
   std::printf("  worst over the run: |V-V0|/V0 %.3g, edge strain %.3g, inverted tets %d\n", worst.max_abs_volume_error,
               worst.max_edge_strain, worst.inverted_tets);
+  if (body_contacts) {
+    if (deepest > 0)
+      std::printf("  deepest body penetration %.3g m, at frame %d (a vertex of /bodies/%d inside /bodies/%d)\n", deepest,
+                  deepest_frame, deepest_body, deepest_other);
+    else
+      std::printf("  deepest body penetration 0 m (no vertex of a body inside another at the end of any frame)\n");
+  }
   std::printf("  wrote %s/diagnostics.csv%s\n", out_dir.c_str(), failed_frame < 0 ? ", final.node, final.ele, final.face" : "");
   if (trouble_frames > 0)
     std::fprintf(stderr, "simulate: warning: numerical trouble in %d frames, the first at frame %d: %s\n", trouble_frames,

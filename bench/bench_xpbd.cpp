@@ -15,7 +15,8 @@
 // hills into each other in this window), optimized only.
 // Counters: fps and tet_substeps_per_s from the wall time of the measured frames; contacts, the
 // volume error and inverted tets after them (so they are read after different frame counts on
-// different backends). Quote medians: --benchmark_repetitions=5 --benchmark_report_aggregates_only=true.
+// different backends), and with body contacts body_depth, the deepest vertex of a body left inside
+// another (m, BodyContacts::overlap). Quote medians: --benchmark_repetitions=5 --benchmark_report_aggregates_only=true.
 // The target: 100 bunnies at >= 60 fps, >= 5x Bullet's and >= 20x the reference's rate.
 #include <benchmark/benchmark.h>
 
@@ -26,6 +27,7 @@
 #include "core/xpbd.h"
 #include "optimized/cpu/xpbd.h"
 #include "oracles/bullet/bullet.h"
+#include "reference/xpbd/body_contact.h"
 #include "reference/xpbd/xpbd.h"
 
 namespace {
@@ -114,6 +116,8 @@ void BM_Landscape(benchmark::State& st) {
   st.counters["inverted"] = d.inverted_tets;
   st.counters["contacts"] = d.contacts;
   st.counters["non_finite"] = d.non_finite;
+  if (w.physics.body_contacts)  // what the contact pass leaves inside after the last frame (m)
+    st.counters["body_depth"] = ref::BodyContacts(w).overlap(sim->state().x.data()).max_depth;
 }
 
 // Run time against error at equal cost: substeps s and iterations k with s·k = 40 constraint sweeps

@@ -113,6 +113,12 @@ struct FrameDiagnostics {
   int inverted_tets = 0;            // V ≤ 0
   int contacts = 0;
   double max_ground_penetration = 0;  // m: max over particles of (ground height − y), 0 without ground
+  // Body against body, at the end of the frame (physics.body_contacts on; 0 when off, where bodies
+  // pass through each other by design): the boundary vertices of a body inside another and the
+  // deepest one's distance to the other's surface (m). diagnose() does not compute them (they need
+  // reference/xpbd/body_contact.h, BodyContacts::overlap); the caller sets them.
+  int body_penetrations = 0;
+  double max_body_penetration = 0;
   int non_finite = 0;  // particles whose position or velocity is NaN or infinite
   Vec3d momentum = Vec3d::Zero();  // kg m/s: Σ m v over unpinned particles
   // 1 when the frame's solve reported numerical trouble it went on past (Simulation::trouble():

@@ -124,6 +124,10 @@ softmarch_cli(simulate_bad_density 2 "/bodies/0/density" simulate ${ST}/bad_dens
 softmarch_cli(simulate_direct 0 "wrote ${OUT}/direct/diagnostics.csv" simulate ${ST}/direct_solver.json --frames 3 --out ${OUT}/direct)
 softmarch_cli(simulate_direct_optimized 2 "is built in the reference backend only" simulate ${ST}/direct_solver.json --frames 1 --out ${OUT}/x --impl optimized)
 softmarch_cli(simulate_direct_body_contacts 0 "wrote ${OUT}/direct_bodies/diagnostics.csv" simulate ${ST}/direct_body_contacts.json --frames 1 --out ${OUT}/direct_bodies)
+# Two bunnies started 5 cm apart, into each other: the summary names the deepest vertex inside
+# (frame 0, the start: 6.7 cm from the other's surface).
+softmarch_cli(simulate_body_overlap 0 "deepest body penetration 0.0673 m, at frame 0 (a vertex of /bodies/1 inside /bodies/0)"
+              simulate ${ST}/body_overlap.json --frames 2 --out ${OUT}/overlap)
 softmarch_cli(simulate_stiff_warning 0 "warning: /bodies/0: Neo-Hookean stiffness number" simulate ${ST}/stiff_neo_hookean.json --frames 1 --out ${OUT}/stiff)
 
 # softmarch render and softmarch diff.

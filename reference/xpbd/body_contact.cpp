@@ -245,6 +245,26 @@ std::vector<BodyContacts::Found> BodyContacts::find(int a, int b, const Aabb& bo
   return out;
 }
 
+BodyContacts::Overlap BodyContacts::overlap(const Vec3d* x) const {
+  Overlap o;
+  std::vector<Aabb> boxes;
+  for (int b = 0; b < bodies(); ++b) boxes.push_back(box(b, x));
+  for (int a = 0; a < bodies(); ++a)
+    for (int b = 0; b < bodies(); ++b) {
+      const std::size_t ia = static_cast<std::size_t>(a), ib = static_cast<std::size_t>(b);
+      if (a == b || Aabb::intersect(boxes[ia], boxes[ib]).empty()) continue;
+      for (const Found& f : find(a, b, boxes[ia], boxes[ib], x)) {
+        ++o.vertices;
+        if (-f.C > o.max_depth) {
+          o.max_depth = -f.C;
+          o.body = a;
+          o.other = b;
+        }
+      }
+    }
+  return o;
+}
+
 std::array<double, 2> BodyContacts::friction(int a, int b) const {
   const Mesh& A = meshes_[static_cast<std::size_t>(a)];
   const Mesh& B = meshes_[static_cast<std::size_t>(b)];

@@ -38,6 +38,16 @@ class BodyContacts {
   // Every vertex of body a inside body b at positions x, in the order resolve visits them
   // (physics.solver direct makes them rows of its system, direct.cpp).
   std::vector<Found> find(int a, int b, const Aabb& box_a, const Aabb& box_b, const Vec3d* x) const;
+  // What is left inside after a step (softmarch simulate's diagnostics): over every ordered pair of
+  // bodies whose boxes overlap, the boundary vertices of one inside the other (find), and the
+  // deepest of them, −C (m): its distance to the other body's nearest boundary triangle, with the
+  // two bodies (−1 when none is inside).
+  struct Overlap {
+    int vertices = 0;
+    double max_depth = 0;
+    int body = -1, other = -1;
+  };
+  Overlap overlap(const Vec3d* x) const;
   // The pair's friction coefficients: the means of bodies a's and b's (μ_s, μ_d).
   std::array<double, 2> friction(int a, int b) const;
   // Friction of a contact f pushed out by `depth` (m; the normal correction, w_p + Σ β_k² w_k times

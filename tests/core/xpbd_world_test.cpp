@@ -121,7 +121,8 @@ TEST(XpbdWorld, DiagnosticsOfTheRestStateAndCsv) {
   auto count = [](const std::string& t) { return std::count(t.begin(), t.end(), ','); };
   EXPECT_EQ(count(header), count(row));
   for (const char* col : {"frame", "time", "kinetic_energy", "potential_energy", "volume_ratio", "max_abs_volume_error",
-                          "max_edge_strain", "inverted_tets", "contacts", "solver_trouble"})
+                          "max_edge_strain", "inverted_tets", "contacts", "body_penetrations", "max_body_penetration",
+                          "solver_trouble"})
     EXPECT_NE(header.find(col), std::string::npos) << col;
   // solver_trouble is the last column, as the caller set it.
   EXPECT_EQ(header.substr(header.rfind(',') + 1), "solver_trouble\n");
@@ -129,6 +130,19 @@ TEST(XpbdWorld, DiagnosticsOfTheRestStateAndCsv) {
   d.solver_trouble = 1;
   const std::string flagged = diagnostics_csv_row(d);
   EXPECT_EQ(flagged.substr(flagged.rfind(',') + 1), "1\n");
+  // The body penetration pair, as the caller set it (apps/cmd_simulate.cpp, BodyContacts::overlap),
+  // under its two column names.
+  d.body_penetrations = 7;
+  d.max_body_penetration = 0.25;
+  const std::string bodies = diagnostics_csv_row(d);
+  const auto column = [&](const std::string& name) { return std::count(header.begin(), header.begin() + header.find(name), ','); };
+  auto field = [&](long k) {
+    std::size_t at = 0;
+    for (long i = 0; i < k; ++i) at = bodies.find(',', at) + 1;
+    return bodies.substr(at, bodies.find(',', at) - at);
+  };
+  EXPECT_EQ(field(column("body_penetrations")), "7");
+  EXPECT_EQ(field(column("max_body_penetration")), "0.25");
 }
 
 TEST(XpbdWorld, SleepKeyParses) {

@@ -945,3 +945,32 @@ TEST(XpbdBodies, VertexJustInsideAThinOverlapIsFound) {
   std::vector<char> touched(x.size(), 0);
   EXPECT_EQ(bc.resolve(0, 1, x.data(), w.inv_mass.data(), touched.data()), 4);
 }
+
+// BodyContacts::overlap, the diagnostics' count of what is left inside (softmarch simulate):
+// a 0.2 m cube A (2 × 2 × 2 cells, x, z in [0, 0.2], y in [−0.2, 0]) and a 0.1 m cube B placed at
+// (0.15, −0.05, 0.15). The overlap is the box [0.15, 0.2] × [−0.15, −0.05] × [0.15, 0.2]: B's boundary
+// vertices (0.15, −0.05, 0.15) and (0.15, −0.15, 0.15) are inside A, and A's boundary vertex
+// (0.2, −0.1, 0.2) (the midpoint of a cube edge) inside B; each is 0.05 m from the other body's
+// nearest face. Moved 0.1 m apart along x, none is inside.
+TEST(XpbdBodies, OverlapCountsTheVerticesInsideAndTheDeepest) {
+  SoftBodyWorld w;
+  w.physics.body_contacts = true;
+  Body a;
+  a.mesh = "a";
+  add_body(w, test::box_tets(2, 2, 2, 0.1), a, "/bodies/0");
+  Body b;
+  b.mesh = "b";
+  b.translate = Vec3d(0.15, -0.05, 0.15);
+  add_body(w, test::box_tets(1, 1, 1, 0.1), b, "/bodies/1");
+  const ref::BodyContacts bc(w);
+  const ref::BodyContacts::Overlap o = bc.overlap(w.x.data());
+  EXPECT_EQ(o.vertices, 3);
+  EXPECT_NEAR(o.max_depth, 0.05, 1e-12);
+  EXPECT_EQ(o.body + o.other, 1) << "the pair (0, 1) or (1, 0)";
+  std::vector<Vec3d> apart = w.x;
+  for (int i = w.bodies[1].vertex_begin; i < w.bodies[1].vertex_end; ++i) apart[static_cast<std::size_t>(i)].x() += 0.1;
+  const ref::BodyContacts::Overlap none = bc.overlap(apart.data());
+  EXPECT_EQ(none.vertices, 0);
+  EXPECT_EQ(none.max_depth, 0.0);
+  EXPECT_EQ(none.body, -1);
+}
