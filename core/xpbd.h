@@ -122,7 +122,8 @@ struct FrameDiagnostics {
   int non_finite = 0;  // particles whose position or velocity is NaN or infinite
   Vec3d momentum = Vec3d::Zero();  // kg m/s: Σ m v over unpinned particles
   // 1 when the frame's solve reported numerical trouble it went on past (Simulation::trouble():
-  // the direct solve's active set at its pass cap); diagnose() cannot see it, the caller sets it.
+  // under the direct solve, a Gauss–Newton step that raised its rows' residual, or the active set
+  // at its pass cap); diagnose() cannot see it, the caller sets it.
   int solver_trouble = 0;
 };
 

@@ -82,8 +82,24 @@
 //
 // physics.iterations is the number of these Gauss–Newton steps per substep, λ accumulated across
 // them as across the sweeps. The Neo-Hookean pair is two rows of the same system.
+//
+// Trouble, reported by trouble() and not mended. (1) The active set at its cap of passes. (2) A step
+// outside the range of its linearization. The step solves the linear model of every row it keeps,
+// C + J Δx + α̃ (λ + Δλ) = 0, exactly, so what the rows' residual r = Σ (C + α̃ λ)²/α̃ (the
+// weights of the incremental potential, J s²) holds after the step, with C evaluated again at
+// x + Δx, is the model's neglected second-order term alone; inside the linearization's range it is
+// smaller than r before the step (Newton's contraction). A step after which r is larger, and larger
+// than its rounding Σ (u · T_j)²/α̃_j (u the unit roundoff, T_j the sum of the magnitudes the row's
+// residual is formed from, |α̃_j λ_j| + Σ_k |∇_k C_j| |x_k|), is counted. Measured, every solve of
+// the other tests of tests/reference/xpbd_direct_test.cpp: r falls in each by 0.31 at most (the
+// frame 10x too long), except one at rounding level (the alternating-mass bunny, 1.29 times from
+// 4.8e-20, 0.003 of its rounding bound); the crushed slab (test
+// CrushedSlabReportsTheBadStepAndTheActiveSetCap): 5.6e3 and 6.9e4 times in the last two solves of
+// frame 4, the frame its energy jumps to 2e10 J, one frame before its active set reaches the cap.
 #include <Eigen/SparseCholesky>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <set>
 
 #include "reference/sdf/sdf.h"
@@ -109,6 +125,9 @@ struct Row {
   double C = 0, alpha_tilde = 0;
   double* lambda = nullptr;  // the multiplier this row accumulates over the substep's iterations
   RowKind kind = RowKind::Constraint;
+  // A Constraint row's source, to evaluate C again after the step (the merit test below): edge e
+  // (what 0), tet t's volume (1), its deviatoric (2) or hydrostatic (3) Neo-Hookean row.
+  int src = -1, what = 0;
   int normal_row = -1;  // a Stick row: its contact's row
   int body = -1;        // a Body row: its contact, body_found[body]
   double* depth = nullptr;  // a Contact row: the contact record's per-contact depth (static friction)
@@ -155,6 +174,11 @@ void ReferenceSimulation::solve_direct(double h, bool last) {
     return static_cast<int>(rows.size()) - 1;
   };
 
+  auto source = [&](int r, std::size_t src, int what) {
+    if (r < 0) return;
+    rows[static_cast<std::size_t>(r)].src = static_cast<int>(src);
+    rows[static_cast<std::size_t>(r)].what = what;
+  };
   // Distance constraints (the same C, ∇C and α as solve_distance, the inversion recovery included).
   for (std::size_t e = 0; e < w_.edges.size(); ++e) {
     if (w_.edge_compliance[e] < 0) continue;
@@ -164,7 +188,7 @@ void ReferenceSimulation::solve_direct(double h, bool last) {
     if (!(l > 1e-12 * w_.edge_rest[e])) continue;  // coincident particles: no direction this iteration
     const Vec3d g[2] = {d / l, -d / l};
     const int idx[2] = {a, b};
-    add(l - w_.edge_rest[e], g, idx, 2, edge_compliance(e, h) / h2, &lambda_edge_[e], RowKind::Constraint);
+    source(add(l - w_.edge_rest[e], g, idx, 2, edge_compliance(e, h) / h2, &lambda_edge_[e], RowKind::Constraint), e, 0);
   }
   // Tets: the volume constraint, or the Neo-Hookean pair as two rows.
   for (std::size_t t = 0; t < w_.tets.size(); ++t) {
@@ -174,13 +198,14 @@ void ReferenceSimulation::solve_direct(double h, bool last) {
       Vec3d gD[4], gH[4];
       if (!neo_hookean_gradients(t, CD, CH, gD, gH)) continue;
       const double V0 = w_.tet_rest_volume[t];
-      add(CD, gD, q.data(), 4, 1.0 / (w_.nh_mu[t] * V0 * h2), &lambda_dev_[t], RowKind::Constraint);
-      add(CH, gH, q.data(), 4, 1.0 / (w_.nh_lambda[t] * V0 * h2), &lambda_hyd_[t], RowKind::Constraint);
+      source(add(CD, gD, q.data(), 4, 1.0 / (w_.nh_mu[t] * V0 * h2), &lambda_dev_[t], RowKind::Constraint), t, 2);
+      source(add(CH, gH, q.data(), 4, 1.0 / (w_.nh_lambda[t] * V0 * h2), &lambda_hyd_[t], RowKind::Constraint), t, 3);
     } else if (w_.volume_compliance[t] >= 0) {
       Vec3d g[4];
       const double V = volume_gradients(t, g);
       tet_inverted_[t] = V <= 0;
-      add(V - w_.tet_rest_volume[t], g, q.data(), 4, w_.volume_compliance[t] / h2, &lambda_vol_[t], RowKind::Constraint);
+      source(add(V - w_.tet_rest_volume[t], g, q.data(), 4, w_.volume_compliance[t] / h2, &lambda_vol_[t], RowKind::Constraint),
+             t, 1);
     }
   }
   // Contacts at the linearization, each with its static friction rows. A contact is a row C + n·Δx
@@ -492,6 +517,45 @@ void ReferenceSimulation::solve_direct(double h, bool last) {
   // Apply: positions, multipliers, and the contact records the velocity pass and the projection read.
   for (std::size_t i = 0; i < n; ++i)
     if (dof[i] >= 0) x_[i] += dx.segment<3>(dof[i]);
+  // The step's check (the header's "Trouble"): the residual of the rows it solved, before and after.
+  {
+    double before = 0, after = 0, rounding = 0;
+    for (const Row& r : rows) {
+      if (!r.active) continue;
+      double C1 = r.C;  // C at x + Δx: evaluated again for a constraint, the row's own linear C + J Δx otherwise
+      if (r.kind == RowKind::Constraint) {
+        const auto t = static_cast<std::size_t>(r.src);
+        if (r.what == 0) {
+          C1 = (x_[static_cast<std::size_t>(w_.edges[t][0])] - x_[static_cast<std::size_t>(w_.edges[t][1])]).norm() -
+               w_.edge_rest[t];
+        } else if (r.what == 1) {
+          Vec3d g[4];
+          C1 = volume_gradients(t, g) - w_.tet_rest_volume[t];
+        } else {
+          double CD = 0, CH = 0;
+          Vec3d gD[4], gH[4];
+          if (neo_hookean_gradients(t, CD, CH, gD, gH)) C1 = r.what == 2 ? CD : CH;
+        }
+      } else {
+        for (int a = 0; a < r.n; ++a) {
+          const int da = dof[static_cast<std::size_t>(r.idx[a])];
+          if (da >= 0) C1 += r.g[a].dot(dx.segment<3>(da));
+        }
+      }
+      const double lambda1 = *r.lambda + r.dlambda;
+      const double e0 = r.C + r.alpha_tilde * *r.lambda, e1 = C1 + r.alpha_tilde * lambda1;
+      before += e0 * e0 / r.alpha_tilde;
+      after += e1 * e1 / r.alpha_tilde;
+      double terms = std::abs(r.alpha_tilde * lambda1);  // the magnitudes e1 is formed from
+      for (int a = 0; a < r.n; ++a) terms += r.g[a].norm() * x_[static_cast<std::size_t>(r.idx[a])].norm();
+      const double u = std::numeric_limits<double>::epsilon() * terms;
+      rounding += u * u / r.alpha_tilde;
+    }
+    if (after > before && after > rounding) {
+      ++direct_rising_;
+      direct_worst_rise_ = std::max(direct_worst_rise_, before > 0 ? after / before : kInf);
+    }
+  }
   for (const Row& r : rows) {
     if (!r.active && !r.fixed) continue;
     *r.lambda += r.dlambda;
@@ -520,10 +584,19 @@ void ReferenceSimulation::solve_direct(double h, bool last) {
 }
 
 std::string ReferenceSimulation::trouble() const {
-  if (direct_capped_ == 0) return {};
-  return "physics.solver direct: the contact active set did not settle within " + std::to_string(kDirectActiveSetPasses) +
-         " passes in " + std::to_string(direct_capped_) + " of the frame's " + std::to_string(direct_solves_) +
-         " solves (those solves went on with their last pass)";
+  std::string out;
+  if (direct_rising_ > 0) {
+    char ratio[32];
+    std::snprintf(ratio, sizeof ratio, "%.3g", direct_worst_rise_);
+    out = "physics.solver direct: a Gauss-Newton step raised the residual sum (C + alpha~ lambda)^2 / alpha~ of its rows "
+          "(" + std::string(ratio) + " times at worst) in " + std::to_string(direct_rising_) + " of the frame's " +
+          std::to_string(direct_solves_) + " solves: the linearization is out of its range there (the steps were kept)";
+  }
+  if (direct_capped_ > 0)
+    out += (out.empty() ? "physics.solver direct: " : "; ") + std::string("the contact active set did not settle within ") +
+           std::to_string(kDirectActiveSetPasses) + " passes in " + std::to_string(direct_capped_) + " of the frame's " +
+           std::to_string(direct_solves_) + " solves (those solves went on with their last pass)";
+  return out;
 }
 
 }  // namespace softmarch::ref

@@ -348,7 +348,8 @@ void ReferenceSimulation::substep(double h) {
 
 void ReferenceSimulation::step_frame() {
   const double h = w_.physics.dt / w_.physics.substeps;
-  direct_solves_ = direct_capped_ = 0;
+  direct_solves_ = direct_capped_ = direct_rising_ = 0;
+  direct_worst_rise_ = 0;
   std::fill(touched_.begin(), touched_.end(), 0);
   for (int s = 0; s < w_.physics.substeps; ++s) substep(h);
   contacts_ = 0;

@@ -79,6 +79,10 @@ class ReferenceSimulation final : public Simulation {
   // The direct solve's solves in this frame, and those whose active set did not settle within its
   // cap of passes (the last pass's solution is used).
   int direct_solves_ = 0, direct_capped_ = 0;
+  // … and those whose Gauss–Newton step raised the residual of its rows above rounding, with the
+  // largest factor (direct.cpp, "Trouble").
+  int direct_rising_ = 0;
+  double direct_worst_rise_ = 0;
 };
 
 // Registers the `reference` backend of the simulate capability.

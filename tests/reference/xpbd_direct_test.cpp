@@ -181,6 +181,7 @@ TEST(XpbdDirect, AlternatingMassBunnyKeepsItsShape) {
   const test::StressOutcome gs = test::run_stress(w, 45);
   const test::StressOutcome d = test::run_stress(direct(w), 45);
   ASSERT_TRUE(d.finite);
+  EXPECT_EQ(d.trouble, "") << "its one rising residual is at rounding level (direct.cpp, Trouble)";
   EXPECT_EQ(d.max_inverted, 0);
   EXPECT_NEAR(d.last.volume_ratio, 1.0, 1e-3);
   EXPECT_LT(d.last.max_edge_strain, 1e-3);
@@ -226,6 +227,9 @@ TEST(XpbdDirect, TimeStepTenTimesTooLargeStaysBelowGravitysSupply) {
     d = diagnose(w, sim.state(), f, f * w.physics.dt);
     ASSERT_EQ(d.non_finite, 0) << "frame " << f;
     EXPECT_EQ(d.max_ground_penetration, 0.0) << "frame " << f;
+    // The largest fall of the residual's ratio in a passing test, 0.31 at the impact (direct.cpp,
+    // Trouble): far from its range's end, but inside it.
+    EXPECT_EQ(sim.trouble(), "") << "frame " << f;
     max_kinetic = std::max(max_kinetic, d.kinetic_energy);
     max_inverted = std::max(max_inverted, d.inverted_tets);
     if (!first_contact && d.contacts > 0) first_contact = f;
@@ -279,23 +283,36 @@ TEST(XpbdDirect, HeavyBunnyRestsOnAStiffSlab) {
 }
 
 // The same heavy bunny with the slab's edges left at 1e-6 m/N: the 200-tonne bunny crushes the slab,
-// and the direct solve's active set stops settling (docs/xpbd.md: it then blew up). What it cannot
-// do must be reported, not passed over: trouble() names the cap from the first frame where a
-// solve's active set did not settle (measured: frame 5), and was empty before it.
-TEST(XpbdDirect, CrushedSlabReportsTheActiveSetCap) {
+// and the direct solve blows up (docs/xpbd.md). What it cannot do must be reported when it happens,
+// not passed over: trouble() names the Gauss–Newton step that raised its rows' residual (direct.cpp,
+// "Trouble") from the frame the kinetic energy jumps (measured: frame 4, from 2.15e4 J to 7.6e10 J),
+// and was empty before it; the active set's cap follows (measured: frame 5).
+TEST(XpbdDirect, CrushedSlabReportsTheBadStepAndTheActiveSetCap) {
   SoftBodyWorld w = direct(test::slab_and_bunny_world(kBunny, 0.01));
   for (int i = w.bodies[1].vertex_begin; i < w.bodies[1].vertex_end; ++i) w.inv_mass[static_cast<std::size_t>(i)] *= 1e-3;
   ref::ReferenceSimulation sim(w);
-  int first = 0;
+  int first = 0, capped = 0;
   std::string what;
-  for (int f = 1; f <= 12 && !first; ++f) {
+  double kinetic_before = 0, kinetic_at_first = 0;
+  for (int f = 1; f <= 12 && !capped; ++f) {
     sim.step_frame();
-    what = sim.trouble();
-    if (!what.empty()) first = f;
+    const std::string t = sim.trouble();
+    const double kinetic = diagnose(w, sim.state(), f, f * w.physics.dt).kinetic_energy;
+    if (!t.empty() && !first) {
+      first = f;
+      what = t;
+      kinetic_at_first = kinetic;
+    }
+    if (!first) kinetic_before = kinetic;
+    if (t.find("did not settle within 30 passes") != std::string::npos) capped = f;
   }
-  ASSERT_GT(first, 0) << "the active set settled in every solve of 12 frames";
-  EXPECT_NE(what.find("did not settle within 30 passes"), std::string::npos) << what;
-  std::printf("crushed slab: trouble from frame %d: %s\n", first, what.c_str());
+  ASSERT_GT(first, 0) << "no trouble in 12 frames";
+  EXPECT_NE(what.find("a Gauss-Newton step raised the residual"), std::string::npos) << what;
+  // Reported in the frame the energy jumps, not after it: the frames before it had no trouble.
+  EXPECT_GT(kinetic_at_first, 1e3 * kinetic_before);
+  EXPECT_GE(capped, first) << "the active set reached its cap within 12 frames";
+  std::printf("crushed slab: trouble from frame %d (KE %.3g J, the frame before %.3g J): %s\nactive-set cap from frame %d\n",
+              first, kinetic_at_first, kinetic_before, what.c_str(), capped);
 }
 
 // Friction between bodies under the direct solve: the pair's rule of body_contact.cpp, applied once

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <algorithm>
+#include <string>
 
 #include "core/xpbd.h"
 #include "reference/xpbd/body_contact.h"
@@ -16,6 +17,7 @@ struct StressOutcome {
   double max_kinetic = 0, max_penetration = 0;
   int max_inverted = 0;
   FrameDiagnostics last;
+  std::string trouble;  // the first frame's Simulation::trouble() that was not empty, "" when none
 };
 
 inline StressOutcome run_stress(const SoftBodyWorld& w, int frames) {
@@ -31,6 +33,7 @@ inline StressOutcome run_stress(const SoftBodyWorld& w, int frames) {
     o.max_kinetic = std::max(o.max_kinetic, o.last.kinetic_energy);
     o.max_penetration = std::max(o.max_penetration, o.last.max_ground_penetration);
     o.max_inverted = std::max(o.max_inverted, o.last.inverted_tets);
+    if (o.trouble.empty()) o.trouble = sim.trouble();
   }
   return o;
 }
