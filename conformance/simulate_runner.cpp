@@ -31,6 +31,11 @@
 //   alternating_bunny_direct  the coarse bunny (compliance 0) with masses alternating 1 t / 1 g,
 //                         dropped 5 cm, 0.75 s at 10 substeps: the recovery error below, held to the
 //                         gravity supply, 1 if a tet inverted in any frame (the sweeps: 523)
+// and one of body against body (physics.body_contacts):
+//   bunny_on_slab         the bunny dropped 0.1 m onto a slab lying on the ground, 3 s: the deepest
+//                         vertex of one body left inside the other at the end (m,
+//                         BodyContacts::overlap), infinite unless the bunny's lowest point is within
+//                         1 cm of the slab's top (it rests on it)
 // The recovery error is max(max edge strain, |V/V0 − 1|) at the end, 1 when any tet is still
 // inverted, and infinite when a particle went non-finite or the kinetic energy passed its bound
 // (the energy gravity can supply; the mirror's elastic energy).
@@ -44,6 +49,7 @@
 
 #include "conformance/conformance.h"
 #include "core/io/formats.h"
+#include "reference/xpbd/body_contact.h"
 
 namespace softmarch::conform {
 
@@ -199,6 +205,31 @@ Scenario build(const std::string& name) {
     s.world.physics.gravity = Vec3d::Zero();
     s.world.physics.damping = 2;
     s.frames = rigid ? 600 : 300;
+  } else if (name == "bunny_on_slab") {
+    // tests/test_util.cpp's slab_and_bunny_world: a 1.2 × 0.2 × 1.2 m slab of 0.1 m cells lying on
+    // the ground (top at y = 0.2), the bunny's lowest point 0.1 m above it, both compliance 1e-6 m/N
+    // on the edges and 0 on the volumes, damping 2/s, 3 s.
+    s.world.physics.ground_height = 0;
+    s.world.physics.damping = 2;
+    s.world.physics.body_contacts = true;
+    Body slab;
+    slab.mesh = "slab";
+    slab.translate = Vec3d(-0.6, 0.2, -0.6);
+    slab.edge_compliance = 1e-6;
+    slab.volume_compliance = 0;
+    slab.static_friction = 0.5;
+    slab.dynamic_friction = 0.3;
+    add_body(s.world, grid_tet_mesh(12, 2, 12, 0.1), slab, "/bodies/0");
+    const TetMesh mesh = io::read_tetgen(bunny_path());
+    double ymin = kInf;
+    for (const auto& p : mesh.vertices) ymin = std::min(ymin, p.y());
+    Body body;
+    body.mesh = bunny_path();
+    body.translate = Vec3d(0, 0.3 - ymin, 0);
+    body.edge_compliance = 1e-6;
+    body.volume_compliance = 0;
+    add_body(s.world, mesh, body, "/bodies/1");
+    s.frames = 180;
   } else if (name == "resting_bunny") {
     s.world = bunny(0.0, 0, 0, 0.8);
     s.world.bodies[0].dynamic_friction = 0.5;
@@ -296,6 +327,19 @@ double measure(const std::string& name, const Scenario& s, Simulation& sim) {
     }
     return worst;
   }
+  if (name == "bunny_on_slab") {
+    FrameDiagnostics d;
+    for (int f = 1; f <= s.frames; ++f) {
+      sim.step_frame();
+      d = diagnose(w, sim.state(), f, f * w.physics.dt);
+      if (d.non_finite) return kInf;
+    }
+    const std::vector<Vec3d> x = sim.state().x;
+    double lowest = kInf;
+    for (int i = w.bodies[1].vertex_begin; i < w.bodies[1].vertex_end; ++i) lowest = std::min(lowest, x[static_cast<std::size_t>(i)].y());
+    if (!(std::abs(lowest - 0.2) <= 0.01)) return kInf;  // fell into the slab or through it, or bounced off
+    return ref::BodyContacts(w).overlap(x.data()).max_depth;
+  }
   if (name == "mirrored_rigid_recovery") return recovery_error(w, sim, s.frames, kInf);
   if (name == "mirrored_recovery") {
     double U0 = 0;
@@ -314,7 +358,7 @@ const std::vector<std::string>& simulate_scenarios() {
                                                  "free_flight_momentum", "bunny_drop_volume", "resting_bunny",
                                                  "mass_ratio_chain",     "time_step_recovery", "mirrored_recovery",
                                                  "time_step_recovery_high", "mirrored_rigid_recovery",
-                                                 "mass_ratio_chain_direct", "alternating_bunny_direct"};
+                                                 "mass_ratio_chain_direct", "alternating_bunny_direct", "bunny_on_slab"};
   return names;
 }
 

@@ -59,4 +59,32 @@ void TetMesh::validate(const std::string& source) const {
   check_indices(faces, vertices.size(), "face", source);
 }
 
+TetMesh grid_tet_mesh(int nx, int ny, int nz, double cell) {
+  TetMesh m;
+  auto id = [&](int i, int j, int k) { return (k * (ny + 1) + j) * (nx + 1) + i; };
+  for (int k = 0; k <= nz; ++k)
+    for (int j = 0; j <= ny; ++j)
+      for (int i = 0; i <= nx; ++i) m.vertices.emplace_back(i * cell, -j * cell, k * cell);
+  const int perms[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+        for (const auto& p : perms) {
+          int c[3] = {i, j, k};
+          std::array<int, 4> t{};
+          t[0] = id(c[0], c[1], c[2]);
+          for (int s = 0; s < 3; ++s) {
+            ++c[p[s]];
+            t[static_cast<std::size_t>(s + 1)] = id(c[0], c[1], c[2]);
+          }
+          const auto& v = m.vertices;
+          const double vol = (v[static_cast<std::size_t>(t[1])] - v[static_cast<std::size_t>(t[0])])
+                                 .cross(v[static_cast<std::size_t>(t[2])] - v[static_cast<std::size_t>(t[0])])
+                                 .dot(v[static_cast<std::size_t>(t[3])] - v[static_cast<std::size_t>(t[0])]);
+          if (vol < 0) std::swap(t[2], t[3]);
+          m.tets.push_back(t);
+        }
+  return m;
+}
+
 }  // namespace softmarch

@@ -35,4 +35,10 @@ struct TetMesh {
   void validate(const std::string& source) const;
 };
 
+// A block of nx × ny × nz cubes of side `cell`, each cut into 6 positively oriented tets around its
+// main diagonal (the Kuhn split, so that neighbouring cubes share their faces' diagonals); x and z
+// run from 0 to n·cell, y from 0 down to −ny·cell. No faces (add_body finds the boundary). The
+// test slabs and blocks, and the conformance case simulate.bunny_on_slab.
+TetMesh grid_tet_mesh(int nx, int ny, int nz, double cell);
+
 }  // namespace softmarch

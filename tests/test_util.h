@@ -26,8 +26,8 @@ class TempDir {
 // The ../shared folder (anchors), or "" when absent (tests using it skip with a message).
 std::string shared_dir();
 
-// A box of nx × ny × nz cubes of side `cell`, each cut into the 6 positive tets around its main
-// diagonal (Kuhn), spanning x ∈ [0, nx cell], y ∈ [−ny cell, 0], z ∈ [0, nz cell].
+// core/mesh.h's grid_tet_mesh: nx × ny × nz cubes of side `cell` (Kuhn split), spanning
+// x ∈ [0, nx cell], y ∈ [−ny cell, 0], z ∈ [0, nz cell].
 TetMesh box_tets(int nx, int ny, int nz, double cell);
 
 // A vertical chain: particle 0 pinned at the origin, particles 1..n below it at spacing l0, each

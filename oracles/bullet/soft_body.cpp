@@ -11,7 +11,10 @@
 //   - damping kDP = min(1, damping · h) per substep (as v *= 1 − damping h);
 //   - collision margins 1 mm on the soft body, 0 on the ground (a box 2 m thick, top at the height);
 //   - body against body (physics.body_contacts): Bullet's vertex–face soft-soft collisions
-//     (fCollision::VF_SS);
+//     (fCollision::VF_SS) against each body's boundary triangles, appended as its faces. VF_SS is a
+//     proximity test within the two margins (2 mm): it stops slow bodies but does not keep them
+//     apart (test BodiesCollideWithVertexFaceContacts) and misses a node that crosses a face layer
+//     in one substep (conformance case simulate.bunny_on_slab);
 //   - the SDF world: each of its objects (core union_objects: the nodes below plain unions) becomes
 //     a static rigid body with the primitive's Bullet shape (shapes.h; a plane is a thick box), so
 //     a world of spheres, boxes, capsules, capped cylinders and planes collides as the XPBD solvers'
@@ -114,6 +117,10 @@ class BulletSimulation final : public Simulation {
         sb->appendTetra(q[0] - r.vertex_begin, q[1] - r.vertex_begin, q[2] - r.vertex_begin, q[3] - r.vertex_begin);
         volume_stiff |= w.volume_compliance[static_cast<std::size_t>(t)] == 0;
       }
+      // The boundary triangles, which VF_SS tests the other bodies' nodes against (without faces a
+      // soft body has nothing for them to collide with).
+      if (w.physics.body_contacts)
+        for (const auto& f : r.surface) sb->appendFace(f[0] - r.vertex_begin, f[1] - r.vertex_begin, f[2] - r.vertex_begin);
       for (int i = r.vertex_begin; i < r.vertex_end; ++i) sb->m_nodes[i - r.vertex_begin].m_v = bt(w.v[static_cast<std::size_t>(i)]);
       const double mean_w = links > 0 ? sum_w / links : 0;
       sb->m_materials[0]->m_kLST = static_cast<btScalar>(mean_w > 0 ? mean_w / (mean_w + alpha / (h * h)) : 1.0);

@@ -6,6 +6,7 @@
 #include "core/io/formats.h"
 #include "core/xpbd.h"
 #include "reference/sdf/sdf.h"
+#include "reference/xpbd/body_contact.h"
 #include "reference/xpbd/xpbd.h"
 
 using namespace softmarch;
@@ -146,4 +147,75 @@ TEST(BulletPeer, BunnyRestsOnAnSdfWorldOfPrimitives) {
   EXPECT_NEAR(com_height(w, s), com_height(w, r), 0.03);
   std::printf("bullet on SDF primitives: lowest node at f = %.4f m, COM %.4f m (reference %.4f m), volume ratio %.5f, contacts %d\n",
               lowest, com_height(w, s), com_height(w, r), d.volume_ratio, d.contacts);
+}
+
+// Body against body on the peer (physics.body_contacts: Bullet's VF_SS, its nodes against the other
+// body's faces, which the peer appends from the boundary triangles; without faces VF_SS had nothing
+// to collide with and bodies passed through each other). Two bunnies 2 cm apart along x, no
+// gravity, approaching at 0.3 m/s each (1 mm a substep between them), 2 s. With the key on the
+// peer must stop them (their centres never pass; measured: closest 0.62 m apart), with it off
+// they pass through each other. What VF_SS does not do is keep them apart: it tests each node
+// against the other's faces within the two margins (2 mm), and a node that gets past a face
+// layer is inside and no longer pushed, so the bunnies end entangled, a vertex 0.19 m inside the
+// other (measured, BodyContacts::overlap), where the reference's pass on the same scene leaves
+// none deeper than 1 mm (one substep's approach; measured 4e-17 m, closest 0.85 m) and they bounce
+// apart. (The
+// bunny of conformance case simulate.bunny_on_slab lands at 1.4 m/s and falls through the slab.)
+TEST(BulletPeer, BodiesCollideWithVertexFaceContacts) {
+  const TetMesh mesh = io::read_tetgen(kBunny);
+  const double width = mesh.bounds().extent().x();
+  auto world = [&](bool contacts) {
+    SoftBodyWorld w;
+    w.physics.gravity = Vec3d::Zero();
+    w.physics.body_contacts = contacts;
+    for (int k = 0; k < 2; ++k) {
+      Body b;
+      b.mesh = kBunny;
+      b.translate = Vec3d(k * (width + 0.02), 0, 0);
+      add_body(w, mesh, b, "/bodies/" + std::to_string(k));
+      const SoftBodyRange& r = w.bodies.back();
+      for (int i = r.vertex_begin; i < r.vertex_end; ++i) w.v[static_cast<std::size_t>(i)] = Vec3d(k ? -0.3 : 0.3, 0, 0);
+    }
+    return w;
+  };
+  auto centre_gap = [](const SoftBodyWorld& w, const SimState& s) {  // mean x of body 1 less body 0's
+    double c[2] = {0, 0};
+    for (int k = 0; k < 2; ++k) {
+      const SoftBodyRange& r = w.bodies[static_cast<std::size_t>(k)];
+      for (int i = r.vertex_begin; i < r.vertex_end; ++i) c[k] += s.x[static_cast<std::size_t>(i)].x() / (r.vertex_end - r.vertex_begin);
+    }
+    return c[1] - c[0];
+  };
+  struct Outcome {
+    double min_gap = kInf, depth = 0;
+  };
+  auto run = [&](Simulation& sim, const SoftBodyWorld& w) {
+    const ref::BodyContacts bc(w);
+    Outcome o;
+    for (int f = 1; f <= 120; ++f) {
+      sim.step_frame();
+      const SimState s = sim.state();
+      EXPECT_EQ(diagnose(w, s, f, f * w.physics.dt).non_finite, 0) << "frame " << f;
+      o.min_gap = std::min(o.min_gap, centre_gap(w, s));
+      o.depth = std::max(o.depth, bc.overlap(s.x.data()).max_depth);
+    }
+    return o;
+  };
+  Outcome peer[2];
+  for (int on = 0; on < 2; ++on) {
+    const SoftBodyWorld w = world(on == 1);
+    std::string why;
+    auto sim = bullet_backend().create(w, &why);
+    ASSERT_NE(sim, nullptr) << why;
+    peer[on] = run(*sim, w);
+  }
+  const SoftBodyWorld w = world(true);
+  ref::ReferenceSimulation ref_sim(w);
+  const Outcome reference = run(ref_sim, w);
+  EXPECT_LT(peer[0].min_gap, 0.0) << "without body contacts they pass through each other";
+  EXPECT_GT(peer[1].min_gap, 0.0) << "with them the centres must not pass";
+  EXPECT_LT(reference.depth, 1e-3) << "the reference's pass: one substep's approach at most";
+  std::printf("two bunnies at 0.3 m/s each, 2 s: bullet VF_SS closest centres %.4f m, deepest vertex %.3g m; without "
+              "contacts %.4f m; reference closest %.4f m, deepest %.3g m\n",
+              peer[1].min_gap, peer[1].depth, peer[0].min_gap, reference.min_gap, reference.depth);
 }
