@@ -43,7 +43,8 @@ collider) for N frames of physics.dt each, and writes
   --vtk-every K   every K-th frame only (default 1)
 
 A Neo-Hookean body too stiff for the substep (its stiffness number, docs/xpbd.md, above the
-largest measured stable) is warned about on stderr, with the substeps it needs.
+largest measured stable) is warned about on stderr under the Gauss-Seidel sweeps, with the
+substeps it needs (the direct solve, "physics": {"solver": "direct"}, is stable there).
 A frame with a NaN or infinite position stops the run: the diagnostics up to that frame are written,
 the frame is named on stderr, and the exit code is 1.
 exit codes: 0 success, 1 numerical failure, 2 bad input or usage (nothing is written then).
@@ -105,14 +106,16 @@ int cmd_simulate(const std::vector<std::string>& args) {
   if (scene.bodies.empty()) throw InputError(scene_path, 0, "/bodies", "the scene has no soft bodies to simulate");
   const SoftBodyWorld world = build_world(scene);
   // Known numerical trouble, reported before it happens: a Neo-Hookean body too stiff for the
-  // substep gains energy instead of losing it (core/xpbd.h, neo_hookean_stiffness).
-  if (const NeoHookeanStiffness st = neo_hookean_stiffness(world); st.number > kNeoHookeanStableStiffness) {
-    const int needed = static_cast<int>(std::ceil(world.physics.substeps * std::sqrt(st.number / kNeoHookeanStableStiffness)));
+  // substep gains energy under the sweeps instead of losing it (core/xpbd.h, neo_hookean_stiffness;
+  // the direct solve's geometric stiffness holds it, reference/xpbd/direct.cpp).
+  const NeoHookeanStiffness stiff = neo_hookean_stiffness(world);
+  if (stiff.number > kNeoHookeanStableStiffness && world.physics.solver == Physics::Solver::GaussSeidel) {
+    const int needed = static_cast<int>(std::ceil(world.physics.substeps * std::sqrt(stiff.number / kNeoHookeanStableStiffness)));
     std::fprintf(stderr,
                  "simulate: warning: /bodies/%d: Neo-Hookean stiffness number (omega h)^2 = %.3g at tet %d, above %.3g, "
                  "the largest measured stable; one sweep per substep may gain energy: use physics.substeps >= %d "
-                 "(now %d) or a smaller young_modulus\n",
-                 st.body, st.number, st.tet, kNeoHookeanStableStiffness, needed, world.physics.substeps);
+                 "(now %d), a smaller young_modulus, or physics.solver \"direct\" (reference backend)\n",
+                 stiff.body, stiff.number, stiff.tet, kNeoHookeanStableStiffness, needed, world.physics.substeps);
   }
   std::string why;
   std::unique_ptr<Simulation> sim = backend.create(world, &why);

@@ -86,7 +86,8 @@ struct NeoHookeanStiffness {
 NeoHookeanStiffness neo_hookean_stiffness(const SoftBodyWorld& world);
 // The largest s measured without energy gain on a hanging bar of 0.1 m cells (E = 1e6 Pa, 10
 // substeps); the coarse bunny gained none up to 0.98, the bar from 0.65 on (tests/reference/
-// xpbd_test.cpp, NeoHookeanStiffnessNumberMarksTheEnergyGain). `softmarch simulate` warns above it.
+// xpbd_test.cpp, NeoHookeanStiffnessNumberMarksTheEnergyGain). `softmarch simulate` warns above it
+// under the sweeps; the direct solve's geometric stiffness holds it (reference/xpbd/direct.cpp).
 inline constexpr double kNeoHookeanStableStiffness = 0.33;
 
 // For each tet, the indices into world.edges of its six edges (x0x1, x0x2, x0x3, x1x2, x1x3, x2x3);

@@ -87,6 +87,14 @@ function(softmarch_cli name rc expect)
     set_tests_properties(cli.${name} PROPERTIES ENVIRONMENT "${SOFTMARCH_TEST_ENV}")
   endif()
 endfunction()
+# The same, and the output must not contain `reject`.
+function(softmarch_cli_without name rc expect reject)
+  add_test(NAME cli.${name} COMMAND ${CMAKE_COMMAND} -DCMD=${SM} "-DARGS=${ARGN}" -DEXPECT_RC=${rc}
+           "-DEXPECT_OUT=${expect}" "-DREJECT_OUT=${reject}" -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect.cmake)
+  if(SOFTMARCH_TEST_ENV)
+    set_tests_properties(cli.${name} PROPERTIES ENVIRONMENT "${SOFTMARCH_TEST_ENV}")
+  endif()
+endfunction()
 foreach(impl reference optimized cgal cgal-parallel)
   softmarch_cli(delaunay_cube_${impl} 0 "check (CGAL exact predicates): valid"
                 delaunay ${DT}/cube.xyz -o ${OUT}/cube_${impl}.ele --impl ${impl} --check)
@@ -129,6 +137,9 @@ softmarch_cli(simulate_direct_body_contacts 0 "wrote ${OUT}/direct_bodies/diagno
 softmarch_cli(simulate_body_overlap 0 "deepest body penetration 0.0673 m, at frame 0 (a vertex of /bodies/1 inside /bodies/0)"
               simulate ${ST}/body_overlap.json --frames 2 --out ${OUT}/overlap)
 softmarch_cli(simulate_stiff_warning 0 "warning: /bodies/0: Neo-Hookean stiffness number" simulate ${ST}/stiff_neo_hookean.json --frames 1 --out ${OUT}/stiff)
+# The same body under the direct solve, whose geometric stiffness holds it: no warning.
+softmarch_cli_without(simulate_stiff_direct 0 "wrote ${OUT}/stiff_direct/diagnostics.csv" "Neo-Hookean stiffness number"
+                      simulate ${ST}/stiff_neo_hookean_direct.json --frames 1 --out ${OUT}/stiff_direct)
 
 # softmarch render and softmarch diff.
 set(RT ${CMAKE_CURRENT_SOURCE_DIR}/apps/render)

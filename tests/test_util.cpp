@@ -33,6 +33,32 @@ std::string shared_dir() {
 
 TetMesh box_tets(int nx, int ny, int nz, double cell) { return grid_tet_mesh(nx, ny, nz, cell); }
 
+double neo_hookean_bar_sag(int layers, double cell, double density, double mu) {
+  const double L = layers * cell;
+  double sag = 0;
+  for (int e = 0; e < layers; ++e) {
+    const double load = density * 9.81 * (L - (e + 0.5) * cell);  // g as the tests and physics.gravity
+    double lo = 1, hi = 2;
+    for (int it = 0; it < 200; ++it) {
+      const double s = 0.5 * (lo + hi);
+      (mu * (s - (2 * s - 1) / (s * s * s)) < load ? lo : hi) = s;
+    }
+    sag += cell * (0.5 * (lo + hi) - 1);
+  }
+  return sag;
+}
+
+double bar_sag(const SoftBodyWorld& w, const std::vector<Vec3d>& x, double L) {
+  double bottom = 0;
+  int corners = 0;
+  for (std::size_t i = 0; i < w.x.size(); ++i)
+    if (w.x[i].y() == -L) {
+      bottom += x[i].y();
+      ++corners;
+    }
+  return -bottom / corners - L;
+}
+
 
 SoftBodyWorld chain_world(int n, double m, double l0, double alpha) {
   SoftBodyWorld w;

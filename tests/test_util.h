@@ -30,6 +30,13 @@ std::string shared_dir();
 // x ∈ [0, nx cell], y ∈ [−ny cell, 0], z ∈ [0, nz cell].
 TetMesh box_tets(int nx, int ny, int nz, double cell);
 
+// A Neo-Hookean bar (ν = 0) of `layers` cells of side `cell` hanging from its pinned top face:
+// the 1D stable-Neo-Hookean elongation, each layer stretched to s with P(s) = μ (s − (2s − 1)/s³)
+// equal to the weight below its mid-height (bisection), Σ cell (s − 1) (m). bar_sag: how far the
+// bottom face (y = −L at rest) has come down at positions x, its corners' mean (m).
+double neo_hookean_bar_sag(int layers, double cell, double density, double mu);
+double bar_sag(const SoftBodyWorld& w, const std::vector<Vec3d>& x, double L);
+
 // A vertical chain: particle 0 pinned at the origin, particles 1..n below it at spacing l0, each
 // of mass m, joined by distance constraints of compliance alpha (no bodies, default physics).
 SoftBodyWorld chain_world(int n, double m, double l0, double alpha);

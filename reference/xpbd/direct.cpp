@@ -83,6 +83,24 @@
 // physics.iterations is the number of these Gauss–Newton steps per substep, λ accumulated across
 // them as across the sweeps. The Neo-Hookean pair is two rows of the same system.
 //
+// Geometric stiffness. XPBD's update is a Newton step on M (x − x̃) = ∇Cᵀ λ, C + α̃ λ = 0 that drops
+// the term −Σ λ_j ∇²C_j from the matrix ([M16] eq. 11 to 12). For edges and volumes λ is small
+// unless loaded; the Neo-Hookean pair is under tension at rest (C_D = ‖F‖ = √3, C_H = −μ/λ', their
+// forces cancelling at F = I), so each tet carries large multipliers in every substep, and
+// without that term a stiff tet's step overshoots and gains energy (Tournier et al. 2015, "Stable
+// constrained dynamics"; docs/xpbd.md: the sweeps from stiffness number 0.65 on, and this solve,
+// without it, worse still: 2.9e155 J on the stiff bar). So for the Neo-Hookean rows the matrix is
+// (M − Σ λ_j ∇²C_j + Jᵀ α̃⁻¹ J), with the Hessians in position space (neo_hookean_hessian_block),
+// λ_j the row's accumulated multiplier, and in a substep's first step, where that is still 0, the
+// previous substep's last. It changes the steps, not where they settle (a static state is the
+// same solution of C + α̃ λ = 0 and M (x − x̃) = ∇Cᵀ λ; the bar's sag: −0.025% at 10 and 40
+// substeps, test NeoHookeanBarSagMatchesElasticity), and it made the stiff runs dissipative (test
+// StiffNeoHookeanDoesNotGainEnergy: the bar at stiffness number 3.3 −0.021 J, the bunny at 3.3
+// −0.27 J; measured by hand, the bunny at 1e7 Pa, s 33, −0.27 J, and at 3e7 Pa, s 98, total
+// energy falling in each of 120 frames). ∇²C_H is indefinite, so the matrix can be too: LDLᵀ
+// takes that, and a zero pivot is reported by trouble(). Added for edges and volumes too it made
+// the crushed slab worse (docs/xpbd.md), so it is not.
+//
 // Trouble, reported by trouble() and not mended. (1) The active set at its cap of passes. (2) A step
 // outside the range of its linearization. The step solves the linear model of every row it keeps,
 // C + J Δx + α̃ (λ + Δλ) = 0, exactly, so what the rows' residual r = Σ (C + α̃ λ)²/α̃ (the
@@ -150,7 +168,27 @@ struct DirectWorkspace {
   std::vector<int> outer, inner;  // the pattern ldlt was analyzed for
 };
 
-void ReferenceSimulation::solve_direct(double h, bool last) {
+// One block of a Neo-Hookean row's Hessian in position space, ∇²_{x_k x_l} C for the tet's corners k
+// and l (the header's "Geometric stiffness"): with β_k the rows of D_m⁻¹ (k = 1..3) and
+// β_0 = −Σ β_k, ∂F/∂x_k = e_c β_kᵀ, so for C_D = ‖F‖ (Hessian (I − f̂ f̂ᵀ)/‖F‖ in F)
+//   ((β_k·β_l) I − (F̂ β_k)(F̂ β_l)ᵀ) / ‖F‖,   F̂ = F/‖F‖,
+// and for C_H = det F − γ (∂² det F/∂F_cb ∂F_db' = ε_cde ε_bb'f F_ef)
+//   −[F (β_k × β_l)]×   (the cross-product matrix of that vector, negated).
+namespace {
+Mat3d neo_hookean_hessian_block(const Mat3d& F, const Vec3d* beta, int k, int l, bool deviatoric) {
+  if (deviatoric) {
+    const double norm = F.norm();
+    const Vec3d a = F * beta[k] / norm, b = F * beta[l] / norm;
+    return (beta[k].dot(beta[l]) * Mat3d::Identity() - a * b.transpose()) / norm;
+  }
+  const Vec3d u = F * beta[k].cross(beta[l]);
+  Mat3d cross;
+  cross << 0, -u.z(), u.y(), u.z(), 0, -u.x(), -u.y(), u.x(), 0;
+  return -cross;
+}
+}  // namespace
+
+void ReferenceSimulation::solve_direct(double h, bool first, bool last) {
   const std::size_t n = x_.size();
   const double h2 = h * h;
   std::vector<Row> rows;
@@ -337,6 +375,33 @@ void ReferenceSimulation::solve_direct(double h, bool last) {
         each_block(r, [&](int i, int j, double v) { trip.emplace_back(i, j, v); });
       else if (r.kind == RowKind::Body)
         each_block(r, [&](int i, int j, double) { trip.emplace_back(i, j, 0.0); });
+      if (r.kind != RowKind::Constraint || r.what < 2) continue;
+      // The Neo-Hookean row's geometric stiffness −λ ∇²C (the header), λ the row's multiplier: the
+      // previous substep's last in the substep's first iteration, where it is still 0.
+      const auto t = static_cast<std::size_t>(r.src);
+      const bool deviatoric = r.what == 2;
+      const double lam = first ? (deviatoric ? lambda_dev_prev_[t] : lambda_hyd_prev_[t]) : *r.lambda;
+      if (lam == 0) continue;
+      const Mat3d& Dm_inv = w_.tet_inv_rest[t];
+      const auto& q = w_.tets[t];
+      const Mat3d F = tet_shape_matrix(x_[static_cast<std::size_t>(q[0])], x_[static_cast<std::size_t>(q[1])],
+                                       x_[static_cast<std::size_t>(q[2])], x_[static_cast<std::size_t>(q[3])]) *
+                      Dm_inv;
+      if (deviatoric && !(F.norm() > 0)) continue;
+      Vec3d beta[4];
+      for (int k = 1; k < 4; ++k) beta[k] = Dm_inv.row(k - 1).transpose();
+      beta[0] = -(beta[1] + beta[2] + beta[3]);
+      for (int k = 0; k < 4; ++k) {
+        const int dk = dof[static_cast<std::size_t>(q[static_cast<std::size_t>(k)])];
+        for (int l = 0; l < 4; ++l) {
+          const int dl = dof[static_cast<std::size_t>(q[static_cast<std::size_t>(l)])];
+          if (dk < 0 || dl < 0 || dk < dl) continue;  // the lower triangle: rows of corner k, columns of l
+          const Mat3d B = -lam * neo_hookean_hessian_block(F, beta, k, l, deviatoric);
+          for (int p = 0; p < 3; ++p)
+            for (int c = 0; c < 3; ++c)
+              if (dk + p >= dl + c) trip.emplace_back(dk + p, dl + c, B(p, c));
+        }
+      }
     }
     A0.resize(3 * m, 3 * m);
     A0.setFromTriplets(trip.begin(), trip.end());
@@ -379,7 +444,10 @@ void ReferenceSimulation::solve_direct(double h, bool last) {
         for (int q = 0; q <= p; ++q) A.coeffRef(da + p, da + q) += r.g[0][p] * r.g[0][q] * inv_at;
     }
     ldlt.factorize(A);
-    if (ldlt.info() != Eigen::Success) return;  // not positive definite: cannot happen with M > 0; leave x for the projection
+    if (ldlt.info() != Eigen::Success) {  // a zero pivot (the geometric stiffness can make the matrix indefinite)
+      ++direct_failed_;                    // reported by trouble(); x is left for the projection
+      return;
+    }
     dx = ldlt.solve(rhs);
     // Iterative refinement (kRefinements steps): the multipliers below are α̃⁻¹ times the small
     // residual b − J Δx, so Δx must be accurate to far better than Cholesky's cond · ε alone gives.
@@ -592,6 +660,10 @@ std::string ReferenceSimulation::trouble() const {
           "(" + std::string(ratio) + " times at worst) in " + std::to_string(direct_rising_) + " of the frame's " +
           std::to_string(direct_solves_) + " solves: the linearization is out of its range there (the steps were kept)";
   }
+  if (direct_failed_ > 0)
+    out += (out.empty() ? "physics.solver direct: " : "; ") + std::string("the LDL^T factorization failed in ") +
+           std::to_string(direct_failed_) + " of the frame's " + std::to_string(direct_solves_) +
+           " solves (those solves moved nothing)";
   if (direct_capped_ > 0)
     out += (out.empty() ? "physics.solver direct: " : "; ") + std::string("the contact active set did not settle within ") +
            std::to_string(kDirectActiveSetPasses) + " passes in " + std::to_string(direct_capped_) + " of the frame's " +

@@ -290,7 +290,11 @@ void ReferenceSimulation::substep(double h) {
     v_[i] += h * ph.gravity;
     x_[i] += h * v_[i];
   }
-  // 2. λ = 0, contacts cleared
+  // 2. λ = 0, contacts cleared (the direct solve keeps the Neo-Hookean pair's last ones, direct.cpp)
+  if (ph.solver == Physics::Solver::Direct) {
+    lambda_dev_prev_ = lambda_dev_;
+    lambda_hyd_prev_ = lambda_hyd_;
+  }
   std::fill(lambda_edge_.begin(), lambda_edge_.end(), 0.0);
   std::fill(lambda_vol_.begin(), lambda_vol_.end(), 0.0);
   std::fill(lambda_dev_.begin(), lambda_dev_.end(), 0.0);
@@ -309,7 +313,7 @@ void ReferenceSimulation::substep(double h) {
   // 3. Gauss–Seidel sweeps, or (physics.solver direct, direct.cpp) every constraint and contact
   // solved together per iteration, then one collision projection per particle
   if (ph.solver == Physics::Solver::Direct) {
-    for (int it = 0; it < ph.iterations; ++it) solve_direct(h, it + 1 == ph.iterations);
+    for (int it = 0; it < ph.iterations; ++it) solve_direct(h, it == 0, it + 1 == ph.iterations);
     for (std::size_t i = 0; i < n; ++i) solve_collisions(i, false);
   } else {
     for (int it = 0; it < ph.iterations; ++it) {
@@ -348,7 +352,7 @@ void ReferenceSimulation::substep(double h) {
 
 void ReferenceSimulation::step_frame() {
   const double h = w_.physics.dt / w_.physics.substeps;
-  direct_solves_ = direct_capped_ = direct_rising_ = 0;
+  direct_solves_ = direct_capped_ = direct_rising_ = direct_failed_ = 0;
   direct_worst_rise_ = 0;
   std::fill(touched_.begin(), touched_.end(), 0);
   for (int s = 0; s < w_.physics.substeps; ++s) substep(h);

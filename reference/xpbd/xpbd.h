@@ -45,7 +45,8 @@ class ReferenceSimulation final : public Simulation {
   bool neo_hookean_gradients(std::size_t t, double& CD, double& CH, Vec3d* gD, Vec3d* gH) const;
   void solve_velocities(double h);
   // physics.solver = direct: one iteration of every constraint and contact together (direct.cpp).
-  void solve_direct(double h, bool last);  // last: the substep's last iteration (body friction)
+  // first, last: the substep's first iteration (geometric stiffness), its last (body friction).
+  void solve_direct(double h, bool first, bool last);
   // Δλ = (−C − α̃ λ) / (Σ w_i |∇C_i|² + α̃) and x_i += w_i ∇C_i Δλ for the n particles in idx.
   void project(double C, const Vec3d* grad, const int* idx, int n, double alpha, double h, double& lambda);
 
@@ -53,6 +54,9 @@ class ReferenceSimulation final : public Simulation {
   XpbdOptions opts_;
   std::vector<Vec3d> x_, x_prev_, v_;
   std::vector<double> lambda_edge_, lambda_vol_, lambda_dev_, lambda_hyd_;
+  // The Neo-Hookean multipliers at the end of the previous substep: the direct solve's geometric
+  // stiffness in a substep's first iteration, where λ is still 0 (direct.cpp).
+  std::vector<double> lambda_dev_prev_, lambda_hyd_prev_;
   // The direct solve's contact multipliers per particle: normal (ground, SDF world) and static
   // friction (ground t1, t2, then SDF world t1, t2).
   std::vector<double> lambda_ground_, lambda_sdf_;
@@ -83,6 +87,7 @@ class ReferenceSimulation final : public Simulation {
   // largest factor (direct.cpp, "Trouble").
   int direct_rising_ = 0;
   double direct_worst_rise_ = 0;
+  int direct_failed_ = 0;  // … and those whose matrix the LDLᵀ factorization could not take (x left as it was)
 };
 
 // Registers the `reference` backend of the simulate capability.

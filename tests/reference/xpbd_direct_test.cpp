@@ -358,3 +358,87 @@ TEST(XpbdDirect, BlockSlidingOnASlabFollowsCoulomb) {
   std::printf("direct, block on slab, tan θ 0.4 (below μ_s): slid %.5f m (μ_d alone %.5f), frictionless %.5f (%.5f)\n", s,
               kinetic, free, frictionless);
 }
+
+// Stiff Neo-Hookean material, where one sweep per substep gains energy (XpbdPhysics.
+// NeoHookeanStiffnessNumberMarksTheEnergyGain: the bar at E 1e7 Pa and 10 substeps, stiffness number
+// s = 3.3, gained 1.6e4 J; the bunny at 1e6 Pa, s 3.3, 7.7 J). The direct solve with the pair's
+// geometric stiffness (direct.cpp, "Geometric stiffness") must not gain any: released from rest, a
+// dissipative step keeps KE ≤ g Σ m (y0 − y) in every frame (measured: the bar's largest
+// KE − released −0.021 J over 5 s, the bunny's −0.27 J over 1 s; without the geometric stiffness
+// the direct solve gained more than the sweeps: the bar 2.9e155 J). No trouble, no inverted tet.
+TEST(XpbdDirect, StiffNeoHookeanDoesNotGainEnergy) {
+  const TetMesh bunny = io::read_tetgen(kBunny);
+  double ymin = kInf;
+  for (const auto& p : bunny.vertices) ymin = std::min(ymin, p.y());
+  for (const bool is_bar : {true, false}) {
+    Body b;
+    b.density = 1000;
+    b.young_modulus = is_bar ? 1e7 : 1e6;
+    b.poisson_ratio = 0.3;
+    SoftBodyWorld w;
+    w.physics.damping = 0;
+    if (is_bar) {
+      b.mesh = "bar";
+      add_body(w, test::box_tets(1, 10, 1, 0.1), b, "/bodies/0");
+      for (std::size_t i = 0; i < w.x.size(); ++i)
+        if (w.x[i].y() == 0) w.inv_mass[i] = 0;  // the top face pinned
+    } else {
+      b.mesh = kBunny;
+      b.translate = Vec3d(0, 0.1 - ymin, 0);
+      w.physics.ground_height = 0;
+      add_body(w, bunny, b, "/bodies/0");
+    }
+    w = direct(w);
+    auto height = [&](const std::vector<Vec3d>& x) {  // Σ m y over the free particles
+      double y = 0;
+      for (std::size_t i = 0; i < x.size(); ++i)
+        if (w.inv_mass[i] > 0) y += x[i].y() / w.inv_mass[i];
+      return y;
+    };
+    const double y0 = height(w.x), s = neo_hookean_stiffness(w).number;
+    EXPECT_GT(s, 3.0) << "stiff: the sweeps gain energy here";
+    ref::ReferenceSimulation sim(w);
+    double gain = -kInf;
+    const int frames = is_bar ? 300 : 60;
+    for (int f = 1; f <= frames; ++f) {
+      sim.step_frame();
+      const FrameDiagnostics d = diagnose(w, sim.state(), f, f * w.physics.dt);
+      ASSERT_EQ(d.non_finite, 0) << "frame " << f;
+      EXPECT_EQ(d.inverted_tets, 0) << "frame " << f;
+      EXPECT_EQ(sim.trouble(), "") << "frame " << f;
+      gain = std::max(gain, d.kinetic_energy - kG * (y0 - height(sim.state().x)));
+    }
+    EXPECT_LE(gain, 0.0) << (is_bar ? "bar" : "bunny");
+    std::printf("direct, %s, E %.0e Pa, 10 substeps, s %.3g: max(KE - released) %.3g J over %d frames\n", is_bar ? "bar" : "bunny",
+                *b.young_modulus, s, gain, frames);
+  }
+}
+
+// The Neo-Hookean bar of XpbdPhysics.NeoHookeanBarSagMatchesElasticity (E 3e5 Pa, ν 0, hanging
+// from its top face, 10 s at damping 4/s) under the direct solve, one Gauss–Newton step at 10
+// substeps: the geometric stiffness changes the steps, not where they settle, so the sag must
+// match the 1D elasticity closed form within the 0.1% that model leaves out (the lumped masses'
+// unevenness, the pinned face's lateral restraint), with no sweep lag to add (measured −0.025%,
+// the same at 40 substeps; without the geometric stiffness −0.082% at 10, −0.029% at 40).
+TEST(XpbdDirect, NeoHookeanBarSagMatchesElasticity) {
+  const int layers = 10;
+  const double cell = 0.1, L = layers * cell, E = 3e5, rho = 1000, mu = E / 2;
+  Body b;
+  b.mesh = "bar";
+  b.density = rho;
+  b.young_modulus = E;
+  b.poisson_ratio = 0.0;
+  SoftBodyWorld w;
+  w.physics.damping = 4;
+  add_body(w, test::box_tets(1, layers, 1, cell), b, "/bodies/0");
+  for (std::size_t i = 0; i < w.x.size(); ++i)
+    if (w.x[i].y() == 0) w.inv_mass[i] = 0;
+  w = direct(w);
+  ref::ReferenceSimulation sim(w);
+  for (int f = 0; f < 600; ++f) sim.step_frame();
+  const double sag = test::bar_sag(w, sim.state().x, L);
+  const double expected = test::neo_hookean_bar_sag(layers, cell, rho, mu);
+  EXPECT_NEAR(sag / expected - 1, 0.0, 1e-3) << "sag " << sag << " m, expected " << expected << " m";
+  EXPECT_EQ(sim.trouble(), "");
+  std::printf("direct, Neo-Hookean bar: sag %.6g m, expected %.6g m (%.3g)\n", sag, expected, sag / expected - 1);
+}

@@ -402,25 +402,8 @@ TEST(XpbdPhysics, NeoHookeanBarSagMatchesElasticity) {
     if (w.x[i].y() == 0) w.inv_mass[i] = 0;  // pin the top face
   ref::ReferenceSimulation sim(w);
   for (int f = 0; f < 600; ++f) sim.step_frame();
-  // The bottom face's mean height (its four corners carry different lumped masses).
-  double bottom = 0;
-  int corners = 0;
-  for (std::size_t i = 0; i < w.x.size(); ++i)
-    if (w.x[i].y() == -L) {
-      bottom += sim.state().x[i].y();
-      ++corners;
-    }
-  const double sag = -bottom / corners - L;
-  double expected = 0;
-  for (int e = 0; e < layers; ++e) {
-    const double load = rho * kG * (L - (e + 0.5) * cell);
-    double lo = 1, hi = 2;
-    for (int it = 0; it < 200; ++it) {
-      const double s = 0.5 * (lo + hi);
-      (mu * (s - (2 * s - 1) / (s * s * s)) < load ? lo : hi) = s;
-    }
-    expected += cell * (0.5 * (lo + hi) - 1);
-  }
+  const double sag = test::bar_sag(w, sim.state().x, L);
+  const double expected = test::neo_hookean_bar_sag(layers, cell, rho, mu);
   // Measured: −1.6% at 10 substeps, −0.15% at 40, −0.03% at 160 (the one-sweep lag shrinking).
   // Tolerance: the chain's lag bound at 40 substeps, 0.47% of the sag, plus 0.1% for what the 1D
   // model leaves out (the face's uneven lumped masses, the pinned face's lateral restraint).
