@@ -31,6 +31,10 @@
 //   alternating_bunny_direct  the coarse bunny (compliance 0) with masses alternating 1 t / 1 g,
 //                         dropped 5 cm, 0.75 s at 10 substeps: the recovery error below, held to the
 //                         gravity supply, 1 if a tet inverted in any frame (the sweeps: 523)
+//   stiff_neo_hookean_direct  a Neo-Hookean bar (E 1e7 Pa, stiffness number 3.3) hanging from its
+//                         pinned top, released, 5 s at 10 substeps without damping: the most its
+//                         kinetic energy exceeded the potential energy released (J, 0 when never;
+//                         the sweeps gain 1.6e4 J here)
 // and one of body against body (physics.body_contacts):
 //   bunny_on_slab         the bunny dropped 0.1 m onto a slab lying on the ground, 3 s: the deepest
 //                         vertex of one body left inside the other at the end (m,
@@ -205,6 +209,23 @@ Scenario build(const std::string& name) {
     s.world.physics.gravity = Vec3d::Zero();
     s.world.physics.damping = 2;
     s.frames = rigid ? 600 : 300;
+  } else if (name == "stiff_neo_hookean_direct") {
+    // A Neo-Hookean bar (1 × 10 × 1 cells of 0.1 m, E 1e7 Pa, ν 0.3, 1000 kg/m³) hanging from its
+    // pinned top face, released from rest without damping, 5 s at 10 substeps, direct solve.
+    Body b;
+    b.mesh = "bar";
+    b.density = 1000;
+    b.young_modulus = 1e7;
+    b.poisson_ratio = 0.3;
+    s.world.physics.damping = 0;
+    s.world.physics.solver = Physics::Solver::Direct;
+    add_body(s.world, grid_tet_mesh(1, 10, 1, 0.1), b, "/bodies/0");
+    for (std::size_t i = 0; i < s.world.x.size(); ++i)
+      if (s.world.x[i].y() == 0) s.world.inv_mass[i] = 0;
+    s.frames = 300;
+    char note[64];
+    std::snprintf(note, sizeof note, "stiffness number %.3g", neo_hookean_stiffness(s.world).number);
+    s.note = note;
   } else if (name == "bunny_on_slab") {
     // tests/test_util.cpp's slab_and_bunny_world: a 1.2 × 0.2 × 1.2 m slab of 0.1 m cells lying on
     // the ground (top at y = 0.2), the bunny's lowest point 0.1 m above it, both compliance 1e-6 m/N
@@ -327,6 +348,25 @@ double measure(const std::string& name, const Scenario& s, Simulation& sim) {
     }
     return worst;
   }
+  if (name == "stiff_neo_hookean_direct") {
+    // Released from rest, a dissipative step never has more kinetic energy than the potential
+    // energy it has released: the most KE − g Σ m (y0 − y) over the frames, 0 when never above.
+    auto height = [&](const std::vector<Vec3d>& x) {
+      double y = 0;
+      for (std::size_t i = 0; i < x.size(); ++i)
+        if (w.inv_mass[i] > 0) y += x[i].y() / w.inv_mass[i];
+      return y;
+    };
+    const double y0 = height(w.x);
+    double gain = 0;
+    for (int f = 1; f <= s.frames; ++f) {
+      sim.step_frame();
+      const FrameDiagnostics d = diagnose(w, sim.state(), f, f * w.physics.dt);
+      if (d.non_finite) return kInf;
+      gain = std::max(gain, d.kinetic_energy - kG * (y0 - height(sim.state().x)));
+    }
+    return gain;
+  }
   if (name == "bunny_on_slab") {
     FrameDiagnostics d;
     for (int f = 1; f <= s.frames; ++f) {
@@ -358,7 +398,8 @@ const std::vector<std::string>& simulate_scenarios() {
                                                  "free_flight_momentum", "bunny_drop_volume", "resting_bunny",
                                                  "mass_ratio_chain",     "time_step_recovery", "mirrored_recovery",
                                                  "time_step_recovery_high", "mirrored_rigid_recovery",
-                                                 "mass_ratio_chain_direct", "alternating_bunny_direct", "bunny_on_slab"};
+                                                 "mass_ratio_chain_direct", "alternating_bunny_direct", "bunny_on_slab",
+                                                 "stiff_neo_hookean_direct"};
   return names;
 }
 
