@@ -153,6 +153,11 @@ Result run_delaunay_case(const Case& c, const DelaunayBackend& backend, const st
 Result run_simulate_case(const Case& c, const SimulateBackend& backend, const std::string& suite);
 // The scenarios a simulate case may name.
 const std::vector<std::string>& simulate_scenarios();
+// The world of scenario bunny_on_slab, with the bunny (a TetGen path) and its drop given: a 1.2 ×
+// 0.2 × 1.2 m slab of 0.1 m cells lying on the ground (body 0, top at y = 0.2, friction 0.5/0.3),
+// the bunny above the slab's centre with its lowest point `gap` above the slab's top (body 1);
+// edges 1e-6 m/N, volume compliance 0, damping 2/s, physics.body_contacts on. The tests' too.
+SoftBodyWorld bunny_on_slab_world(const std::string& bunny, double gap);
 
 // One render case on every selected render backend (the truth is rendered once per case).
 std::vector<Result> run_render_case(const Case& c, const std::vector<const RenderBackend*>& backends,

@@ -227,29 +227,7 @@ Scenario build(const std::string& name) {
     std::snprintf(note, sizeof note, "stiffness number %.3g", neo_hookean_stiffness(s.world).number);
     s.note = note;
   } else if (name == "bunny_on_slab") {
-    // tests/test_util.cpp's slab_and_bunny_world: a 1.2 × 0.2 × 1.2 m slab of 0.1 m cells lying on
-    // the ground (top at y = 0.2), the bunny's lowest point 0.1 m above it, both compliance 1e-6 m/N
-    // on the edges and 0 on the volumes, damping 2/s, 3 s.
-    s.world.physics.ground_height = 0;
-    s.world.physics.damping = 2;
-    s.world.physics.body_contacts = true;
-    Body slab;
-    slab.mesh = "slab";
-    slab.translate = Vec3d(-0.6, 0.2, -0.6);
-    slab.edge_compliance = 1e-6;
-    slab.volume_compliance = 0;
-    slab.static_friction = 0.5;
-    slab.dynamic_friction = 0.3;
-    add_body(s.world, grid_tet_mesh(12, 2, 12, 0.1), slab, "/bodies/0");
-    const TetMesh mesh = io::read_tetgen(bunny_path());
-    double ymin = kInf;
-    for (const auto& p : mesh.vertices) ymin = std::min(ymin, p.y());
-    Body body;
-    body.mesh = bunny_path();
-    body.translate = Vec3d(0, 0.3 - ymin, 0);
-    body.edge_compliance = 1e-6;
-    body.volume_compliance = 0;
-    add_body(s.world, mesh, body, "/bodies/1");
+    s.world = bunny_on_slab_world(bunny_path(), 0.1);
     s.frames = 180;
   } else if (name == "resting_bunny") {
     s.world = bunny(0.0, 0, 0, 0.8);
@@ -392,6 +370,31 @@ double measure(const std::string& name, const Scenario& s, Simulation& sim) {
 }
 
 }  // namespace
+
+SoftBodyWorld bunny_on_slab_world(const std::string& bunny, double gap) {
+  SoftBodyWorld w;
+  w.physics.ground_height = 0;
+  w.physics.damping = 2;
+  w.physics.body_contacts = true;
+  Body slab;
+  slab.mesh = "slab";
+  slab.translate = Vec3d(-0.6, 0.2, -0.6);
+  slab.edge_compliance = 1e-6;
+  slab.volume_compliance = 0;
+  slab.static_friction = 0.5;
+  slab.dynamic_friction = 0.3;
+  add_body(w, grid_tet_mesh(12, 2, 12, 0.1), slab, "/bodies/0");
+  const TetMesh mesh = io::read_tetgen(bunny);
+  double ymin = kInf;
+  for (const auto& p : mesh.vertices) ymin = std::min(ymin, p.y());
+  Body b;
+  b.mesh = bunny;
+  b.translate = Vec3d(0, 0.2 + gap - ymin, 0);
+  b.edge_compliance = 1e-6;
+  b.volume_compliance = 0;
+  add_body(w, mesh, b, "/bodies/1");
+  return w;
+}
 
 const std::vector<std::string>& simulate_scenarios() {
   static const std::vector<std::string> names = {"hanging_chain",        "spring_period",     "incline_friction",

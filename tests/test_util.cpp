@@ -75,31 +75,6 @@ SoftBodyWorld chain_world(int n, double m, double l0, double alpha) {
   return w;
 }
 
-SoftBodyWorld slab_and_bunny_world(const std::string& bunny, double gap) {
-  SoftBodyWorld w;
-  w.physics.ground_height = 0;
-  w.physics.damping = 2;
-  w.physics.body_contacts = true;
-  Body slab;
-  slab.mesh = "slab";
-  slab.translate = Vec3d(-0.6, 0.2, -0.6);
-  slab.edge_compliance = 1e-6;
-  slab.volume_compliance = 0;
-  slab.static_friction = 0.5;
-  slab.dynamic_friction = 0.3;
-  add_body(w, box_tets(12, 2, 12, 0.1), slab, "/bodies/0");
-  const TetMesh mesh = io::read_tetgen(bunny);
-  double ymin = kInf;
-  for (const auto& p : mesh.vertices) ymin = std::min(ymin, p.y());
-  Body b;
-  b.mesh = bunny;
-  b.translate = Vec3d(0, 0.2 + gap - ymin, 0);
-  b.edge_compliance = 1e-6;
-  b.volume_compliance = 0;
-  add_body(w, mesh, b, "/bodies/1");
-  return w;
-}
-
 SoftBodyWorld block_on_incline_world(double tan_theta, int iterations) {
   const double theta = std::atan(tan_theta);
   SoftBodyWorld w;

@@ -41,12 +41,6 @@ double bar_sag(const SoftBodyWorld& w, const std::vector<Vec3d>& x, double L);
 // of mass m, joined by distance constraints of compliance alpha (no bodies, default physics).
 SoftBodyWorld chain_world(int n, double m, double l0, double alpha);
 
-// Body against body: a slab 1.2 m × 0.2 m × 1.2 m (12 × 2 × 12 cubes of 0.1 m, 1728 tets) on the
-// ground (body 0), and the coarse bunny (`bunny`, a TetGen path) above the slab's centre with its
-// lowest point `gap` above the slab's top (body 1). Edges 1e-6 m/N, volume compliance 0, damping
-// 2/s, the slab's friction 0.5/0.3, physics.body_contacts on.
-SoftBodyWorld slab_and_bunny_world(const std::string& bunny, double gap);
-
 // A 0.1 m block (one cube of box_tets: 8 particles, 6 tets, compliance 0, μ_s 0.5, μ_d 0.3)
 // resting on the ground y = 0, with gravity tilted by θ = atan(tan_theta) about z (so it pulls
 // along +x), 10 substeps × `iterations`.

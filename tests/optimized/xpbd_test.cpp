@@ -10,6 +10,7 @@
 #include <limits>
 #include <set>
 
+#include "conformance/conformance.h"
 #include "core/io/formats.h"
 #include "core/xpbd.h"
 #include "optimized/cpu/xpbd.h"
@@ -552,7 +553,7 @@ TEST(XpbdTwin, RestingBodyFallsAsleep) {
 }
 
 // Body against body in the optimized solver: the reference's routine between the substep's two
-// halves. A bunny dropped onto a slab lying on the ground (test::slab_and_bunny_world).
+// halves. A bunny dropped onto a slab lying on the ground (conform::bunny_on_slab_world).
 namespace {
 
 double com_y(const SoftBodyWorld& w, const SimState& s, int b) {
@@ -572,7 +573,7 @@ double com_y(const SoftBodyWorld& w, const SimState& s, int b) {
 // mass above the slab's by the reference's lift within 1 cm (trajectories part at contact
 // thresholds, so not a trajectory bound; measured 0.4353 m against 0.4355 m), no inverted tet.
 TEST(XpbdBodies, BunnyOnASlabSameBitsAndTheReferencesOutcome) {
-  const SoftBodyWorld w = test::slab_and_bunny_world(kBunny, 0.1);
+  const SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 0.1);
   std::vector<SimState> results;
   for (int threads : {1, 2, 8}) {
     tbb::task_arena arena(threads);
@@ -616,7 +617,7 @@ void add_bunny(SoftBodyWorld& w, const Vec3d& at) {
 // only: finite, in contact, nothing below the ground; the heights are printed beside the
 // reference's.
 TEST(XpbdBodies, PileOfBunniesSameBitsForAnyThreadCount) {
-  SoftBodyWorld w = test::slab_and_bunny_world(kBunny, 0.1);
+  SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 0.1);
   for (int k = 2; k <= 3; ++k)
     add_bunny(w, Vec3d(k == 2 ? 0.15 : -0.1, 0.2 + 0.1 + 0.5 + 1.1 * (k - 1), 0.05 * k));
   constexpr int kFrames = 150;
@@ -649,7 +650,7 @@ TEST(XpbdBodies, PileOfBunniesSameBitsForAnyThreadCount) {
 // 3 m to the side (it never meets the others) gives the same bits as stepping every body in lockstep whenever two may meet
 // (lockstep_all, the behaviour before), for 1 and 2 threads.
 TEST(XpbdBodies, BodiesThatCannotMeetStepAloneWithTheSameBits) {
-  SoftBodyWorld w = test::slab_and_bunny_world(kBunny, 0.1);
+  SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 0.1);
   add_bunny(w, Vec3d(0.15, 1.9, 0.1));
   add_bunny(w, Vec3d(3, 1.0, 0));
   std::vector<SimState> results;
@@ -675,7 +676,7 @@ TEST(XpbdBodies, BodiesThatCannotMeetStepAloneWithTheSameBits) {
 // longer 0), and the bunny ends resting on it as without sleeping (lift within 1 cm of the run
 // with sleeping off). Measured: asleep at frame 13, woken at frame 58, lift 0.4353 m both ways.
 TEST(XpbdBodies, SleepingBodyIsWokenByAContact) {
-  SoftBodyWorld w = test::slab_and_bunny_world(kBunny, 1.5);
+  SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 1.5);
   w.physics.damping = 5;
   w.physics.sleep_speed = 1e-2;
   w.physics.sleep_frames = 10;

@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "conformance/conformance.h"
 #include "core/io/formats.h"
 #include "core/xpbd.h"
 #include "reference/xpbd/xpbd.h"
@@ -255,7 +256,7 @@ TEST(XpbdDirect, TimeStepTenTimesTooLargeStaysBelowGravitysSupply) {
 // vertices inside the other body (as in BunnyDroppedOnASlabRestsOnIt). 20 frames: it lands at
 // frame 3.
 TEST(XpbdDirect, HeavyBunnyRestsOnAStiffSlab) {
-  SoftBodyWorld w = test::slab_and_bunny_world(kBunny, 0.01);
+  SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 0.01);
   for (int i = w.bodies[1].vertex_begin; i < w.bodies[1].vertex_end; ++i) w.inv_mass[static_cast<std::size_t>(i)] *= 1e-3;
   for (double& c : w.edge_compliance) c = 1e-9;
   auto run = [&](const SoftBodyWorld& world, int frames, int* max_inverted) {
@@ -288,7 +289,7 @@ TEST(XpbdDirect, HeavyBunnyRestsOnAStiffSlab) {
 // "Trouble") from the frame the kinetic energy jumps (measured: frame 4, from 2.15e4 J to 7.6e10 J),
 // and was empty before it; the active set's cap follows (measured: frame 5).
 TEST(XpbdDirect, CrushedSlabReportsTheBadStepAndTheActiveSetCap) {
-  SoftBodyWorld w = direct(test::slab_and_bunny_world(kBunny, 0.01));
+  SoftBodyWorld w = direct(conform::bunny_on_slab_world(kBunny, 0.01));
   for (int i = w.bodies[1].vertex_begin; i < w.bodies[1].vertex_end; ++i) w.inv_mass[static_cast<std::size_t>(i)] *= 1e-3;
   ref::ReferenceSimulation sim(w);
   int first = 0, capped = 0;

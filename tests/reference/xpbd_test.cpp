@@ -789,7 +789,7 @@ TEST(XpbdFixtures, FineBunnyFromTheProjectsTetrahedralizer) {
 }
 
 // Body against body (reference/xpbd/body_contact.cpp): a bunny dropped onto a slab lying on the
-// ground (test::slab_and_bunny_world), and two bunnies thrown at each other.
+// ground (conform::bunny_on_slab_world), and two bunnies thrown at each other.
 // A bunny dropped 0.1 m onto a soft slab lying on the ground rests on the slab: after 3 s its
 // lowest point is within 1 cm of the slab's top (0.2 m; the slab's top sags under the bunny by a
 // few mm and a vertex re-enters by about h² g = 2.7e-5 m each substep before it is pushed out
@@ -798,7 +798,7 @@ TEST(XpbdFixtures, FineBunnyFromTheProjectsTetrahedralizer) {
 // moves a pushed-out vertex along the slab's triangle, which can take it back in under a
 // neighbouring one). Measured: lowest point 0.1968 m, 4 vertices inside (0 without friction).
 TEST(XpbdBodies, BunnyDroppedOnASlabRestsOnIt) {
-  const SoftBodyWorld w = test::slab_and_bunny_world(kBunny, 0.1);
+  const SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 0.1);
   ref::ReferenceSimulation sim(w);
   for (int f = 0; f < 180; ++f) sim.step_frame();
   const SimState s = sim.state();
