@@ -101,8 +101,9 @@
 // takes that, and a zero pivot is reported by trouble(). Added for edges and volumes too it made
 // the crushed slab worse (docs/xpbd.md), so it is not.
 //
-// Trouble, reported by trouble() and not mended. (1) The active set at its cap of passes. (2) A step
-// outside the range of its linearization. The step solves the linear model of every row it keeps,
+// Trouble, reported by trouble() and not mended. (1) The active set at its cap of passes. (2) A
+// zero pivot in the factorization (the solve then moves nothing). (3) A step outside the range of
+// its linearization. The step solves the linear model of every row it keeps,
 // C + J Δx + α̃ (λ + Δλ) = 0, exactly, so what the rows' residual r = Σ (C + α̃ λ)²/α̃ (the
 // weights of the incremental potential, J s²) holds after the step, with C evaluated again at
 // x + Δx, is the model's neglected second-order term alone; inside the linearization's range it is
@@ -113,7 +114,8 @@
 // frame 10x too long), except one at rounding level (the alternating-mass bunny, 1.29 times from
 // 4.8e-20, 0.003 of its rounding bound); the crushed slab (test
 // CrushedSlabReportsTheBadStepAndTheActiveSetCap): 5.6e3 and 6.9e4 times in the last two solves of
-// frame 4, the frame its energy jumps to 2e10 J, one frame before its active set reaches the cap.
+// frame 4, the frame its kinetic energy jumps from 2.15e4 J to 7.6e10 J, one frame before its
+// active set reaches the cap.
 #include <Eigen/SparseCholesky>
 #include <cmath>
 #include <cstdio>
