@@ -2,9 +2,13 @@
 
 #include "core/io/formats.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
+#include <limits>
 #include <random>
 
 namespace softmarch::test {
@@ -90,6 +94,38 @@ SoftBodyWorld block_on_incline_world(double tan_theta, int iterations) {
   return w;
 }
 
+SoftBodyWorld released_neo_hookean_world(bool bar, double young_modulus, int substeps) {
+  Body b;
+  b.density = 1000;
+  b.young_modulus = young_modulus;
+  b.poisson_ratio = 0.3;
+  SoftBodyWorld w;
+  w.physics.substeps = substeps;
+  w.physics.damping = 0;
+  if (bar) {
+    b.mesh = "bar";
+    add_body(w, box_tets(1, 10, 1, 0.1), b, "/bodies/0");
+    for (std::size_t i = 0; i < w.x.size(); ++i)
+      if (w.x[i].y() == 0) w.inv_mass[i] = 0;  // the top face pinned
+  } else {
+    b.mesh = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/bodies/bunny-coarse";
+    const TetMesh bunny = io::read_tetgen(b.mesh);
+    double ymin = std::numeric_limits<double>::infinity();
+    for (const auto& p : bunny.vertices) ymin = std::min(ymin, p.y());
+    b.translate = Vec3d(0, 0.1 - ymin, 0);
+    w.physics.ground_height = 0;
+    add_body(w, bunny, b, "/bodies/0");
+  }
+  return w;
+}
+
+double free_mass_height(const SoftBodyWorld& w, const std::vector<Vec3d>& x) {
+  double y = 0;
+  for (std::size_t i = 0; i < x.size(); ++i)
+    if (w.inv_mass[i] > 0) y += x[i].y() / w.inv_mass[i];
+  return y;
+}
+
 SoftBodyWorld block_on_slab_world(double tan_theta, int substeps) {
   const double theta = std::atan(tan_theta);
   SoftBodyWorld w;
@@ -107,6 +143,25 @@ SoftBodyWorld block_on_slab_world(double tan_theta, int substeps) {
   block.translate = Vec3d(0.05, 0.1, 0.15);  // resting on the slab's top, y = 0
   add_body(w, box_tets(1, 1, 1, 0.1), block, "/bodies/1");
   return w;
+}
+
+void expect_block_slide_follows_coulomb(const std::function<double(double)>& slide, double h, const std::string& label) {
+  const double t = 0.5, g = 9.81;
+  for (double tan_theta : {0.7, 1.0}) {
+    const auto [lo, hi] = coulomb_slide(std::atan(tan_theta), 0.3, t, h);
+    const double s = slide(tan_theta);
+    EXPECT_GE(s, lo) << label << ", tan θ " << tan_theta;
+    EXPECT_LE(s, hi) << label << ", tan θ " << tan_theta;
+    std::printf("%s, tan θ %.1f: slid %.5f m, Coulomb %.5f, single particle %.5f\n", label.c_str(), tan_theta, s, lo, hi);
+  }
+  const double theta = std::atan(0.4);
+  const double kinetic = 0.5 * g * (std::sin(theta) - 0.3 * std::cos(theta)) * t * t;
+  const double frictionless = 0.5 * g * std::sin(theta) * t * t;
+  const double s = slide(0.4);
+  EXPECT_LE(s, kinetic * 1.01) << label;
+  EXPECT_LT(s, 0.5 * frictionless) << label;
+  std::printf("%s, tan θ 0.4 (below μ_s): slid %.5f m (μ_d alone %.5f, frictionless %.5f)\n", label.c_str(), s, kinetic,
+              frictionless);
 }
 
 SoftBodyWorld particle_on_incline_world(double theta, double mu_s, double mu_d) {

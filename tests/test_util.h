@@ -2,6 +2,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <string>
 
 #include "core/mesh.h"
@@ -37,6 +38,14 @@ TetMesh box_tets(int nx, int ny, int nz, double cell);
 double neo_hookean_bar_sag(int layers, double cell, double density, double mu);
 double bar_sag(const SoftBodyWorld& w, const std::vector<Vec3d>& x, double L);
 
+// A Neo-Hookean body released from rest without damping (the stiff-material tests): density 1000,
+// ν 0.3, Young's modulus `young_modulus`, `substeps` per frame; either the bar of 1 × 10 × 1 cubes of
+// 0.1 m (box_tets) with its top face (y = 0) pinned, or the coarse bunny (fixtures/bodies/bunny-coarse)
+// with its lowest vertex 0.1 m above the ground y = 0.
+SoftBodyWorld released_neo_hookean_world(bool bar, double young_modulus, int substeps);
+// Σ m y over the free particles (kg m): g times its fall is the potential energy released.
+double free_mass_height(const SoftBodyWorld& w, const std::vector<Vec3d>& x);
+
 // A vertical chain: particle 0 pinned at the origin, particles 1..n below it at spacing l0, each
 // of mass m, joined by distance constraints of compliance alpha (no bodies, default physics).
 SoftBodyWorld chain_world(int n, double m, double l0, double alpha);
@@ -48,6 +57,13 @@ SoftBodyWorld block_on_incline_world(double tan_theta, int iterations);
 // The same block (body 1) resting on a pinned 0.8 × 0.1 × 0.4 m slab (body 0, top at y = 0), both
 // μ_s 0.5 and μ_d 0.3, gravity tilted by θ = atan(tan_theta), body contacts on, `substeps`.
 SoftBodyWorld block_on_slab_world(double tan_theta, int substeps);
+// The checks both block-on-slab friction tests make (XpbdBodies and XpbdDirect.BlockSlidingOnASlab-
+// FollowsCoulomb), given slide(tan θ), the block's slide along x in t = 0.5 s at substep h (m): above
+// the static angle (tan θ 0.7 and 1) it must lie between coulomb_slide's two ends (μ_d 0.3); below it
+// (tan θ 0.4) it must be no faster than μ_d alone allows, ½ g (sin θ − μ_d cos θ) t² (1% for the
+// discrete lead), and slower than half the frictionless ½ g sin θ t². Prints each with `label`.
+void expect_block_slide_follows_coulomb(const std::function<double(double)>& slide, double h, const std::string& label);
+
 // One particle of 1 kg at the origin, resting on an SDF plane through it tilted by theta about z,
 // with friction coefficients mu_s, mu_d; no ground, gravity straight down.
 SoftBodyWorld particle_on_incline_world(double theta, double mu_s, double mu_d);

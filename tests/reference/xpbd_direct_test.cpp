@@ -340,24 +340,14 @@ TEST(XpbdDirect, BlockSlidingOnASlabFollowsCoulomb) {
     return test::mean_x(sim.state().x, w.bodies[1]) - test::mean_x(w.x, w.bodies[1]);
   };
   const double t = 0.5, h = 1.0 / 60 / 40;
-  for (double tan_theta : {0.7, 1.0}) {
-    const auto [lo, hi] = test::coulomb_slide(std::atan(tan_theta), 0.3, t, h);
-    const double s = slide(tan_theta, true);
-    EXPECT_GE(s, lo) << "tan θ " << tan_theta;
-    EXPECT_LE(s, hi) << "tan θ " << tan_theta;
-    std::printf("direct, block on slab, tan θ %.1f: slid %.5f m, Coulomb %.5f, single particle %.5f\n", tan_theta, s, lo, hi);
-  }
+  test::expect_block_slide_follows_coulomb([&](double tan_theta) { return slide(tan_theta, true); }, h, "direct, block on slab");
   const double theta = std::atan(0.4);
-  const double kinetic = 0.5 * kG * (std::sin(theta) - 0.3 * std::cos(theta)) * t * t;
   const double frictionless = 0.5 * kG * std::sin(theta) * t * t;
-  const double s = slide(0.4, true), free = slide(0.4, false);
-  EXPECT_LE(s, kinetic * 1.01);
-  EXPECT_LT(s, 0.5 * frictionless);
+  const double free = slide(0.4, false);
   // Frictionless, the discrete slide leads ½ g sin θ t² by at most g sin θ h t (as above, a = g sin θ).
   EXPECT_GE(free, frictionless);
   EXPECT_LE(free, frictionless + kG * std::sin(theta) * h * t);
-  std::printf("direct, block on slab, tan θ 0.4 (below μ_s): slid %.5f m (μ_d alone %.5f), frictionless %.5f (%.5f)\n", s,
-              kinetic, free, frictionless);
+  std::printf("direct, block on slab, tan θ 0.4, frictionless: slid %.5f m (½ g sin θ t² %.5f)\n", free, frictionless);
 }
 
 // Stiff Neo-Hookean material, where one sweep per substep gains energy (XpbdPhysics.
@@ -368,35 +358,10 @@ TEST(XpbdDirect, BlockSlidingOnASlabFollowsCoulomb) {
 // KE − released −0.021 J over 5 s, the bunny's −0.27 J over 1 s; without the geometric stiffness
 // the direct solve gained more than the sweeps: the bar 2.9e155 J). No trouble, no inverted tet.
 TEST(XpbdDirect, StiffNeoHookeanDoesNotGainEnergy) {
-  const TetMesh bunny = io::read_tetgen(kBunny);
-  double ymin = kInf;
-  for (const auto& p : bunny.vertices) ymin = std::min(ymin, p.y());
   for (const bool is_bar : {true, false}) {
-    Body b;
-    b.density = 1000;
-    b.young_modulus = is_bar ? 1e7 : 1e6;
-    b.poisson_ratio = 0.3;
-    SoftBodyWorld w;
-    w.physics.damping = 0;
-    if (is_bar) {
-      b.mesh = "bar";
-      add_body(w, test::box_tets(1, 10, 1, 0.1), b, "/bodies/0");
-      for (std::size_t i = 0; i < w.x.size(); ++i)
-        if (w.x[i].y() == 0) w.inv_mass[i] = 0;  // the top face pinned
-    } else {
-      b.mesh = kBunny;
-      b.translate = Vec3d(0, 0.1 - ymin, 0);
-      w.physics.ground_height = 0;
-      add_body(w, bunny, b, "/bodies/0");
-    }
-    w = direct(w);
-    auto height = [&](const std::vector<Vec3d>& x) {  // Σ m y over the free particles
-      double y = 0;
-      for (std::size_t i = 0; i < x.size(); ++i)
-        if (w.inv_mass[i] > 0) y += x[i].y() / w.inv_mass[i];
-      return y;
-    };
-    const double y0 = height(w.x), s = neo_hookean_stiffness(w).number;
+    const double E = is_bar ? 1e7 : 1e6;
+    const SoftBodyWorld w = direct(test::released_neo_hookean_world(is_bar, E, 10));
+    const double y0 = test::free_mass_height(w, w.x), s = neo_hookean_stiffness(w).number;
     EXPECT_GT(s, 3.0) << "stiff: the sweeps gain energy here";
     ref::ReferenceSimulation sim(w);
     double gain = -kInf;
@@ -407,11 +372,11 @@ TEST(XpbdDirect, StiffNeoHookeanDoesNotGainEnergy) {
       ASSERT_EQ(d.non_finite, 0) << "frame " << f;
       EXPECT_EQ(d.inverted_tets, 0) << "frame " << f;
       EXPECT_EQ(sim.trouble(), "") << "frame " << f;
-      gain = std::max(gain, d.kinetic_energy - kG * (y0 - height(sim.state().x)));
+      gain = std::max(gain, d.kinetic_energy - kG * (y0 - test::free_mass_height(w, sim.state().x)));
     }
     EXPECT_LE(gain, 0.0) << (is_bar ? "bar" : "bunny");
     std::printf("direct, %s, E %.0e Pa, 10 substeps, s %.3g: max(KE - released) %.3g J over %d frames\n", is_bar ? "bar" : "bunny",
-                *b.young_modulus, s, gain, frames);
+                E, s, gain, frames);
   }
 }
 

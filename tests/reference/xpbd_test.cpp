@@ -427,47 +427,20 @@ TEST(XpbdPhysics, NeoHookeanBarSagMatchesElasticity) {
 // so no run at s ≤ kNeoHookeanStableStiffness = 0.33 gained energy, and every run that did is
 // above it: `softmarch simulate` warns above it. Asserted on five of them.
 TEST(XpbdPhysics, NeoHookeanStiffnessNumberMarksTheEnergyGain) {
-  const TetMesh bar = test::box_tets(1, 10, 1, 0.1);
-  const TetMesh bunny = io::read_tetgen(kBunny);
-  double ymin = kInf;
-  for (const auto& p : bunny.vertices) ymin = std::min(ymin, p.y());
   struct Run {
     bool is_bar;
     double E;
     int substeps;
   };
   for (const Run& r : {Run{true, 1e6, 10}, Run{true, 3e6, 20}, Run{true, 3e6, 10}, Run{false, 1e5, 10}, Run{false, 1e6, 10}}) {
-    Body b;
-    b.density = 1000;
-    b.young_modulus = r.E;
-    b.poisson_ratio = 0.3;
-    SoftBodyWorld w;
-    w.physics.substeps = r.substeps;
-    w.physics.damping = 0;
-    if (r.is_bar) {
-      b.mesh = "bar";
-      add_body(w, bar, b, "/bodies/0");
-      for (std::size_t i = 0; i < w.x.size(); ++i)
-        if (w.x[i].y() == 0) w.inv_mass[i] = 0;  // the top face pinned
-    } else {
-      b.mesh = kBunny;
-      b.translate = Vec3d(0, 0.1 - ymin, 0);
-      w.physics.ground_height = 0;
-      add_body(w, bunny, b, "/bodies/0");
-    }
-    auto height = [&](const std::vector<Vec3d>& x) {  // Σ m y over the free particles
-      double y = 0;
-      for (std::size_t i = 0; i < x.size(); ++i)
-        if (w.inv_mass[i] > 0) y += x[i].y() / w.inv_mass[i];
-      return y;
-    };
-    const double y0 = height(w.x), s = neo_hookean_stiffness(w).number;
+    const SoftBodyWorld w = test::released_neo_hookean_world(r.is_bar, r.E, r.substeps);
+    const double y0 = test::free_mass_height(w, w.x), s = neo_hookean_stiffness(w).number;
     ref::ReferenceSimulation sim(w);
     double gain = -kInf;
     for (int f = 1; f <= 300; ++f) {
       sim.step_frame();
       const FrameDiagnostics d = diagnose(w, sim.state(), f, f * w.physics.dt);
-      gain = std::max(gain, d.kinetic_energy - kG * (y0 - height(sim.state().x)));
+      gain = std::max(gain, d.kinetic_energy - kG * (y0 - test::free_mass_height(w, sim.state().x)));
     }
     const std::string what = std::string(r.is_bar ? "bar" : "bunny") + ", E " + std::to_string(r.E) + " Pa, " +
                              std::to_string(r.substeps) + " substeps, s " + std::to_string(s);
@@ -889,27 +862,14 @@ TEST(XpbdBodies, HeadOnCollisionConservesMomentum) {
 // bodies of many particles): it slides as with μ_d alone, ½ a t² = 0.1139 m, measured 0.1135 m;
 // the test asserts it is no faster than that and slower than without friction.
 TEST(XpbdBodies, BlockSlidingOnASlabFollowsCoulomb) {
-  auto slide = [](double tan_theta, int substeps) {
-    const SoftBodyWorld w = test::block_on_slab_world(tan_theta, substeps);
-    ref::ReferenceSimulation sim(w);
-    for (int f = 0; f < 30; ++f) sim.step_frame();
-    return test::mean_x(sim.state().x, w.bodies[1]) - test::mean_x(w.x, w.bodies[1]);
-  };
-  const double t = 0.5;
-  for (double tan_theta : {0.7, 1.0}) {
-    const auto [lo, hi] = test::coulomb_slide(std::atan(tan_theta), 0.3, t, 1.0 / 60 / 40);
-    const double s = slide(tan_theta, 40);
-    EXPECT_GE(s, lo) << "tan θ " << tan_theta;
-    EXPECT_LE(s, hi) << "tan θ " << tan_theta;
-    std::printf("block on slab, tan θ %.1f: slid %.5f m, Coulomb %.5f, single particle %.5f\n", tan_theta, s, lo, hi);
-  }
-  const double theta = std::atan(0.4);
-  const double kinetic = 0.5 * kG * (std::sin(theta) - 0.3 * std::cos(theta)) * t * t;
-  const double frictionless = 0.5 * kG * std::sin(theta) * t * t;
-  const double s = slide(0.4, 40);
-  EXPECT_LE(s, kinetic * 1.01);
-  EXPECT_LT(s, 0.5 * frictionless);
-  std::printf("block on slab, tan θ 0.4 (below μ_s): slid %.5f m (μ_d alone %.5f, frictionless %.5f)\n", s, kinetic, frictionless);
+  test::expect_block_slide_follows_coulomb(
+      [](double tan_theta) {
+        const SoftBodyWorld w = test::block_on_slab_world(tan_theta, 40);
+        ref::ReferenceSimulation sim(w);
+        for (int f = 0; f < 30; ++f) sim.step_frame();
+        return test::mean_x(sim.state().x, w.bodies[1]) - test::mean_x(w.x, w.bodies[1]);
+      },
+      1.0 / 60 / 40, "block on slab");
 }
 
 TEST(XpbdBodies, VertexJustInsideAThinOverlapIsFound) {
