@@ -19,11 +19,12 @@
 //     until a body contact touches it;
 //   - body against body (physics.body_contacts): the reference's routine
 //     (reference/xpbd/body_contact.h, in double on the two bodies of each pair, converted from
-//     float and back), in the same place and order. A
-//     frame in which no two bodies can meet (their boxes, grown by how far their particles can
-//     move in the frame, overlap nowhere) steps each body's whole frame as one task; otherwise
-//     the bodies are stepped substep by substep, the contact pass between (pairs that share no
-//     body in parallel, in rounds that keep the order of those that do: the serial pass's bits).
+//     float and back), in the same place and order. A body that cannot meet another in a frame
+//     (its box, grown by how far its particles can move in the frame, overlaps no other's) steps
+//     its whole frame as one task; the others, grouped into islands (the connected components of
+//     those overlaps), step one island a task, substep by substep with the contact pass between
+//     (pairs that share no body in parallel, in rounds that keep the order of those that do: the
+//     serial pass's bits).
 #include "optimized/cpu/xpbd.h"
 
 #include <tbb/parallel_for.h>
@@ -352,8 +353,12 @@ class OptimizedSimulation final : public Simulation {
   void substep_velocities(Body& b);
   static void soften_inverted(Body& b);
   void collisions(const Body& b);
-  // The bodies that may touch another in this frame, ascending (none without body contacts).
-  std::vector<int> bodies_that_may_meet() const;
+  // The bodies that may touch another in this frame, grouped into islands: the connected
+  // components of the may-meet graph, each ascending, in the order of their first body (none
+  // without body contacts; a body that can meet no other is in none).
+  std::vector<std::vector<int>> islands_that_may_meet() const;
+  // One frame of an island, substep by substep with the body pass between the halves.
+  void step_island(const std::vector<int>& island);
   // The reference's body pass over the listed bodies (ascending), once.
   void body_contact_pass(const std::vector<int>& which);
   const Physics ph_;
@@ -848,9 +853,11 @@ void OptimizedSimulation::substep_velocities(Body& b) {
 
 // The bodies that can touch another in this frame: those whose box, grown by how far its particles
 // can move in dt (the fastest speed times dt plus |g| dt², which bounds a free particle's travel,
-// plus 1 cm for what the constraints add), overlaps another's. The others are stepped
-// independently, each its whole frame at once.
-std::vector<int> OptimizedSimulation::bodies_that_may_meet() const {
+// plus 1 cm for what the constraints add), overlaps another's, grouped into islands (the
+// connected components of that overlap graph, found by union–find). The bodies of different
+// islands stay within their grown boxes over the frame, so no pair of the body pass joins two
+// islands, and each island can step its frame on its own.
+std::vector<std::vector<int>> OptimizedSimulation::islands_that_may_meet() const {
   if (!body_contacts_) return {};
   const double dt = ph_.dt, g = ph_.gravity.norm();
   std::vector<Aabb> boxes;
@@ -863,14 +870,46 @@ std::vector<int> OptimizedSimulation::bodies_that_may_meet() const {
     }
     boxes.push_back(box.expanded(std::sqrt(static_cast<double>(v2)) * dt + g * dt * dt + 1e-2));
   }
+  std::vector<std::size_t> parent(boxes.size());
+  for (std::size_t a = 0; a < parent.size(); ++a) parent[a] = a;
+  auto root = [&](std::size_t a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  };
   std::vector<char> meets(boxes.size(), 0);
   for (std::size_t a = 0; a < boxes.size(); ++a)
     for (std::size_t c = a + 1; c < boxes.size(); ++c)
-      if (!Aabb::intersect(boxes[a], boxes[c]).empty()) meets[a] = meets[c] = 1;
-  std::vector<int> out;
-  for (std::size_t a = 0; a < boxes.size(); ++a)
-    if (meets[a]) out.push_back(static_cast<int>(a));
-  return out;
+      if (!Aabb::intersect(boxes[a], boxes[c]).empty()) {
+        meets[a] = meets[c] = 1;
+        const std::size_t ra = root(a), rc = root(c);
+        parent[std::max(ra, rc)] = std::min(ra, rc);  // the root is the island's first body
+      }
+  std::vector<std::vector<int>> islands;
+  std::vector<int> index(boxes.size(), -1);  // island of each root
+  for (std::size_t a = 0; a < boxes.size(); ++a) {
+    if (!meets[a]) continue;
+    const std::size_t r = root(a);
+    if (index[r] < 0) {
+      index[r] = static_cast<int>(islands.size());
+      islands.emplace_back();
+    }
+    islands[static_cast<std::size_t>(index[r])].push_back(static_cast<int>(a));
+  }
+  return islands;
+}
+
+void OptimizedSimulation::step_island(const std::vector<int>& island) {
+  for (int s = 0; s < ph_.substeps; ++s) {
+    tbb::parallel_for(std::size_t{0}, island.size(), [&](std::size_t j) {
+      Body& b = bodies_[static_cast<std::size_t>(island[j])];
+      if (!b.asleep) substep_positions(b);
+    });
+    body_contact_pass(island);
+    tbb::parallel_for(std::size_t{0}, island.size(), [&](std::size_t j) {
+      Body& b = bodies_[static_cast<std::size_t>(island[j])];
+      if (!b.asleep) substep_velocities(b);
+    });
+  }
 }
 
 // The reference's pass (its step 3b) on the float state: each ordered pair whose boxes overlap, in
@@ -961,32 +1000,28 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which) {
 void OptimizedSimulation::step_frame() {
   std::fill(touched_.begin(), touched_.end(), 0);
   // The bodies that cannot touch another this frame step their whole frame as one task each (a
-  // body's substeps read and write only its own particles); those that may touch one step
-  // substep by substep with the body pass between the halves. Pairs exist only among the latter
-  // (a body's positions stay within its grown box over the frame), so the result is that of
-  // stepping everything in lockstep, bit for bit.
-  std::vector<int> meet = bodies_that_may_meet();
-  if (lockstep_all_ && !meet.empty()) {
-    meet.resize(bodies_.size());
-    for (std::size_t k = 0; k < meet.size(); ++k) meet[k] = static_cast<int>(k);
+  // body's substeps read and write only its own particles); each island of those that may touch
+  // one (islands_that_may_meet) steps its frame as one task, substep by substep with the body
+  // pass between the halves. Pairs exist only within an island (a body's positions stay within
+  // its grown box over the frame), and the pass takes an island's pairs in the order it takes all
+  // pairs, so the result is that of stepping everything in lockstep, bit for bit (test
+  // BodiesThatCannotMeetStepAloneWithTheSameBits). An island's bodies stay close in the caches
+  // over its frame, as a lone body's do.
+  std::vector<std::vector<int>> islands = islands_that_may_meet();
+  if (lockstep_all_ && !islands.empty()) {
+    islands.assign(1, std::vector<int>(bodies_.size()));
+    for (std::size_t k = 0; k < bodies_.size(); ++k) islands[0][k] = static_cast<int>(k);
   }
-  std::vector<char> in_meet(bodies_.size(), 0);
-  for (int k : meet) in_meet[static_cast<std::size_t>(k)] = 1;
+  std::vector<char> in_island(bodies_.size(), 0);
+  for (const auto& island : islands)
+    for (int k : island) in_island[static_cast<std::size_t>(k)] = 1;
   std::vector<std::size_t> alone;
   for (std::size_t k = 0; k < bodies_.size(); ++k)
-    if (!in_meet[k] && !bodies_[k].asleep) alone.push_back(k);
-  tbb::parallel_for(std::size_t{0}, alone.size(), [&](std::size_t j) { step_body(bodies_[alone[j]]); });
-  for (int s = 0; s < ph_.substeps && !meet.empty(); ++s) {
-    tbb::parallel_for(std::size_t{0}, meet.size(), [&](std::size_t j) {
-      Body& b = bodies_[static_cast<std::size_t>(meet[j])];
-      if (!b.asleep) substep_positions(b);
-    });
-    body_contact_pass(meet);
-    tbb::parallel_for(std::size_t{0}, meet.size(), [&](std::size_t j) {
-      Body& b = bodies_[static_cast<std::size_t>(meet[j])];
-      if (!b.asleep) substep_velocities(b);
-    });
-  }
+    if (!in_island[k] && !bodies_[k].asleep) alone.push_back(k);
+  tbb::parallel_for(std::size_t{0}, alone.size() + islands.size(), [&](std::size_t j) {
+    if (j < alone.size()) step_body(bodies_[alone[j]]);
+    else step_island(islands[j - alone.size()]);
+  });
   if (ph_.sleep_speed > 0)
     tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) {
       Body& b = bodies_[k];

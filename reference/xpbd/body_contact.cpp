@@ -128,6 +128,7 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
   }
   std::vector<std::size_t> tets;
   std::vector<Aabb> tet_boxes;
+  Vec3d tet_extent = Vec3d::Zero();  // the sum of the tets' box extents, per axis
   for (std::size_t k = 0; k < B.tets.size(); ++k) {
     const auto& t = B.tets[k];
     unsigned char all = 0x3f;
@@ -137,18 +138,28 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
     for (int v : t) tb.extend(x[v]);
     tets.push_back(k);
     tet_boxes.push_back(tb);
+    tet_extent += tb.extent();
   }
   if (tets.empty()) return;
-  // A uniform grid over the region, about one tet per cell, each tet listed in the cells its box
-  // meets; a vertex tests the tets of its cell only (which tets contain it does not change).
-  const int g = std::clamp(static_cast<int>(std::cbrt(static_cast<double>(tets.size()))), 1, 32);
+  // A uniform grid over the region, each tet listed in the cells its box meets; a vertex tests
+  // the tets of its cell only (which tets contain it does not change: a box that contains the
+  // vertex meets its cell). Per axis about one cell per mean tet extent, at most cbrt(tets)
+  // (about one tet per cell), so that a tet meets a few cells, not all of them, when the region
+  // is thin or its tets large (measured: with cbrt(tets) cells on every axis the grid's making
+  // was half of this routine's time in BM_XpbdOptimizedBodyContacts/100).
   const Vec3d extent = region.extent();
+  const int gmax = std::clamp(static_cast<int>(std::cbrt(static_cast<double>(tets.size()))), 1, 32);
+  int g[3];
+  for (int d = 0; d < 3; ++d) {
+    const double mean = tet_extent[d] / static_cast<double>(tets.size());
+    g[d] = mean > 0 ? std::clamp(static_cast<int>(std::min(extent[d] / mean, 64.0)), 1, gmax) : 1;
+  }
   auto cell_of = [&](double v, int d) {
     // Clamped before the conversion: a tet box far outside a thin region would overflow int.
     const double t = extent[d] > 0 ? std::clamp((v - region.lo[d]) / extent[d], 0.0, 1.0) : 0.0;
-    return std::min(static_cast<int>(t * g), g - 1);
+    return std::min(static_cast<int>(t * g[d]), g[d] - 1);
   };
-  std::vector<int> start(static_cast<std::size_t>(g * g * g) + 1, 0), members;
+  std::vector<int> start(static_cast<std::size_t>(g[0] * g[1] * g[2]) + 1, 0), members;
   for (int pass = 0; pass < 2; ++pass) {
     std::vector<int> fill;
     if (pass == 1) {
@@ -166,7 +177,7 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
       for (int cz = lo[2]; cz <= hi[2]; ++cz)
         for (int cy = lo[1]; cy <= hi[1]; ++cy)
           for (int cx = lo[0]; cx <= hi[0]; ++cx) {
-            const auto c = static_cast<std::size_t>((cz * g + cy) * g + cx);
+            const auto c = static_cast<std::size_t>((cz * g[1] + cy) * g[0] + cx);
             if (pass == 0) ++start[c + 1];
             else members[static_cast<std::size_t>(fill[c]++)] = static_cast<int>(k);
           }
@@ -176,7 +187,7 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
   double moved = 0;             // the most any vertex of B has moved since
   for (int i : candidates) {
     const Vec3d p = x[i];
-    const auto c = static_cast<std::size_t>((cell_of(p[2], 2) * g + cell_of(p[1], 1)) * g + cell_of(p[0], 0));
+    const auto c = static_cast<std::size_t>((cell_of(p[2], 2) * g[1] + cell_of(p[1], 1)) * g[0] + cell_of(p[0], 0));
     bool inside = false;
     for (int m = start[c]; m < start[c + 1] && !inside; ++m) {
       const auto k = static_cast<std::size_t>(members[static_cast<std::size_t>(m)]);

@@ -645,14 +645,18 @@ TEST(XpbdBodies, PileOfBunniesSameBitsForAnyThreadCount) {
                 com_y(w, results[0], k) - com_y(w, results[0], 0), com_y(w, ref_sim.state(), k) - com_y(w, ref_sim.state(), 0));
 }
 
-// Bodies that cannot touch another in a frame step their whole frame alone, the others substep by
-// substep with the body pass: the slab and its bunny, a bunny dropped onto them, and one more
-// 3 m to the side (it never meets the others) gives the same bits as stepping every body in lockstep whenever two may meet
-// (lockstep_all, the behaviour before), for 1 and 2 threads.
+// Bodies that cannot touch another in a frame step their whole frame alone, the others island by
+// island, substep by substep with the body pass: the slab and its bunny with a bunny dropped onto
+// them (one island), one more 3 m to the side (it never meets the others), and two bunnies 6 m to
+// the side, one dropped onto the other (a second island), give the same bits as stepping every
+// body in lockstep whenever two may meet (lockstep_all, the behaviour before islands), for 1 and 2
+// threads.
 TEST(XpbdBodies, BodiesThatCannotMeetStepAloneWithTheSameBits) {
   SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 0.1);
   add_bunny(w, Vec3d(0.15, 1.9, 0.1));
   add_bunny(w, Vec3d(3, 1.0, 0));
+  add_bunny(w, Vec3d(6, 0.3, 0));
+  add_bunny(w, Vec3d(6.1, 1.0, 0.05));
   std::vector<SimState> results;
   for (const bool lockstep : {false, true})
     for (int threads : {1, 2}) {
