@@ -154,34 +154,37 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
     const double mean = tet_extent[d] / static_cast<double>(tets.size());
     g[d] = mean > 0 ? std::clamp(static_cast<int>(std::min(extent[d] / mean, 64.0)), 1, gmax) : 1;
   }
+  // The cell of coordinate v on axis d: (v − lo) scaled to [0, g), clamped before the conversion
+  // (a tet box far outside a thin region would overflow int). Monotone in v, so a box that
+  // contains a point covers the point's cell.
+  double scale[3];
+  for (int d = 0; d < 3; ++d) scale[d] = extent[d] > 0 ? g[d] / extent[d] : 0.0;
   auto cell_of = [&](double v, int d) {
-    // Clamped before the conversion: a tet box far outside a thin region would overflow int.
-    const double t = extent[d] > 0 ? std::clamp((v - region.lo[d]) / extent[d], 0.0, 1.0) : 0.0;
-    return std::min(static_cast<int>(t * g[d]), g[d] - 1);
+    const double t = std::clamp((v - region.lo[d]) * scale[d], 0.0, static_cast<double>(g[d] - 1));
+    return static_cast<int>(t);
   };
+  // Two passes over the tets' cell ranges (taken once): count per cell, then fill.
+  std::vector<std::array<int, 6>> range(tets.size());
   std::vector<int> start(static_cast<std::size_t>(g[0] * g[1] * g[2]) + 1, 0), members;
-  for (int pass = 0; pass < 2; ++pass) {
-    std::vector<int> fill;
-    if (pass == 1) {
-      for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
-      members.resize(static_cast<std::size_t>(start.back()));
-      fill.assign(start.begin(), start.end() - 1);
+  for (std::size_t k = 0; k < tets.size(); ++k) {
+    auto& r = range[k];
+    for (int d = 0; d < 3; ++d) {
+      r[static_cast<std::size_t>(d)] = cell_of(tet_boxes[k].lo[d], d);
+      r[static_cast<std::size_t>(d + 3)] = cell_of(tet_boxes[k].hi[d], d);
     }
-    for (std::size_t k = 0; k < tets.size(); ++k) {
-      const Aabb& tb = tet_boxes[k];
-      int lo[3], hi[3];
-      for (int d = 0; d < 3; ++d) {
-        lo[d] = cell_of(tb.lo[d], d);
-        hi[d] = cell_of(tb.hi[d], d);
-      }
-      for (int cz = lo[2]; cz <= hi[2]; ++cz)
-        for (int cy = lo[1]; cy <= hi[1]; ++cy)
-          for (int cx = lo[0]; cx <= hi[0]; ++cx) {
-            const auto c = static_cast<std::size_t>((cz * g[1] + cy) * g[0] + cx);
-            if (pass == 0) ++start[c + 1];
-            else members[static_cast<std::size_t>(fill[c]++)] = static_cast<int>(k);
-          }
-    }
+    for (int cz = r[2]; cz <= r[5]; ++cz)
+      for (int cy = r[1]; cy <= r[4]; ++cy)
+        for (int cx = r[0]; cx <= r[3]; ++cx) ++start[static_cast<std::size_t>((cz * g[1] + cy) * g[0] + cx) + 1];
+  }
+  for (std::size_t c = 1; c < start.size(); ++c) start[c] += start[c - 1];
+  members.resize(static_cast<std::size_t>(start.back()));
+  std::vector<int> fill(start.begin(), start.end() - 1);
+  for (std::size_t k = 0; k < tets.size(); ++k) {
+    const auto& r = range[k];
+    for (int cz = r[2]; cz <= r[5]; ++cz)
+      for (int cy = r[1]; cy <= r[4]; ++cy)
+        for (int cx = r[0]; cx <= r[3]; ++cx)
+          members[static_cast<std::size_t>(fill[static_cast<std::size_t>((cz * g[1] + cy) * g[0] + cx)]++)] = static_cast<int>(k);
   }
   std::vector<Aabb> tri_boxes;  // B's boundary triangles' boxes, made at the first inside vertex
   double moved = 0;             // the most any vertex of B has moved since
