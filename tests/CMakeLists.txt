@@ -26,7 +26,7 @@ softmarch_test(test_core
   SOURCES core/io_test.cpp core/scene_test.cpp core/mesh_test.cpp core/tessellate_test.cpp core/fixtures_test.cpp core/xpbd_world_test.cpp core/render_test.cpp
   LIBS softmarch_core)
 softmarch_test(test_reference
-  SOURCES reference/sdf_test.cpp reference/sdf_properties_test.cpp reference/delaunay_test.cpp reference/tetra_test.cpp reference/xpbd_test.cpp reference/xpbd_direct_test.cpp reference/raymarch_test.cpp
+  SOURCES reference/sdf_test.cpp reference/sdf_properties_test.cpp reference/delaunay_test.cpp reference/tetra_test.cpp reference/xpbd_test.cpp reference/xpbd_direct_test.cpp reference/xpbd_body_contact_test.cpp reference/raymarch_test.cpp
   LIBS softmarch_reference softmarch_conformance)
 softmarch_test(test_optimized
   SOURCES optimized/sdf_program_test.cpp optimized/delaunay_test.cpp optimized/xpbd_test.cpp optimized/raymarch_test.cpp

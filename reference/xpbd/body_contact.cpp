@@ -30,10 +30,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 namespace softmarch::ref {
 
 namespace {
+
+constexpr std::size_t kChunk = 8;  // tets per chunk of the tet filter
 
 double volume6(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) {
   return (b - a).cross(c - a).dot(d - a);
@@ -85,6 +88,44 @@ BodyContacts::BodyContacts(const SoftBodyWorld& world) {
     std::sort(m.boundary_vertices.begin(), m.boundary_vertices.end());
     m.boundary_vertices.erase(std::unique(m.boundary_vertices.begin(), m.boundary_vertices.end()), m.boundary_vertices.end());
     m.tets.assign(world.tets.begin() + r.tet_begin, world.tets.begin() + r.tet_end);
+    // Spatially coherent chunks of tets (only the filter's speed depends on the order: which tets
+    // contain a vertex does not): Morton codes of the initial centroids on a 1024³ grid over the
+    // body's box, sorted (ties by index), cut into chunks of kChunk.
+    Aabb box;
+    for (int i = r.vertex_begin; i < r.vertex_end; ++i) box.extend(world.x[static_cast<std::size_t>(i)]);
+    const Vec3d ext = box.extent();
+    auto spread = [](std::uint64_t v) {  // the 10 bits of v at every third position
+      v &= 0x3ff;
+      v = (v | (v << 16)) & 0x30000ffull;
+      v = (v | (v << 8)) & 0x300f00full;
+      v = (v | (v << 4)) & 0x30c30c3ull;
+      v = (v | (v << 2)) & 0x9249249ull;
+      return v;
+    };
+    std::vector<std::pair<std::uint64_t, std::size_t>> order(m.tets.size());
+    for (std::size_t k = 0; k < m.tets.size(); ++k) {
+      Vec3d c = Vec3d::Zero();
+      for (int v : m.tets[k]) c += world.x[static_cast<std::size_t>(v)] / 4;
+      std::uint64_t code = 0;
+      for (int d = 0; d < 3; ++d) {
+        const double t = ext[d] > 0 ? std::clamp((c[d] - box.lo[d]) / ext[d], 0.0, 1.0) : 0.0;
+        code |= spread(static_cast<std::uint64_t>(t * 1023)) << d;
+      }
+      order[k] = {code, k};
+    }
+    std::sort(order.begin(), order.end());
+    std::vector<std::array<int, 4>> sorted(m.tets.size());
+    for (std::size_t k = 0; k < order.size(); ++k) sorted[k] = m.tets[order[k].second];
+    m.tets = std::move(sorted);
+    for (std::size_t k = 0; k < m.tets.size(); k += kChunk) {
+      m.chunk_start.push_back(static_cast<int>(m.chunk_vertices.size()));
+      std::vector<int> vs;
+      for (std::size_t j = k; j < std::min(m.tets.size(), k + kChunk); ++j) vs.insert(vs.end(), m.tets[j].begin(), m.tets[j].end());
+      std::sort(vs.begin(), vs.end());
+      vs.erase(std::unique(vs.begin(), vs.end()), vs.end());
+      m.chunk_vertices.insert(m.chunk_vertices.end(), vs.begin(), vs.end());
+    }
+    m.chunk_start.push_back(static_cast<int>(m.chunk_vertices.size()));
     meshes_.push_back(std::move(m));
   }
 }
@@ -130,6 +171,16 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
   std::vector<Aabb> tet_boxes;
   Vec3d tet_extent = Vec3d::Zero();  // the sum of the tets' box extents, per axis
   for (std::size_t k = 0; k < B.tets.size(); ++k) {
+    if (k % kChunk == 0) {  // a chunk whose vertices all miss the region on one side: all its tets do
+      const std::size_t c = k / kChunk;
+      unsigned char all = 0x3f;
+      for (int j = B.chunk_start[c]; j < B.chunk_start[c + 1] && all != 0; ++j)
+        all &= side[static_cast<std::size_t>(B.chunk_vertices[static_cast<std::size_t>(j)] - B.vertex_begin)];
+      if (all != 0) {
+        k += kChunk - 1;
+        continue;
+      }
+    }
     const auto& t = B.tets[k];
     unsigned char all = 0x3f;
     for (int v : t) all &= side[static_cast<std::size_t>(v - B.vertex_begin)];

@@ -67,7 +67,10 @@ class BodyContacts {
     int vertex_begin = 0, vertex_end = 0;
     std::vector<int> boundary_vertices;            // ascending
     std::vector<std::array<int, 3>> surface;       // outward
+    // The tets in Morton order of their initial centroids, in chunks of kChunk: chunk c's distinct
+    // vertices are chunk_vertices[chunk_start[c] .. chunk_start[c + 1]) (the tet filter's first test).
     std::vector<std::array<int, 4>> tets;
+    std::vector<int> chunk_start, chunk_vertices;
     double static_friction = 0, dynamic_friction = 0;
   };
   std::vector<Mesh> meshes_;

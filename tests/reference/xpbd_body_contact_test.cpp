@@ -1,0 +1,150 @@
+// Body against body (reference/xpbd/body_contact.cpp): its search against the rule it implements,
+// tested by brute force. The search's prefilters (the two boxes' overlap, the chunked tet filter,
+// the grid over the overlap, the triangle boxes) only save work: they must not change which
+// vertices are found inside, nor the contact each gets.
+#include <gtest/gtest.h>
+#include <rapidcheck.h>
+#include <rapidcheck/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "core/io/formats.h"
+#include "core/xpbd.h"
+#include "reference/xpbd/body_contact.h"
+
+namespace softmarch {
+namespace {
+
+const std::string kBunny = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/bodies/bunny-coarse";
+
+// The rule written out with no culling, in the same arithmetic (body_contact.cpp's header): a
+// boundary vertex p of A is inside B when some tet of B of positive volume has all four
+// sub-volumes with p ≥ 0; its contact is B's nearest boundary triangle (the first of the nearest,
+// in triangle order), Ericson's closest point q, the outward unit normal n, and C = n·(p − q),
+// kept when C < 0.
+double volume6(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) { return (b - a).cross(c - a).dot(d - a); }
+
+Vec3d closest_barycentric(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c) {
+  const Vec3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return {1, 0, 0};
+  const Vec3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return {0, 1, 0};
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return {1 - d1 / (d1 - d3), d1 / (d1 - d3), 0};
+  const Vec3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return {0, 0, 1};
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return {1 - d2 / (d2 - d6), 0, d2 / (d2 - d6)};
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return {0, 1 - w, w};
+  }
+  const double denom = 1 / (va + vb + vc);
+  const double v = vb * denom, w = vc * denom;
+  return {1 - v - w, v, w};
+}
+
+std::vector<ref::BodyContacts::Found> brute_force(const SoftBodyWorld& w, const SoftBodyRange& A, const SoftBodyRange& B,
+                                                  const std::vector<Vec3d>& x) {
+  std::vector<int> boundary;
+  for (const auto& f : A.surface) boundary.insert(boundary.end(), f.begin(), f.end());
+  std::sort(boundary.begin(), boundary.end());
+  boundary.erase(std::unique(boundary.begin(), boundary.end()), boundary.end());
+  std::vector<ref::BodyContacts::Found> out;
+  for (int i : boundary) {
+    const Vec3d& p = x[static_cast<std::size_t>(i)];
+    bool inside = false;
+    for (int t = B.tet_begin; t < B.tet_end && !inside; ++t) {
+      const auto& q = w.tets[static_cast<std::size_t>(t)];
+      const Vec3d &x0 = x[static_cast<std::size_t>(q[0])], &x1 = x[static_cast<std::size_t>(q[1])];
+      const Vec3d &x2 = x[static_cast<std::size_t>(q[2])], &x3 = x[static_cast<std::size_t>(q[3])];
+      if (!(volume6(x0, x1, x2, x3) > 0)) continue;
+      inside = volume6(p, x1, x2, x3) >= 0 && volume6(x0, p, x2, x3) >= 0 && volume6(x0, x1, p, x3) >= 0 &&
+               volume6(x0, x1, x2, p) >= 0;
+    }
+    if (!inside) continue;
+    double best = std::numeric_limits<double>::infinity();
+    std::size_t best_t = 0;
+    Vec3d best_beta = Vec3d::Zero();
+    for (std::size_t k = 0; k < B.surface.size(); ++k) {
+      const auto& f = B.surface[k];
+      const Vec3d &a = x[static_cast<std::size_t>(f[0])], &b = x[static_cast<std::size_t>(f[1])], &c = x[static_cast<std::size_t>(f[2])];
+      const Vec3d beta = closest_barycentric(p, a, b, c);
+      const double d2 = (p - (beta[0] * a + beta[1] * b + beta[2] * c)).squaredNorm();
+      if (d2 < best) {
+        best = d2;
+        best_t = k;
+        best_beta = beta;
+      }
+    }
+    const auto& f = B.surface[best_t];
+    const Vec3d &a = x[static_cast<std::size_t>(f[0])], &b = x[static_cast<std::size_t>(f[1])], &c = x[static_cast<std::size_t>(f[2])];
+    const Vec3d nrm = (b - a).cross(c - a);
+    if (!(nrm.norm() > 0)) continue;
+    const Vec3d n = nrm / nrm.norm();
+    const double C = n.dot(p - (best_beta[0] * a + best_beta[1] * b + best_beta[2] * c));
+    if (!(C < 0)) continue;
+    ref::BodyContacts::Found found;
+    found.p = i;
+    found.tri = f;
+    found.beta = best_beta;
+    found.n = n;
+    found.C = C;
+    out.push_back(found);
+  }
+  return out;
+}
+
+}  // namespace
+
+// Two coarse bunnies, the second moved by up to 0.12 m on each axis and turned about y, every
+// vertex of both jittered by up to `jitter` (from 0 to 1 cm: deformed tets, and at the top some
+// inverted, which the rule skips). BodyContacts::find (both orders of the pair) must return the
+// brute force's vertices, in its order, with the same triangle and barycentric coordinates and the
+// same C: the prefilters are exact and the arithmetic is the same, so bit for bit. A near-tie
+// between two triangles is the one place the triangle boxes' bound could decide differently (its
+// rounding, 1e-16 relative); none occurred in the runs measured.
+RC_GTEST_PROP(XpbdBodyContact, FindAgreesWithTheRuleByBruteForce, ()) {
+  static const TetMesh bunny = io::read_tetgen(kBunny);
+  const Vec3d offset(*rc::gen::inRange(-120, 121) * 1e-3, *rc::gen::inRange(-120, 121) * 1e-3, *rc::gen::inRange(-120, 121) * 1e-3);
+  const double angle = *rc::gen::inRange(0, 360);
+  const double jitter = *rc::gen::inRange(0, 11) * 1e-3;
+  const auto seed = *rc::gen::arbitrary<std::uint32_t>();
+  SoftBodyWorld w;
+  Body a, b;
+  a.mesh = b.mesh = kBunny;
+  b.translate = offset;
+  b.rotate_deg = Vec3d(0, angle, 0);
+  add_body(w, bunny, a, "/bodies/0");
+  add_body(w, bunny, b, "/bodies/1");
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Vec3d> x = w.x;
+  for (Vec3d& p : x) p += jitter * Vec3d(u(rng), u(rng), u(rng));
+  const std::vector<SoftBodyRange> ranges = body_ranges(w);
+  const ref::BodyContacts bc(w);
+  int found_total = 0;
+  for (int first = 0; first < 2; ++first) {
+    const int other = 1 - first;
+    const auto got = bc.find(first, other, bc.box(first, x.data()), bc.box(other, x.data()), x.data());
+    const auto want = brute_force(w, ranges[static_cast<std::size_t>(first)], ranges[static_cast<std::size_t>(other)], x);
+    RC_ASSERT(got.size() == want.size());
+    for (std::size_t k = 0; k < got.size(); ++k) {
+      RC_ASSERT(got[k].p == want[k].p);
+      RC_ASSERT(got[k].tri == want[k].tri);
+      RC_ASSERT(got[k].beta == want[k].beta);
+      RC_ASSERT(got[k].C == want[k].C);
+    }
+    found_total += static_cast<int>(got.size());
+  }
+  RC_CLASSIFY(found_total > 0, "some vertex inside");
+}
+
+}  // namespace softmarch
