@@ -35,11 +35,16 @@
 //                         pinned top, released, 5 s at 10 substeps without damping: the most its
 //                         kinetic energy exceeded the potential energy released (J, 0 when never;
 //                         the sweeps gain 1.6e4 J here)
-// and one of body against body (physics.body_contacts):
+// and two of body against body (physics.body_contacts):
 //   bunny_on_slab         the bunny dropped 0.1 m onto a slab lying on the ground, 3 s: the deepest
 //                         vertex of one body left inside the other at the end (m,
 //                         BodyContacts::overlap), infinite unless the bunny's lowest point is within
 //                         1 cm of the slab's top (it rests on it)
+//   head_on_collision     two bunnies thrown at each other in zero gravity (±1 m/s along x, ∓0.5
+//                         m/s along y, friction 0.5/0.3), 1.5 s: the largest |P| over the frames
+//                         relative to Σ m |v0| (P0 = 0), infinite unless they met (some frame had
+//                         contacts) and ended apart (no vertex of one inside the other, no tet
+//                         inverted): tests/reference/xpbd_test.cpp, HeadOnCollisionConservesMomentum
 // The recovery error is max(max edge strain, |V/V0 − 1|) at the end, 1 when any tet is still
 // inverted, and infinite when a particle went non-finite or the kinetic energy passed its bound
 // (the energy gravity can supply; the mirror's elastic energy).
@@ -229,6 +234,22 @@ Scenario build(const std::string& name) {
   } else if (name == "bunny_on_slab") {
     s.world = bunny_on_slab_world(bunny_path(), 0.1);
     s.frames = 180;
+  } else if (name == "head_on_collision") {
+    s.world.physics.gravity = Vec3d::Zero();
+    s.world.physics.body_contacts = true;
+    const TetMesh mesh = io::read_tetgen(bunny_path());
+    for (int k = 0; k < 2; ++k) {
+      Body b;
+      b.mesh = bunny_path();
+      b.translate = Vec3d(k == 0 ? -0.7 : 0.7, 0, 0.02 * k);
+      b.velocity = Vec3d(k == 0 ? 1 : -1, k == 0 ? 0.5 : -0.5, 0);
+      b.edge_compliance = 1e-6;
+      b.volume_compliance = 0;
+      b.static_friction = 0.5;
+      b.dynamic_friction = 0.3;
+      add_body(s.world, mesh, b, "/bodies/" + std::to_string(k));
+    }
+    s.frames = 90;
   } else if (name == "resting_bunny") {
     s.world = bunny(0.0, 0, 0, 0.8);
     s.world.bodies[0].dynamic_friction = 0.5;
@@ -358,6 +379,21 @@ double measure(const std::string& name, const Scenario& s, Simulation& sim) {
     if (!(std::abs(lowest - 0.2) <= 0.01)) return kInf;  // fell into the slab or through it, or bounced off
     return ref::BodyContacts(w).overlap(x.data()).max_depth;
   }
+  if (name == "head_on_collision") {
+    double scale = 0, worst = 0;
+    for (std::size_t i = 0; i < w.x.size(); ++i) scale += w.v[i].norm() / w.inv_mass[i];
+    bool met = false;
+    FrameDiagnostics d;
+    for (int f = 1; f <= s.frames; ++f) {
+      sim.step_frame();
+      d = diagnose(w, sim.state(), f, f * w.physics.dt);
+      if (d.non_finite) return kInf;
+      met = met || d.contacts > 0;
+      worst = std::max(worst, d.momentum.norm() / scale);
+    }
+    if (!met || d.inverted_tets > 0 || ref::BodyContacts(w).overlap(sim.state().x.data()).vertices > 0) return kInf;
+    return worst;
+  }
   if (name == "mirrored_rigid_recovery") return recovery_error(w, sim, s.frames, kInf);
   if (name == "mirrored_recovery") {
     double U0 = 0;
@@ -402,7 +438,7 @@ const std::vector<std::string>& simulate_scenarios() {
                                                  "mass_ratio_chain",     "time_step_recovery", "mirrored_recovery",
                                                  "time_step_recovery_high", "mirrored_rigid_recovery",
                                                  "mass_ratio_chain_direct", "alternating_bunny_direct", "bunny_on_slab",
-                                                 "stiff_neo_hookean_direct"};
+                                                 "stiff_neo_hookean_direct", "head_on_collision"};
   return names;
 }
 
