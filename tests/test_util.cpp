@@ -94,20 +94,28 @@ SoftBodyWorld block_on_incline_world(double tan_theta, int iterations) {
   return w;
 }
 
-SoftBodyWorld released_neo_hookean_world(bool bar, double young_modulus, int substeps) {
+SoftBodyWorld hanging_neo_hookean_bar(int layers, double cell, double young_modulus, double poisson_ratio) {
   Body b;
+  b.mesh = "bar";
   b.density = 1000;
   b.young_modulus = young_modulus;
-  b.poisson_ratio = 0.3;
+  b.poisson_ratio = poisson_ratio;
   SoftBodyWorld w;
-  w.physics.substeps = substeps;
-  w.physics.damping = 0;
+  add_body(w, box_tets(1, layers, 1, cell), b, "/bodies/0");
+  for (std::size_t i = 0; i < w.x.size(); ++i)
+    if (w.x[i].y() == 0) w.inv_mass[i] = 0;  // the top face pinned
+  return w;
+}
+
+SoftBodyWorld released_neo_hookean_world(bool bar, double young_modulus, int substeps) {
+  SoftBodyWorld w;
   if (bar) {
-    b.mesh = "bar";
-    add_body(w, box_tets(1, 10, 1, 0.1), b, "/bodies/0");
-    for (std::size_t i = 0; i < w.x.size(); ++i)
-      if (w.x[i].y() == 0) w.inv_mass[i] = 0;  // the top face pinned
+    w = hanging_neo_hookean_bar(10, 0.1, young_modulus, 0.3);
   } else {
+    Body b;
+    b.density = 1000;
+    b.young_modulus = young_modulus;
+    b.poisson_ratio = 0.3;
     b.mesh = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/bodies/bunny-coarse";
     const TetMesh bunny = io::read_tetgen(b.mesh);
     double ymin = std::numeric_limits<double>::infinity();
@@ -116,6 +124,8 @@ SoftBodyWorld released_neo_hookean_world(bool bar, double young_modulus, int sub
     w.physics.ground_height = 0;
     add_body(w, bunny, b, "/bodies/0");
   }
+  w.physics.substeps = substeps;
+  w.physics.damping = 0;
   return w;
 }
 

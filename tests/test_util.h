@@ -38,10 +38,14 @@ TetMesh box_tets(int nx, int ny, int nz, double cell);
 double neo_hookean_bar_sag(int layers, double cell, double density, double mu);
 double bar_sag(const SoftBodyWorld& w, const std::vector<Vec3d>& x, double L);
 
+// A Neo-Hookean bar of 1 × `layers` × 1 cubes of side `cell` (box_tets), density 1000, with
+// Young's modulus and Poisson's ratio as given, hanging from its pinned top face (y = 0); default
+// physics otherwise.
+SoftBodyWorld hanging_neo_hookean_bar(int layers, double cell, double young_modulus, double poisson_ratio);
 // A Neo-Hookean body released from rest without damping (the stiff-material tests): density 1000,
-// ν 0.3, Young's modulus `young_modulus`, `substeps` per frame; either the bar of 1 × 10 × 1 cubes of
-// 0.1 m (box_tets) with its top face (y = 0) pinned, or the coarse bunny (fixtures/bodies/bunny-coarse)
-// with its lowest vertex 0.1 m above the ground y = 0.
+// ν 0.3, Young's modulus `young_modulus`, `substeps` per frame; either hanging_neo_hookean_bar of 10
+// cubes of 0.1 m, or the coarse bunny (fixtures/bodies/bunny-coarse) with its lowest vertex 0.1 m
+// above the ground y = 0.
 SoftBodyWorld released_neo_hookean_world(bool bar, double young_modulus, int substeps);
 // Σ m y over the free particles (kg m): g times its fall is the potential energy released.
 double free_mass_height(const SoftBodyWorld& w, const std::vector<Vec3d>& x);

@@ -42,7 +42,8 @@ double volume6(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) {
   return (b - a).cross(c - a).dot(d - a);
 }
 
-// Closest point of triangle (a, b, c) to p, as barycentric coordinates (Ericson §5.1.5).
+}  // namespace
+
 Vec3d closest_barycentric(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c) {
   const Vec3d ab = b - a, ac = c - a, ap = p - a;
   const double d1 = ab.dot(ap), d2 = ac.dot(ap);
@@ -72,8 +73,6 @@ Vec3d closest_barycentric(const Vec3d& p, const Vec3d& a, const Vec3d& b, const 
   const double v = vb * denom, w = vc * denom;
   return {1 - v - w, v, w};
 }
-
-}  // namespace
 
 BodyContacts::BodyContacts(const SoftBodyWorld& world) {
   const std::vector<SoftBodyRange> ranges = body_ranges(world);

@@ -12,6 +12,10 @@
 
 namespace softmarch::ref {
 
+// The closest point of triangle (a, b, c) to p, as barycentric coordinates (Ericson, Real-Time
+// Collision Detection, §5.1.5): the contact's q = β_a a + β_b b + β_c c (body_contact.cpp).
+Vec3d closest_barycentric(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c);
+
 class BodyContacts {
  public:
   explicit BodyContacts(const SoftBodyWorld& world);

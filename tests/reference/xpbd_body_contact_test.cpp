@@ -23,33 +23,9 @@ const std::string kBunny = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/bodies
 // The rule written out with no culling, in the same arithmetic (body_contact.cpp's header): a
 // boundary vertex p of A is inside B when some tet of B of positive volume has all four
 // sub-volumes with p ≥ 0; its contact is B's nearest boundary triangle (the first of the nearest,
-// in triangle order), Ericson's closest point q, the outward unit normal n, and C = n·(p − q),
-// kept when C < 0.
+// in triangle order), Ericson's closest point q (ref::closest_barycentric, the search's own: the
+// prefilters are what is tested), the outward unit normal n, and C = n·(p − q), kept when C < 0.
 double volume6(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) { return (b - a).cross(c - a).dot(d - a); }
-
-Vec3d closest_barycentric(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c) {
-  const Vec3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return {1, 0, 0};
-  const Vec3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return {0, 1, 0};
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return {1 - d1 / (d1 - d3), d1 / (d1 - d3), 0};
-  const Vec3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return {0, 0, 1};
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return {1 - d2 / (d2 - d6), 0, d2 / (d2 - d6)};
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    return {0, 1 - w, w};
-  }
-  const double denom = 1 / (va + vb + vc);
-  const double v = vb * denom, w = vc * denom;
-  return {1 - v - w, v, w};
-}
 
 std::vector<ref::BodyContacts::Found> brute_force(const SoftBodyWorld& w, const SoftBodyRange& A, const SoftBodyRange& B,
                                                   const std::vector<Vec3d>& x) {
@@ -76,7 +52,7 @@ std::vector<ref::BodyContacts::Found> brute_force(const SoftBodyWorld& w, const 
     for (std::size_t k = 0; k < B.surface.size(); ++k) {
       const auto& f = B.surface[k];
       const Vec3d &a = x[static_cast<std::size_t>(f[0])], &b = x[static_cast<std::size_t>(f[1])], &c = x[static_cast<std::size_t>(f[2])];
-      const Vec3d beta = closest_barycentric(p, a, b, c);
+      const Vec3d beta = ref::closest_barycentric(p, a, b, c);
       const double d2 = (p - (beta[0] * a + beta[1] * b + beta[2] * c)).squaredNorm();
       if (d2 < best) {
         best = d2;

@@ -389,17 +389,8 @@ TEST(XpbdDirect, StiffNeoHookeanDoesNotGainEnergy) {
 TEST(XpbdDirect, NeoHookeanBarSagMatchesElasticity) {
   const int layers = 10;
   const double cell = 0.1, L = layers * cell, E = 3e5, rho = 1000, mu = E / 2;
-  Body b;
-  b.mesh = "bar";
-  b.density = rho;
-  b.young_modulus = E;
-  b.poisson_ratio = 0.0;
-  SoftBodyWorld w;
+  SoftBodyWorld w = direct(test::hanging_neo_hookean_bar(layers, cell, E, 0.0));
   w.physics.damping = 4;
-  add_body(w, test::box_tets(1, layers, 1, cell), b, "/bodies/0");
-  for (std::size_t i = 0; i < w.x.size(); ++i)
-    if (w.x[i].y() == 0) w.inv_mass[i] = 0;
-  w = direct(w);
   ref::ReferenceSimulation sim(w);
   for (int f = 0; f < 600; ++f) sim.step_frame();
   const double sag = test::bar_sag(w, sim.state().x, L);
