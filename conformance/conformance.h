@@ -158,6 +158,11 @@ const std::vector<std::string>& simulate_scenarios();
 // the bunny above the slab's centre with its lowest point `gap` above the slab's top (body 1);
 // edges 1e-6 m/N, volume compliance 0, damping 2/s, physics.body_contacts on. The tests' too.
 SoftBodyWorld bunny_on_slab_world(const std::string& bunny, double gap);
+// The head-on collision (simulate.head_on_collision and XpbdBodies.HeadOnCollisionConservesMomentum):
+// two copies of the tet mesh `bunny` (edges 1e-6 m/N, volumes 0) at x = ∓0.7 m (the second 2 cm
+// off in z), thrown at each other at ±1 m/s along x and ±0.5 m/s along y, zero gravity, body
+// contacts on; friction μ_s 0.5, μ_d 0.3 when `friction`, else none.
+SoftBodyWorld head_on_collision_world(const std::string& bunny, bool friction);
 
 // One render case on every selected render backend (the truth is rendered once per case).
 std::vector<Result> run_render_case(const Case& c, const std::vector<const RenderBackend*>& backends,

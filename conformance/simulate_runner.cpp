@@ -235,20 +235,7 @@ Scenario build(const std::string& name) {
     s.world = bunny_on_slab_world(bunny_path(), 0.1);
     s.frames = 180;
   } else if (name == "head_on_collision") {
-    s.world.physics.gravity = Vec3d::Zero();
-    s.world.physics.body_contacts = true;
-    const TetMesh mesh = io::read_tetgen(bunny_path());
-    for (int k = 0; k < 2; ++k) {
-      Body b;
-      b.mesh = bunny_path();
-      b.translate = Vec3d(k == 0 ? -0.7 : 0.7, 0, 0.02 * k);
-      b.velocity = Vec3d(k == 0 ? 1 : -1, k == 0 ? 0.5 : -0.5, 0);
-      b.edge_compliance = 1e-6;
-      b.volume_compliance = 0;
-      b.static_friction = 0.5;
-      b.dynamic_friction = 0.3;
-      add_body(s.world, mesh, b, "/bodies/" + std::to_string(k));
-    }
+    s.world = head_on_collision_world(bunny_path(), true);
     s.frames = 90;
   } else if (name == "resting_bunny") {
     s.world = bunny(0.0, 0, 0, 0.8);
@@ -429,6 +416,25 @@ SoftBodyWorld bunny_on_slab_world(const std::string& bunny, double gap) {
   b.edge_compliance = 1e-6;
   b.volume_compliance = 0;
   add_body(w, mesh, b, "/bodies/1");
+  return w;
+}
+
+SoftBodyWorld head_on_collision_world(const std::string& bunny, bool friction) {
+  SoftBodyWorld w;
+  w.physics.gravity = Vec3d::Zero();
+  w.physics.body_contacts = true;
+  const TetMesh mesh = io::read_tetgen(bunny);
+  for (int k = 0; k < 2; ++k) {
+    Body b;
+    b.mesh = bunny;
+    b.translate = Vec3d(k == 0 ? -0.7 : 0.7, 0, 0.02 * k);
+    b.velocity = Vec3d(k == 0 ? 1 : -1, k == 0 ? 0.5 : -0.5, 0);
+    b.edge_compliance = 1e-6;
+    b.volume_compliance = 0;
+    b.static_friction = friction ? 0.5 : 0;
+    b.dynamic_friction = friction ? 0.3 : 0;
+    add_body(w, mesh, b, "/bodies/" + std::to_string(k));
+  }
   return w;
 }
 

@@ -876,25 +876,18 @@ std::vector<std::vector<int>> OptimizedSimulation::islands_that_may_meet() const
     while (parent[a] != a) a = parent[a] = parent[parent[a]];
     return a;
   };
-  std::vector<char> meets(boxes.size(), 0);
   for (std::size_t a = 0; a < boxes.size(); ++a)
     for (std::size_t c = a + 1; c < boxes.size(); ++c)
       if (!Aabb::intersect(boxes[a], boxes[c]).empty()) {
-        meets[a] = meets[c] = 1;
         const std::size_t ra = root(a), rc = root(c);
         parent[std::max(ra, rc)] = std::min(ra, rc);  // the root is the island's first body
       }
+  // The components in the order of their first body; a body alone in its own is no island.
+  std::vector<std::vector<int>> components(boxes.size());
+  for (std::size_t a = 0; a < boxes.size(); ++a) components[root(a)].push_back(static_cast<int>(a));
   std::vector<std::vector<int>> islands;
-  std::vector<int> index(boxes.size(), -1);  // island of each root
-  for (std::size_t a = 0; a < boxes.size(); ++a) {
-    if (!meets[a]) continue;
-    const std::size_t r = root(a);
-    if (index[r] < 0) {
-      index[r] = static_cast<int>(islands.size());
-      islands.emplace_back();
-    }
-    islands[static_cast<std::size_t>(index[r])].push_back(static_cast<int>(a));
-  }
+  for (auto& c : components)
+    if (c.size() >= 2) islands.push_back(std::move(c));
   return islands;
 }
 

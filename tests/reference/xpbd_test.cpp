@@ -795,17 +795,7 @@ TEST(XpbdBodies, BunnyDroppedOnASlabRestsOnIt) {
 TEST(XpbdBodies, HeadOnCollisionConservesMomentum) {
   double shear[2] = {0, 0};
   for (int fr = 0; fr < 2; ++fr) {
-    SoftBodyWorld w;
-    w.physics.gravity = Vec3d::Zero();
-    w.physics.body_contacts = true;
-    const TetMesh mesh = io::read_tetgen(kBunny);
-    for (int k = 0; k < 2; ++k) {
-      Body b = bunny_body(1e-6, 0, Vec3d(k == 0 ? -0.7 : 0.7, 0, 0.02 * k));
-      b.velocity = Vec3d(k == 0 ? 1 : -1, k == 0 ? 0.5 : -0.5, 0);
-      b.static_friction = fr ? 0.5 : 0;
-      b.dynamic_friction = fr ? 0.3 : 0;
-      add_body(w, mesh, b, "/bodies/" + std::to_string(k));
-    }
+    const SoftBodyWorld w = conform::head_on_collision_world(kBunny, fr == 1);
     ref::ReferenceSimulation sim(w);
     double max_p = 0;
     int contacts = 0;
