@@ -12,7 +12,9 @@
 // by frame 20; the reference at 1000 bunnies, about 10 s a frame, starts measuring at frame 0), over
 // a fixed number of frames (the registrations below), so every backend measures the same window.
 // BM_XpbdOptimizedBodyContacts: the same with physics.body_contacts on (the bunnies slide off the
-// hills into each other in this window), optimized only.
+// hills into each other in this window), optimized only; ...GridSearch finds the same contacts with
+// the reference's search (a grid per pair) instead of the optimized one's per-body box hierarchies
+// (optimized/cpu/body_contact.h), the same bits, for the speed-up's ratio in one run.
 // Counters: fps and tet_substeps_per_s from the wall time of the measured frames; contacts, the
 // volume error and inverted tets after them (so they are read after different frame counts on
 // different backends), and with body contacts body_depth, the deepest vertex of a body left inside
@@ -25,6 +27,7 @@
 
 #include "core/io/formats.h"
 #include "core/xpbd.h"
+#include "optimized/cpu/body_contact.h"
 #include "optimized/cpu/xpbd.h"
 #include "oracles/bullet/bullet.h"
 #include "reference/xpbd/body_contact.h"
@@ -81,6 +84,11 @@ SoftBodyWorld bunnies_on_landscape(int n, int substeps = 10, int iterations = 1,
 
 std::unique_ptr<Simulation> make(int which, const SoftBodyWorld& w) {
   if (which == 1 || which == 3) return opt::make_optimized_simulation(w);
+  if (which == 4) {
+    opt::OptimizedXpbdOptions o;
+    o.reference_contact_search = true;
+    return opt::make_optimized_simulation(w, o);
+  }
   if (which == 2) {
     Registry r;
     bullet::register_simulate_backend(r);
@@ -95,7 +103,7 @@ std::unique_ptr<Simulation> make(int which, const SoftBodyWorld& w) {
 template <int Which>
 void BM_Landscape(benchmark::State& st) {
   const int n = static_cast<int>(st.range(0));
-  const SoftBodyWorld w = bunnies_on_landscape(n, 10, 1, /*body_contacts=*/Which == 3);
+  const SoftBodyWorld w = bunnies_on_landscape(n, 10, 1, /*body_contacts=*/Which >= 3);
   std::unique_ptr<Simulation> sim = make(Which, w);
   const int warmup = (Which == 0 && n >= 1000) ? 0 : 30;
   for (int f = 0; f < warmup; ++f) sim->step_frame();
@@ -190,6 +198,53 @@ void BM_Sweep(benchmark::State& st) {
   st.counters["volume_err_ref"] = volume_err_ref;
 }
 
+// One contact pass alone: every ordered pair of bodies whose boxes overlap, in body order, on the
+// positions of BM_XpbdOptimizedBodyContacts/100 after 35 frames (its timed window), started from
+// those positions each iteration; Fast = 0: the reference's grid per pair, 1: the optimized
+// backend's box hierarchies (which then grow their boxes from the last iteration's, as between
+// substeps). The two must push the same bits (checked before timing; `pushed` counts the contacts).
+template <int Fast>
+void BM_BodyContactPass(benchmark::State& st) {
+  const int n = static_cast<int>(st.range(0));
+  const SoftBodyWorld w = bunnies_on_landscape(n, 10, 1, true);
+  auto sim = opt::make_optimized_simulation(w);
+  for (int f = 0; f < 35; ++f) sim->step_frame();
+  const SimState s0 = sim->state();
+  const ref::BodyContacts rule(w);
+  opt::ContactSearch fast(rule, w.x);
+  std::vector<double> inv_mass = w.inv_mass;
+  std::vector<char> touched(w.x.size());
+  std::vector<Aabb> boxes(static_cast<std::size_t>(rule.bodies()));
+  auto pass = [&](std::vector<Vec3d>& x, bool use_fast) {
+    for (int b = 0; b < rule.bodies(); ++b) {
+      boxes[static_cast<std::size_t>(b)] = rule.box(b, x.data());
+      fast.invalidate(b);
+    }
+    int pushed = 0;
+    for (int a = 0; a < rule.bodies(); ++a)
+      for (int b = 0; b < rule.bodies(); ++b) {
+        const Aabb& ba = boxes[static_cast<std::size_t>(a)];
+        const Aabb& bb = boxes[static_cast<std::size_t>(b)];
+        if (a == b || Aabb::intersect(ba, bb).empty()) continue;
+        pushed += use_fast ? fast.resolve(a, b, ba, bb, x.data(), inv_mass.data(), touched.data(), s0.x.data())
+                           : rule.resolve(a, b, ba, bb, x.data(), inv_mass.data(), touched.data(), s0.x.data());
+      }
+    return pushed;
+  };
+  std::vector<Vec3d> x_ref = s0.x, x_fast = s0.x;
+  const int pushed = pass(x_ref, false);
+  if (pass(x_fast, true) != pushed || x_ref != x_fast) {
+    st.SkipWithError("the two searches pushed different contacts");
+    return;
+  }
+  std::vector<Vec3d> x;
+  for (auto _ : st) {
+    x = s0.x;
+    benchmark::DoNotOptimize(pass(x, Fast == 1));
+  }
+  st.counters["pushed"] = pushed;
+}
+
 }  // namespace
 
 // Every backend measures the same window, frames 31 to 40 (10 iterations), at 1, 10 and 100
@@ -209,9 +264,12 @@ BENCHMARK(BM_Landscape<1>)
     ->UseRealTime();
 // Body against body on (optimized): the contact pass between the halves of each substep.
 BENCHMARK(BM_Landscape<3>)->Name("BM_XpbdOptimizedBodyContacts")->Arg(10)->Arg(100)->Iterations(10)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Landscape<4>)->Name("BM_XpbdOptimizedBodyContactsGridSearch")->Arg(10)->Arg(100)->Iterations(10)->Unit(benchmark::kMillisecond)->UseRealTime();
 // The peer: Bullet's btSoftBody on the same meshes, substeps, iterations and landscape (oracles/bullet).
 BENCHMARK(BM_Landscape<2>)->Name("BM_XpbdBullet")->Arg(1)->Arg(10)->Arg(100)->Iterations(10)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Landscape<2>)->Name("BM_XpbdBullet")->Arg(1000)->Iterations(5)->Repetitions(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_BodyContactPass<0>)->Name("BM_BodyContactPassGrid")->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_BodyContactPass<1>)->Name("BM_BodyContactPassHierarchy")->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Sweep)
     ->ArgNames({"substeps", "iterations"})
     ->Args({1, 40})

@@ -29,7 +29,8 @@ softmarch_test(test_reference
   SOURCES reference/sdf_test.cpp reference/sdf_properties_test.cpp reference/delaunay_test.cpp reference/tetra_test.cpp reference/xpbd_test.cpp reference/xpbd_direct_test.cpp reference/xpbd_body_contact_test.cpp reference/raymarch_test.cpp
   LIBS softmarch_reference softmarch_conformance)
 softmarch_test(test_optimized
-  SOURCES optimized/sdf_program_test.cpp optimized/delaunay_test.cpp optimized/xpbd_test.cpp optimized/raymarch_test.cpp
+  SOURCES optimized/sdf_program_test.cpp optimized/delaunay_test.cpp optimized/xpbd_test.cpp optimized/xpbd_body_contact_test.cpp
+          optimized/raymarch_test.cpp
   LIBS softmarch_optimized softmarch_conformance TBB::tbb)
 softmarch_test(test_oracles
   SOURCES oracles/oracles_test.cpp oracles/delaunay_oracle_test.cpp oracles/bullet_soft_body_test.cpp oracles/render_oracle_test.cpp

@@ -35,6 +35,7 @@
 #include <numeric>
 #include <optional>
 
+#include "optimized/cpu/body_contact.h"
 #include "optimized/cpu/sdf_program.h"
 #include "optimized/cpu/simd.h"
 #include "reference/sdf/sdf.h"
@@ -384,7 +385,9 @@ class OptimizedSimulation final : public Simulation {
   };
   bool cull_sdf_ = true;
   bool lockstep_all_ = false;
+  bool reference_contact_search_ = false;
   std::optional<ref::BodyContacts> body_contacts_;  // with two bodies or more
+  std::optional<ContactSearch> contact_search_;     // the same contacts, found faster
   std::vector<Vec3d> xd_;                           // double positions for the contact pass
   std::vector<Vec3d> xpd_;                          // and the substep's start positions (friction)
   std::vector<double> wd_;
@@ -410,7 +413,8 @@ void OptimizedSimulation::SdfPart::distance8(const float* X, const float* Y, con
 }
 
 OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const OptimizedXpbdOptions& opts)
-    : ph_(w.physics), h_(static_cast<float>(w.physics.dt / w.physics.substeps)), cull_sdf_(opts.cull_sdf), lockstep_all_(opts.lockstep_all) {
+    : ph_(w.physics), h_(static_cast<float>(w.physics.dt / w.physics.substeps)), cull_sdf_(opts.cull_sdf), lockstep_all_(opts.lockstep_all),
+      reference_contact_search_(opts.reference_contact_search) {
   const std::size_t n = w.x.size();
   for (auto* a : {&p_.x, &p_.y, &p_.z, &p_.px, &p_.py, &p_.pz, &p_.vx, &p_.vy, &p_.vz, &p_.w}) a->resize(n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -526,6 +530,7 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     body_contacts_.emplace(w);
     if (body_contacts_->bodies() != static_cast<int>(bodies_.size()))
       throw std::logic_error("optimized xpbd: body order differs from the contact meshes'");
+    contact_search_.emplace(*body_contacts_, w.x);
     xd_.resize(n);
     xpd_.resize(n);
     wd_.resize(n);
@@ -913,6 +918,7 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which) {
   const int nb = static_cast<int>(bodies_.size());
   std::vector<Aabb> boxes(bodies_.size());  // of the listed bodies (the others stay empty)
   for (int k : which) {
+    contact_search_->invalidate(k);  // the sweeps moved it
     const Body& b = bodies_[static_cast<std::size_t>(k)];
     Aabb box;
     for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i)
@@ -960,7 +966,10 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which) {
         }
     load(A);
     load(B);
-    if (body_contacts_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data(), xpd_.data()) == 0) return;
+    const int pushed = reference_contact_search_
+                           ? body_contacts_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data(), xpd_.data())
+                           : contact_search_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data(), xpd_.data());
+    if (pushed == 0) return;
     store(A);
     store(B);
     wake(A);

@@ -31,6 +31,9 @@ struct OptimizedXpbdOptions {
   // Step every body substep by substep whenever any two may meet, instead of only those that may
   // (off by default; on only to test that stepping the others alone changes no bit).
   bool lockstep_all = false;
+  // Find body contacts with the reference's search (a grid per pair) instead of the per-body box
+  // hierarchies of body_contact.h (off by default; on only to test that they give the same bits).
+  bool reference_contact_search = false;
 };
 std::unique_ptr<Simulation> make_optimized_simulation(const SoftBodyWorld& world, const OptimizedXpbdOptions& opts = {});
 

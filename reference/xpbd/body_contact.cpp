@@ -74,6 +74,64 @@ Vec3d closest_barycentric(const Vec3d& p, const Vec3d& a, const Vec3d& b, const 
   return {1 - v - w, v, w};
 }
 
+std::vector<std::size_t> morton_order(const std::vector<Vec3d>& points) {
+  Aabb box;
+  for (const Vec3d& c : points) box.extend(c);
+  const Vec3d ext = box.extent();
+  auto spread = [](std::uint64_t v) {  // the 10 bits of v at every third position
+    v &= 0x3ff;
+    v = (v | (v << 16)) & 0x30000ffull;
+    v = (v | (v << 8)) & 0x300f00full;
+    v = (v | (v << 4)) & 0x30c30c3ull;
+    v = (v | (v << 2)) & 0x9249249ull;
+    return v;
+  };
+  std::vector<std::pair<std::uint64_t, std::size_t>> code(points.size());
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    std::uint64_t m = 0;
+    for (int d = 0; d < 3; ++d) {
+      const double t = ext[d] > 0 ? std::clamp((points[k][d] - box.lo[d]) / ext[d], 0.0, 1.0) : 0.0;
+      m |= spread(static_cast<std::uint64_t>(t * 1023)) << d;
+    }
+    code[k] = {m, k};
+  }
+  std::sort(code.begin(), code.end());
+  std::vector<std::size_t> order(points.size());
+  for (std::size_t k = 0; k < code.size(); ++k) order[k] = code[k].second;
+  return order;
+}
+
+bool BodyContacts::in_tet(const Vec3d& p, const std::array<int, 4>& t, const Vec3d* x) {
+  const Vec3d &x0 = x[t[0]], &x1 = x[t[1]], &x2 = x[t[2]], &x3 = x[t[3]];
+  const double V = volume6(x0, x1, x2, x3);
+  if (!(V > 0)) return false;
+  return volume6(p, x1, x2, x3) >= 0 && volume6(x0, p, x2, x3) >= 0 && volume6(x0, x1, p, x3) >= 0 &&
+         volume6(x0, x1, x2, p) >= 0;
+}
+
+double BodyContacts::distance2(const Vec3d& p, const std::array<int, 3>& f, const Vec3d* x, Vec3d* beta) {
+  *beta = closest_barycentric(p, x[f[0]], x[f[1]], x[f[2]]);
+  const Vec3d q = (*beta)[0] * x[f[0]] + (*beta)[1] * x[f[1]] + (*beta)[2] * x[f[2]];
+  return (p - q).squaredNorm();
+}
+
+bool BodyContacts::contact(int i, const std::array<int, 3>& f, const Vec3d& beta, const Vec3d* x, Found* out) {
+  const Vec3d& p = x[i];
+  const Vec3d nrm = (x[f[1]] - x[f[0]]).cross(x[f[2]] - x[f[0]]);
+  const double len = nrm.norm();
+  if (!(len > 0)) return false;
+  const Vec3d n = nrm / len;
+  const Vec3d q = beta[0] * x[f[0]] + beta[1] * x[f[1]] + beta[2] * x[f[2]];
+  const double C = n.dot(p - q);
+  if (!(C < 0)) return false;
+  out->p = i;
+  out->tri = f;
+  out->beta = beta;
+  out->n = n;
+  out->C = C;
+  return true;
+}
+
 BodyContacts::BodyContacts(const SoftBodyWorld& world) {
   const std::vector<SoftBodyRange> ranges = body_ranges(world);
   for (const SoftBodyRange& r : ranges) {
@@ -88,33 +146,13 @@ BodyContacts::BodyContacts(const SoftBodyWorld& world) {
     m.boundary_vertices.erase(std::unique(m.boundary_vertices.begin(), m.boundary_vertices.end()), m.boundary_vertices.end());
     m.tets.assign(world.tets.begin() + r.tet_begin, world.tets.begin() + r.tet_end);
     // Spatially coherent chunks of tets (only the filter's speed depends on the order: which tets
-    // contain a vertex does not): Morton codes of the initial centroids on a 1024³ grid over the
-    // body's box, sorted (ties by index), cut into chunks of kChunk.
-    Aabb box;
-    for (int i = r.vertex_begin; i < r.vertex_end; ++i) box.extend(world.x[static_cast<std::size_t>(i)]);
-    const Vec3d ext = box.extent();
-    auto spread = [](std::uint64_t v) {  // the 10 bits of v at every third position
-      v &= 0x3ff;
-      v = (v | (v << 16)) & 0x30000ffull;
-      v = (v | (v << 8)) & 0x300f00full;
-      v = (v | (v << 4)) & 0x30c30c3ull;
-      v = (v | (v << 2)) & 0x9249249ull;
-      return v;
-    };
-    std::vector<std::pair<std::uint64_t, std::size_t>> order(m.tets.size());
-    for (std::size_t k = 0; k < m.tets.size(); ++k) {
-      Vec3d c = Vec3d::Zero();
-      for (int v : m.tets[k]) c += world.x[static_cast<std::size_t>(v)] / 4;
-      std::uint64_t code = 0;
-      for (int d = 0; d < 3; ++d) {
-        const double t = ext[d] > 0 ? std::clamp((c[d] - box.lo[d]) / ext[d], 0.0, 1.0) : 0.0;
-        code |= spread(static_cast<std::uint64_t>(t * 1023)) << d;
-      }
-      order[k] = {code, k};
-    }
-    std::sort(order.begin(), order.end());
+    // contain a vertex does not): the initial centroids in Morton order, cut into chunks of kChunk.
+    std::vector<Vec3d> centroids(m.tets.size(), Vec3d::Zero());
+    for (std::size_t k = 0; k < m.tets.size(); ++k)
+      for (int v : m.tets[k]) centroids[k] += world.x[static_cast<std::size_t>(v)] / 4;
+    const std::vector<std::size_t> order = morton_order(centroids);
     std::vector<std::array<int, 4>> sorted(m.tets.size());
-    for (std::size_t k = 0; k < order.size(); ++k) sorted[k] = m.tets[order[k].second];
+    for (std::size_t k = 0; k < order.size(); ++k) sorted[k] = m.tets[order[k]];
     m.tets = std::move(sorted);
     for (std::size_t k = 0; k < m.tets.size(); k += kChunk) {
       m.chunk_start.push_back(static_cast<int>(m.chunk_vertices.size()));
@@ -245,12 +283,7 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
     for (int m = start[c]; m < start[c + 1] && !inside; ++m) {
       const auto k = static_cast<std::size_t>(members[static_cast<std::size_t>(m)]);
       if (!tet_boxes[k].contains(p)) continue;
-      const auto& t = B.tets[tets[k]];
-      const Vec3d &x0 = x[t[0]], &x1 = x[t[1]], &x2 = x[t[2]], &x3 = x[t[3]];
-      const double V = volume6(x0, x1, x2, x3);
-      if (!(V > 0)) continue;
-      inside = volume6(p, x1, x2, x3) >= 0 && volume6(x0, p, x2, x3) >= 0 && volume6(x0, x1, p, x3) >= 0 &&
-               volume6(x0, x1, x2, p) >= 0;
+      inside = in_tet(p, B.tets[tets[k]], x);
     }
     if (!inside) continue;
     // The nearest boundary triangle of B (the first of the nearest, in triangle order). A triangle
@@ -270,30 +303,16 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
       const Aabb& tb = tri_boxes[k];
       const double lb = std::max(0.0, (p - p.cwiseMax(tb.lo).cwiseMin(tb.hi)).norm() - moved);
       if (lb * lb >= best) continue;
-      const auto& f = B.surface[k];
-      const Vec3d beta = closest_barycentric(p, x[f[0]], x[f[1]], x[f[2]]);
-      const Vec3d q = beta[0] * x[f[0]] + beta[1] * x[f[1]] + beta[2] * x[f[2]];
-      const double d2 = (p - q).squaredNorm();
+      Vec3d beta;
+      const double d2 = distance2(p, B.surface[k], x, &beta);
       if (d2 < best) {
         best = d2;
         best_t = k;
         best_beta = beta;
       }
     }
-    const auto& f = B.surface[best_t];
-    const Vec3d nrm = (x[f[1]] - x[f[0]]).cross(x[f[2]] - x[f[0]]);
-    const double len = nrm.norm();
-    if (!(len > 0)) continue;
-    const Vec3d n = nrm / len;
-    const Vec3d q = best_beta[0] * x[f[0]] + best_beta[1] * x[f[1]] + best_beta[2] * x[f[2]];
-    const double C = n.dot(p - q);
-    if (!(C < 0)) continue;
     Found found;
-    found.p = i;
-    found.tri = f;
-    found.beta = best_beta;
-    found.n = n;
-    found.C = C;
+    if (!contact(i, B.surface[best_t], best_beta, x, &found)) continue;
     const double step = visit(static_cast<const Found&>(found));
     moved += step * (1 + 1e-12) + 1e-15;  // rounded up: the bound must not be short
   }
@@ -361,33 +380,40 @@ double BodyContacts::apply_friction(const Found& f, double depth, double mu_s, d
   return moved;
 }
 
+bool BodyContacts::push(const Found& found, bool with_friction, double mu_s, double mu_d, Vec3d* x, const Vec3d* x_prev,
+                        const double* inv_mass, char* touched, double* most) {
+  const int i = found.p;
+  const auto& f = found.tri;
+  const Vec3d& n = found.n;
+  const Vec3d& best_beta = found.beta;
+  const double C = found.C;
+  double denom = inv_mass[i];
+  for (int k = 0; k < 3; ++k) denom += best_beta[k] * best_beta[k] * inv_mass[f[static_cast<std::size_t>(k)]];
+  if (!(denom > 0)) return false;
+  const double dlambda = -C / denom;
+  x[i] += inv_mass[i] * dlambda * n;
+  double moves[3];  // how far each of the triangle's vertices moves (push, then friction)
+  for (int k = 0; k < 3; ++k) {
+    const int j = f[static_cast<std::size_t>(k)];
+    x[j] -= inv_mass[j] * best_beta[k] * dlambda * n;
+    moves[k] = std::abs(inv_mass[j] * best_beta[k] * dlambda);
+    touched[j] = 1;
+  }
+  *most = std::max({moves[0], moves[1], moves[2]});
+  // |a + b| ≤ |a| + |b|: the push's most plus the friction's most bounds every vertex's move
+  if (with_friction) *most += apply_friction(found, -C, mu_s, mu_d, x, x_prev, inv_mass);
+  touched[i] = 1;
+  return true;
+}
+
 int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass,
                           char* touched, const Vec3d* x_prev) const {
   const auto [mu_s, mu_d] = friction(a, b);
   const bool with_friction = x_prev != nullptr && (mu_s > 0 || mu_d > 0);
   int pushed = 0;
   each_inside(a, b, box_a, box_b, x, [&](const Found& found) {
-    const int i = found.p;
-    const auto& f = found.tri;
-    const Vec3d& n = found.n;
-    const Vec3d& best_beta = found.beta;
-    const double C = found.C;
-    double denom = inv_mass[i];
-    for (int k = 0; k < 3; ++k) denom += best_beta[k] * best_beta[k] * inv_mass[f[static_cast<std::size_t>(k)]];
-    if (!(denom > 0)) return 0.0;
-    const double dlambda = -C / denom;
-    x[i] += inv_mass[i] * dlambda * n;
-    double moves[3];  // how far each of the triangle's vertices moves (push, then friction)
-    for (int k = 0; k < 3; ++k) {
-      const int j = f[static_cast<std::size_t>(k)];
-      x[j] -= inv_mass[j] * best_beta[k] * dlambda * n;
-      moves[k] = std::abs(inv_mass[j] * best_beta[k] * dlambda);
-      touched[j] = 1;
-    }
-    double most = std::max({moves[0], moves[1], moves[2]});
-    // |a + b| ≤ |a| + |b|: the push's most plus the friction's most bounds every vertex's move
-    if (with_friction) most += apply_friction(found, -C, mu_s, mu_d, x, x_prev, inv_mass);
-    touched[i] = 1;
+    double most = 0;
+    if (!push(found, with_friction, mu_s, mu_d, x, x_prev, inv_mass, touched, &most)) return 0.0;
     ++pushed;
     return most;
   });

@@ -16,6 +16,10 @@ namespace softmarch::ref {
 // Collision Detection, §5.1.5): the contact's q = β_a a + β_b b + β_c c (body_contact.cpp).
 Vec3d closest_barycentric(const Vec3d& p, const Vec3d& a, const Vec3d& b, const Vec3d& c);
 
+// The indices of `points` in Morton order on a 1024³ grid over their box (ties by index): the
+// order that keeps a search's chunks of tets or triangles spatially coherent.
+std::vector<std::size_t> morton_order(const std::vector<Vec3d>& points);
+
 class BodyContacts {
  public:
   explicit BodyContacts(const SoftBodyWorld& world);
@@ -60,6 +64,22 @@ class BodyContacts {
   // the most it moved any of the triangle's vertices.
   static double apply_friction(const Found& f, double depth, double mu_s, double mu_d, Vec3d* x, const Vec3d* x_prev,
                                const double* inv_mass);
+  // The pieces of the rule, for a search that culls differently (optimized/cpu/body_contact.h) and
+  // must give the same bits. in_tet: p lies in tet t of positive volume (signed volumes ≥ 0).
+  // distance2: |p − q|² to triangle f's closest point q, its barycentric coordinates in *beta.
+  // contact: vertex i's contact through triangle f at beta (false when the triangle is degenerate
+  // or faces away, C ≥ 0). push: the contact's projection and then its friction (with_friction),
+  // marking `touched`; *most is the most it moved any of the triangle's vertices; false (nothing
+  // moved) when every particle involved is pinned.
+  static bool in_tet(const Vec3d& p, const std::array<int, 4>& t, const Vec3d* x);
+  static double distance2(const Vec3d& p, const std::array<int, 3>& f, const Vec3d* x, Vec3d* beta);
+  static bool contact(int i, const std::array<int, 3>& f, const Vec3d& beta, const Vec3d* x, Found* out);
+  static bool push(const Found& found, bool with_friction, double mu_s, double mu_d, Vec3d* x, const Vec3d* x_prev,
+                   const double* inv_mass, char* touched, double* most);
+  // Body b's outward boundary triangles (the order that breaks ties between nearest triangles) and
+  // its tets (in an order of the search's; which tets hold a point does not depend on it).
+  const std::vector<std::array<int, 3>>& surface(int b) const { return meshes_[static_cast<std::size_t>(b)].surface; }
+  const std::vector<std::array<int, 4>>& tets(int b) const { return meshes_[static_cast<std::size_t>(b)].tets; }
   // Body b's boundary vertices, ascending (global indices).
   const std::vector<int>& boundary_vertices(int b) const { return meshes_[static_cast<std::size_t>(b)].boundary_vertices; }
   // The vertex range of body b.

@@ -675,6 +675,31 @@ TEST(XpbdBodies, BodiesThatCannotMeetStepAloneWithTheSameBits) {
   EXPECT_GT(results[0].contacts, 0);
 }
 
+// The optimized search for body contacts (per-body box hierarchies, optimized/cpu/body_contact.h)
+// against the reference's (a grid per pair) inside the whole solver: the slab and its bunny with
+// two more bunnies dropped onto them, 90 frames (the pile forms: contacts every substep from
+// frame 20 on), give the same bits either way.
+TEST(XpbdBodies, ContactSearchGivesTheReferenceSearchsBits) {
+  SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 0.1);
+  add_bunny(w, Vec3d(0.15, 1.0, 0.1));
+  add_bunny(w, Vec3d(-0.1, 1.6, -0.05));
+  std::vector<SimState> results;
+  for (const bool reference_search : {false, true}) {
+    opt::OptimizedXpbdOptions o;
+    o.reference_contact_search = reference_search;
+    auto sim = opt::make_optimized_simulation(w, o);
+    for (int f = 0; f < 90; ++f) sim->step_frame();
+    results.push_back(sim->state());
+  }
+  EXPECT_TRUE(bitwise_equal(results[0], results[1]));
+  // and the body pass did act: without it the bunnies end elsewhere
+  SoftBodyWorld apart = w;
+  apart.physics.body_contacts = false;
+  auto sim = opt::make_optimized_simulation(apart);
+  for (int f = 0; f < 90; ++f) sim->step_frame();
+  EXPECT_FALSE(bitwise_equal(results[0], sim->state()));
+}
+
 // Sleeping bodies are woken on contact: the slab, at rest on the ground, falls asleep (velocities
 // exactly 0) while the bunny falls from 1.5 m above it; the bunny's arrival wakes it (velocities no
 // longer 0), and the bunny ends resting on it as without sleeping (lift within 1 cm of the run

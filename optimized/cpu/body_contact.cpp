@@ -1,0 +1,330 @@
+// The reference's body contacts with a per-body box hierarchy (body_contact.h).
+//
+// What the rule asks of a search (reference/xpbd/body_contact.cpp), for a pair (A, B) whose boxes
+// are given, each step in A's boundary-vertex order:
+//   1. the candidates: A's boundary vertices inside the two boxes' overlap, at the pair's start;
+//   2. a candidate p is inside B when some tet of B whose box, taken at the pair's start, holds p
+//      (closed) has positive volume and p on the inner side of its four faces, at the positions now
+//      (the reference's filter, chunks and grid only skip tets whose box cannot hold p);
+//   3. its triangle: the lowest-indexed of B's boundary triangles at the least |p − q|², q the
+//      closest point (the reference's linear scan takes the first strictly nearer, and prunes
+//      only triangles whose lower bound, from their box at the pair's start less how far B's
+//      vertices have moved since, is no less than the best so far);
+//   4. the push and its friction, by the reference's own routines (BodyContacts::contact, push).
+//
+// Here each body keeps a hierarchy of boxes over its tets and one over its triangles (kFan
+// children a node; leaves in Morton order of their first centroids), taken at some earlier
+// positions x_built, and a bound s on how far (per axis) any of its vertices has moved from
+// x_built: measured at the body's first pair after the sweeps moved it, and after any pair that
+// pushed it. Every box grown by s holds the box its contents have at the pair's start, so:
+//   - step 2: a tet is tested only if its grown leaf box and every grown box above it hold p; it
+//     then counts only if its box at the pair's start (from the pair's starting positions, kept
+//     aside before the pair's first push) holds p, as the rule says;
+//   - step 3: a node's lower bound, from its grown box, is at most that of any triangle below it;
+//     nodes are visited nearest first and pruned only when strictly farther than the best (a tie
+//     may hold a lower index); a triangle gets the rule's bound from its box at the pair's start.
+// The same candidates, the same inside tests and the same triangle give the same bits; the test
+// XpbdBodyContact.FastSearchPushesTheSameBits checks it against the reference routine. The
+// hierarchy is rebuilt (x_built the positions now, s = 0) when s passes a quarter of the mean
+// tet's extent, so that the grown boxes stay tight. A body with a non-finite position (where a box
+// bound could be NaN and hold nothing) is searched by the reference's routine itself.
+#include "optimized/cpu/body_contact.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+
+#include "optimized/cpu/simd.h"
+
+namespace softmarch::opt {
+
+namespace {
+
+constexpr std::size_t kFan = 8;
+constexpr double kRebuildFraction = 0.25;  // of the mean tet's largest extent at the start
+
+struct Node {  // no initializers: the search's stacks are left uninitialized
+  int level, index;
+  double lb;  // the lower bound it was pushed with (the triangle search)
+};
+
+bool holds(const Aabb& b, const Vec3d& p) {  // Aabb::contains without slack
+  return p.x() >= b.lo.x() && p.y() >= b.lo.y() && p.z() >= b.lo.z() && p.x() <= b.hi.x() && p.y() <= b.hi.y() &&
+         p.z() <= b.hi.z();
+}
+
+// The rule's lower bound on the distance from p to anything in box b, given that b's contents
+// moved by at most `moved` since it was taken.
+double lower_bound(const Aabb& b, const Vec3d& p, double moved) {
+  return std::max(0.0, (p - p.cwiseMax(b.lo).cwiseMin(b.hi)).norm() - moved);
+}
+
+// The same from box b grown by s on every side.
+double lower_bound_grown(const Aabb& b, const Vec3d& p, double s, double moved) {
+  const Vec3d lo = b.lo.array() - s, hi = b.hi.array() + s;
+  return std::max(0.0, (p - p.cwiseMax(lo).cwiseMin(hi)).norm() - moved);
+}
+
+template <std::size_t K>
+void build(std::vector<int>& item, std::vector<std::vector<Aabb>>& level, const std::vector<std::array<int, K>>& items,
+           const std::vector<Vec3d>& x0) {
+  std::vector<Vec3d> centroids(items.size(), Vec3d::Zero());
+  for (std::size_t k = 0; k < items.size(); ++k)
+    for (int v : items[k]) centroids[k] += x0[static_cast<std::size_t>(v)] / static_cast<double>(K);
+  const std::vector<std::size_t> order = ref::morton_order(centroids);
+  item.assign(order.begin(), order.end());
+  level.clear();
+  std::size_t n = items.size();
+  level.emplace_back(n);
+  while (n > kFan) {
+    n = (n + kFan - 1) / kFan;
+    level.emplace_back(n);
+  }
+}
+
+// The float copy of a tree's boxes (Tree::cull), lo rounded down and hi up, so that a float box
+// holds every point its double box holds.
+float down(double v) {
+  float f = static_cast<float>(v);
+  if (static_cast<double>(f) > v) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
+  return f;
+}
+float up(double v) {
+  float f = static_cast<float>(v);
+  if (static_cast<double>(f) < v) f = std::nextafter(f, std::numeric_limits<float>::infinity());
+  return f;
+}
+
+void make_cull(const std::vector<std::vector<Aabb>>& level, std::vector<std::array<std::vector<float>, 6>>& cull) {
+  cull.resize(level.size());
+  const float inf = std::numeric_limits<float>::infinity();
+  for (std::size_t l = 0; l < level.size(); ++l) {
+    const std::size_t padded = (level[l].size() + kFan - 1) / kFan * kFan;
+    for (int d = 0; d < 6; ++d) cull[l][static_cast<std::size_t>(d)].assign(padded, d < 3 ? inf : -inf);
+    for (std::size_t j = 0; j < level[l].size(); ++j)
+      for (int d = 0; d < 3; ++d) {
+        cull[l][static_cast<std::size_t>(d)][j] = down(level[l][j].lo[d]);
+        cull[l][static_cast<std::size_t>(d + 3)][j] = up(level[l][j].hi[d]);
+      }
+  }
+}
+
+template <std::size_t K>
+void refit(const std::vector<int>& item, std::vector<std::vector<Aabb>>& level, const std::vector<std::array<int, K>>& items,
+           const Vec3d* x) {
+  std::vector<Aabb>& leaves = level[0];
+  for (std::size_t s = 0; s < leaves.size(); ++s) {
+    Aabb box;
+    for (int v : items[static_cast<std::size_t>(item[s])]) box.extend(x[v]);
+    leaves[s] = box;
+  }
+  for (std::size_t l = 1; l < level.size(); ++l) {
+    const std::vector<Aabb>& below = level[l - 1];
+    for (std::size_t j = 0; j < level[l].size(); ++j) {
+      Aabb box;
+      for (std::size_t c = j * kFan; c < std::min(below.size(), (j + 1) * kFan); ++c) box = Aabb::merge(box, below[c]);
+      level[l][j] = box;
+    }
+  }
+}
+
+}  // namespace
+
+ContactSearch::ContactSearch(const ref::BodyContacts& rule, const std::vector<Vec3d>& x0) : rule_(rule) {
+  bodies_.resize(static_cast<std::size_t>(rule.bodies()));
+  for (int b = 0; b < rule.bodies(); ++b) {
+    Body& B = bodies_[static_cast<std::size_t>(b)];
+    build(B.tets.item, B.tets.level, rule.tets(b), x0);
+    build(B.tris.item, B.tris.level, rule.surface(b), x0);
+    double sum = 0;
+    for (const auto& t : rule.tets(b)) {
+      Aabb box;
+      for (int v : t) box.extend(x0[static_cast<std::size_t>(v)]);
+      sum += box.extent().maxCoeff();
+    }
+    B.rebuild_at = rule.tets(b).empty() ? 0.0 : kRebuildFraction * sum / static_cast<double>(rule.tets(b).size());
+    B.x_built.assign(static_cast<std::size_t>(rule.vertex_end(b) - rule.vertex_begin(b)), Vec3d::Zero());
+    B.start.resize(B.x_built.size());
+  }
+}
+
+long ContactSearch::rebuilds() const {
+  long n = 0;
+  for (const Body& B : bodies_) n += B.rebuilds;
+  return n;
+}
+
+void ContactSearch::rebuild(int b, const Vec3d* x) {
+  Body& B = bodies_[static_cast<std::size_t>(b)];
+  refit(B.tets.item, B.tets.level, rule_.tets(b), x);
+  make_cull(B.tets.level, B.tets.cull);
+  refit(B.tris.item, B.tris.level, rule_.surface(b), x);
+  std::copy(x + rule_.vertex_begin(b), x + rule_.vertex_end(b), B.x_built.begin());
+  B.slack = 0;
+  B.built = true;
+  ++B.rebuilds;
+}
+
+// s = the largest per-axis move since x_built, rounded up: relative 1e-9 for the difference's
+// rounding, and 1e-12 of the largest coordinate for that of lo − s and hi + s (float64 rounds at
+// 1.1e-16 of it), so that a grown box is never short. (inside() tests the tets' boxes in float
+// and widens s again for float's rounding.)
+void ContactSearch::measure(int b, const Vec3d* x) {
+  Body& B = bodies_[static_cast<std::size_t>(b)];
+  const int v0 = rule_.vertex_begin(b);
+  double d = 0, big = 0;
+  bool finite = true;
+  for (std::size_t k = 0; k < B.x_built.size(); ++k) {
+    const Vec3d& now = x[v0 + static_cast<int>(k)];
+    finite = finite && all_finite(now);
+    d = std::max(d, (now - B.x_built[k]).cwiseAbs().maxCoeff());
+    big = std::max({big, now.cwiseAbs().maxCoeff(), B.x_built[k].cwiseAbs().maxCoeff()});
+  }
+  B.slack_current = true;
+  if (!finite) {  // resolve hands the pair to the reference's routine
+    B.slack = kInf;
+    return;
+  }
+  if (!B.built || !(d <= B.rebuild_at)) {
+    rebuild(b, x);
+    d = 0;
+  }
+  B.slack = d * (1 + 1e-9) + 1e-12 * (1 + big);
+  B.big = big;
+}
+
+Vec3d ContactSearch::at_start(const Body& B, int b, int v, const Vec3d* x) const {
+  return B.moved_in_pair ? B.start[static_cast<std::size_t>(v - rule_.vertex_begin(b))] : x[v];
+}
+
+bool ContactSearch::inside(int b, const Vec3d& p, const Vec3d* x) const {
+  const Body& B = bodies_[static_cast<std::size_t>(b)];
+  const Tree& T = B.tets;
+  const auto& tets = rule_.tets(b);
+  // The float test of a box grown by s: lo ≤ p + s and hi ≥ p − s in float, with s rounded up and
+  // widened by 1e-6 of the largest coordinate, several float roundings of p, p ± s (2⁻²⁴ each).
+  const float sf = up(B.slack + 1e-6 * (1 + B.big));
+  const float px = static_cast<float>(p.x()), py = static_cast<float>(p.y()), pz = static_cast<float>(p.z());
+  const simd::F8 hx(px + sf), hy(py + sf), hz(pz + sf), lx(px - sf), ly(py - sf), lz(pz - sf);
+  struct Group {  // the children kFan·g .. kFan·g + kFan − 1 of level l + 1, which are nodes of level l
+    int level, group;
+  };
+  std::array<Group, 16 * kFan> stack;  // at most kFan a level: 16 levels is 8^16 tets
+  std::size_t sp = 0;
+  stack[sp++] = {static_cast<int>(T.level.size()) - 1, 0};
+  while (sp > 0) {
+    const Group g = stack[--sp];
+    const auto& c = T.cull[static_cast<std::size_t>(g.level)];
+    const std::size_t at = static_cast<std::size_t>(g.group) * kFan;
+    const simd::M8 m = (simd::F8::load(&c[0][at]) <= hx) && (simd::F8::load(&c[1][at]) <= hy) &&
+                       (simd::F8::load(&c[2][at]) <= hz) && (simd::F8::load(&c[3][at]) >= lx) &&
+                       (simd::F8::load(&c[4][at]) >= ly) && (simd::F8::load(&c[5][at]) >= lz);
+    for (int bits = simd::bits(m); bits != 0; bits &= bits - 1) {
+      const std::size_t j = at + static_cast<std::size_t>(__builtin_ctz(static_cast<unsigned>(bits)));
+      if (g.level == 0) {
+        const auto& t = tets[static_cast<std::size_t>(T.item[j])];
+        Aabb box;  // the tet's box at the pair's start: the rule's test
+        for (int v : t) box.extend(at_start(B, b, v, x));
+        if (holds(box, p) && ref::BodyContacts::in_tet(p, t, x)) return true;
+      } else {
+        stack[sp++] = {g.level - 1, static_cast<int>(j)};
+      }
+    }
+  }
+  return false;
+}
+
+std::size_t ContactSearch::nearest(int b, const Vec3d& p, const Vec3d* x, double moved, Vec3d* beta) const {
+  const Body& B = bodies_[static_cast<std::size_t>(b)];
+  const Tree& T = B.tris;
+  const auto& surface = rule_.surface(b);
+  const double s = B.slack;
+  double best = kInf;
+  std::size_t best_t = 0;
+  *beta = Vec3d::Zero();
+  std::array<Node, 16 * kFan> stack;
+  std::size_t sp = 0;
+  // Pushes nodes [first, end) of `level` that may hold the nearest, the nearest last (taken first).
+  auto push_nodes = [&](int level, std::size_t first, std::size_t end) {
+    std::array<Node, kFan> kids;
+    std::size_t n = 0;
+    for (std::size_t c = first; c < end; ++c) {
+      const double lb = lower_bound_grown(T.level[static_cast<std::size_t>(level)][c], p, s, moved);
+      if (lb * lb > best) continue;
+      std::size_t at = n++;
+      for (; at > 0 && kids[at - 1].lb < lb; --at) kids[at] = kids[at - 1];  // descending lb
+      kids[at] = {level, static_cast<int>(c), lb};
+    }
+    for (std::size_t i = 0; i < n; ++i) stack[sp++] = kids[i];
+  };
+  const int top = static_cast<int>(T.level.size()) - 1;
+  push_nodes(top, 0, T.level.back().size());
+  while (sp > 0) {
+    const Node n = stack[--sp];
+    if (n.lb * n.lb > best) continue;  // ties are visited: a lower index may match the best
+    const auto j = static_cast<std::size_t>(n.index);
+    if (n.level == 0) {
+      const auto k = static_cast<std::size_t>(T.item[j]);
+      const auto& f = surface[k];
+      Aabb box;  // the triangle's box at the pair's start, and the rule's bound from it
+      for (int v : f) box.extend(at_start(B, b, v, x));
+      const double lb = lower_bound(box, p, moved);
+      if (lb * lb > best) continue;
+      Vec3d bt;
+      const double d2 = ref::BodyContacts::distance2(p, f, x, &bt);
+      if (d2 < best || (d2 == best && k < best_t)) {
+        best = d2;
+        best_t = k;
+        *beta = bt;
+      }
+      continue;
+    }
+    const std::size_t below = T.level[static_cast<std::size_t>(n.level - 1)].size();
+    push_nodes(n.level - 1, j * kFan, std::min(below, (j + 1) * kFan));
+  }
+  return best_t;
+}
+
+int ContactSearch::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass,
+                           char* touched, const Vec3d* x_prev) {
+  if (rule_.tets(b).empty() || rule_.surface(b).empty()) return 0;
+  const Aabb region = Aabb::intersect(box_a, box_b);
+  if (region.empty()) return 0;
+  const auto [mu_s, mu_d] = rule_.friction(a, b);
+  const bool with_friction = x_prev != nullptr && (mu_s > 0 || mu_d > 0);
+  Body& B = bodies_[static_cast<std::size_t>(b)];
+  int pushed = 0;
+  double moved = 0;  // the most any vertex of B has moved since the pair's start (the rule's bound)
+  for (int i : rule_.boundary_vertices(a)) {
+    // A vertex of A moves only by its own push, so it is where it was at the pair's start.
+    if (!region.contains(x[i])) continue;
+    if (!B.slack_current) measure(b, x);  // before the first push: at the pair's start
+    if (B.slack == kInf) {  // a non-finite position in B: the reference's own search
+      pushed = rule_.resolve(a, b, box_a, box_b, x, inv_mass, touched, x_prev);
+      break;
+    }
+    const Vec3d p = x[i];
+    if (!inside(b, p, x)) continue;
+    Vec3d beta;
+    const std::size_t t = nearest(b, p, x, moved, &beta);
+    ref::BodyContacts::Found found;
+    if (!ref::BodyContacts::contact(i, rule_.surface(b)[t], beta, x, &found)) continue;
+    if (!B.moved_in_pair) {  // keep the pair's starting positions before anything moves
+      std::copy(x + rule_.vertex_begin(b), x + rule_.vertex_end(b), B.start.begin());
+      B.moved_in_pair = true;
+    }
+    double step = 0;
+    if (ref::BodyContacts::push(found, with_friction, mu_s, mu_d, x, x_prev, inv_mass, touched, &step)) ++pushed;
+    else step = 0;
+    moved += step * (1 + 1e-12) + 1e-15;  // as the rule rounds it up
+  }
+  B.moved_in_pair = false;
+  if (pushed > 0) {
+    invalidate(a);
+    invalidate(b);
+  }
+  return pushed;
+}
+
+}  // namespace softmarch::opt

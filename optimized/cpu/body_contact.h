@@ -1,0 +1,65 @@
+// softmarch/optimized/cpu/body_contact.h — the reference's contacts between bodies
+// (reference/xpbd/body_contact.h: the same rule, the same arithmetic, the same bits) with a search
+// that keeps a box hierarchy per body instead of building a grid per pair. body_contact.cpp says
+// why the two find the same contacts.
+#pragma once
+
+#include <array>
+#include <vector>
+
+#include "core/math.h"
+#include "reference/xpbd/body_contact.h"
+
+namespace softmarch::opt {
+
+class ContactSearch {
+ public:
+  // The rule's meshes; x0, the positions the hierarchies' order is taken from (any order gives the
+  // same contacts; a coherent one prunes more). Keeps a reference to `rule`.
+  ContactSearch(const ref::BodyContacts& rule, const std::vector<Vec3d>& x0);
+  // Body b's positions changed outside resolve (the sweeps of a new substep): its displacement
+  // since its boxes were taken is measured again at its next use.
+  void invalidate(int b) { bodies_[static_cast<std::size_t>(b)].slack_current = false; }
+  // ref::BodyContacts::resolve(a, b, box_a, box_b, x, inv_mass, touched, x_prev), bit for bit: the
+  // same contacts pushed in the same order. Reads and writes only a's and b's state, so pairs that
+  // share no body may run concurrently.
+  int resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass, char* touched,
+              const Vec3d* x_prev);
+  // How many times the hierarchies were rebuilt (the rest of the time they were grown).
+  long rebuilds() const;
+
+ private:
+  // Boxes over items (tets or triangles) in a fixed leaf order: level 0 holds each item's box,
+  // level l + 1 the union of each run of kFan nodes of level l, up to a top of at most kFan.
+  struct Tree {
+    std::vector<int> item;                 // leaf slot → item index
+    std::vector<std::vector<Aabb>> level;  // level[0][slot], ..., level.back() (the top)
+    // The tet tree's boxes in float, rounded outward, per level: lo x, y, z, hi x, y, z, each
+    // padded with empty boxes to a multiple of kFan (a node's children are tested 8 at a time).
+    std::vector<std::array<std::vector<float>, 6>> cull;
+  };
+  struct Body {
+    Tree tets, tris;
+    std::vector<Vec3d> x_built;  // the positions the boxes were taken at (the body's vertices)
+    double slack = 0;            // ≥ how far (per axis) any vertex has moved from x_built since
+    bool slack_current = false;  // slack holds for the positions now
+    double big = 0;              // the largest |coordinate| slack was measured at
+    double rebuild_at = 0;       // a slack above this rebuilds the boxes instead
+    std::vector<Vec3d> start;    // the positions at the pair's start, once a push has moved them
+    bool moved_in_pair = false;
+    bool built = false;
+    long rebuilds = 0;
+  };
+  void rebuild(int b, const Vec3d* x);
+  void measure(int b, const Vec3d* x);
+  Vec3d at_start(const Body& B, int b, int v, const Vec3d* x) const;
+  bool inside(int b, const Vec3d& p, const Vec3d* x) const;
+  // The lowest-indexed of b's boundary triangles nearest to p (the rule's choice), its barycentric
+  // coordinates in *beta; `moved` bounds how far b's vertices moved since the pair's start.
+  std::size_t nearest(int b, const Vec3d& p, const Vec3d* x, double moved, Vec3d* beta) const;
+
+  const ref::BodyContacts& rule_;
+  std::vector<Body> bodies_;
+};
+
+}  // namespace softmarch::opt

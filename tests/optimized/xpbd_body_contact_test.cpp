@@ -1,0 +1,135 @@
+// The optimized backend's search for contacts between bodies (optimized/cpu/body_contact.cpp)
+// against the reference's routine it replaces: the same pushes, bit for bit, through passes that
+// grow its boxes (small moves), rebuild them (large moves), snapshot a pair's starting positions
+// (several pushes in one pair) and go stale after a push (a later pair with the same bodies).
+#include <gtest/gtest.h>
+#include <rapidcheck.h>
+#include <rapidcheck/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+
+#include "core/io/formats.h"
+#include "core/xpbd.h"
+#include "optimized/cpu/body_contact.h"
+#include "reference/xpbd/body_contact.h"
+
+namespace softmarch {
+namespace {
+
+const std::string kBunny = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/bodies/bunny-coarse";
+
+bool same_bits(const std::vector<Vec3d>& a, const std::vector<Vec3d>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3d)) == 0;
+}
+
+// Three coarse bunnies near one another: b and c moved by up to 0.12 m and turned about y.
+SoftBodyWorld three_bunnies(const Vec3d& off_b, double turn_b, const Vec3d& off_c, double turn_c, double mu_s, double mu_d) {
+  static const TetMesh bunny = io::read_tetgen(kBunny);
+  SoftBodyWorld w;
+  Body a, b, c;
+  a.mesh = b.mesh = c.mesh = kBunny;
+  b.translate = off_b;
+  b.rotate_deg = Vec3d(0, turn_b, 0);
+  c.translate = off_c;
+  c.rotate_deg = Vec3d(0, turn_c, 0);
+  for (Body* body : {&a, &b, &c}) {
+    body->static_friction = mu_s;
+    body->dynamic_friction = mu_d;
+  }
+  add_body(w, bunny, a, "/bodies/0");
+  add_body(w, bunny, b, "/bodies/1");
+  add_body(w, bunny, c, "/bodies/2");
+  return w;
+}
+
+// One pass, as the solvers run it: every ordered pair whose boxes (taken at the pass's start)
+// overlap, in body order, by the reference's routine or by the optimized search.
+int pass(const ref::BodyContacts& rule, opt::ContactSearch* fast, std::vector<Vec3d>& x, const std::vector<Vec3d>& x_prev,
+         const std::vector<double>& inv_mass, std::vector<char>& touched) {
+  std::vector<Aabb> boxes;
+  for (int b = 0; b < rule.bodies(); ++b) {
+    boxes.push_back(rule.box(b, x.data()));
+    if (fast) fast->invalidate(b);
+  }
+  int pushed = 0;
+  for (int a = 0; a < rule.bodies(); ++a)
+    for (int b = 0; b < rule.bodies(); ++b) {
+      const Aabb &ba = boxes[static_cast<std::size_t>(a)], &bb = boxes[static_cast<std::size_t>(b)];
+      if (a == b || Aabb::intersect(ba, bb).empty()) continue;
+      pushed += fast ? fast->resolve(a, b, ba, bb, x.data(), inv_mass.data(), touched.data(), x_prev.data())
+                     : rule.resolve(a, b, ba, bb, x.data(), inv_mass.data(), touched.data(), x_prev.data());
+    }
+  return pushed;
+}
+
+}  // namespace
+
+// Random placements of three bunnies (offsets up to 0.12 m, turns about y), friction on or off,
+// some particles pinned, every vertex jittered by up to 1 cm; then four passes, each after moving
+// every vertex at random (as a substep's sweeps would): by up to 0.2 mm (the boxes are grown, not
+// rebuilt), 2 mm, 2 cm (rebuilt: a quarter of the coarse bunny's mean tet is about 5 mm), 0.2 mm.
+// Both searches must push the same count and leave every position and touched flag the same, bit
+// for bit.
+RC_GTEST_PROP(XpbdBodyContact, FastSearchPushesTheSameBits, ()) {
+  auto offset = [] {
+    return Vec3d(*rc::gen::inRange(-120, 121) * 1e-3, *rc::gen::inRange(-120, 121) * 1e-3, *rc::gen::inRange(-120, 121) * 1e-3);
+  };
+  const Vec3d off_b = offset(), off_c = offset();
+  const double turn_b = *rc::gen::inRange(0, 360), turn_c = *rc::gen::inRange(0, 360);
+  const bool friction = *rc::gen::arbitrary<bool>();
+  const double jitter = *rc::gen::inRange(0, 11) * 1e-3;
+  const auto seed = *rc::gen::arbitrary<std::uint32_t>();
+  const SoftBodyWorld w = three_bunnies(off_b, turn_b, off_c, turn_c, friction ? 0.5 : 0, friction ? 0.3 : 0);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<double> inv_mass = w.inv_mass;
+  for (double& m : inv_mass)
+    if (u(rng) > 0.9) m = 0;  // one in twenty pinned
+  std::vector<Vec3d> x = w.x;
+  for (Vec3d& p : x) p += jitter * Vec3d(u(rng), u(rng), u(rng));
+  const ref::BodyContacts rule(w);
+  opt::ContactSearch fast(rule, w.x);
+  std::vector<Vec3d> x_ref = x, x_fast = x;
+  std::vector<char> touched_ref(x.size(), 0), touched_fast(x.size(), 0);
+  int total = 0;
+  for (double move : {2e-4, 2e-3, 2e-2, 2e-4}) {
+    const std::vector<Vec3d> x_prev = x_ref;
+    for (std::size_t i = 0; i < x_ref.size(); ++i) {
+      const Vec3d d = move * Vec3d(u(rng), u(rng), u(rng));
+      x_ref[i] += d;
+      x_fast[i] += d;
+    }
+    const int n_ref = pass(rule, nullptr, x_ref, x_prev, inv_mass, touched_ref);
+    const int n_fast = pass(rule, &fast, x_fast, x_prev, inv_mass, touched_fast);
+    RC_ASSERT(n_fast == n_ref);
+    RC_ASSERT(same_bits(x_fast, x_ref));
+    RC_ASSERT(touched_fast == touched_ref);
+    total += n_ref;
+  }
+  RC_CLASSIFY(total > 0, "some vertex pushed");
+  RC_CLASSIFY(fast.rebuilds() > 3, "rebuilt after the first build");
+}
+
+// A body with a non-finite position is searched by the reference's routine itself (its boxes
+// could hold a NaN bound): a NaN vertex in the second of two overlapping bunnies gives the same
+// bits and count as the reference, and the first body's vertices inside it are still found.
+TEST(XpbdBodyContact, FastSearchHandsANonFiniteBodyToTheReference) {
+  const SoftBodyWorld w = three_bunnies(Vec3d(0.04, 0.01, 0.02), 30, Vec3d(3, 0, 0), 0, 0.5, 0.3);
+  const ref::BodyContacts rule(w);
+  opt::ContactSearch fast(rule, w.x);
+  std::vector<Vec3d> x = w.x;
+  x[static_cast<std::size_t>(rule.vertex_begin(1) + 7)] = Vec3d(std::numeric_limits<double>::quiet_NaN(), 0, 0);
+  std::vector<Vec3d> x_ref = x, x_fast = x;
+  std::vector<char> touched_ref(x.size(), 0), touched_fast(x.size(), 0);
+  const int n_ref = pass(rule, nullptr, x_ref, w.x, w.inv_mass, touched_ref);
+  const int n_fast = pass(rule, &fast, x_fast, w.x, w.inv_mass, touched_fast);
+  EXPECT_GT(n_ref, 0);
+  EXPECT_EQ(n_fast, n_ref);
+  EXPECT_TRUE(same_bits(x_fast, x_ref));
+  EXPECT_EQ(touched_fast, touched_ref);
+}
+
+}  // namespace softmarch
