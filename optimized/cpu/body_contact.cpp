@@ -83,33 +83,6 @@ void build(std::vector<int>& item, std::vector<std::vector<Aabb>>& level, const 
   }
 }
 
-// The float copy of a tree's boxes (Tree::cull), lo rounded down and hi up, so that a float box
-// holds every point its double box holds.
-float down(double v) {
-  float f = static_cast<float>(v);
-  if (static_cast<double>(f) > v) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
-  return f;
-}
-float up(double v) {
-  float f = static_cast<float>(v);
-  if (static_cast<double>(f) < v) f = std::nextafter(f, std::numeric_limits<float>::infinity());
-  return f;
-}
-
-void make_cull(const std::vector<std::vector<Aabb>>& level, std::vector<std::array<std::vector<float>, 6>>& cull) {
-  cull.resize(level.size());
-  const float inf = std::numeric_limits<float>::infinity();
-  for (std::size_t l = 0; l < level.size(); ++l) {
-    const std::size_t padded = (level[l].size() + kFan - 1) / kFan * kFan;
-    for (int d = 0; d < 6; ++d) cull[l][static_cast<std::size_t>(d)].assign(padded, d < 3 ? inf : -inf);
-    for (std::size_t j = 0; j < level[l].size(); ++j)
-      for (int d = 0; d < 3; ++d) {
-        cull[l][static_cast<std::size_t>(d)][j] = down(level[l][j].lo[d]);
-        cull[l][static_cast<std::size_t>(d + 3)][j] = up(level[l][j].hi[d]);
-      }
-  }
-}
-
 template <std::size_t K>
 void refit(const std::vector<int>& item, std::vector<std::vector<Aabb>>& level, const std::vector<std::array<int, K>>& items,
            const Vec3d* x) {
@@ -127,6 +100,39 @@ void refit(const std::vector<int>& item, std::vector<std::vector<Aabb>>& level, 
       level[l][j] = box;
     }
   }
+}
+
+// The float copy of a tree's boxes (Tree::cull), lo rounded down and hi up, so that a float box
+// holds every point its double box holds.
+float down(double v) {
+  float f = static_cast<float>(v);
+  if (static_cast<double>(f) > v) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
+  return f;
+}
+float up(double v) {
+  float f = static_cast<float>(v);
+  if (static_cast<double>(f) < v) f = std::nextafter(f, std::numeric_limits<float>::infinity());
+  return f;
+}
+
+void make_cull(const std::vector<std::vector<Aabb>>& level, std::vector<float>& cull, std::vector<std::size_t>& cull_group) {
+  cull_group.assign(level.size(), 0);
+  std::size_t groups = 0;
+  for (std::size_t l = 0; l < level.size(); ++l) {
+    cull_group[l] = groups;
+    groups += (level[l].size() + kFan - 1) / kFan;
+  }
+  const float inf = std::numeric_limits<float>::infinity();
+  cull.resize(groups * 6 * kFan);
+  for (std::size_t l = 0; l < level.size(); ++l)
+    for (std::size_t j = 0; j < (level[l].size() + kFan - 1) / kFan * kFan; ++j) {
+      float* g = &cull[(cull_group[l] + j / kFan) * 6 * kFan + j % kFan];
+      for (std::size_t d = 0; d < 3; ++d) {
+        const bool real = j < level[l].size();
+        g[d * kFan] = real ? down(level[l][j].lo[static_cast<int>(d)]) : inf;
+        g[(d + 3) * kFan] = real ? up(level[l][j].hi[static_cast<int>(d)]) : -inf;
+      }
+    }
 }
 
 }  // namespace
@@ -158,7 +164,7 @@ long ContactSearch::rebuilds() const {
 void ContactSearch::rebuild(int b, const Vec3d* x) {
   Body& B = bodies_[static_cast<std::size_t>(b)];
   refit(B.tets.item, B.tets.level, rule_.tets(b), x);
-  make_cull(B.tets.level, B.tets.cull);
+  make_cull(B.tets.level, B.tets.cull, B.tets.cull_group);
   refit(B.tris.item, B.tris.level, rule_.surface(b), x);
   std::copy(x + rule_.vertex_begin(b), x + rule_.vertex_end(b), B.x_built.begin());
   B.slack = 0;
@@ -215,11 +221,11 @@ bool ContactSearch::inside(int b, const Vec3d& p, const Vec3d* x) const {
   stack[sp++] = {static_cast<int>(T.level.size()) - 1, 0};
   while (sp > 0) {
     const Group g = stack[--sp];
-    const auto& c = T.cull[static_cast<std::size_t>(g.level)];
     const std::size_t at = static_cast<std::size_t>(g.group) * kFan;
-    const simd::M8 m = (simd::F8::load(&c[0][at]) <= hx) && (simd::F8::load(&c[1][at]) <= hy) &&
-                       (simd::F8::load(&c[2][at]) <= hz) && (simd::F8::load(&c[3][at]) >= lx) &&
-                       (simd::F8::load(&c[4][at]) >= ly) && (simd::F8::load(&c[5][at]) >= lz);
+    const float* c = &T.cull[(T.cull_group[static_cast<std::size_t>(g.level)] + static_cast<std::size_t>(g.group)) * 6 * kFan];
+    const simd::M8 m = (simd::F8::load(c) <= hx) && (simd::F8::load(c + kFan) <= hy) && (simd::F8::load(c + 2 * kFan) <= hz) &&
+                       (simd::F8::load(c + 3 * kFan) >= lx) && (simd::F8::load(c + 4 * kFan) >= ly) &&
+                       (simd::F8::load(c + 5 * kFan) >= lz);
     for (int bits = simd::bits(m); bits != 0; bits &= bits - 1) {
       const std::size_t j = at + static_cast<std::size_t>(__builtin_ctz(static_cast<unsigned>(bits)));
       if (g.level == 0) {

@@ -4,7 +4,7 @@
 // why the two find the same contacts.
 #pragma once
 
-#include <array>
+#include <cstddef>
 #include <vector>
 
 #include "core/math.h"
@@ -34,9 +34,11 @@ class ContactSearch {
   struct Tree {
     std::vector<int> item;                 // leaf slot → item index
     std::vector<std::vector<Aabb>> level;  // level[0][slot], ..., level.back() (the top)
-    // The tet tree's boxes in float, rounded outward, per level: lo x, y, z, hi x, y, z, each
-    // padded with empty boxes to a multiple of kFan (a node's children are tested 8 at a time).
-    std::vector<std::array<std::vector<float>, 6>> cull;
+    // The tet tree's boxes in float, rounded outward, in groups of kFan nodes (a node's children,
+    // tested 8 at a time; a level's last group padded with empty boxes): group g of level l is
+    // the 6 × 8 floats at cull[48 (cull_group[l] + g)], lo x, y, z then hi x, y, z, 8 lanes each.
+    std::vector<float> cull;
+    std::vector<std::size_t> cull_group;
   };
   struct Body {
     Tree tets, tris;
