@@ -392,6 +392,7 @@ class OptimizedSimulation final : public Simulation {
   std::vector<Vec3d> xd_;                           // double positions for the contact pass
   std::vector<Vec3d> xpd_;                          // and the substep's start positions (friction)
   std::vector<double> wd_;
+  std::vector<char> loaded_;  // per body: xd_ and xpd_ hold its positions in this contact pass
   std::vector<SdfPart> sdf_parts_;
   bool has_sdf_ = false;
   float sdf_inv_L_ = 1;
@@ -535,6 +536,7 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     xd_.resize(n);
     xpd_.resize(n);
     wd_.resize(n);
+    loaded_.assign(bodies_.size(), 0);
     for (std::size_t i = 0; i < n; ++i) wd_[i] = p_.w[i];
   }
   if (w.sdf) {
@@ -926,17 +928,24 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which) {
       box.extend(Vec3d(p_.x[i], p_.y[i], p_.z[i]));
     boxes[static_cast<std::size_t>(k)] = box;
   }
-  auto load = [&](const Body& b) {
+  // A body's double positions are loaded at its first pair of the pass and kept equal to its float
+  // ones from then on (a push is rounded to float and back), so later pairs need not load them.
+  for (int k : which) loaded_[static_cast<std::size_t>(k)] = 0;
+  auto load = [&](int k) {
+    if (loaded_[static_cast<std::size_t>(k)]) return;
+    const Body& b = bodies_[static_cast<std::size_t>(k)];
     for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
       xd_[i] = Vec3d(p_.x[i], p_.y[i], p_.z[i]);
       xpd_[i] = Vec3d(p_.px[i], p_.py[i], p_.pz[i]);  // the substep's start, for friction
     }
+    loaded_[static_cast<std::size_t>(k)] = 1;
   };
   auto store = [&](const Body& b) {
     for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
       p_.x[i] = static_cast<float>(xd_[i].x());
       p_.y[i] = static_cast<float>(xd_[i].y());
       p_.z[i] = static_cast<float>(xd_[i].z());
+      xd_[i] = Vec3d(p_.x[i], p_.y[i], p_.z[i]);
     }
   };
   // Its previous positions were set before the push (below), so the push enters its velocity.
@@ -965,8 +974,8 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which) {
           p_.py[i] = p_.y[i];
           p_.pz[i] = p_.z[i];
         }
-    load(A);
-    load(B);
+    load(a);
+    load(c);
     const int pushed = reference_contact_search_
                            ? body_contacts_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data(), xpd_.data())
                            : contact_search_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data(), xpd_.data());
