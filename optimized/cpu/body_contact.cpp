@@ -9,7 +9,7 @@
 //   3. its triangle: the lowest-indexed of B's boundary triangles at the least |p − q|², q the
 //      closest point (the reference's linear scan takes the first strictly nearer, and prunes
 //      only triangles whose lower bound, from their box at the pair's start less how far B's
-//      vertices have moved since, is no less than the best so far);
+//      vertices have moved since, is beyond the best so far by more than rounding: beyond());
 //   4. the push and its friction, by the reference's own routines (BodyContacts::contact, push).
 //
 // Here each body keeps a hierarchy of boxes over its tets and one over its triangles (kFan
@@ -21,8 +21,8 @@
 //     then counts only if its box at the pair's start (from the pair's starting positions, kept
 //     aside before the pair's first push) holds p, as the rule says;
 //   - step 3: a node's lower bound, from its grown box, is at most that of any triangle below it;
-//     nodes are visited nearest first and pruned only when strictly farther than the best (a tie
-//     may hold a lower index); a triangle gets the rule's bound from its box at the pair's start.
+//     nodes are visited nearest first and pruned by the rule's beyond() (a near-tie may hold a
+//     lower index); a triangle gets the rule's bound from its box at the pair's start.
 // The same candidates, the same inside tests and the same triangle give the same bits; the test
 // XpbdBodyContact.FastSearchPushesTheSameBits checks it against the reference routine. The
 // hierarchy is rebuilt (x_built the positions now, s = 0) when s passes a quarter of the mean
@@ -249,6 +249,7 @@ std::size_t ContactSearch::nearest(int b, const Vec3d& p, const Vec3d* x, double
   double best = kInf;
   std::size_t best_t = 0;
   *beta = Vec3d::Zero();
+  const double slack = ref::BodyContacts::prune_slack(p);
   std::array<Node, 16 * kFan> stack;
   std::size_t sp = 0;
   // Pushes nodes [first, end) of `level` that may hold the nearest, the nearest last (taken first).
@@ -257,7 +258,7 @@ std::size_t ContactSearch::nearest(int b, const Vec3d& p, const Vec3d* x, double
     std::size_t n = 0;
     for (std::size_t c = first; c < end; ++c) {
       const double lb = lower_bound_grown(T.level[static_cast<std::size_t>(level)][c], p, s, moved);
-      if (lb * lb > best) continue;
+      if (ref::BodyContacts::beyond(lb, best, slack)) continue;
       std::size_t at = n++;
       for (; at > 0 && kids[at - 1].lb < lb; --at) kids[at] = kids[at - 1];  // descending lb
       kids[at] = {level, static_cast<int>(c), lb};
@@ -268,15 +269,14 @@ std::size_t ContactSearch::nearest(int b, const Vec3d& p, const Vec3d* x, double
   push_nodes(top, 0, T.level.back().size());
   while (sp > 0) {
     const Node n = stack[--sp];
-    if (n.lb * n.lb > best) continue;  // ties are visited: a lower index may match the best
+    if (ref::BodyContacts::beyond(n.lb, best, slack)) continue;  // near-ties are visited: a lower index may win
     const auto j = static_cast<std::size_t>(n.index);
     if (n.level == 0) {
       const auto k = static_cast<std::size_t>(T.item[j]);
       const auto& f = surface[k];
       Aabb box;  // the triangle's box at the pair's start, and the rule's bound from it
       for (int v : f) box.extend(at_start(B, b, v, x));
-      const double lb = lower_bound(box, p, moved);
-      if (lb * lb > best) continue;
+      if (ref::BodyContacts::beyond(lower_bound(box, p, moved), best, slack)) continue;
       Vec3d bt;
       const double d2 = ref::BodyContacts::distance2(p, f, x, &bt);
       if (d2 < best || (d2 == best && k < best_t)) {

@@ -101,6 +101,10 @@ std::vector<std::size_t> morton_order(const std::vector<Vec3d>& points) {
   return order;
 }
 
+double BodyContacts::prune_slack(const Vec3d& p) { return 1e-12 * (1 + p.cwiseAbs().maxCoeff()); }
+
+bool BodyContacts::beyond(double lb, double best_d2, double slack) { return lb > std::sqrt(best_d2) + slack; }
+
 bool BodyContacts::in_tet(const Vec3d& p, const std::array<int, 4>& t, const Vec3d* x) {
   const Vec3d &x0 = x[t[0]], &x1 = x[t[1]], &x2 = x[t[2]], &x3 = x[t[3]];
   const double V = volume6(x0, x1, x2, x3);
@@ -288,7 +292,12 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
     if (!inside) continue;
     // The nearest boundary triangle of B (the first of the nearest, in triangle order). A triangle
     // is skipped when its box, taken before this pair's first push and grown by how far the pushes
-    // since have moved B's vertices at most (`moved`), is no nearer than the best so far: exact.
+    // since have moved B's vertices at most (`moved`), is farther than the best so far by more than
+    // the rounding of the distances (beyond()): exact, so the choice is the lowest-indexed triangle
+    // of the least computed |p − q|², whatever order a search visits them in. (Skipped when merely
+    // no nearer, a triangle sharing the nearest point with the best, where the computed distances
+    // differ by rounding, could be skipped by one search and taken by another: found by
+    // XpbdBodyContact.FastSearchPushesTheSameBits.)
     if (tri_boxes.empty()) {
       for (const auto& f : B.surface) {
         Aabb tb;
@@ -299,10 +308,11 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
     double best = kInf;
     std::size_t best_t = 0;
     Vec3d best_beta = Vec3d::Zero();
+    const double slack = prune_slack(p);
     for (std::size_t k = 0; k < B.surface.size(); ++k) {
       const Aabb& tb = tri_boxes[k];
       const double lb = std::max(0.0, (p - p.cwiseMax(tb.lo).cwiseMin(tb.hi)).norm() - moved);
-      if (lb * lb >= best) continue;
+      if (beyond(lb, best, slack)) continue;
       Vec3d beta;
       const double d2 = distance2(p, B.surface[k], x, &beta);
       if (d2 < best) {

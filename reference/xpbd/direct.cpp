@@ -71,11 +71,19 @@
 // at the linearization, ∇_p C = n, ∇_k C = −β_k n, compliance 0 (floored), in the active set as the
 // ground's rows, a vertex the solve moves into the other body given a row too. It replaces the
 // pass after the sweeps (xpbd.cpp, 3b): that pass after this solve, tried first, blew a bunny on a
-// slab up (1.7e125 J within 1.5 s). The pair's friction is body_contact.cpp's rule, once per
-// substep after its last solve, with the depth d = (w_p + Σ β_k² w_k) λ the normal correction of the
-// row's multiplier over the substep (the sweeps' pass uses the −C it pushed out): the relative
-// tangential motion removed below μ_s d, shortened by μ_d d above (test BlockSlidingOnASlab-
-// FollowsCoulomb). Measured (docs/xpbd.md): a bunny
+// slab up (1.7e125 J within 1.5 s). Static friction between the bodies is in the system as the
+// ground's is: two stick rows on the same four particles hold the relative tangential motion of p
+// against q over the substep, C_t = t·(Δp − Σ β_k Δx_k), at 0 (μ_s the pair's), with Coulomb's cone
+// and the slide test above; a contact gets them only if its predicted relative tangential motion is
+// within μ_s of its depth −C (the sweeps' static test: one already sliding moves by v h ≫ μ_s |C|,
+// and held at 0 the block at tan θ 0.7 blew up, below). A contact that slides, or has no rows, gets
+// body_contact.cpp's dynamic rule once per substep after its last solve, the relative tangential
+// motion shortened by μ_d d, d = (w_p + Σ β_k² w_k) λ the normal correction of the row's multiplier
+// over the substep (test BlockSlidingOnASlabFollowsCoulomb: held at tan θ 0.4, in Coulomb's
+// brackets at 0.7 and 1; before the rows it slid at 0.4 as with μ_d alone). Without the gate the
+// cone's clamp took μ_s λ_n from a solve whose normal multiplier the stick rows had bent (the
+// block's rigid edges fighting them: λ_n 7.3 against a load of 1e-6) and the block blew up.
+// Measured (docs/xpbd.md): a bunny
 // 10³ times denser than the slab, the edges 10³ times stiffer so that the static state is the same,
 // rests on the slab (test HeavyBunnyRestsOnAStiffSlab); with the edges as compliant as at equal
 // densities the slab is crushed and the solve blew up (the sweeps let it through to the ground).
@@ -149,6 +157,8 @@ struct Row {
   // (what 0), tet t's volume (1), its deviatoric (2) or hydrostatic (3) Neo-Hookean row.
   int src = -1, what = 0;
   int normal_row = -1;  // a Stick row: its contact's row
+  double mu_s = 0;      // a Stick row: the static friction coefficient it is held to
+  int stick_row = -1;   // a Body row: the first of its two Stick rows (−1: none, μ_s = 0)
   int body = -1;        // a Body row: its contact, body_found[body]
   double* depth = nullptr;  // a Contact row: the contact record's per-contact depth (static friction)
   bool active = true;
@@ -158,6 +168,7 @@ struct Row {
   double fixed_lambda = 0;
   Vec2d slide = Vec2d::Zero();  // the unit direction of the sticking force when the cone broke
   double dlambda = 0;
+  bool solved = false;  // active in the pass's solve, so dlambda is that solve's
 };
 
 }  // namespace
@@ -267,6 +278,7 @@ void ReferenceSimulation::solve_direct(double h, bool first, bool last) {
     for (int k = 0; k < 2; ++k) {
       const int s = add(dp.dot(t[k]), &t[k], idx, 1, 0.0, &stick[k], RowKind::Stick);
       rows[static_cast<std::size_t>(s)].normal_row = r;
+      rows[static_cast<std::size_t>(s)].mu_s = mu_s;
     }
   };
   auto add_ground = [&](std::size_t i, double C) {
@@ -309,6 +321,35 @@ void ReferenceSimulation::solve_direct(double h, bool first, bool last) {
     if (r < 0) return;
     rows[static_cast<std::size_t>(r)].body = static_cast<int>(body_found.size());
     body_found.emplace_back(f, other);
+    // Static friction between the bodies, as the ground's: the relative tangential motion of p
+    // against q over the substep, C_t = t·(Δp − Σ β_k Δx_k) with Δ = x − x_prev, held at 0 by two
+    // rows on the same four particles (so in the body row's pattern), μ_s the pair's.
+    const double mu_s = body_contacts_->friction(body_of_[static_cast<std::size_t>(f.p)], other)[0];
+    if (!(mu_s > 0)) return;
+    Vec3d rel = x_[static_cast<std::size_t>(f.p)] - x_prev_[static_cast<std::size_t>(f.p)];
+    for (int k = 0; k < 3; ++k) {
+      const auto j = static_cast<std::size_t>(f.tri[static_cast<std::size_t>(k)]);
+      rel -= f.beta[k] * (x_[j] - x_prev_[j]);
+    }
+    // Only a contact that could stick gets the rows: its predicted relative tangential motion within
+    // μ_s of its depth −C (the sweeps' static test, body_contact.cpp). One sliding already moves by
+    // v h ≫ μ_s |C| a substep; held at 0 it would need a tangential multiplier far outside the cone,
+    // and the normal multiplier of that solve, bent by the block's rigid edges fighting the stick
+    // rows, clamped the friction to 10⁶ times the load (the block at tan θ 0.7 blew up).
+    if (!((rel - rel.dot(f.n) * f.n).norm() <= mu_s * -C)) return;
+    const Vec3d t1 = f.n.unitOrthogonal(), t2 = f.n.cross(t1);
+    const Vec3d t[2] = {t1, t2};
+    std::array<double, 2>& stick = lambda_body_stick_[{f.p, other}];
+    for (int k = 0; k < 2; ++k) {
+      Vec3d gt[4];
+      gt[0] = t[k];
+      for (int c = 0; c < 3; ++c) gt[c + 1] = -f.beta[c] * t[k];
+      const int st = add(rel.dot(t[k]), gt, idx, 4, 0.0, &stick[static_cast<std::size_t>(k)], RowKind::Stick);
+      if (st < 0) return;  // (not reached: the same particles and weights as the body row)
+      rows[static_cast<std::size_t>(st)].normal_row = r;
+      rows[static_cast<std::size_t>(st)].mu_s = mu_s;
+      if (k == 0) rows[static_cast<std::size_t>(r)].stick_row = st;
+    }
   };
   auto each_pair = [&](const std::vector<Vec3d>& at, auto&& fn) {
     if (!body_contacts_) return;
@@ -434,6 +475,14 @@ void ReferenceSimulation::solve_direct(double h, bool first, bool last) {
         each_block(r, [&](int i, int j, double v) { A.coeffRef(i, j) += v; });
         continue;
       }
+      if (r.n > 1) {  // a body contact's stick row: the body row's particles, so its pattern
+        if (r.fixed) add_rhs(r, rhs, r.fixed_lambda - *r.lambda);
+        else if (r.active) {
+          add_rhs(r, rhs, (-r.C - r.alpha_tilde * *r.lambda) / r.alpha_tilde);
+          each_block(r, [&](int i, int j, double v) { A.coeffRef(i, j) += v; });
+        }
+        continue;
+      }
       const int da = dof[static_cast<std::size_t>(r.idx[0])];
       if (r.fixed) {  // a sliding contact's friction: a known impulse, Jᵀ Δλ on the right-hand side
         rhs.segment<3>(da) += r.g[0] * (r.fixed_lambda - *r.lambda);
@@ -459,11 +508,13 @@ void ReferenceSimulation::solve_direct(double h, bool first, bool last) {
     }
     // Multipliers, then the active set: contacts that pull, stick rows outside Coulomb's cone.
     for (Row& r : rows) {
+      r.solved = false;
       if (r.fixed) {
         r.dlambda = r.fixed_lambda - *r.lambda;
         continue;
       }
       if (!r.active) continue;
+      r.solved = true;
       double Jdx = 0;
       for (int a = 0; a < r.n; ++a) {
         const int da = dof[static_cast<std::size_t>(r.idx[a])];
@@ -544,11 +595,11 @@ void ReferenceSimulation::solve_direct(double h, bool first, bool last) {
       Row& r2 = rows[k + 1];  // both tangents of a contact are consecutive rows: the pair at its first
       ++k;
       const Row& nr = rows[static_cast<std::size_t>(r.normal_row)];
-      const double ln = nr.active ? *nr.lambda + nr.dlambda : 0.0;
-      const int body = body_of_[static_cast<std::size_t>(r.idx[0])];
+      // λ_n from this pass's solve (a row the active set has just let in again has no fresh Δλ)
+      const double ln = nr.active && nr.solved ? std::max(0.0, *nr.lambda + nr.dlambda) : 0.0;
       const Vec2d lt(*r.lambda + r.dlambda, *r2.lambda + r2.dlambda);
       if (r.active) {
-        if (lt.norm() <= w_.bodies[static_cast<std::size_t>(body)].static_friction * ln) continue;
+        if (lt.norm() <= r.mu_s * ln) continue;
         // Outside the static cone: the most static friction can give, μ_s λ_n against the direction
         // the sticking force had, becomes a known impulse (updated as λ_n changes).
         r.active = r2.active = false;
@@ -560,8 +611,15 @@ void ReferenceSimulation::solve_direct(double h, bool first, bool last) {
       // A clamped contact that the solve still moves along the ground slides: Coulomb's μ_d from
       // then on. One held by the contacts around it moves by the stick rows' residual only (δ of its
       // predicted motion |C_t|), so kSlipFraction = 1e-2 of |C_t| tells them apart.
-      const int da = dof[static_cast<std::size_t>(r.idx[0])];
-      const double moved = std::hypot(r.C + r.g[0].dot(dx.segment<3>(da)), r2.C + r2.g[0].dot(dx.segment<3>(da)));
+      auto J_dx = [&](const Row& q) {
+        double s = 0;
+        for (int a = 0; a < q.n; ++a) {
+          const int d = dof[static_cast<std::size_t>(q.idx[a])];
+          if (d >= 0) s += q.g[a].dot(dx.segment<3>(d));
+        }
+        return s;
+      };
+      const double moved = std::hypot(r.C + J_dx(r), r2.C + J_dx(r2));
       if (moved > kSlipFraction * std::hypot(r.C, r2.C)) {
         // Sliding: the rows go, and Coulomb's μ_d acts in the velocity pass (xpbd.cpp), as with the
         // sweeps, on the depth w λ_n of this contact's normal impulse.
@@ -570,8 +628,8 @@ void ReferenceSimulation::solve_direct(double h, bool first, bool last) {
         changed = true;
         continue;
       }
-      const double f1 = w_.bodies[static_cast<std::size_t>(body)].static_friction * ln * r.slide.x();
-      const double f2 = w_.bodies[static_cast<std::size_t>(body)].static_friction * ln * r.slide.y();
+      const double f1 = r.mu_s * ln * r.slide.x();
+      const double f2 = r.mu_s * ln * r.slide.y();
       // The friction moves λ_n, λ_n the friction: solved again until they agree to kFrictionAgreement.
       if (std::hypot(f1 - r.fixed_lambda, f2 - r2.fixed_lambda) > kFrictionAgreement * std::hypot(f1, f2)) changed = true;
       r.fixed_lambda = f1;
@@ -636,10 +694,13 @@ void ReferenceSimulation::solve_direct(double h, bool first, bool last) {
       // substep's multiplier gives: depth (w_p + Σ β_k² w_k) λ, the push alone would be −C.
       const auto& [f, other] = body_found[static_cast<std::size_t>(r.body)];
       const auto [mu_s, mu_d] = body_contacts_->friction(body_of_[static_cast<std::size_t>(f.p)], other);
-      if (mu_s > 0 || mu_d > 0) {
+      // Its static friction was in the system (stick rows, held or clamped to Coulomb's cone); a
+      // contact whose rows let it slide, or that has none, gets μ_d at the position level.
+      const bool held = r.stick_row >= 0 && !rows[static_cast<std::size_t>(r.stick_row)].sliding;
+      if (!held && mu_d > 0) {
         double W = 0;
         for (int a = 0; a < r.n; ++a) W += w_.inv_mass[static_cast<std::size_t>(r.idx[a])] * r.g[a].squaredNorm();
-        BodyContacts::apply_friction(f, W * *r.lambda, mu_s, mu_d, x_.data(), x_prev_.data(), w_.inv_mass.data());
+        BodyContacts::apply_friction(f, W * *r.lambda, 0.0, mu_d, x_.data(), x_prev_.data(), w_.inv_mass.data());
       }
     }
     if (r.kind != RowKind::Contact) continue;

@@ -303,6 +303,7 @@ void ReferenceSimulation::substep(double h) {
   std::fill(lambda_sdf_.begin(), lambda_sdf_.end(), 0.0);
   std::fill(lambda_stick_.begin(), lambda_stick_.end(), std::array<double, 4>{0.0, 0.0, 0.0, 0.0});
   lambda_body_.clear();
+  lambda_body_stick_.clear();
   std::fill(contact_.begin(), contact_.end(), Contact{});
   // 2b. inversion recovery: soften the edges of the tets that were inverted
   std::fill(edge_softened_.begin(), edge_softened_.end(), 0);

@@ -63,6 +63,7 @@ class ReferenceSimulation final : public Simulation {
   std::vector<std::array<double, 4>> lambda_stick_;
   // … and between bodies: per (vertex, the body it is inside), reset every substep.
   std::map<std::pair<int, int>, double> lambda_body_;
+  std::map<std::pair<int, int>, std::array<double, 2>> lambda_body_stick_;  // their static friction (t1, t2)
   std::shared_ptr<DirectWorkspace> direct_;  // buffers and the symbolic factorization, kept between substeps
   std::vector<int> body_of_;  // body index per particle (friction coefficients)
   // Inversion recovery (xpbd.cpp): a tet whose volume constraint last saw V ≤ 0, and the edges of

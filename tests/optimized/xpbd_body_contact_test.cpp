@@ -113,6 +113,41 @@ RC_GTEST_PROP(XpbdBodyContact, FastSearchPushesTheSameBits, ()) {
   RC_CLASSIFY(fast.rebuilds() > 3, "rebuilt after the first build");
 }
 
+// The shrunk counterexample of FastSearchPushesTheSameBits that found the near-tie rule (reference
+// body_contact.cpp, BodyContacts::beyond): vertex 717 of the third bunny is nearest to two of the
+// first bunny's triangles (168 and 323) at distances that differ by rounding only; the reference's
+// scan took 168 (C ≥ 0: no push), the hierarchy, visiting 323 first, pruned 168 as "no nearer" and
+// pushed through 323, and the two passes parted at the second pass's pair (2, 0): 38 against 39
+// pushes. Pruning only what is beyond the best by more than rounding makes both take the lowest
+// index of the least computed distance.
+TEST(XpbdBodyContact, NearTieBetweenTrianglesGoesToTheLowerIndex) {
+  const SoftBodyWorld w = three_bunnies(Vec3d(-64, -103, -78) * 1e-3, 79, Vec3d(-104, -109, -115) * 1e-3, 96, 0, 0);
+  std::mt19937 rng(100);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<double> inv_mass = w.inv_mass;
+  for (double& m : inv_mass)
+    if (u(rng) > 0.9) m = 0;
+  std::vector<Vec3d> x = w.x;
+  for (Vec3d& p : x) p += 2e-3 * Vec3d(u(rng), u(rng), u(rng));
+  const ref::BodyContacts rule(w);
+  opt::ContactSearch fast(rule, w.x);
+  std::vector<Vec3d> x_ref = x, x_fast = x;
+  std::vector<char> touched_ref(x.size(), 0), touched_fast(x.size(), 0);
+  int k = 0;
+  for (double move : {2e-4, 2e-3, 2e-2, 2e-4}) {
+    const std::vector<Vec3d> x_prev = x_ref;
+    for (std::size_t i = 0; i < x_ref.size(); ++i) {
+      const Vec3d d = move * Vec3d(u(rng), u(rng), u(rng));
+      x_ref[i] += d;
+      x_fast[i] += d;
+    }
+    EXPECT_EQ(pass(rule, &fast, x_fast, x_prev, inv_mass, touched_fast), pass(rule, nullptr, x_ref, x_prev, inv_mass, touched_ref))
+        << "pass " << k;
+    EXPECT_TRUE(same_bits(x_fast, x_ref)) << "pass " << k;
+    ++k;
+  }
+}
+
 // A body with a non-finite position is searched by the reference's routine itself (its boxes
 // could hold a NaN bound): a NaN vertex in the second of two overlapping bunnies gives the same
 // bits and count as the reference, and the first body's vertices inside it are still found.

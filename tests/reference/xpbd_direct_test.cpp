@@ -322,10 +322,11 @@ TEST(XpbdDirect, CrushedSlabReportsTheBadStepAndTheActiveSetCap) {
 // the block on a pinned slab, gravity tilted by θ, μ_s 0.5 and μ_d 0.3, 40 substeps, 0.5 s. Above
 // the static angle (tan θ 0.7 and 1) the slide must lie between Coulomb's continuous ½ a t²,
 // a = g (sin θ − μ_d cos θ), and the single particle's discrete ½ a t (t − h) + g sin θ h t
-// (measured: 0.40184 in [0.40183, 0.40267], 0.60749 in [0.60696, 0.60790]). Below it (tan θ 0.4)
-// the block slides as under the sweeps, no faster than μ_d alone allows (measured 0.11234 against
-// 0.11385), for the reason docs/xpbd.md gives. Without friction (the coefficients 0) it slides
-// ½ g sin θ t² (the frictionless check: the friction is what holds it back).
+// (measured: 0.40228 in [0.40183, 0.40267], 0.60749 in [0.60696, 0.60790]). Below it (tan θ 0.4)
+// the pair's stick rows (direct.cpp) hold it: measured 0.00000 m at 0.5 s, where the sweeps slide it
+// as with μ_d alone (0.11348 against 0.11385; and so did the direct solve before it had the rows:
+// 0.11234). Without friction (the coefficients 0) it slides ½ g sin θ t² (the frictionless check:
+// the friction is what holds it back).
 TEST(XpbdDirect, BlockSlidingOnASlabFollowsCoulomb) {
   auto slide = [](double tan_theta, bool friction) {
     SoftBodyWorld w = direct(test::block_on_slab_world(tan_theta, 40));
@@ -348,6 +349,21 @@ TEST(XpbdDirect, BlockSlidingOnASlabFollowsCoulomb) {
   EXPECT_GE(free, frictionless);
   EXPECT_LE(free, frictionless + kG * std::sin(theta) * h * t);
   std::printf("direct, block on slab, tan θ 0.4, frictionless: slid %.5f m (½ g sin θ t² %.5f)\n", free, frictionless);
+  // Below the static angle the stick rows hold it (the sweeps cannot): after settling into contact
+  // it does not move at all between 0.33 s and 1 s (to 1e-9 m, rounding), as the ground's stick
+  // rows hold the block on the incline (BlockOnAnInclineSticksAtOneIteration).
+  const SoftBodyWorld w = direct(test::block_on_slab_world(0.4, 40));
+  ref::ReferenceSimulation sim(w);
+  double at20 = 0;
+  for (int f = 1; f <= 60; ++f) {
+    sim.step_frame();
+    EXPECT_EQ(sim.trouble(), "") << "held, frame " << f;
+    if (f == 20) at20 = test::mean_x(sim.state().x, w.bodies[1]) - test::mean_x(w.x, w.bodies[1]);
+  }
+  const double held = test::mean_x(sim.state().x, w.bodies[1]) - test::mean_x(w.x, w.bodies[1]);
+  EXPECT_LT(std::abs(held), 1e-4);
+  EXPECT_NEAR(held, at20, 1e-9) << "it must not move once in contact";
+  std::printf("direct, block on slab, tan θ 0.4: held at %.3g m (moved %.3g m after 0.33 s)\n", held, held - at20);
 }
 
 // Stiff Neo-Hookean material, where one sweep per substep gains energy (XpbdPhysics.
