@@ -85,8 +85,10 @@ std::vector<ref::BodyContacts::Found> brute_force(const SoftBodyWorld& w, const 
 // inverted, which the rule skips). BodyContacts::find (both orders of the pair) must return the
 // brute force's vertices, in its order, with the same triangle and barycentric coordinates and the
 // same C: the prefilters are exact and the arithmetic is the same, so bit for bit. A near-tie
-// between two triangles is the one place the triangle boxes' bound could decide differently (its
-// rounding, 1e-16 relative); none occurred in the runs measured.
+// between two triangles (distances equal but for rounding) is decided by the computed distances,
+// not by the boxes' bound: the search prunes only what is beyond the best by more than rounding
+// (BodyContacts::beyond; the counterexample that showed it, in the optimized search, is
+// XpbdBodyContact.NearTieBetweenTrianglesGoesToTheLowerIndex).
 RC_GTEST_PROP(XpbdBodyContact, FindAgreesWithTheRuleByBruteForce, ()) {
   static const TetMesh bunny = io::read_tetgen(kBunny);
   const Vec3d offset(*rc::gen::inRange(-120, 121) * 1e-3, *rc::gen::inRange(-120, 121) * 1e-3, *rc::gen::inRange(-120, 121) * 1e-3);
