@@ -65,14 +65,49 @@ int pass(const ref::BodyContacts& rule, opt::ContactSearch* fast, std::vector<Ve
   return pushed;
 }
 
+// Pins one particle in twenty and jitters every vertex by up to `jitter` (a generator seeded with
+// `seed`), then four passes with both searches, each after moving every vertex at random (as a
+// substep's sweeps would): by up to 0.2 mm (the boxes are grown, not rebuilt), 2 mm, 2 cm (rebuilt:
+// a quarter of the coarse bunny's mean tet is about 5 mm), 0.2 mm. Returns the first pass (0–3)
+// after which the two differ in their count, a position (bit for bit) or a touched flag, −1 when
+// none; *pushed, the pushes over all passes, *rebuilds, the hierarchies'.
+int first_difference(const SoftBodyWorld& w, double jitter, std::uint32_t seed, int* pushed, long* rebuilds) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<double> inv_mass = w.inv_mass;
+  for (double& m : inv_mass)
+    if (u(rng) > 0.9) m = 0;
+  std::vector<Vec3d> x = w.x;
+  for (Vec3d& p : x) p += jitter * Vec3d(u(rng), u(rng), u(rng));
+  const ref::BodyContacts rule(w);
+  opt::ContactSearch fast(rule, w.x);
+  std::vector<Vec3d> x_ref = x, x_fast = x;
+  std::vector<char> touched_ref(x.size(), 0), touched_fast(x.size(), 0);
+  *pushed = 0;
+  int k = 0;
+  for (double move : {2e-4, 2e-3, 2e-2, 2e-4}) {
+    const std::vector<Vec3d> x_prev = x_ref;
+    for (std::size_t i = 0; i < x_ref.size(); ++i) {
+      const Vec3d d = move * Vec3d(u(rng), u(rng), u(rng));
+      x_ref[i] += d;
+      x_fast[i] += d;
+    }
+    const int n_ref = pass(rule, nullptr, x_ref, x_prev, inv_mass, touched_ref);
+    const int n_fast = pass(rule, &fast, x_fast, x_prev, inv_mass, touched_fast);
+    *pushed += n_ref;
+    if (n_fast != n_ref || !same_bits(x_fast, x_ref) || touched_fast != touched_ref) return k;
+    ++k;
+  }
+  *rebuilds = fast.rebuilds();
+  return -1;
+}
+
 }  // namespace
 
 // Random placements of three bunnies (offsets up to 0.12 m, turns about y), friction on or off,
-// some particles pinned, every vertex jittered by up to 1 cm; then four passes, each after moving
-// every vertex at random (as a substep's sweeps would): by up to 0.2 mm (the boxes are grown, not
-// rebuilt), 2 mm, 2 cm (rebuilt: a quarter of the coarse bunny's mean tet is about 5 mm), 0.2 mm.
-// Both searches must push the same count and leave every position and touched flag the same, bit
-// for bit.
+// some particles pinned, every vertex jittered by up to 1 cm; then the four passes of
+// first_difference. Both searches must push the same count and leave every position and touched
+// flag the same, bit for bit.
 RC_GTEST_PROP(XpbdBodyContact, FastSearchPushesTheSameBits, ()) {
   auto offset = [] {
     return Vec3d(*rc::gen::inRange(-120, 121) * 1e-3, *rc::gen::inRange(-120, 121) * 1e-3, *rc::gen::inRange(-120, 121) * 1e-3);
@@ -83,34 +118,11 @@ RC_GTEST_PROP(XpbdBodyContact, FastSearchPushesTheSameBits, ()) {
   const double jitter = *rc::gen::inRange(0, 11) * 1e-3;
   const auto seed = *rc::gen::arbitrary<std::uint32_t>();
   const SoftBodyWorld w = three_bunnies(off_b, turn_b, off_c, turn_c, friction ? 0.5 : 0, friction ? 0.3 : 0);
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(-1, 1);
-  std::vector<double> inv_mass = w.inv_mass;
-  for (double& m : inv_mass)
-    if (u(rng) > 0.9) m = 0;  // one in twenty pinned
-  std::vector<Vec3d> x = w.x;
-  for (Vec3d& p : x) p += jitter * Vec3d(u(rng), u(rng), u(rng));
-  const ref::BodyContacts rule(w);
-  opt::ContactSearch fast(rule, w.x);
-  std::vector<Vec3d> x_ref = x, x_fast = x;
-  std::vector<char> touched_ref(x.size(), 0), touched_fast(x.size(), 0);
   int total = 0;
-  for (double move : {2e-4, 2e-3, 2e-2, 2e-4}) {
-    const std::vector<Vec3d> x_prev = x_ref;
-    for (std::size_t i = 0; i < x_ref.size(); ++i) {
-      const Vec3d d = move * Vec3d(u(rng), u(rng), u(rng));
-      x_ref[i] += d;
-      x_fast[i] += d;
-    }
-    const int n_ref = pass(rule, nullptr, x_ref, x_prev, inv_mass, touched_ref);
-    const int n_fast = pass(rule, &fast, x_fast, x_prev, inv_mass, touched_fast);
-    RC_ASSERT(n_fast == n_ref);
-    RC_ASSERT(same_bits(x_fast, x_ref));
-    RC_ASSERT(touched_fast == touched_ref);
-    total += n_ref;
-  }
+  long rebuilds = 0;
+  RC_ASSERT(first_difference(w, jitter, seed, &total, &rebuilds) == -1);
   RC_CLASSIFY(total > 0, "some vertex pushed");
-  RC_CLASSIFY(fast.rebuilds() > 3, "rebuilt after the first build");
+  RC_CLASSIFY(rebuilds > 3, "rebuilt after the first build");
 }
 
 // The shrunk counterexample of FastSearchPushesTheSameBits that found the near-tie rule (reference
@@ -122,30 +134,10 @@ RC_GTEST_PROP(XpbdBodyContact, FastSearchPushesTheSameBits, ()) {
 // index of the least computed distance.
 TEST(XpbdBodyContact, NearTieBetweenTrianglesGoesToTheLowerIndex) {
   const SoftBodyWorld w = three_bunnies(Vec3d(-64, -103, -78) * 1e-3, 79, Vec3d(-104, -109, -115) * 1e-3, 96, 0, 0);
-  std::mt19937 rng(100);
-  std::uniform_real_distribution<double> u(-1, 1);
-  std::vector<double> inv_mass = w.inv_mass;
-  for (double& m : inv_mass)
-    if (u(rng) > 0.9) m = 0;
-  std::vector<Vec3d> x = w.x;
-  for (Vec3d& p : x) p += 2e-3 * Vec3d(u(rng), u(rng), u(rng));
-  const ref::BodyContacts rule(w);
-  opt::ContactSearch fast(rule, w.x);
-  std::vector<Vec3d> x_ref = x, x_fast = x;
-  std::vector<char> touched_ref(x.size(), 0), touched_fast(x.size(), 0);
-  int k = 0;
-  for (double move : {2e-4, 2e-3, 2e-2, 2e-4}) {
-    const std::vector<Vec3d> x_prev = x_ref;
-    for (std::size_t i = 0; i < x_ref.size(); ++i) {
-      const Vec3d d = move * Vec3d(u(rng), u(rng), u(rng));
-      x_ref[i] += d;
-      x_fast[i] += d;
-    }
-    EXPECT_EQ(pass(rule, &fast, x_fast, x_prev, inv_mass, touched_fast), pass(rule, nullptr, x_ref, x_prev, inv_mass, touched_ref))
-        << "pass " << k;
-    EXPECT_TRUE(same_bits(x_fast, x_ref)) << "pass " << k;
-    ++k;
-  }
+  int pushed = 0;
+  long rebuilds = 0;
+  EXPECT_EQ(first_difference(w, 2e-3, 100, &pushed, &rebuilds), -1);
+  EXPECT_GT(pushed, 0);
 }
 
 // A body with a non-finite position is searched by the reference's routine itself (its boxes
