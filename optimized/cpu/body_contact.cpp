@@ -103,14 +103,22 @@ void refit(const std::vector<int>& item, std::vector<std::vector<Aabb>>& level, 
 }
 
 // The float copy of a tree's boxes (Tree::cull), lo rounded down and hi up, so that a float box
-// holds every point its double box holds.
+// holds every point its double box holds; beyond float's range, ±infinity (a cast there would be
+// undefined) or the largest float on the safe side.
+constexpr double kFloatMax = std::numeric_limits<float>::max();
+float to_float(double v) {  // round to nearest, saturating to ±infinity
+  const float inf = std::numeric_limits<float>::infinity();
+  return v > kFloatMax ? inf : v < -kFloatMax ? -inf : static_cast<float>(v);
+}
 float down(double v) {
-  float f = static_cast<float>(v);
+  if (v > kFloatMax) return std::numeric_limits<float>::max();
+  float f = to_float(v);
   if (static_cast<double>(f) > v) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
   return f;
 }
 float up(double v) {
-  float f = static_cast<float>(v);
+  if (v < -kFloatMax) return -std::numeric_limits<float>::max();
+  float f = to_float(v);
   if (static_cast<double>(f) < v) f = std::nextafter(f, std::numeric_limits<float>::infinity());
   return f;
 }
@@ -211,7 +219,7 @@ bool ContactSearch::inside(int b, const Vec3d& p, const Vec3d* x) const {
   // The float test of a box grown by s: lo ≤ p + s and hi ≥ p − s in float, with s rounded up and
   // widened by 1e-6 of the largest coordinate, several float roundings of p, p ± s (2⁻²⁴ each).
   const float sf = up(B.slack + 1e-6 * (1 + B.big));
-  const float px = static_cast<float>(p.x()), py = static_cast<float>(p.y()), pz = static_cast<float>(p.z());
+  const float px = to_float(p.x()), py = to_float(p.y()), pz = to_float(p.z());
   const simd::F8 hx(px + sf), hy(py + sf), hz(pz + sf), lx(px - sf), ly(py - sf), lz(pz - sf);
   struct Group {  // the children kFan·g .. kFan·g + kFan − 1 of level l + 1, which are nodes of level l
     int level, group;
