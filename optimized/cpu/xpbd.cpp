@@ -20,8 +20,9 @@
 //   - body against body (physics.body_contacts): the reference's rule
 //     (reference/xpbd/body_contact.h, in double on the two bodies of each pair, converted from
 //     float and back), in the same place and order, its contacts found by per-body box
-//     hierarchies (body_contact.h: the same bits as the reference's grid per pair). A body that cannot meet another in a frame
-//     (its box, grown by how far its particles can move in the frame, overlaps no other's) steps
+//     hierarchies (body_contact.h: the same bits as the reference's grid per pair). A body that
+//     cannot meet another in a frame (its box, grown by how far its particles can move in the
+//     frame, overlaps no other's) steps
 //     its whole frame as one task; the others, grouped into islands (the connected components of
 //     those overlaps), step one island a task, substep by substep with the contact pass between
 //     (pairs that share no body in parallel, in rounds that keep the order of those that do: the
