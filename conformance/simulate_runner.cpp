@@ -5,7 +5,7 @@
 //                         against the closed form with XPBD's one-sweep lag (N = 10, h = 1/600 s)
 //   spring_period         |T/T0 − 1 − (ωh)²/3|: the period against implicit Euler's (ω = 10 rad/s)
 //   incline_friction      |s/s* − 1|: the distance slid down a 30° SDF plane in 1 s (μ_s 0.5,
-//                         μ_d 0.3) against s* = ½ a t (t − h) + g sin θ h t
+//                         μ_d 0.3) against s*, the sweeps' friction law's (incline_slide_of_sweeps)
 //   free_flight_momentum  |P − P0 − M g t| / (Σ m|v0| + M g t): a bunny with random velocities
 //   bunny_drop_volume     max over frames of |V/V0 − 1|: the coarse bunny dropped 0.5 m with
 //                         compliance 0, 40 substeps × 4 iterations (the 0.1%)
@@ -280,9 +280,8 @@ double measure(const std::string& name, const Scenario& s, Simulation& sim) {
   }
   if (name == "incline_friction") {
     for (int f = 0; f < s.frames; ++f) sim.step_frame();
-    const double theta = 30 * kPi / 180, t = s.frames * w.physics.dt;
-    const double a = kG * (std::sin(theta) - 0.3 * std::cos(theta));
-    const double closed = 0.5 * a * t * (t - h) + kG * std::sin(theta) * h * t;
+    const double theta = 30 * kPi / 180;
+    const double closed = incline_slide_of_sweeps(theta, 0.5, 0.3, h, s.frames * w.physics.substeps);
     return std::abs(sim.state().x[0].dot(Vec3d(-std::cos(theta), -std::sin(theta), 0)) / closed - 1);
   }
   if (name == "free_flight_momentum") {

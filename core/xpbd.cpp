@@ -1,6 +1,7 @@
 #include "core/xpbd.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <map>
@@ -256,6 +257,22 @@ std::string diagnostics_csv_row(const FrameDiagnostics& d) {
                 d.max_body_penetration, d.non_finite, d.momentum.x(), d.momentum.y(),
                 d.momentum.z(), d.solver_trouble);
   return buf;
+}
+
+double incline_slide_of_sweeps(double theta, double mu_s, double mu_d, double h, int substeps) {
+  const double g = 9.81, d = h * h * g * std::cos(theta), b = h * h * g * std::sin(theta);
+  double step = 0, x = 0;  // step = h u, the last substep's move
+  for (int k = 0; k < substeps; ++k) {
+    const double s = step + b;
+    if (s <= mu_s * d) {
+      step = 0;
+      continue;
+    }
+    const double r = s - mu_s * d;
+    step = r + std::min((mu_s - mu_d) * d, r);
+    x += step;
+  }
+  return x;
 }
 
 }  // namespace softmarch

@@ -90,6 +90,16 @@ NeoHookeanStiffness neo_hookean_stiffness(const SoftBodyWorld& world);
 // under the sweeps; the direct solve's geometric stiffness holds it (reference/xpbd/direct.cpp).
 inline constexpr double kNeoHookeanStableStiffness = 0.33;
 
+// The friction law of the sweeps (reference/xpbd/xpbd.cpp: static friction within the cone, kinetic
+// friction lowered from it by at most the slip) for one particle starting at rest on a plane tilted
+// by theta (g = 9.81 m/s², one sweep a substep of length h), by its recurrence: per substep the
+// prediction moves it s = h u + h² g sin θ along the slope (u its speed) and d = h² g cos θ into the
+// plane; static friction cancels s when s ≤ μ_s d; otherwise it moves r = s − μ_s d and kinetic
+// friction gives back min((μ_s − μ_d) d, r). The distance slid (m) after `substeps` substeps: the
+// truth of the incline test (tests/reference/xpbd_test.cpp) and of the case
+// simulate.incline_friction.
+double incline_slide_of_sweeps(double theta, double mu_s, double mu_d, double h, int substeps);
+
 // For each tet, the indices into world.edges of its six edges (x0x1, x0x2, x0x3, x1x2, x1x3, x2x3);
 // −1 for an edge that has no distance constraint (a world built by hand).
 std::vector<std::array<int, 6>> tet_edge_indices(const SoftBodyWorld& world);

@@ -207,6 +207,13 @@ CoulombSlide coulomb_slide(double theta, double mu_d, double t, double h) {
   return {0.5 * a * t * t, 0.5 * a * t * (t - h) + g * std::sin(theta) * h * t};
 }
 
+double sweeps_slide_floor(double theta, double mu_s, double mu_d, double t, double h) {
+  const double g = 9.81, a = g * (std::sin(theta) - mu_d * std::cos(theta));
+  const double late = std::ceil((mu_s - mu_d) / (std::tan(theta) - mu_s) - 1e-9);  // not 2 for 0.2 / 0.19999…
+  const double K = std::round(t / h) - late;
+  return K > 0 ? 0.5 * a * h * h * K * (K + 1) : 0.0;
+}
+
 double mean_x(const std::vector<Vec3d>& x) {
   double c = 0;
   for (const auto& p : x) c += p.x() / static_cast<double>(x.size());

@@ -78,12 +78,19 @@ SoftBodyWorld normal_step_in_free_space(SoftBodyWorld w, const SimState& s);
 
 // Coulomb's slide down an incline of angle theta (dynamic friction mu_d, g = 9.81) after time t at
 // substep h: the continuous ½ a t², a = g (sin θ − μ_d cos θ), and a single particle's discrete
-// solution ½ a t (t − h) + g sin θ h t (derived in XpbdPhysics' incline test), which leads it by at
-// most g sin θ h t. The two ends of the bracket the friction tests hold a slide to.
+// solution under kinetic friction in the velocity pass (the direct solve's law, derived in
+// XpbdDirect's incline test), ½ a t (t − h) + g sin θ h t, which leads it by at most g sin θ h t and
+// is above the sweeps' own (incline_slide_of_sweeps, core/xpbd.h). The two ends of the bracket the friction tests
+// hold a slide to; the sweeps' friction starts to slide later (sweeps_slide_floor).
 struct CoulombSlide {
   double continuous, discrete;
 };
 CoulombSlide coulomb_slide(double theta, double mu_d, double t, double h);
+// A lower bound on a slide under the sweeps' law above the static angle: the particle that slides at
+// μ_d from its first substep, ½ a h² K (K + 1) at K = t/h substeps, started ⌈(μ_s − μ_d)/(tan θ −
+// μ_s)⌉ substeps late, which bounds how long its friction takes to fall from static to kinetic
+// (each substep adds at least (tan θ − μ_s) d to the slip beyond the cone).
+double sweeps_slide_floor(double theta, double mu_s, double mu_d, double t, double h);
 
 // The mean x of the positions (the block's slide).
 double mean_x(const std::vector<Vec3d>& x);

@@ -356,6 +356,10 @@ class OptimizedSimulation final : public Simulation {
   void substep_velocities(Body& b);
   static void soften_inverted(Body& b);
   void collisions(const Body& b);
+  void sdf_collisions(const Body& b);
+  void contact(const Body& b, std::size_t i, float nx, float ny, float nz, float depth, float& own, std::array<float, 3>& F);
+  void static_friction(const Body& b, std::size_t i, float nx, float ny, float nz, float own, std::array<float, 3>& F);
+  void kinetic_friction(const Body& b);
   // The bodies that may touch another in this frame, grouped into islands: the connected
   // components of the may-meet graph, each ascending, in the order of their first body (none
   // without body contacts; a body that can meet no other is in none).
@@ -372,6 +376,10 @@ class OptimizedSimulation final : public Simulation {
   std::vector<char> active_, touched_;
   std::vector<float> nx_, ny_, nz_, depth_;
   std::vector<float> ground_depth_, sdf_depth_;  // per contact, accumulated over the sweeps (static friction)
+  // The static friction's correction so far in the substep, per contact (the reference's F).
+  std::vector<std::array<float, 3>> ground_friction_, sdf_friction_;
+  std::vector<float> sdf_nx_, sdf_ny_, sdf_nz_;  // the SDF contact's last normal
+  std::vector<char> sdf_hit_;                    // an SDF contact in this sweep
   // The SDF world in parts: its objects (union_objects: the nodes below plain unions,
   // recursively), each its own program with its bounding box, so a body evaluates only the parts
   // near it.
@@ -438,6 +446,12 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
   depth_.assign(n, 0);
   ground_depth_.assign(n, 0);
   sdf_depth_.assign(n, 0);
+  ground_friction_.assign(n, {0, 0, 0});
+  sdf_friction_.assign(n, {0, 0, 0});
+  sdf_nx_.assign(n, 0);
+  sdf_ny_.assign(n, 0);
+  sdf_nz_.assign(n, 0);
+  sdf_hit_.assign(n, 0);
   const double h = w.physics.dt / w.physics.substeps;
   const std::vector<std::array<int, 6>> tet_edges = tet_edge_indices(w);
   for (const BodyOrder& o : plan(w)) {
@@ -576,35 +590,63 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
   }
 }
 
+// Static friction, as the reference: the correction so far plus the one that cancels the
+// substep's tangential motion, kept within the cone μ_s times this contact's depth `own`.
+void OptimizedSimulation::static_friction(const Body& b, std::size_t i, float nx, float ny, float nz, float own,
+                                          std::array<float, 3>& F) {
+  const float dx = p_.x[i] - p_.px[i], dy = p_.y[i] - p_.py[i], dz = p_.z[i] - p_.pz[i];
+  const float dn = dx * nx + dy * ny + dz * nz;
+  float wx = F[0] - (dx - dn * nx), wy = F[1] - (dy - dn * ny), wz = F[2] - (dz - dn * nz);
+  const float len = std::sqrt(wx * wx + wy * wy + wz * wz), cone = b.mu_s * own;
+  if (len > cone) {
+    const float scale = cone / len;
+    wx *= scale;
+    wy *= scale;
+    wz *= scale;
+  }
+  p_.x[i] += wx - F[0];
+  p_.y[i] += wy - F[1];
+  p_.z[i] += wz - F[2];
+  F = {wx, wy, wz};
+}
+
+void OptimizedSimulation::contact(const Body& b, std::size_t i, float nx, float ny, float nz, float depth, float& own,
+                                  std::array<float, 3>& F) {
+  p_.x[i] += depth * nx;
+  p_.y[i] += depth * ny;
+  p_.z[i] += depth * nz;
+  active_[i] = 1;
+  nx_[i] = nx;
+  ny_[i] = ny;
+  nz_[i] = nz;
+  depth_[i] += depth;
+  own += depth;
+  if (b.mu_s > 0 || b.mu_d > 0) static_friction(b, i, nx, ny, nz, own, F);
+}
+
 void OptimizedSimulation::collisions(const Body& b) {
   const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
-  auto contact = [&](std::size_t i, float nx, float ny, float nz, float depth, float& own) {
-    p_.x[i] += depth * nx;
-    p_.y[i] += depth * ny;
-    p_.z[i] += depth * nz;
-    active_[i] = 1;
-    nx_[i] = nx;
-    ny_[i] = ny;
-    nz_[i] = nz;
-    depth_[i] += depth;
-    own += depth;
-    if (b.mu_s > 0) {  // static friction
-      const float dx = p_.x[i] - p_.px[i], dy = p_.y[i] - p_.py[i], dz = p_.z[i] - p_.pz[i];
-      const float dn = dx * nx + dy * ny + dz * nz;
-      const float tx = dx - dn * nx, ty = dy - dn * ny, tz = dz - dn * nz;
-      if (std::sqrt(tx * tx + ty * ty + tz * tz) < b.mu_s * own) {  // this contact's depth over the substep, as the reference
-        p_.x[i] -= tx;
-        p_.y[i] -= ty;
-        p_.z[i] -= tz;
-      }
-    }
-  };
+  const bool friction = b.mu_s > 0 || b.mu_d > 0;
+  // As the reference: a contact that pushed earlier in the substep keeps its friction where the
+  // particle is not inside now.
   if (ph_.ground_height) {
     const float g = static_cast<float>(*ph_.ground_height);
-    for (std::size_t i = lo; i < hi; ++i)
-      if (p_.w[i] != 0 && p_.y[i] < g) contact(i, 0, 1, 0, g - p_.y[i], ground_depth_[i]);
+    for (std::size_t i = lo; i < hi; ++i) {
+      if (p_.w[i] == 0) continue;
+      if (p_.y[i] < g) contact(b, i, 0, 1, 0, g - p_.y[i], ground_depth_[i], ground_friction_[i]);
+      else if (friction && ground_depth_[i] > 0) static_friction(b, i, 0, 1, 0, ground_depth_[i], ground_friction_[i]);
+    }
   }
   if (!has_sdf_) return;
+  if (friction) std::fill(sdf_hit_.begin() + static_cast<std::ptrdiff_t>(lo), sdf_hit_.begin() + static_cast<std::ptrdiff_t>(hi), 0);
+  sdf_collisions(b);
+  if (friction)
+    for (std::size_t i = lo; i < hi; ++i)
+      if (!sdf_hit_[i] && sdf_depth_[i] > 0) static_friction(b, i, sdf_nx_[i], sdf_ny_[i], sdf_nz_[i], sdf_depth_[i], sdf_friction_[i]);
+}
+
+void OptimizedSimulation::sdf_collisions(const Body& b) {
+  const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
   // Cull: the parts whose box meets the body's box, then the particles inside one of those boxes.
   // A culled part has f > 0 at every particle tested, so the minimum over the chosen parts equals
   // the whole union's wherever it is negative, and which part gives it (the first of the least,
@@ -718,7 +760,11 @@ void OptimizedSimulation::collisions(const Body& b) {
       const float gn = std::sqrt(gx[l] * gx[l] + gy[l] * gy[l] + gz[l] * gz[l]);
       if (gn > 0) {
         const auto i = static_cast<std::size_t>(near[s + l]);
-        contact(i, gx[l] / gn, gy[l] / gn, gz[l] / gn, -d[l] * sdf_inv_L_, sdf_depth_[i]);
+        sdf_hit_[i] = 1;
+        sdf_nx_[i] = gx[l] / gn;
+        sdf_ny_[i] = gy[l] / gn;
+        sdf_nz_[i] = gz[l] / gn;
+        contact(b, i, sdf_nx_[i], sdf_ny_[i], sdf_nz_[i], -d[l] * sdf_inv_L_, sdf_depth_[i], sdf_friction_[i]);
       }
     }
   }
@@ -788,6 +834,7 @@ void OptimizedSimulation::substep_positions(Body& b) {
         depth_[i] = 0;
         ground_depth_[i] = 0;
         sdf_depth_[i] = 0;
+        ground_friction_[i] = sdf_friction_[i] = {0, 0, 0};
       }
     // 3. sweeps: edge colours, tet colours, collisions
     float* q = p_.q.data();
@@ -817,6 +864,33 @@ void OptimizedSimulation::substep_positions(Body& b) {
       }
       if (collide) collisions(b);
     }
+    if (collide && (b.mu_s > 0 || b.mu_d > 0)) kinetic_friction(b);
+  }
+}
+
+// The reference's step 3a: a contact that still slips over the substep has its friction lowered
+// toward μ_d times its depth by at most the slip.
+void OptimizedSimulation::kinetic_friction(const Body& b) {
+  for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
+    if (!active_[i]) continue;
+    const float dx = p_.x[i] - p_.px[i], dy = p_.y[i] - p_.py[i], dz = p_.z[i] - p_.pz[i];
+    const float dn = dx * nx_[i] + dy * ny_[i] + dz * nz_[i];
+    const float sx = dx - dn * nx_[i], sy = dy - dn * ny_[i], sz = dz - dn * nz_[i];
+    const float slip = std::sqrt(sx * sx + sy * sy + sz * sz);
+    const float fx = ground_friction_[i][0] + sdf_friction_[i][0], fy = ground_friction_[i][1] + sdf_friction_[i][1],
+                fz = ground_friction_[i][2] + sdf_friction_[i][2];
+    const float f = std::sqrt(fx * fx + fy * fy + fz * fz), kinetic = b.mu_d * depth_[i];
+    if (f > kinetic) {
+      const float c = std::min(f - kinetic, slip) / f;
+      p_.x[i] -= fx * c;
+      p_.y[i] -= fy * c;
+      p_.z[i] -= fz * c;
+    } else if (slip > 0) {
+      const float c = std::min(kinetic - f, slip) / slip;
+      p_.x[i] -= sx * c;
+      p_.y[i] -= sy * c;
+      p_.z[i] -= sz * c;
+    }
   }
 }
 
@@ -826,7 +900,7 @@ void OptimizedSimulation::substep_velocities(Body& b) {
   const bool collide = ph_.ground_height.has_value() || has_sdf_;
   const float damp = ph_.damping > 0 ? std::max(0.0f, 1.0f - static_cast<float>(ph_.damping) * h) : 1.0f;
   {
-    // 4. velocities; 5. restitution 0 and dynamic friction; 6. damping
+    // 4. velocities; 5. restitution 0 (friction acted on the positions); 6. damping
     const float inv_h = 1.0f / h;
     for (std::size_t i = lo; i < hi; ++i) {
       p_.vx[i] = (p_.x[i] - p_.px[i]) * inv_h;
@@ -838,18 +912,11 @@ void OptimizedSimulation::substep_velocities(Body& b) {
         if (!active_[i]) continue;
         touched_[i] = 1;
         const float vn = p_.vx[i] * nx_[i] + p_.vy[i] * ny_[i] + p_.vz[i] * nz_[i];
-        float tx = p_.vx[i] - vn * nx_[i], ty = p_.vy[i] - vn * ny_[i], tz = p_.vz[i] - vn * nz_[i];
-        const float tl = std::sqrt(tx * tx + ty * ty + tz * tz);
-        if (tl > 0 && b.mu_d > 0) {
-          const float cut = std::min(b.mu_d * depth_[i] * inv_h, tl) / tl;
-          tx -= tx * cut;
-          ty -= ty * cut;
-          tz -= tz * cut;
+        if (vn < 0) {  // restitution 0 (friction acted on the positions, kinetic_friction)
+          p_.vx[i] -= vn * nx_[i];
+          p_.vy[i] -= vn * ny_[i];
+          p_.vz[i] -= vn * nz_[i];
         }
-        const float vp = vmax_(vn, 0.0f);
-        p_.vx[i] = tx + vp * nx_[i];
-        p_.vy[i] = ty + vp * ny_[i];
-        p_.vz[i] = tz + vp * nz_[i];
       }
     if (damp != 1.0f)
       for (std::size_t i = lo; i < hi; ++i) {

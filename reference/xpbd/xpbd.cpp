@@ -39,12 +39,14 @@
 //        feeds energy in. Tried and rejected: collisions first keeps a falling bunny's volume 7x
 //        better, but a bunny resting on the ground then never comes to rest (a limit cycle of
 //        4e-4 J against damping 5/s; test BodyRestingOnTheGroundComesToRest).
+//     3a. kinetic friction for the particles in contact whose static friction did not hold (below)
 //     3b. body against body (physics.body_contacts; body_contact.cpp): boundary vertices that
 //        entered another body are pushed out through its nearest boundary triangle, with static
 //        and dynamic friction at the position level, once, over the ordered pairs of bodies whose
 //        boxes overlap (under physics.solver direct they are rows of its system instead, direct.cpp)
 //     4. velocities:  v = (x − x_prev) / h
-//     5. velocity pass for the particles in contact: restitution 0 and dynamic friction ([M20] §3.6)
+//     5. velocity pass for the particles in contact: restitution 0 (and dynamic friction under the
+//        direct solve, [M20] §3.6)
 //     6. damping:     v *= max(0, 1 − damping h)   (linear drag of rate `damping`, 1/s)
 //
 // Conventions (core/xpbd.h states them for every backend):
@@ -64,18 +66,39 @@
 //     inside the SDF world (f(x) < 0) is moved by −f(x)/L along the unit gradient, L the tree's
 //     Lipschitz bound (1 for exact and bound SDFs: a bound moves it at most to the surface, and
 //     later sweeps and substeps finish the job). The move, of depth d, is a contact constraint
-//     with compliance 0. Static friction ([M20] eq. 26–27 for a particle against static geometry):
-//     Δp = x − x_prev, its tangential part Δp_t; when |Δp_t| < μ_s d the particle is put back
-//     tangentially, x −= Δp_t. Here d is this contact's (the ground's, or the SDF world's) depth
-//     accumulated over the substep's sweeps so far, the normal λ of [M20] (which XPBD
-//     accumulates per constraint), not the last push alone: with the
-//     last push a block of 8 particles on an incline below the static angle crept (4 mm in 0.5 s
-//     at 10 × 10), since after the first sweep each push is small (test
-//     BlockOnAnInclineSticksBelowTheStaticAngle).
-//   - dynamic friction ([M20] eq. 30): the normal impulse of a contact of total depth d over the
-//     substep is m d / h, so Coulomb's bound on the tangential velocity change is μ_d d / h:
-//     v_t −= v_t/|v_t| · min(μ_d d / h, |v_t|). Restitution 0: an approaching normal velocity
-//     (v·n < 0) is removed.
+//     with compliance 0; d is this contact's (the ground's, or the SDF world's) depth accumulated
+//     over the substep's sweeps so far, the normal λ of [M20] (times w), not the last push alone.
+//   - static friction ([M20] eq. 26–27 for a particle against static geometry, with its tangential
+//     multiplier accumulated as every XPBD multiplier is): each contact keeps F, the tangential
+//     correction it has made in this substep (m). At each of its projections the correction that
+//     would cancel the substep's tangential motion Δp_t = (x − x_prev)_t is added, F' = F − Δp_t,
+//     and F' is kept inside the cone: F' as it is when |F'| ≤ μ_s d, else F' μ_s d / |F'|; the
+//     particle moves by F' − F. A contact that pushed earlier in the substep does this also in the
+//     sweeps where the particle is not inside (d stands for the substep; the SDF's with its last
+//     normal). Before (the sweeps' test |Δp_t| < μ_s d on the remaining motion alone, each sweep
+//     anew) the friction grew with the iterations, since each sweep's small drift passed the test
+//     again: a block on an incline at tan θ 0.7 slid 0.40531 m in 0.5 s at 1 iteration and
+//     0.19683 m at 16 (Coulomb: 0.40183); now 0.40327 and 0.40184 (test
+//     BlockOnAnInclineFrictionDoesNotGrowWithIterations).
+//   - kinetic friction (step 3a, after the sweeps): a contact that still slips over the substep by
+//     s = |Δp_t| (static friction cancelled all it could) slides, and its friction is lowered from
+//     |F| toward Coulomb's kinetic bound μ_d d by at most s: x −= F/|F| min(|F| − μ_d d, s), at the
+//     position level, so that the velocity (step 4) carries it. A contact that does not move
+//     (s = 0) keeps its static friction even on the cone's edge, which is how a body holds where
+//     some of its contacts carry more than their share of the load: a cube on an incline loads its
+//     downhill corners with (cos θ + sin θ)/2 of its weight and its uphill ones with
+//     (cos θ − sin θ)/2, so from tan θ = μ_s/(1 + μ_s) the uphill ones are on the cone's edge and
+//     the downhill ones carry the rest, up to tan θ = μ_s. Were the uphill ones to slide at μ_d,
+//     it would hold only to tan θ = (μ_s + μ_d)/(2 − μ_s + μ_d) (0.444 for μ_s 0.5, μ_d 0.3; test
+//     BlockOnAnInclineSticksBelowTheStaticAngle). One that slips by (μ_s − μ_d) d or more gets
+//     exactly μ_d d, whose velocity change μ_d d / h is Coulomb's ([M20] eq. 30, the normal
+//     impulse of depth d over the substep being m d / h). In between, friction falls from static to
+//     kinetic over a slip of (μ_s − μ_d) d: a particle on an incline with tan θ > μ_s starts to
+//     slide within ⌈(μ_s − μ_d) / (tan θ − μ_s)⌉ substeps (test StaticAndDynamicFrictionOnAnIncline).
+//   - restitution 0 (step 5): an approaching normal velocity (v·n < 0) is removed. Under
+//     physics.solver direct, which has no positional friction against the ground and the SDF
+//     world but stick rows (direct.cpp), the velocity pass applies the kinetic rule instead:
+//     v_t −= v_t/|v_t| · min(μ_d d / h, |v_t|).
 //   - a distance constraint whose particles coincide (|x_a − x_b| ≤ 1e-12 l0) has no gradient and
 //     is skipped for that sweep; a constraint whose denominator is 0 (all its particles pinned) too.
 #include "reference/xpbd/xpbd.h"
@@ -244,25 +267,64 @@ void ReferenceSimulation::solve_collisions(std::size_t i, bool friction) {
   if (w_.inv_mass[i] == 0) return;
   const int b = body_of_[i];
   const double mu_s = b >= 0 && friction ? w_.bodies[static_cast<std::size_t>(b)].static_friction : 0.0;
-  auto contact = [&](const Vec3d& n, double depth, double Contact::*own) {
+  const bool positional = b >= 0 && friction && (mu_s > 0 || w_.bodies[static_cast<std::size_t>(b)].dynamic_friction > 0);
+  // Static friction: the correction that cancels this substep's tangential motion, added to what
+  // this contact has corrected so far, and the sum kept within the cone μ_s d (the accumulated
+  // multiplier of [M20] eq. 26–27; see the header).
+  auto friction_of = [&](const Vec3d& n, double Contact::*own, Vec3d Contact::*own_friction) {
+    Contact& c = contact_[i];
+    c.friction_at_position = true;
+    Vec3d& F = c.*own_friction;
+    const Vec3d dp = x_[i] - x_prev_[i];
+    const Vec3d wanted = F - (dp - dp.dot(n) * n);
+    const double len = wanted.norm(), cone = mu_s * c.*own;
+    const Vec3d next = len <= cone ? wanted : wanted * (cone / len);
+    x_[i] += next - F;
+    F = next;
+  };
+  auto contact = [&](const Vec3d& n, double depth, double Contact::*own, Vec3d Contact::*own_friction) {
     x_[i] += depth * n;
     Contact& c = contact_[i];
     c.active = true;
     c.normal = n;
     c.depth += depth;
     c.*own += depth;
-    // Static friction: undo the tangential motion of this substep while it is within the cone.
-    const Vec3d dp = x_[i] - x_prev_[i];
-    const Vec3d dp_t = dp - dp.dot(n) * n;
-    if (dp_t.norm() < mu_s * c.*own) x_[i] -= dp_t;
+    if (positional) friction_of(n, own, own_friction);
   };
-  if (w_.physics.ground_height && x_[i].y() < *w_.physics.ground_height)
-    contact(Vec3d::UnitY(), *w_.physics.ground_height - x_[i].y(), &Contact::ground_depth);
+  // A contact that pushed earlier in this substep keeps its friction in the sweeps where the
+  // particle is not inside (the constraints lifted it): its normal impulse d over the substep
+  // stands, and without this the tangential drift those sweeps add went uncancelled (the float twin
+  // lost its hold on a block from 16 iterations on).
+  Contact& c = contact_[i];
+  if (w_.physics.ground_height) {
+    if (x_[i].y() < *w_.physics.ground_height)
+      contact(Vec3d::UnitY(), *w_.physics.ground_height - x_[i].y(), &Contact::ground_depth, &Contact::ground_friction);
+    else if (positional && c.ground_depth > 0)
+      friction_of(Vec3d::UnitY(), &Contact::ground_depth, &Contact::ground_friction);
+  }
   if (w_.sdf) {
     const SdfSample s = evaluate_with_gradient(*w_.sdf, x_[i]);
     const double gn = s.gradient.norm();
-    if (s.distance < 0 && gn > 0) contact(s.gradient / gn, -s.distance / sdf_lipschitz_, &Contact::sdf_depth);
+    if (s.distance < 0 && gn > 0) {
+      c.sdf_normal = s.gradient / gn;
+      contact(c.sdf_normal, -s.distance / sdf_lipschitz_, &Contact::sdf_depth, &Contact::sdf_friction);
+    } else if (positional && c.sdf_depth > 0) {
+      friction_of(c.sdf_normal, &Contact::sdf_depth, &Contact::sdf_friction);
+    }
   }
+}
+
+void ReferenceSimulation::solve_kinetic_friction(std::size_t i) {
+  const Contact& c = contact_[i];
+  if (!c.active || !c.friction_at_position) return;
+  const double mu_d = w_.bodies[static_cast<std::size_t>(body_of_[i])].dynamic_friction;
+  const Vec3d dp = x_[i] - x_prev_[i];
+  const Vec3d slip = dp - dp.dot(c.normal) * c.normal;
+  const double slip_len = slip.norm(), kinetic = mu_d * c.depth;  // m: Coulomb's bound times h² / m
+  const Vec3d F = c.ground_friction + c.sdf_friction;
+  const double f = F.norm();
+  if (f > kinetic) x_[i] -= F / f * std::min(f - kinetic, slip_len);
+  else if (slip_len > 0) x_[i] -= slip / slip_len * std::min(kinetic - f, slip_len);
 }
 
 void ReferenceSimulation::solve_velocities(double h) {
@@ -270,12 +332,15 @@ void ReferenceSimulation::solve_velocities(double h) {
     const Contact& c = contact_[i];
     if (!c.active) continue;
     const int b = body_of_[i];
-    // With the direct solve too (direct.cpp): a contact its stick rows held has v_t ≈ 0 here.
-    const double mu_d = b >= 0 ? w_.bodies[static_cast<std::size_t>(b)].dynamic_friction : 0.0;
     const double vn = v_[i].dot(c.normal);
     Vec3d vt = v_[i] - vn * c.normal;
-    const double vt_len = vt.norm();
-    if (vt_len > 0) vt -= vt / vt_len * std::min(mu_d * c.depth / h, vt_len);
+    if (!c.friction_at_position) {
+      // The direct solve (direct.cpp): dynamic friction here; a contact its stick rows held has
+      // v_t ≈ 0.
+      const double mu_d = b >= 0 ? w_.bodies[static_cast<std::size_t>(b)].dynamic_friction : 0.0;
+      const double vt_len = vt.norm();
+      if (vt_len > 0) vt -= vt / vt_len * std::min(mu_d * c.depth / h, vt_len);
+    }
     v_[i] = vt + std::max(vn, 0.0) * c.normal;  // restitution 0
   }
 }
@@ -326,6 +391,7 @@ void ReferenceSimulation::substep(double h) {
       }
       for (std::size_t i = 0; i < n; ++i) solve_collisions(i);
     }
+    for (std::size_t i = 0; i < n; ++i) solve_kinetic_friction(i);
   }
   // 3b. body against body (the direct solve has them as rows of its system)
   if (body_contacts_ && ph.solver != Physics::Solver::Direct) {

@@ -43,6 +43,7 @@ class ReferenceSimulation final : public Simulation {
   double edge_compliance(std::size_t e, double h) const;
   double volume_gradients(std::size_t t, Vec3d* grad) const;
   bool neo_hookean_gradients(std::size_t t, double& CD, double& CH, Vec3d* gD, Vec3d* gH) const;
+  void solve_kinetic_friction(std::size_t i);
   void solve_velocities(double h);
   // physics.solver = direct: one iteration of every constraint and contact together (direct.cpp).
   // first, last: the substep's first iteration (geometric stiffness), its last (body friction).
@@ -75,6 +76,11 @@ class ReferenceSimulation final : public Simulation {
     Vec3d normal = Vec3d::Zero();
     double depth = 0;  // m, how far the particle was moved out along the normal
     double ground_depth = 0, sdf_depth = 0;  // the same per contact (static friction)
+    // The static friction's correction so far, per contact (tangential, m), and whether friction
+    // was applied at the position level (the sweeps) or is left to the velocity pass (direct.cpp).
+    Vec3d ground_friction = Vec3d::Zero(), sdf_friction = Vec3d::Zero();
+    Vec3d sdf_normal = Vec3d::Zero();  // the SDF contact's last normal
+    bool friction_at_position = false;
   };
   std::vector<Contact> contact_;
   double sdf_lipschitz_ = 1;  // the SDF world's L: a projection moves by |f| / L

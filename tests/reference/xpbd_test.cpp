@@ -318,13 +318,15 @@ namespace {
 
 }  // namespace
 
-// Coulomb friction on an incline. Per substep the prediction moves the particle by h² g: h² g cos θ
-// into the plane (the contact depth d) and h² g sin θ along it. Static friction holds while
-// h² g sin θ < μ_s d, i.e. tan θ < μ_s, and then puts the particle back exactly: it never moves.
-// Sliding, the velocity pass removes μ_d d / h = μ_d h g cos θ of tangential speed per substep, so
-// after substep k the speed is v_k = k h a with a = g (sin θ − μ_d cos θ); substep k moves the
-// particle by h (v_(k−1) + h g sin θ) (friction acts after the move), so after K substeps the
-// distance is ½ a t (t − h) + g sin θ h t, t = K h — the scheme's closed form, checked to rounding.
+// Coulomb friction on an incline, one particle. Per substep the prediction moves the particle by
+// h² g: d = h² g cos θ into the plane and h² g sin θ along it. Static friction holds while
+// h² g sin θ ≤ μ_s d, i.e. tan θ ≤ μ_s, and then puts the particle back exactly: it never moves.
+// Above, static friction takes μ_s d of the slip and kinetic friction gives back up to
+// (μ_s − μ_d) d of it (xpbd.cpp), so after a few substeps the particle slides at μ_d: its
+// distance is the law's recurrence (incline_slide_of_sweeps, core/xpbd.h), checked to rounding, and lies between the
+// bounds that law implies: the particle sliding at μ_d from the first substep, ½ a h² K (K + 1) at
+// K substeps (a = g (sin θ − μ_d cos θ)), and the same started ⌈(μ_s − μ_d)/(tan θ − μ_s)⌉ = 3
+// substeps late (test::sweeps_slide_floor).
 TEST(XpbdPhysics, StaticAndDynamicFrictionOnAnIncline) {
   const double deg = kPi / 180;
   {
@@ -334,47 +336,76 @@ TEST(XpbdPhysics, StaticAndDynamicFrictionOnAnIncline) {
     EXPECT_LT(sim.state().x[0].norm(), 1e-15) << "static friction should hold";
   }
   {
-    const double theta = 30 * deg, mu_d = 0.3;  // tan 30° = 0.58 > μ_s = 0.5
-    const SoftBodyWorld w = test::particle_on_incline_world(theta, 0.5, mu_d);
+    const double theta = 30 * deg, mu_s = 0.5, mu_d = 0.3;  // tan 30° = 0.58 > μ_s
+    const SoftBodyWorld w = test::particle_on_incline_world(theta, mu_s, mu_d);
     ref::ReferenceSimulation sim(w);
     for (int f = 0; f < 60; ++f) sim.step_frame();
     const double h = w.physics.dt / w.physics.substeps, t = 1.0;
+    const int K = 60 * w.physics.substeps;
     const Vec3d down_slope(-std::cos(theta), -std::sin(theta), 0);
     const Vec3d x = sim.state().x[0];
-    EXPECT_NEAR(x.dot(down_slope), test::coulomb_slide(theta, mu_d, t, h).discrete, 1e-12);
+    const double slid = x.dot(down_slope), law = incline_slide_of_sweeps(theta, mu_s, mu_d, h, K);
+    EXPECT_NEAR(slid, law, 1e-12);
+    const double a = 9.81 * (std::sin(theta) - mu_d * std::cos(theta));
+    EXPECT_LE(slid, 0.5 * a * h * h * K * (K + 1));
+    EXPECT_GE(slid, test::sweeps_slide_floor(theta, mu_s, mu_d, t, h));
     EXPECT_NEAR(x.dot(w.sdf->normal), 0.0, 1e-12) << "on the plane";
     EXPECT_EQ(sim.state().contacts, 1);
+    std::printf("particle on an incline, tan 30°: slid %.6f m in 1 s; the law's recurrence %.6f, at μ_d throughout %.6f, "
+                "floor %.6f\n",
+                slid, law, 0.5 * a * h * h * K * (K + 1), test::sweeps_slide_floor(theta, mu_s, mu_d, t, h));
   }
 }
 
-
 // Static friction on a body of many particles: a 0.1 m block (one cube, 8 particles, 6 tets,
-// compliance 0) on the ground, gravity tilted by θ, μ_s 0.5, μ_d 0.3, 10 substeps × 4 iterations.
-// Below the static angle (tan θ = 0.45) it must stick: after settling into contact (a shift of
-// the order of the first substeps' g h², measured 6.3e-6 m) it does not move at all between 0.33 s
-// and 1 s (to 1e-9 m, rounding). Above it (tan θ = 0.7) it slides, bracketed as the block on the
-// slab (BlockSlidingOnASlabFollowsCoulomb) by Coulomb's ½ a t² and the single particle's discrete
-// solution: measured 0.40303 m in [0.40183, 0.40518]. This needs the static test against each
-// contact's depth accumulated over the substep's sweeps (xpbd.cpp); with the last push alone the
-// block crept 4 mm in 0.5 s at 10 × 10. At one iteration the block slides even below the static
-// angle (docs/xpbd.md); printed.
+// compliance 0) on the ground, gravity tilted by θ, μ_s 0.5, μ_d 0.3, 10 substeps. Its downhill
+// corners carry (cos θ + sin θ)/2 of its weight and its uphill ones (cos θ − sin θ)/2, so from
+// tan θ = μ_s/(1 + μ_s) = 0.33 the uphill corners are on their cone's edge and hold only because
+// they do not move (xpbd.cpp, kinetic friction); if they slip, their friction falls to μ_d and the
+// block holds only up to tan θ = (μ_s + μ_d)/(2 − μ_s + μ_d) = 0.444. So at tan θ 0.4 it must
+// stick from 2 iterations (one sweep's lag lets the uphill corners slip: it slides at 1,
+// printed), and at tan θ 0.45, between 0.444 and μ_s, where only a converged solve keeps the
+// uphill corners still, from 8 (measured: it slides at 1, 2 and 4 iterations, printed). Stuck
+// means: after settling into contact (a shift of the order of the first substeps' g h², measured
+// 2e-6 to 3e-5 m) it does not move at all between 0.33 s and 1 s (to 1e-9 m, rounding).
 TEST(XpbdPhysics, BlockOnAnInclineSticksBelowTheStaticAngle) {
   auto run = [](double tan_theta, int iterations, int frames, double* at20) {
     return test::mean_x_shift(test::block_on_incline_world(tan_theta, iterations), frames, at20);
   };
-  double early = 0;
-  const double stuck = run(0.45, 4, 60, &early);
-  EXPECT_LT(std::abs(stuck), 1e-4);
-  EXPECT_NEAR(stuck, early, 1e-9) << "it must not move once in contact";
-  const double theta = std::atan(0.7), t = 0.5, h = 1.0 / 600;
-  const test::CoulombSlide bracket = test::coulomb_slide(theta, 0.3, t, h);
-  const double slid = run(0.7, 4, 30, nullptr);
-  EXPECT_GE(slid, bracket.continuous);
-  EXPECT_LE(slid, bracket.discrete);
-  const double one_sweep = run(0.45, 1, 30, nullptr);
-  std::printf("block on an incline: tan 0.45 stuck at %.3g m (moved %.3g m after 0.33 s); tan 0.7 slid %.5f m in 0.5 s; "
-              "one iteration, tan 0.45: slid %.4f m in 0.5 s\n",
-              stuck, stuck - early, slid, one_sweep);
+  for (const auto& [tan_theta, iterations] : {std::pair{0.4, 2}, std::pair{0.4, 4}, std::pair{0.45, 8}}) {
+    double early = 0;
+    const double stuck = run(tan_theta, iterations, 60, &early);
+    EXPECT_LT(std::abs(stuck), 1e-4) << "tan " << tan_theta << ", " << iterations << " iterations";
+    EXPECT_NEAR(stuck, early, 1e-9) << "it must not move once in contact: tan " << tan_theta << ", " << iterations << " iterations";
+    std::printf("block on an incline, tan %.2f, %d iterations: stuck at %.3g m (moved %.3g m after 0.33 s)\n", tan_theta,
+                iterations, stuck, stuck - early);
+  }
+  std::printf("block on an incline, sliding where the uphill corners slip: tan 0.4 at 1 iteration %.4f m in 0.5 s; "
+              "tan 0.45 at 1, 2, 4 iterations %.4f, %.4f, %.4f m\n",
+              run(0.4, 1, 30, nullptr), run(0.45, 1, 30, nullptr), run(0.45, 2, 30, nullptr), run(0.45, 4, 30, nullptr));
+}
+
+// The bug this named test keeps: friction against the ground grew with the iteration count. The
+// static test compared each sweep's remaining slip with μ_s d, so each sweep's small drift passed it
+// again and the friction a contact applied over a substep had no bound: the block above at tan θ
+// 0.7 slid 0.40531 m in 0.5 s at 1 iteration, 0.39750 m at 8 and 0.19683 m at 16 (Coulomb 0.40183).
+// Now each contact's friction over the substep is kept within its cone, so the slide must not
+// depend on the iterations: at 1, 4 and 16 iterations, tan θ 0.7 and 1, inside the bracket of
+// the sweeps' law (test::sweeps_slide_floor, the single particle started late; above, the
+// velocity pass's single particle, test::coulomb_slide's discrete end, the larger of the two laws').
+TEST(XpbdPhysics, BlockOnAnInclineFrictionDoesNotGrowWithIterations) {
+  const double t = 0.5, h = 1.0 / 600;
+  for (double tan_theta : {0.7, 1.0}) {
+    const double theta = std::atan(tan_theta);
+    const double lo = test::sweeps_slide_floor(theta, 0.5, 0.3, t, h), hi = test::coulomb_slide(theta, 0.3, t, h).discrete;
+    for (int iterations : {1, 4, 16}) {
+      const double slid = test::mean_x_shift(test::block_on_incline_world(tan_theta, iterations), 30, nullptr);
+      EXPECT_GE(slid, lo) << "tan " << tan_theta << ", " << iterations << " iterations";
+      EXPECT_LE(slid, hi) << "tan " << tan_theta << ", " << iterations << " iterations";
+      std::printf("block on an incline, tan %.1f, %2d iterations: slid %.5f m in 0.5 s, bracket [%.5f, %.5f]\n", tan_theta,
+                  iterations, slid, lo, hi);
+    }
+  }
 }
 
 // A Neo-Hookean bar (E, ν = 0) hanging under its own weight from its pinned top face. With ν = 0,
