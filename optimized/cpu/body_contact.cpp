@@ -301,22 +301,35 @@ std::size_t ContactSearch::nearest(int b, const Vec3d& p, const Vec3d* x, double
 }
 
 int ContactSearch::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass,
-                           char* touched, const Vec3d* x_prev) {
-  if (rule_.tets(b).empty() || rule_.surface(b).empty()) return 0;
-  const Aabb region = Aabb::intersect(box_a, box_b);
-  if (region.empty()) return 0;
+                           char* touched, const Vec3d* x_prev, ref::BodyContacts::HeldList* held, bool last) {
   const auto [mu_s, mu_d] = rule_.friction(a, b);
   const bool with_friction = x_prev != nullptr && (mu_s > 0 || mu_d > 0);
-  Body& B = bodies_[static_cast<std::size_t>(b)];
+  ref::BodyContacts::HeldList alone;
+  if (held == nullptr) held = &alone;
   int pushed = 0;
+  // The rule's end of the pass: friction for the held contacts (they may exist with no search).
+  auto finish = [&] {
+    pushed += ref::BodyContacts::finish_pass(*held, with_friction, mu_s, mu_d, last, x, x_prev, inv_mass);
+    if (pushed > 0) {
+      invalidate(a);
+      invalidate(b);
+    }
+    return pushed;
+  };
+  const Aabb region = Aabb::intersect(box_a, box_b);
+  if (rule_.tets(b).empty() || rule_.surface(b).empty() || region.empty()) return finish();
+  Body& B = bodies_[static_cast<std::size_t>(b)];
   double moved = 0;  // the most any vertex of B has moved since the pair's start (the rule's bound)
   for (int i : rule_.boundary_vertices(a)) {
     // A vertex of A moves only by its own push, so it is where it was at the pair's start.
     if (!region.contains(x[i])) continue;
     if (!B.slack_current) measure(b, x);  // before the first push: at the pair's start
     if (B.slack == kInf) {  // a non-finite position in B: the reference's own search
-      pushed = rule_.resolve(a, b, box_a, box_b, x, inv_mass, touched, x_prev);
-      break;
+      const int done = pushed + rule_.resolve(a, b, box_a, box_b, x, inv_mass, touched, x_prev, held, last);
+      B.moved_in_pair = false;
+      invalidate(a);
+      invalidate(b);
+      return done;
     }
     const Vec3d p = x[i];
     if (!inside(b, p, x)) continue;
@@ -329,16 +342,12 @@ int ContactSearch::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, V
       B.moved_in_pair = true;
     }
     double step = 0;
-    if (ref::BodyContacts::push(found, with_friction, mu_s, mu_d, x, x_prev, inv_mass, touched, &step)) ++pushed;
+    if (ref::BodyContacts::push(found, with_friction, mu_s, mu_d, x, x_prev, inv_mass, touched, &step, held)) ++pushed;
     else step = 0;
     moved += step * (1 + 1e-12) + 1e-15;  // as the rule rounds it up
   }
   B.moved_in_pair = false;
-  if (pushed > 0) {
-    invalidate(a);
-    invalidate(b);
-  }
-  return pushed;
+  return finish();
 }
 
 }  // namespace softmarch::opt

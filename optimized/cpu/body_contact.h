@@ -20,11 +20,11 @@ class ContactSearch {
   // Body b's positions changed outside resolve (the sweeps of a new substep): its displacement
   // since its boxes were taken is measured again at its next use.
   void invalidate(int b) { bodies_[static_cast<std::size_t>(b)].slack_current = false; }
-  // ref::BodyContacts::resolve(a, b, box_a, box_b, x, inv_mass, touched, x_prev), bit for bit: the
-  // same contacts pushed in the same order. Reads and writes only a's and b's state, so pairs that
-  // share no body may run concurrently.
+  // ref::BodyContacts::resolve(a, b, box_a, box_b, x, inv_mass, touched, x_prev, held, last), bit
+  // for bit: the same contacts pushed in the same order, the same friction. Reads and writes only
+  // a's and b's state (and `held`, the pair's), so pairs that share no body may run concurrently.
   int resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass, char* touched,
-              const Vec3d* x_prev);
+              const Vec3d* x_prev, ref::BodyContacts::HeldList* held = nullptr, bool last = true);
   // How many times the hierarchies were rebuilt (the rest of the time they were grown).
   long rebuilds() const;
 

@@ -24,9 +24,11 @@
 //     cannot meet another in a frame (its box, grown by how far its particles can move in the
 //     frame, overlaps no other's) steps
 //     its whole frame as one task; the others, grouped into islands (the connected components of
-//     those overlaps), step one island a task, substep by substep with the contact pass between
-//     (pairs that share no body in parallel, in rounds that keep the order of those that do: the
-//     serial pass's bits).
+//     those overlaps), step one island a task, substep by substep with the contact pass after each
+//     sweep (pairs that share no body in parallel, in rounds that keep the order of those that do:
+//     the serial pass's bits).
+//   - friction against the ground and the SDF world: the reference's rule (static correction
+//     accumulated per contact within its cone, kinetic friction after the sweeps), in float.
 #include "optimized/cpu/xpbd.h"
 
 #include <tbb/parallel_for.h>
@@ -34,6 +36,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <numeric>
 #include <optional>
 
@@ -350,9 +353,13 @@ class OptimizedSimulation final : public Simulation {
 
  private:
   void step_body(Body& b);
-  // One substep in two halves: predict and the sweeps (with ground and SDF collisions); then
-  // velocities, the contact velocity pass and damping. Body contacts go between the two.
+  // One substep in two halves: the positions (predict, the sweeps with ground and SDF collisions);
+  // then velocities, the contact velocity pass and damping. A substep's positions: begin_substep (predict, λ and contacts cleared), `iterations` sweeps,
+  // end_sweeps (kinetic friction); an island runs the body pass after each sweep (step_island).
   void substep_positions(Body& b);
+  void begin_substep(Body& b);
+  void sweep(Body& b);
+  void end_sweeps(Body& b);
   void substep_velocities(Body& b);
   static void soften_inverted(Body& b);
   void collisions(const Body& b);
@@ -364,10 +371,14 @@ class OptimizedSimulation final : public Simulation {
   // components of the may-meet graph, each ascending, in the order of their first body (none
   // without body contacts; a body that can meet no other is in none).
   std::vector<std::vector<int>> islands_that_may_meet() const;
-  // One frame of an island, substep by substep with the body pass between the halves.
+  // One frame of an island, substep by substep with the body pass after each sweep.
   void step_island(const std::vector<int>& island);
-  // The reference's body pass over the listed bodies (ascending), once.
-  void body_contact_pass(const std::vector<int>& which);
+  // The reference's body pass over the listed bodies (ascending), once; `last_pass` after the
+  // substep's last sweep (kinetic friction).
+  void body_contact_pass(const std::vector<int>& which, bool last_pass);
+  // Per body a: the contacts of its vertices with body b over the substep's passes (the rule's
+  // held contacts), held_[a][b]. Only the task that steps a's island touches them.
+  std::vector<std::map<int, ref::BodyContacts::HeldList>> held_;
   const Physics ph_;
   const float h_;
   Particles p_;
@@ -552,6 +563,7 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     xpd_.resize(n);
     wd_.resize(n);
     loaded_.assign(bodies_.size(), 0);
+    held_.resize(bodies_.size());
     for (std::size_t i = 0; i < n; ++i) wd_[i] = p_.w[i];
   }
   if (w.sdf) {
@@ -801,12 +813,16 @@ void OptimizedSimulation::soften_inverted(Body& b) {
 }
 
 void OptimizedSimulation::substep_positions(Body& b) {
+  begin_substep(b);
+  for (int it = 0; it < ph_.iterations; ++it) sweep(b);
+  end_sweeps(b);
+}
+
+void OptimizedSimulation::begin_substep(Body& b) {
   const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
   const float h = h_;
   const float gx = static_cast<float>(ph_.gravity.x()), gy = static_cast<float>(ph_.gravity.y()),
               gz = static_cast<float>(ph_.gravity.z());
-  const double hd = ph_.dt / ph_.substeps;
-  const float inv_h2 = static_cast<float>(1.0 / (hd * hd));
   const bool collide = ph_.ground_height.has_value() || has_sdf_;
   {
     // 1. predict
@@ -836,9 +852,18 @@ void OptimizedSimulation::substep_positions(Body& b) {
         sdf_depth_[i] = 0;
         ground_friction_[i] = sdf_friction_[i] = {0, 0, 0};
       }
-    // 3. sweeps: edge colours, tet colours, collisions
+  }
+}
+
+// 3. one sweep: edge colours, tet colours, collisions
+void OptimizedSimulation::sweep(Body& b) {
+  const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
+  const double hd = ph_.dt / ph_.substeps;
+  const float inv_h2 = static_cast<float>(1.0 / (hd * hd));
+  const bool collide = ph_.ground_height.has_value() || has_sdf_;
+  {
     float* q = p_.q.data();
-    for (int it = 0; it < ph_.iterations; ++it) {
+    {
       for (std::size_t i = lo; i < hi; ++i) {
         q[4 * i] = p_.x[i];
         q[4 * i + 1] = p_.y[i];
@@ -864,8 +889,12 @@ void OptimizedSimulation::substep_positions(Body& b) {
       }
       if (collide) collisions(b);
     }
-    if (collide && (b.mu_s > 0 || b.mu_d > 0)) kinetic_friction(b);
   }
+}
+
+// 3a. kinetic friction against the ground and the SDF world
+void OptimizedSimulation::end_sweeps(Body& b) {
+  if ((ph_.ground_height.has_value() || has_sdf_) && (b.mu_s > 0 || b.mu_d > 0)) kinetic_friction(b);
 }
 
 // The reference's step 3a: a contact that still slips over the substep has its friction lowered
@@ -968,12 +997,20 @@ std::vector<std::vector<int>> OptimizedSimulation::islands_that_may_meet() const
 }
 
 void OptimizedSimulation::step_island(const std::vector<int>& island) {
-  for (int s = 0; s < ph_.substeps; ++s) {
+  auto each = [&](auto&& f) {
     tbb::parallel_for(std::size_t{0}, island.size(), [&](std::size_t j) {
       Body& b = bodies_[static_cast<std::size_t>(island[j])];
-      if (!b.asleep) substep_positions(b);
+      if (!b.asleep) f(b);
     });
-    body_contact_pass(island);
+  };
+  for (int s = 0; s < ph_.substeps; ++s) {
+    for (int k : island) held_[static_cast<std::size_t>(k)].clear();  // the substep's contacts
+    each([&](Body& b) { begin_substep(b); });
+    for (int it = 0; it < ph_.iterations; ++it) {
+      each([&](Body& b) { sweep(b); });
+      body_contact_pass(island, it + 1 == ph_.iterations);
+    }
+    each([&](Body& b) { end_sweeps(b); });
     tbb::parallel_for(std::size_t{0}, island.size(), [&](std::size_t j) {
       Body& b = bodies_[static_cast<std::size_t>(island[j])];
       if (!b.asleep) substep_velocities(b);
@@ -985,7 +1022,7 @@ void OptimizedSimulation::step_island(const std::vector<int>& island) {
 // body order, the pair's particles converted to double, pushed, and rounded back; pairs without a
 // common body in parallel (below). A sleeping body
 // in a pair that makes a contact is woken; while asleep its previous positions are its positions.
-void OptimizedSimulation::body_contact_pass(const std::vector<int>& which) {
+void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool last_pass) {
   const int nb = static_cast<int>(bodies_.size());
   std::vector<Aabb> boxes(bodies_.size());  // of the listed bodies (the others stay empty)
   for (int k : which) {
@@ -1026,14 +1063,19 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which) {
     const Aabb& box_c = boxes[static_cast<std::size_t>(c)];
     Body &A = bodies_[static_cast<std::size_t>(a)], &B = bodies_[static_cast<std::size_t>(c)];
     if (A.asleep && B.asleep) return;
-    // resolve() pushes only boundary vertices of A inside both boxes: none, nothing to do.
+    // resolve() pushes only boundary vertices of A inside both boxes, and moves the contacts held
+    // from earlier passes: neither, nothing to do.
+    auto held = held_[static_cast<std::size_t>(a)].find(c);
+    const bool holds = held != held_[static_cast<std::size_t>(a)].end() && !held->second.empty();
     const Aabb region = Aabb::intersect(box_a, box_c);
-    bool any = false;
-    for (int i : body_contacts_->boundary_vertices(a)) {
-      const auto u = static_cast<std::size_t>(i);
-      if ((any = region.contains(Vec3d(p_.x[u], p_.y[u], p_.z[u])))) break;
-    }
+    bool any = holds;
+    if (!region.empty())
+      for (std::size_t k = 0; k < body_contacts_->boundary_vertices(a).size() && !any; ++k) {
+        const auto u = static_cast<std::size_t>(body_contacts_->boundary_vertices(a)[k]);
+        any = region.contains(Vec3d(p_.x[u], p_.y[u], p_.z[u]));
+      }
     if (!any) return;
+    if (!holds) held = held_[static_cast<std::size_t>(a)].try_emplace(c).first;  // only this pair's task touches held_[a]
     // A sleeping body's previous positions are its positions before anything moves it.
     for (Body* s : {&A, &B})
       if (s->asleep)
@@ -1044,9 +1086,10 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which) {
         }
     load(a);
     load(c);
+    ref::BodyContacts::HeldList* list = &held->second;
     const int pushed = reference_contact_search_
-                           ? body_contacts_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data(), xpd_.data())
-                           : contact_search_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data(), xpd_.data());
+                           ? body_contacts_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data(), xpd_.data(), list, last_pass)
+                           : contact_search_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data(), xpd_.data(), list, last_pass);
     if (pushed == 0) return;
     store(A);
     store(B);
@@ -1062,7 +1105,12 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which) {
   std::vector<int> last(static_cast<std::size_t>(nb), -1);
   for (int a : which)
     for (int c : which) {
-      if (a == c || Aabb::intersect(boxes[static_cast<std::size_t>(a)], boxes[static_cast<std::size_t>(c)]).empty()) continue;
+      if (a == c) continue;
+      const auto& held_a = held_[static_cast<std::size_t>(a)];
+      const auto held = held_a.find(c);
+      if (Aabb::intersect(boxes[static_cast<std::size_t>(a)], boxes[static_cast<std::size_t>(c)]).empty() &&
+          (held == held_a.end() || held->second.empty()))
+        continue;
       const int r = std::max(last[static_cast<std::size_t>(a)], last[static_cast<std::size_t>(c)]) + 1;
       if (r == static_cast<int>(rounds.size())) rounds.emplace_back();
       rounds[static_cast<std::size_t>(r)].emplace_back(a, c);

@@ -10,22 +10,27 @@
 // Momentum is conserved (Σ m Δx = Δλ n (1 − Σ β_k) = 0). A vertex whose nearest triangle faces away
 // (C ≥ 0) is left alone.
 //
-// Friction, at the position level after Macklin et al., "Unified Particle Physics for Real-Time
-// Applications", SIGGRAPH 2014, §6.1 (one rule for static and dynamic friction, so that it needs
-// no velocity pass of its own): after the push, the relative motion of p against the triangle's
-// point over the substep, Δ = (p − p_prev) − Σ β_k (x_k − x_k,prev), has the tangential part
-// Δ_t = Δ − (Δ·n) n; with d = −C the depth pushed out, Δ_t is removed entirely when
-// |Δ_t| < μ_s d (static: the vertex sticks) and otherwise shortened by μ_d d (dynamic: Coulomb's
-// bound, the normal impulse being m d / h). The removal s (a vector along the tangent) is
-// projected with the same weights as the push: p −= w_p s / W, x_k += w_k β_k s / W,
-// W = w_p + Σ β_k² w_k, which changes the relative motion by exactly −s and conserves momentum.
-// The pair's coefficients are the means of the two bodies' (μ_s and μ_d each); with both 0 the
-// step is skipped.
+// Friction, at the position level, the ground's rule (reference/xpbd/xpbd.cpp) on the relative
+// motion: over the substep, p's motion against the triangle's point,
+// Δ = (p − p_prev) − Σ β_k (x_k − x_k,prev), has the tangential part Δ_t = Δ − (Δ·n) n. Each
+// contact (vertex p of A against body B, a Held) keeps over the substep's passes its accumulated
+// depth d (the sum of −C over its pushes: its normal multiplier times W) and F, the correction its
+// static friction has made to the relative motion. Static, at each push and, for a contact an
+// earlier pass of the substep pushed, at each later pass that does not find it inside: F' = F − Δ_t
+// kept inside the cone μ_s d, the relative motion changed by F' − F. Kinetic, after the substep's
+// last pass: a contact still slipping by s = |Δ_t| has its friction lowered from |F| toward μ_d d
+// by at most s. A change c of the relative motion is made with the push's weights: p += w_p c / W,
+// x_k −= w_k β_k c / W, W = w_p + Σ β_k² w_k (momentum conserved). The pair's coefficients are the
+// means of the two bodies' (μ_s and μ_d each); with both 0 there is no friction. Before (one pass
+// a substep, Macklin et al. 2014 §6.1: Δ_t removed when |Δ_t| < μ_s times that pass's push, else
+// shortened by μ_d times it) a block on a pinned slab below the static angle slid as with μ_d
+// alone at any iteration count; now it holds from 4 (test XpbdBodies.BlockOnASlabSticksFromFour-
+// Iterations).
 //
-// Where it sits in the loop: once per
-// substep, after the Gauss–Seidel sweeps and before the velocities, over the ordered pairs (A, B)
-// of bodies whose boxes overlap, A then B in body order; the positions the velocities are taken
-// from include it, so an approach is stopped (restitution 0 along n).
+// Where it sits in the loop: after each Gauss–Seidel sweep (after the sweep's collisions), over
+// the ordered pairs (A, B) of bodies whose boxes overlap or that hold contacts from an earlier pass
+// of the substep, A then B in body order; the positions the velocities are taken from include it,
+// so an approach is stopped (restitution 0 along n).
 #include "reference/xpbd/body_contact.h"
 
 #include <algorithm>
@@ -390,8 +395,77 @@ double BodyContacts::apply_friction(const Found& f, double depth, double mu_s, d
   return moved;
 }
 
+namespace {
+
+// The relative motion over the substep of a held contact's vertex against its triangle's point,
+// and the weight W = w_p + Σ β_k² w_k of moving it.
+Vec3d relative_motion(const BodyContacts::Held& h, const Vec3d* x, const Vec3d* x_prev) {
+  Vec3d rel = x[h.p] - x_prev[h.p];
+  for (int k = 0; k < 3; ++k) {
+    const int j = h.tri[static_cast<std::size_t>(k)];
+    rel -= h.beta[k] * (x[j] - x_prev[j]);
+  }
+  return rel;
+}
+
+double weight(const BodyContacts::Held& h, const double* inv_mass) {
+  double W = inv_mass[h.p];
+  for (int k = 0; k < 3; ++k) W += h.beta[k] * h.beta[k] * inv_mass[h.tri[static_cast<std::size_t>(k)]];
+  return W;
+}
+
+// Changes the relative motion by c with the push's weights: p += w_p c / W, x_k −= w_k β_k c / W
+// (momentum is conserved). Returns the most it moved a triangle vertex.
+double move_relative(const BodyContacts::Held& h, const Vec3d& c, double W, Vec3d* x, const double* inv_mass) {
+  const Vec3d c_over_w = c / W;
+  x[h.p] += inv_mass[h.p] * c_over_w;
+  double moved = 0;
+  for (int k = 0; k < 3; ++k) {
+    const int j = h.tri[static_cast<std::size_t>(k)];
+    x[j] -= inv_mass[j] * h.beta[k] * c_over_w;
+    moved = std::max(moved, inv_mass[j] * std::abs(h.beta[k]) * c_over_w.norm());
+  }
+  return moved;
+}
+
+// Static friction of a held contact: its correction so far plus the one that cancels the relative
+// tangential motion, kept within the cone μ_s depth. Returns the most it moved a triangle vertex
+// (0 when nothing moved).
+double static_friction(BodyContacts::Held& h, double mu_s, Vec3d* x, const Vec3d* x_prev, const double* inv_mass) {
+  const double W = weight(h, inv_mass);
+  if (!(W > 0)) return 0.0;
+  const Vec3d rel = relative_motion(h, x, x_prev);
+  const Vec3d wanted = h.friction - (rel - rel.dot(h.n) * h.n);
+  const double len = wanted.norm(), cone = mu_s * h.depth;
+  const Vec3d next = len <= cone ? wanted : wanted * (cone / len);
+  const Vec3d c = next - h.friction;
+  h.friction = next;
+  if (c == Vec3d::Zero()) return 0.0;
+  return move_relative(h, c, W, x, inv_mass);
+}
+
+// Kinetic friction of a held contact after the substep's passes: a contact still slipping by s
+// has its friction lowered from |F| toward μ_d depth by at most s (xpbd.cpp derives the rule for
+// the ground). Returns whether it moved anything.
+bool kinetic_friction(BodyContacts::Held& h, double mu_d, Vec3d* x, const Vec3d* x_prev, const double* inv_mass) {
+  const double W = weight(h, inv_mass);
+  if (!(W > 0)) return false;
+  const Vec3d rel = relative_motion(h, x, x_prev);
+  const Vec3d slip = rel - rel.dot(h.n) * h.n;
+  const double s = slip.norm(), f = h.friction.norm(), kinetic = mu_d * h.depth;
+  Vec3d c = Vec3d::Zero();  // the change of the relative motion
+  if (f > kinetic) c = -h.friction / f * std::min(f - kinetic, s);
+  else if (s > 0) c = -slip / s * std::min(kinetic - f, s);
+  if (c == Vec3d::Zero()) return false;
+  move_relative(h, c, W, x, inv_mass);
+  return true;
+}
+
+}  // namespace
+
 bool BodyContacts::push(const Found& found, bool with_friction, double mu_s, double mu_d, Vec3d* x, const Vec3d* x_prev,
-                        const double* inv_mass, char* touched, double* most) {
+                        const double* inv_mass, char* touched, double* most, HeldList* held) {
+  (void)mu_d;  // kinetic friction acts after the passes (finish_pass)
   const int i = found.p;
   const auto& f = found.tri;
   const Vec3d& n = found.n;
@@ -410,24 +484,46 @@ bool BodyContacts::push(const Found& found, bool with_friction, double mu_s, dou
     touched[j] = 1;
   }
   *most = std::max({moves[0], moves[1], moves[2]});
-  // |a + b| ≤ |a| + |b|: the push's most plus the friction's most bounds every vertex's move
-  if (with_friction) *most += apply_friction(found, -C, mu_s, mu_d, x, x_prev, inv_mass);
   touched[i] = 1;
+  // The contact's state over the substep: this push's geometry, its depth added.
+  auto it = std::lower_bound(held->begin(), held->end(), i, [](const Held& h, int p) { return h.p < p; });
+  if (it == held->end() || it->p != i) it = held->insert(it, Held{i, {}, Vec3d::Zero(), Vec3d::Zero(), 0.0, Vec3d::Zero(), false});
+  it->tri = f;
+  it->beta = best_beta;
+  it->n = n;
+  it->depth += -C;
+  it->hit = true;
+  // |a + b| ≤ |a| + |b|: the push's most plus the friction's most bounds every vertex's move
+  if (with_friction) *most += static_friction(*it, mu_s, x, x_prev, inv_mass);
   return true;
 }
 
+int BodyContacts::finish_pass(HeldList& held, bool with_friction, double mu_s, double mu_d, bool last, Vec3d* x,
+                              const Vec3d* x_prev, const double* inv_mass) {
+  int moved = 0;
+  for (Held& h : held) {
+    if (with_friction && !h.hit && h.depth > 0 && static_friction(h, mu_s, x, x_prev, inv_mass) > 0) ++moved;
+    h.hit = false;
+  }
+  if (with_friction && last)
+    for (Held& h : held) moved += kinetic_friction(h, mu_d, x, x_prev, inv_mass) ? 1 : 0;
+  return moved;
+}
+
 int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass,
-                          char* touched, const Vec3d* x_prev) const {
+                          char* touched, const Vec3d* x_prev, HeldList* held, bool last) const {
   const auto [mu_s, mu_d] = friction(a, b);
   const bool with_friction = x_prev != nullptr && (mu_s > 0 || mu_d > 0);
-  int pushed = 0;
+  HeldList alone;
+  if (held == nullptr) held = &alone;
+  int moved = 0;
   each_inside(a, b, box_a, box_b, x, [&](const Found& found) {
     double most = 0;
-    if (!push(found, with_friction, mu_s, mu_d, x, x_prev, inv_mass, touched, &most)) return 0.0;
-    ++pushed;
+    if (!push(found, with_friction, mu_s, mu_d, x, x_prev, inv_mass, touched, &most, held)) return 0.0;
+    ++moved;
     return most;
   });
-  return pushed;
+  return moved + finish_pass(*held, with_friction, mu_s, mu_d, last, x, x_prev, inv_mass);
 }
 
 }  // namespace softmarch::ref

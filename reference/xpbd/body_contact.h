@@ -26,14 +26,31 @@ class BodyContacts {
   int bodies() const { return static_cast<int>(meshes_.size()); }
   // The box of body b's vertices, positions x (global particle indices).
   Aabb box(int b, const Vec3d* x) const;
+  // A contact of a boundary vertex p of body a with body b over one substep's passes (the sweeps'
+  // friction, body_contact.cpp): the triangle, barycentric coordinates and normal of its last
+  // push, its depth accumulated over the passes (m, the relative normal correction: its normal
+  // multiplier times w_p + Σ β_k² w_k), the tangential correction of the relative motion its
+  // static friction has made (m), and whether this pass pushed it.
+  struct Held {
+    int p = 0;
+    std::array<int, 3> tri{};
+    Vec3d beta = Vec3d::Zero(), n = Vec3d::Zero();
+    double depth = 0;
+    Vec3d friction = Vec3d::Zero();
+    bool hit = false;
+  };
+  using HeldList = std::vector<Held>;  // one ordered pair's, sorted by p; empty at a substep's start
   // Pushes every boundary vertex of body a that lies inside a tet of body b out through b's
-  // nearest boundary triangle (a ≠ b), in vertex order. Returns how many vertices were pushed;
-  // marks them and the triangles' vertices in `touched` (global indices). Without x_prev (the
-  // positions at the start of the substep) there is no friction.
+  // nearest boundary triangle (a ≠ b), in vertex order, with friction when x_prev (the positions
+  // at the start of the substep) is given; then the held contacts this pass did not push get
+  // their static friction, and after the substep's last pass (`last`) every held contact its
+  // kinetic friction. `held` carries the pair's contacts from pass to pass within a substep (a
+  // pass alone when null: one pass, the last). Returns how many contacts moved a particle; marks
+  // the vertices pushed and the triangles' vertices in `touched` (global indices).
   int resolve(int a, int b, Vec3d* x, const double* inv_mass, char* touched, const Vec3d* x_prev = nullptr) const;
   // The same with the two bodies' boxes given (box(a, x) and box(b, x), taken by the caller).
   int resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass, char* touched,
-              const Vec3d* x_prev = nullptr) const;
+              const Vec3d* x_prev = nullptr, HeldList* held = nullptr, bool last = true) const;
   // A vertex of one body inside another, as resolve would find it (nothing moved): vertex p, the
   // other body's nearest boundary triangle tri and the barycentric coordinates beta of p's closest
   // point on it, the triangle's outward unit normal n, and C = n·(p − q) < 0.
@@ -58,19 +75,20 @@ class BodyContacts {
   Overlap overlap(const Vec3d* x) const;
   // The pair's friction coefficients: the means of bodies a's and b's (μ_s, μ_d).
   std::array<double, 2> friction(int a, int b) const;
-  // Friction of a contact f pushed out by `depth` (m; the normal correction, w_p + Σ β_k² w_k times
-  // its multiplier): the relative tangential motion of f.p against the triangle's point since x_prev
-  // is removed when shorter than μ_s depth, else shortened by μ_d depth (body_contact.cpp). Returns
-  // the most it moved any of the triangle's vertices.
+  // One pass's friction of a contact f pushed out by `depth` (m; the normal correction, w_p +
+  // Σ β_k² w_k times its multiplier): the relative tangential motion of f.p against the triangle's
+  // point since x_prev is removed when shorter than μ_s depth, else shortened by μ_d depth (the
+  // direct solve's rule after its solve, direct.cpp). Returns the most it moved any of the
+  // triangle's vertices.
   static double apply_friction(const Found& f, double depth, double mu_s, double mu_d, Vec3d* x, const Vec3d* x_prev,
                                const double* inv_mass);
   // The pieces of the rule, for a search that culls differently (optimized/cpu/body_contact.h) and
   // must give the same bits. in_tet: p lies in tet t of positive volume (signed volumes ≥ 0).
   // distance2: |p − q|² to triangle f's closest point q, its barycentric coordinates in *beta.
   // contact: vertex i's contact through triangle f at beta (false when the triangle is degenerate
-  // or faces away, C ≥ 0). push: the contact's projection and then its friction (with_friction),
-  // marking `touched`; *most is the most it moved any of the triangle's vertices; false (nothing
-  // moved) when every particle involved is pinned.
+  // or faces away, C ≥ 0). push: the contact's projection and then its static friction
+  // (with_friction), its state kept in `held`, marking `touched`; *most is the most it moved any of
+  // the triangle's vertices; false (nothing moved) when every particle involved is pinned.
   static bool in_tet(const Vec3d& p, const std::array<int, 4>& t, const Vec3d* x);
   // The nearest-triangle search's pruning: a box at lower bound lb (m) cannot hold a triangle as
   // near as the best so far (squared distance best_d2) when lb > √best_d2 + slack, slack =
@@ -80,7 +98,12 @@ class BodyContacts {
   static double distance2(const Vec3d& p, const std::array<int, 3>& f, const Vec3d* x, Vec3d* beta);
   static bool contact(int i, const std::array<int, 3>& f, const Vec3d& beta, const Vec3d* x, Found* out);
   static bool push(const Found& found, bool with_friction, double mu_s, double mu_d, Vec3d* x, const Vec3d* x_prev,
-                   const double* inv_mass, char* touched, double* most);
+                   const double* inv_mass, char* touched, double* most, HeldList* held);
+  // The end of a pair's pass (after its pushes): static friction for the held contacts the pass did
+  // not push, and at the last pass kinetic friction for all; clears their hit flags. Returns how
+  // many moved a particle.
+  static int finish_pass(HeldList& held, bool with_friction, double mu_s, double mu_d, bool last, Vec3d* x,
+                         const Vec3d* x_prev, const double* inv_mass);
   // Body b's outward boundary triangles (the order that breaks ties between nearest triangles) and
   // its tets (in an order of the search's; which tets hold a point does not depend on it).
   const std::vector<std::array<int, 3>>& surface(int b) const { return meshes_[static_cast<std::size_t>(b)].surface; }

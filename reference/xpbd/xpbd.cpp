@@ -39,11 +39,12 @@
 //        feeds energy in. Tried and rejected: collisions first keeps a falling bunny's volume 7x
 //        better, but a bunny resting on the ground then never comes to rest (a limit cycle of
 //        4e-4 J against damping 5/s; test BodyRestingOnTheGroundComesToRest).
+//        3b. after each sweep, body against body (physics.body_contacts; body_contact.cpp):
+//        boundary vertices that entered another body are pushed out through its nearest boundary
+//        triangle, with static friction at the position level, over the ordered pairs of bodies
+//        whose boxes overlap, and after the last sweep their kinetic friction (under physics.solver
+//        direct they are rows of its system instead, direct.cpp)
 //     3a. kinetic friction for the particles in contact whose static friction did not hold (below)
-//     3b. body against body (physics.body_contacts; body_contact.cpp): boundary vertices that
-//        entered another body are pushed out through its nearest boundary triangle, with static
-//        and dynamic friction at the position level, once, over the ordered pairs of bodies whose
-//        boxes overlap (under physics.solver direct they are rows of its system instead, direct.cpp)
 //     4. velocities:  v = (x − x_prev) / h
 //     5. velocity pass for the particles in contact: restitution 0 (and dynamic friction under the
 //        direct solve, [M20] §3.6)
@@ -369,6 +370,7 @@ void ReferenceSimulation::substep(double h) {
   std::fill(lambda_stick_.begin(), lambda_stick_.end(), std::array<double, 4>{0.0, 0.0, 0.0, 0.0});
   lambda_body_.clear();
   lambda_body_stick_.clear();
+  body_held_.clear();
   std::fill(contact_.begin(), contact_.end(), Contact{});
   // 2b. inversion recovery: soften the edges of the tets that were inverted
   std::fill(edge_softened_.begin(), edge_softened_.end(), 0);
@@ -390,19 +392,11 @@ void ReferenceSimulation::substep(double h) {
         else if (w_.volume_compliance[t] >= 0) solve_volume(t, h);
       }
       for (std::size_t i = 0; i < n; ++i) solve_collisions(i);
+      // 3b. body against body, after each sweep (the direct solve has them as rows of its system)
+      if (body_contacts_) body_pass(it + 1 == ph.iterations);
     }
+    // 3a. kinetic friction against the ground and the SDF world
     for (std::size_t i = 0; i < n; ++i) solve_kinetic_friction(i);
-  }
-  // 3b. body against body (the direct solve has them as rows of its system)
-  if (body_contacts_ && ph.solver != Physics::Solver::Direct) {
-    const int nb = body_contacts_->bodies();
-    std::vector<Aabb> boxes;
-    for (int b = 0; b < nb; ++b) boxes.push_back(body_contacts_->box(b, x_.data()));
-    for (int a = 0; a < nb; ++a)
-      for (int b = 0; b < nb; ++b)
-        if (a != b && !Aabb::intersect(boxes[static_cast<std::size_t>(a)], boxes[static_cast<std::size_t>(b)]).empty())
-          body_contacts_->resolve(a, b, boxes[static_cast<std::size_t>(a)], boxes[static_cast<std::size_t>(b)], x_.data(),
-                                  w_.inv_mass.data(), touched_.data(), x_prev_.data());
   }
   // 4. velocities from positions
   for (std::size_t i = 0; i < n; ++i) v_[i] = (x_[i] - x_prev_[i]) / h;
@@ -415,6 +409,23 @@ void ReferenceSimulation::substep(double h) {
   }
   for (std::size_t i = 0; i < n; ++i)
     if (contact_[i].active) touched_[i] = 1;
+}
+
+// One pass of body against body: the ordered pairs whose boxes overlap, or that hold contacts from
+// an earlier pass of this substep (their friction goes on), in body order.
+void ReferenceSimulation::body_pass(bool last) {
+  const int nb = body_contacts_->bodies();
+  std::vector<Aabb> boxes;
+  for (int b = 0; b < nb; ++b) boxes.push_back(body_contacts_->box(b, x_.data()));
+  for (int a = 0; a < nb; ++a)
+    for (int b = 0; b < nb; ++b) {
+      if (a == b) continue;
+      const Aabb &ba = boxes[static_cast<std::size_t>(a)], &bb = boxes[static_cast<std::size_t>(b)];
+      const auto held = body_held_.find({a, b});
+      if (Aabb::intersect(ba, bb).empty() && held == body_held_.end()) continue;
+      BodyContacts::HeldList& list = held != body_held_.end() ? held->second : body_held_[{a, b}];
+      body_contacts_->resolve(a, b, ba, bb, x_.data(), w_.inv_mass.data(), touched_.data(), x_prev_.data(), &list, last);
+    }
 }
 
 void ReferenceSimulation::step_frame() {

@@ -86,6 +86,8 @@ class ReferenceSimulation final : public Simulation {
   double sdf_lipschitz_ = 1;  // the SDF world's L: a projection moves by |f| / L
   std::vector<char> touched_;  // 1 for a particle in contact in some substep of the frame
   std::optional<BodyContacts> body_contacts_;  // with two bodies or more
+  std::map<std::pair<int, int>, BodyContacts::HeldList> body_held_;  // the substep's contacts per ordered pair
+  void body_pass(bool last);
   int contacts_ = 0;
   // The direct solve's solves in this frame, and those whose active set did not settle within its
   // cap of passes (the last pass's solution is used).

@@ -427,6 +427,48 @@ TEST(XpbdTwin, BlockOnAnInclineFrictionDoesNotGrowWithIterationsInFloat) {
   }
 }
 
+// The reference's XpbdBodies.BlockOnASlabSticksFromFourIterations in float: the block on the pinned
+// slab at tan θ 0.4 sticks from 4 iterations (once in contact it moves between 0.33 s and 1 s by
+// no more than float's walk of ½ ulp a substep, 6e-9 m at |x| ≤ 0.5 m, over its 40 × substeps
+// substeps; measured at 16 iterations it walks 1.5e-6 m there, and 40 × 16 2.4e-6 m a second over
+// 8 s), and above the static angle, at 10 substeps, it slides inside the reference's bracket
+// at 1, 4 and 16 iterations. (At 40 substeps float's rounding of positions, 2 u |x| against the
+// h² g = 1.7e-6 m a substep that friction acts on, is 3.5% of the slide: measured 0.4030–0.4056 m
+// against the reference's 0.4018–0.4021 m at tan θ 0.7, past the bracket's 0.40267; not asserted.)
+TEST(XpbdTwin, BlockOnASlabSticksFromFourIterationsInFloat) {
+  auto slide = [](double tan_theta, int substeps, int iterations, int frames, double* at20) {
+    SoftBodyWorld w = test::block_on_slab_world(tan_theta, substeps);
+    w.physics.iterations = iterations;
+    auto sim = opt::make_optimized_simulation(w);
+    const double x0 = test::mean_x(w.x, w.bodies[1]);
+    for (int f = 1; f <= frames; ++f) {
+      sim->step_frame();
+      if (f == 20 && at20) *at20 = test::mean_x(sim->state().x, w.bodies[1]) - x0;
+    }
+    return test::mean_x(sim->state().x, w.bodies[1]) - x0;
+  };
+  for (const auto& [substeps, iterations] : {std::pair{10, 4}, std::pair{10, 16}, std::pair{40, 4}}) {
+    double early = 0;
+    const double stuck = slide(0.4, substeps, iterations, 60, &early);
+    EXPECT_LT(std::abs(stuck), 1e-4) << substeps << " substeps, " << iterations << " iterations";
+    EXPECT_NEAR(stuck, early, 40.0 * substeps * 6e-9) << substeps << " substeps, " << iterations << " iterations";
+    std::printf("float block on slab, tan 0.4, %d × %d: stuck at %.3g m, moved %.3g m after 0.33 s\n", substeps, iterations,
+                stuck, stuck - early);
+  }
+  const double t = 0.5, h = 1.0 / 600;
+  for (double tan_theta : {0.7, 1.0}) {
+    const double theta = std::atan(tan_theta);
+    const double lo = test::sweeps_slide_floor(theta, 0.5, 0.3, t, h), hi = test::coulomb_slide(theta, 0.3, t, h).discrete;
+    for (int iterations : {1, 4, 16}) {
+      const double s = slide(tan_theta, 10, iterations, 30, nullptr);
+      EXPECT_GE(s, lo) << "tan " << tan_theta << ", " << iterations << " iterations";
+      EXPECT_LE(s, hi) << "tan " << tan_theta << ", " << iterations << " iterations";
+      std::printf("float block on slab, tan %.1f, 10 × %d: slid %.5f m, bracket [%.5f, %.5f]\n", tan_theta, iterations, s, lo,
+                  hi);
+    }
+  }
+}
+
 namespace {
 
 // The Ten Minute Physics anchors (../shared/anchors, MIT): verts "x y z" and tets "a b c d" per line.
@@ -602,7 +644,7 @@ double com_y(const SoftBodyWorld& w, const SimState& s, int b) {
 // The same bits for 1, 2 and 8 threads with bodies in contact (the contact pass is serial, in body
 // order), and the outcome of the reference: after 4 s the bunny resting on the slab, its centre of
 // mass above the slab's by the reference's lift within 1 cm (trajectories part at contact
-// thresholds, so not a trajectory bound; measured 0.4353 m against 0.4355 m), no inverted tet.
+// thresholds, so not a trajectory bound; measured 0.4351 m against 0.4353 m), no inverted tet.
 TEST(XpbdBodies, BunnyOnASlabSameBitsAndTheReferencesOutcome) {
   const SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 0.1);
   std::vector<SimState> results;
@@ -723,6 +765,18 @@ TEST(XpbdBodies, ContactSearchGivesTheReferenceSearchsBits) {
     results.push_back(sim->state());
   }
   EXPECT_TRUE(bitwise_equal(results[0], results[1]));
+  // and with 3 iterations, a pass after each sweep, the contacts held from pass to pass
+  SoftBodyWorld w3 = w;
+  w3.physics.iterations = 3;
+  std::vector<SimState> three;
+  for (const bool reference_search : {false, true}) {
+    opt::OptimizedXpbdOptions o;
+    o.reference_contact_search = reference_search;
+    auto sim = opt::make_optimized_simulation(w3, o);
+    for (int f = 0; f < 60; ++f) sim->step_frame();
+    three.push_back(sim->state());
+  }
+  EXPECT_TRUE(bitwise_equal(three[0], three[1]));
   // and the body pass did act: without it the bunnies end elsewhere
   SoftBodyWorld apart = w;
   apart.physics.body_contacts = false;
@@ -734,7 +788,7 @@ TEST(XpbdBodies, ContactSearchGivesTheReferenceSearchsBits) {
 // Sleeping bodies are woken on contact: the slab, at rest on the ground, falls asleep (velocities
 // exactly 0) while the bunny falls from 1.5 m above it; the bunny's arrival wakes it (velocities no
 // longer 0), and the bunny ends resting on it as without sleeping (lift within 1 cm of the run
-// with sleeping off). Measured: asleep at frame 13, woken at frame 58, lift 0.4353 m both ways.
+// with sleeping off). Measured: asleep at frame 13, woken at frame 58, lift 0.4352 m both ways.
 TEST(XpbdBodies, SleepingBodyIsWokenByAContact) {
   SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 1.5);
   w.physics.damping = 5;

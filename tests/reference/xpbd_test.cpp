@@ -791,7 +791,7 @@ TEST(XpbdFixtures, FineBunnyFromTheProjectsTetrahedralizer) {
 // again), where without body contacts it would lie on the ground; no tet inverted, at most 5
 // boundary vertices inside the other body (the friction between them, bunny 0, slab 0.5/0.3,
 // moves a pushed-out vertex along the slab's triangle, which can take it back in under a
-// neighbouring one). Measured: lowest point 0.1968 m, 4 vertices inside (0 without friction).
+// neighbouring one). Measured: lowest point 0.1967 m, 3 vertices inside (0 without friction).
 TEST(XpbdBodies, BunnyDroppedOnASlabRestsOnIt) {
   const SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 0.1);
   ref::ReferenceSimulation sim(w);
@@ -822,7 +822,7 @@ TEST(XpbdBodies, BunnyDroppedOnASlabRestsOnIt) {
 // smaller than without (friction takes relative tangential motion out, it never adds it).
 // Measured: |P| at most 9.3e-11 kg m/s for M = 397 kg; the relative y velocity after 1.5 s
 // (−1 m/s at the start; the bunnies' curved faces turn part of the x impact into y) −1.47 m/s
-// without friction, −1.17 m/s with.
+// without friction, −1.13 m/s with.
 TEST(XpbdBodies, HeadOnCollisionConservesMomentum) {
   double shear[2] = {0, 0};
   for (int fr = 0; fr < 2; ++fr) {
@@ -864,15 +864,14 @@ TEST(XpbdBodies, HeadOnCollisionConservesMomentum) {
 
 // Friction between bodies against Coulomb: a block (one 0.1 m cube of 6 tets) on a pinned slab,
 // gravity tilted by θ, both bodies μ_s 0.5 and μ_d 0.3 (the pair's are their means), 40 substeps,
-// 0.5 s. Above the static angle (tan θ = 0.7 and 1) it slides; the distance is bracketed by
-// Coulomb's continuous ½ a t², a = g (sin θ − μ_d cos θ), and the discrete solution of a single
-// particle sliding from the first substep, ½ a t (t − h) + g sin θ h t (derived for the incline
-// test), which leads the block by at most g sin θ h t: the block's vertices reach the contact
-// over its first substeps instead of all at once. Measured: 0.40222 in [0.40183, 0.40267] and
-// 0.60749 in [0.60696, 0.60790] (at 10 substeps also inside: 0.40341, 0.60958). Below it (tan θ
-// = 0.4) a single particle would stick; the block does not (docs/xpbd.md: static friction for
-// bodies of many particles): it slides as with μ_d alone, ½ a t² = 0.1139 m, measured 0.1135 m;
-// the test asserts it is no faster than that and slower than without friction.
+// one iteration, 0.5 s. Above the static angle (tan θ = 0.7 and 1) it slides; the distance is
+// bracketed by Coulomb's continuous ½ a t², a = g (sin θ − μ_d cos θ), and the discrete solution of
+// a single particle under kinetic friction in the velocity pass, ½ a t (t − h) + g sin θ h t
+// (test::coulomb_slide), which leads it by at most g sin θ h t. Measured: 0.40211 in [0.40183,
+// 0.40267] and 0.60749 in [0.60696, 0.60790]. Below it (tan θ = 0.4) the block holds only from 4
+// iterations (BlockOnASlabSticksFromFourIterations); at one it slides as with μ_d alone, ½ a t² =
+// 0.1139 m, measured 0.1135 m: the test asserts it is no faster than that and slower than without
+// friction.
 TEST(XpbdBodies, BlockSlidingOnASlabFollowsCoulomb) {
   test::expect_block_slide_follows_coulomb(
       [](double tan_theta) {
@@ -882,6 +881,55 @@ TEST(XpbdBodies, BlockSlidingOnASlabFollowsCoulomb) {
         return test::mean_x(sim.state().x, w.bodies[1]) - test::mean_x(w.x, w.bodies[1]);
       },
       1.0 / 60 / 40, "block on slab");
+}
+
+// Static friction between bodies under the sweeps, the ground's rule carried over (body_contact.cpp):
+// the body pass after every sweep, each contact's static correction accumulated over the substep's
+// passes and kept within μ_s times its accumulated depth, a contact the pass no longer finds inside
+// keeping its friction for the substep, kinetic friction lowered from static by at most the slip.
+// The block on the pinned slab at tan θ 0.4 (below 0.444, where it holds even with its uphill
+// corners sliding: xpbd.cpp) must stick from 4 iterations, at 10 and at 40 substeps: after
+// settling it does not move between 0.33 s and 1 s, to 1e-8 m (measured: at most 9.2e-10 m, and
+// the same to 5 digits from 0.5 s to 4 s; sliding even at μ_d would move it 1e-4 m a frame). Before (one pass a substep after
+// the sweeps, each pass's static test against its own push) it slid as with μ_d alone at every
+// iteration count (0.1135 m in 0.5 s at 40 substeps). Measured at 1 and 2 iterations: it slides
+// (printed). Above the static angle the slide must not depend on the iterations: tan θ 0.7 and 1,
+// 10 substeps, 1, 4 and 16 iterations, inside [test::sweeps_slide_floor, test::coulomb_slide's
+// discrete end].
+TEST(XpbdBodies, BlockOnASlabSticksFromFourIterations) {
+  auto slide = [](double tan_theta, int substeps, int iterations, int frames, double* at20) {
+    SoftBodyWorld w = test::block_on_slab_world(tan_theta, substeps);
+    w.physics.iterations = iterations;
+    ref::ReferenceSimulation sim(w);
+    const double x0 = test::mean_x(w.x, w.bodies[1]);
+    for (int f = 1; f <= frames; ++f) {
+      sim.step_frame();
+      if (f == 20 && at20) *at20 = test::mean_x(sim.state().x, w.bodies[1]) - x0;
+    }
+    return test::mean_x(sim.state().x, w.bodies[1]) - x0;
+  };
+  for (int substeps : {10, 40})
+    for (int iterations : {4, 16}) {
+      double early = 0;
+      const double stuck = slide(0.4, substeps, iterations, 60, &early);
+      EXPECT_LT(std::abs(stuck), 1e-4) << substeps << " substeps, " << iterations << " iterations";
+      EXPECT_NEAR(stuck, early, 1e-8) << substeps << " substeps, " << iterations << " iterations";
+      std::printf("block on slab, tan 0.4, %d × %d: stuck at %.3g m, moved %.3g m after 0.33 s\n", substeps, iterations,
+                  stuck, stuck - early);
+    }
+  std::printf("block on slab, tan 0.4, 10 substeps, 1 and 2 iterations: slid %.4f, %.4f m in 0.5 s\n",
+              slide(0.4, 10, 1, 30, nullptr), slide(0.4, 10, 2, 30, nullptr));
+  const double t = 0.5, h = 1.0 / 600;
+  for (double tan_theta : {0.7, 1.0}) {
+    const double theta = std::atan(tan_theta);
+    const double lo = test::sweeps_slide_floor(theta, 0.5, 0.3, t, h), hi = test::coulomb_slide(theta, 0.3, t, h).discrete;
+    for (int iterations : {1, 4, 16}) {
+      const double s = slide(tan_theta, 10, iterations, 30, nullptr);
+      EXPECT_GE(s, lo) << "tan " << tan_theta << ", " << iterations << " iterations";
+      EXPECT_LE(s, hi) << "tan " << tan_theta << ", " << iterations << " iterations";
+      std::printf("block on slab, tan %.1f, 10 × %d: slid %.5f m, bracket [%.5f, %.5f]\n", tan_theta, iterations, s, lo, hi);
+    }
+  }
 }
 
 TEST(XpbdBodies, VertexJustInsideAThinOverlapIsFound) {
