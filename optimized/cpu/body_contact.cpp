@@ -54,14 +54,9 @@ bool holds(const Aabb& b, const Vec3d& p) {  // Aabb::contains without slack
          p.z() <= b.hi.z();
 }
 
-// The rule's lower bound on the distance from p to anything in box b, given that b's contents
-// moved by at most `moved` since it was taken.
-double lower_bound(const Aabb& b, const Vec3d& p, double moved) {
-  return std::max(0.0, (p - p.cwiseMax(b.lo).cwiseMin(b.hi)).norm() - moved);
-}
-
-// The same from box b grown by s on every side.
-double lower_bound_grown(const Aabb& b, const Vec3d& p, double s, double moved) {
+// The rule's lower bound on the distance from p to anything in box b grown by s on every side,
+// given that b's contents moved by at most `moved` since it was taken (s = 0: the rule's own).
+double lower_bound(const Aabb& b, const Vec3d& p, double moved, double s = 0) {
   const Vec3d lo = b.lo.array() - s, hi = b.hi.array() + s;
   return std::max(0.0, (p - p.cwiseMax(lo).cwiseMin(hi)).norm() - moved);
 }
@@ -265,7 +260,7 @@ std::size_t ContactSearch::nearest(int b, const Vec3d& p, const Vec3d* x, double
     std::array<Node, kFan> kids;
     std::size_t n = 0;
     for (std::size_t c = first; c < end; ++c) {
-      const double lb = lower_bound_grown(T.level[static_cast<std::size_t>(level)][c], p, s, moved);
+      const double lb = lower_bound(T.level[static_cast<std::size_t>(level)][c], p, moved, s);
       if (ref::BodyContacts::beyond(lb, best, slack)) continue;
       std::size_t at = n++;
       for (; at > 0 && kids[at - 1].lb < lb; --at) kids[at] = kids[at - 1];  // descending lb

@@ -99,7 +99,8 @@
 //   - restitution 0 (step 5): an approaching normal velocity (v·n < 0) is removed. Under
 //     physics.solver direct, which has no positional friction against the ground and the SDF
 //     world but stick rows (direct.cpp), the velocity pass applies the kinetic rule instead:
-//     v_t −= v_t/|v_t| · min(μ_d d / h, |v_t|).
+//     v_t −= v_t/|v_t| · min(μ_d (d / h + max(0, −v·n)), |v_t|), the normal impulse being the
+//     solve's and the restitution's.
 //   - a distance constraint whose particles coincide (|x_a − x_b| ≤ 1e-12 l0) has no gradient and
 //     is skipped for that sweep; a constraint whose denominator is 0 (all its particles pinned) too.
 #include "reference/xpbd/xpbd.h"
@@ -337,10 +338,13 @@ void ReferenceSimulation::solve_velocities(double h) {
     Vec3d vt = v_[i] - vn * c.normal;
     if (!c.friction_at_position) {
       // The direct solve (direct.cpp): dynamic friction here; a contact its stick rows held has
-      // v_t ≈ 0.
+      // v_t ≈ 0. Coulomb's bound is on the whole normal impulse of the substep, the solve's (m d / h)
+      // and this pass's restitution (m |v_n| when approaching): with the solve's alone a sliding
+      // block's contacts carried 0.31% less than its weight and it slid 0.48% past the bracket
+      // (0.40711 m against 0.40518); with both, 1.00018 of its weight and 0.23% past (0.40612 m).
       const double mu_d = b >= 0 ? w_.bodies[static_cast<std::size_t>(b)].dynamic_friction : 0.0;
       const double vt_len = vt.norm();
-      if (vt_len > 0) vt -= vt / vt_len * std::min(mu_d * c.depth / h, vt_len);
+      if (vt_len > 0) vt -= vt / vt_len * std::min(mu_d * (c.depth / h + std::max(0.0, -vn)), vt_len);
     }
     v_[i] = vt + std::max(vn, 0.0) * c.normal;  // restitution 0
   }

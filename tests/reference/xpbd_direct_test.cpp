@@ -149,9 +149,9 @@ TEST(XpbdDirect, ParticleOnAnSdfInclineFollowsCoulomb) {
 // whole block's: below the angle (tan θ = 0.45) it must stick (not move at all between 0.33 s and
 // 1 s, to 1e-9 m, rounding; measured 1.1e-11 m), above it (tan θ = 0.7) slide at least Coulomb's
 // ½ a t² with μ_d. The upper end of that test's bracket, the single particle's discrete
-// ½ a t (t − h) + g sin θ h t = 0.40518 m, is exceeded: measured 0.40705 m, 0.46% farther (a known
+// ½ a t (t − h) + g sin θ h t = 0.40518 m, is exceeded: measured 0.40612 m, 0.23% farther (a known
 // deviation, docs/xpbd.md: the block rocks, 2 or 3 of its 4 bottom particles in contact per
-// substep, and the normal impulse through its contacts averages 0.45% below its weight).
+// substep; 0.40711 m before the restitution's normal impulse entered Coulomb's bound).
 TEST(XpbdDirect, BlockOnAnInclineSticksAtOneIteration) {
   auto slide = [](double tan_theta, int frames, double* at20) {
     return test::mean_x_shift(direct(test::block_on_incline_world(tan_theta, 1)), frames, at20);
