@@ -18,10 +18,11 @@
 // Counters: fps and tet_substeps_per_s from the wall time of the measured frames; contacts, the
 // volume error and inverted tets after them (so they are read after different frame counts on
 // different backends), and with body contacts body_depth, the deepest vertex of a body left inside
-// another (m, BodyContacts::overlap). Quote medians: --benchmark_repetitions=5 --benchmark_report_aggregates_only=true.
+// another (m, BodyContacts::overlap; one frame: BM_BodyContactOverlap gives its statistics over 60). Quote medians: --benchmark_repetitions=5 --benchmark_report_aggregates_only=true.
 // The target: 100 bunnies at >= 60 fps, >= 5x Bullet's and >= 20x the reference's rate.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -245,6 +246,31 @@ void BM_BodyContactPass(benchmark::State& st) {
   st.counters["pushed"] = pushed;
 }
 
+// What the body pass leaves inside, as a quality measure beside the timings: the 100 bunnies of
+// BM_XpbdOptimizedBodyContacts, frames 31 to 90, after each frame the boundary vertices of a body
+// inside another (BodyContacts::overlap): their mean count, and the median and worst over the
+// frames of the deepest one (m). One iteration of 90 frames; the time is not a benchmark.
+void BM_BodyContactOverlap(benchmark::State& st) {
+  const SoftBodyWorld w = bunnies_on_landscape(static_cast<int>(st.range(0)), 10, 1, true);
+  const ref::BodyContacts rule(w);
+  std::vector<double> deepest;
+  long inside = 0;
+  for (auto _ : st) {
+    auto sim = opt::make_optimized_simulation(w);
+    for (int f = 1; f <= 90; ++f) {
+      sim->step_frame();
+      if (f <= 30) continue;
+      const ref::BodyContacts::Overlap o = rule.overlap(sim->state().x.data());
+      deepest.push_back(o.max_depth);
+      inside += o.vertices;
+    }
+  }
+  std::sort(deepest.begin(), deepest.end());
+  st.counters["inside_per_frame"] = static_cast<double>(inside) / static_cast<double>(deepest.size());
+  st.counters["median_depth"] = deepest[deepest.size() / 2];
+  st.counters["worst_depth"] = deepest.back();
+}
+
 }  // namespace
 
 // Every backend measures the same window, frames 31 to 40 (10 iterations), at 1, 10 and 100
@@ -270,6 +296,7 @@ BENCHMARK(BM_Landscape<2>)->Name("BM_XpbdBullet")->Arg(1)->Arg(10)->Arg(100)->It
 BENCHMARK(BM_Landscape<2>)->Name("BM_XpbdBullet")->Arg(1000)->Iterations(5)->Repetitions(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_BodyContactPass<0>)->Name("BM_BodyContactPassGrid")->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_BodyContactPass<1>)->Name("BM_BodyContactPassHierarchy")->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_BodyContactOverlap)->Arg(100)->Iterations(1)->Repetitions(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Sweep)
     ->ArgNames({"substeps", "iterations"})
     ->Args({1, 40})

@@ -1007,10 +1007,13 @@ void OptimizedSimulation::step_island(const std::vector<int>& island) {
     for (int k : island) held_[static_cast<std::size_t>(k)].clear();  // the substep's contacts
     each([&](Body& b) { begin_substep(b); });
     for (int it = 0; it < ph_.iterations; ++it) {
-      each([&](Body& b) { sweep(b); });
-      body_contact_pass(island, it + 1 == ph_.iterations);
+      const bool last = it + 1 == ph_.iterations;
+      each([&](Body& b) {
+        sweep(b);
+        if (last) end_sweeps(b);  // before the last pass, as the reference
+      });
+      body_contact_pass(island, last);
     }
-    each([&](Body& b) { end_sweeps(b); });
     tbb::parallel_for(std::size_t{0}, island.size(), [&](std::size_t j) {
       Body& b = bodies_[static_cast<std::size_t>(island[j])];
       if (!b.asleep) substep_velocities(b);

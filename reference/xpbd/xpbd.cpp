@@ -39,12 +39,13 @@
 //        feeds energy in. Tried and rejected: collisions first keeps a falling bunny's volume 7x
 //        better, but a bunny resting on the ground then never comes to rest (a limit cycle of
 //        4e-4 J against damping 5/s; test BodyRestingOnTheGroundComesToRest).
-//        3b. after each sweep, body against body (physics.body_contacts; body_contact.cpp):
-//        boundary vertices that entered another body are pushed out through its nearest boundary
-//        triangle, with static friction at the position level, over the ordered pairs of bodies
-//        whose boxes overlap, and after the last sweep their kinetic friction (under physics.solver
-//        direct they are rows of its system instead, direct.cpp)
-//     3a. kinetic friction for the particles in contact whose static friction did not hold (below)
+//        3a. after the last sweep, kinetic friction for the particles in contact with the ground or
+//        the SDF world whose static friction did not hold (below)
+//        3b. after each sweep (and 3a), body against body (physics.body_contacts;
+//        body_contact.cpp): boundary vertices that entered another body are pushed out through its
+//        nearest boundary triangle, with static friction at the position level, over the ordered
+//        pairs of bodies whose boxes overlap, and after the last sweep their kinetic friction (under
+//        physics.solver direct they are rows of its system instead, direct.cpp)
 //     4. velocities:  v = (x − x_prev) / h
 //     5. velocity pass for the particles in contact: restitution 0 (and dynamic friction under the
 //        direct solve, [M20] §3.6)
@@ -396,11 +397,16 @@ void ReferenceSimulation::substep(double h) {
         else if (w_.volume_compliance[t] >= 0) solve_volume(t, h);
       }
       for (std::size_t i = 0; i < n; ++i) solve_collisions(i);
-      // 3b. body against body, after each sweep (the direct solve has them as rows of its system)
-      if (body_contacts_) body_pass(it + 1 == ph.iterations);
+      const bool last = it + 1 == ph.iterations;
+      // 3a. after the last sweep, kinetic friction against the ground and the SDF world
+      if (last)
+        for (std::size_t i = 0; i < n; ++i) solve_kinetic_friction(i);
+      // 3b. body against body, after each sweep (the direct solve has them as rows of its system),
+      // after 3a: its pushes are the last moves before the velocities, so that no vertex is left
+      // inside another body by a later move (with 3a after the last pass, the benchmark's 100
+      // bunnies ended frames with a vertex 1.8 mm inside another, against 14 µm)
+      if (body_contacts_) body_pass(last);
     }
-    // 3a. kinetic friction against the ground and the SDF world
-    for (std::size_t i = 0; i < n; ++i) solve_kinetic_friction(i);
   }
   // 4. velocities from positions
   for (std::size_t i = 0; i < n; ++i) v_[i] = (x_[i] - x_prev_[i]) / h;
