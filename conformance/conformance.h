@@ -163,6 +163,11 @@ SoftBodyWorld bunny_on_slab_world(const std::string& bunny, double gap);
 // off in z), thrown at each other at ±1 m/s along x and ±0.5 m/s along y, zero gravity, body
 // contacts on; friction μ_s 0.5, μ_d 0.3 when `friction`, else none.
 SoftBodyWorld head_on_collision_world(const std::string& bunny, bool friction);
+// A 0.1 m block (one cube of core/mesh.h's grid_tet_mesh: 8 particles, 6 tets, compliance 0,
+// μ_s 0.5, μ_d 0.3) resting on the ground y = 0, with gravity tilted by θ = atan(tan_theta) about
+// z (so it pulls along +x), 10 substeps × `iterations` (the scenarios block_friction_iterations and
+// block_static_friction, and the friction tests).
+SoftBodyWorld block_on_incline_world(double tan_theta, int iterations);
 
 // One render case on every selected render backend (the truth is rendered once per case).
 std::vector<Result> run_render_case(const Case& c, const std::vector<const RenderBackend*>& backends,

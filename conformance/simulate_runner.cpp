@@ -45,6 +45,12 @@
 //                         relative to Σ m |v0| (P0 = 0), infinite unless they met (some frame had
 //                         contacts) and ended apart (no vertex of one inside the other, no tet
 //                         inverted): tests/reference/xpbd_test.cpp, HeadOnCollisionConservesMomentum
+// and two of friction on a body of many particles (the block of block_on_incline_world):
+//   block_friction_iterations  tan θ 0.7 (above μ_s), 0.5 s at 10 substeps × 1, 4 and 16 iterations:
+//                         the spread of the three slides relative to Coulomb's ½ a t²
+//                         (tests/reference/xpbd_test.cpp, BlockOnAnInclineFrictionDoesNotGrowWith-
+//                         Iterations; before its fix 0.52)
+//   block_static_friction  tan θ 0.4 (below μ_s), 1 s at 10 × 4: how far it slid (m)
 // The recovery error is max(max edge strain, |V/V0 − 1|) at the end, 1 when any tet is still
 // inverted, and infinite when a particle went non-finite or the kinetic energy passed its bound
 // (the energy gravity can supply; the mirror's elastic energy).
@@ -231,6 +237,12 @@ Scenario build(const std::string& name) {
     char note[64];
     std::snprintf(note, sizeof note, "stiffness number %.3g", neo_hookean_stiffness(s.world).number);
     s.note = note;
+  } else if (name == "block_friction_iterations") {
+    s.world = block_on_incline_world(0.7, 1);
+    s.frames = 30;
+  } else if (name == "block_static_friction") {
+    s.world = block_on_incline_world(0.4, 4);
+    s.frames = 60;
   } else if (name == "bunny_on_slab") {
     s.world = bunny_on_slab_world(bunny_path(), 0.1);
     s.frames = 180;
@@ -296,6 +308,12 @@ double measure(const std::string& name, const Scenario& s, Simulation& sim) {
     const double t = s.frames * w.physics.dt;
     const FrameDiagnostics d = diagnose(w, sim.state(), s.frames, t);
     return (d.momentum - p0 - M * w.physics.gravity * t).norm() / (scale + M * kG * t);
+  }
+  if (name == "block_static_friction") {
+    for (int f = 0; f < s.frames; ++f) sim.step_frame();
+    double shift = 0;
+    for (std::size_t i = 0; i < w.x.size(); ++i) shift += (sim.state().x[i].x() - w.x[i].x()) / static_cast<double>(w.x.size());
+    return std::abs(shift);
   }
   if (name == "bunny_drop_volume") {
     double worst = 0;
@@ -418,6 +436,21 @@ SoftBodyWorld bunny_on_slab_world(const std::string& bunny, double gap) {
   return w;
 }
 
+SoftBodyWorld block_on_incline_world(double tan_theta, int iterations) {
+  const double theta = std::atan(tan_theta);
+  SoftBodyWorld w;
+  w.physics.gravity = kG * Vec3d(std::sin(theta), -std::cos(theta), 0);
+  w.physics.iterations = iterations;
+  w.physics.ground_height = 0;
+  Body block;
+  block.mesh = "block";
+  block.translate = Vec3d(0.05, 0.1, 0.15);  // resting on the ground, y = 0
+  block.static_friction = 0.5;
+  block.dynamic_friction = 0.3;
+  add_body(w, grid_tet_mesh(1, 1, 1, 0.1), block, "/bodies/0");
+  return w;
+}
+
 SoftBodyWorld head_on_collision_world(const std::string& bunny, bool friction) {
   SoftBodyWorld w;
   w.physics.gravity = Vec3d::Zero();
@@ -443,7 +476,8 @@ const std::vector<std::string>& simulate_scenarios() {
                                                  "mass_ratio_chain",     "time_step_recovery", "mirrored_recovery",
                                                  "time_step_recovery_high", "mirrored_rigid_recovery",
                                                  "mass_ratio_chain_direct", "alternating_bunny_direct", "bunny_on_slab",
-                                                 "stiff_neo_hookean_direct", "head_on_collision"};
+                                                 "stiff_neo_hookean_direct", "head_on_collision",
+                                                 "block_friction_iterations", "block_static_friction"};
   return names;
 }
 
@@ -474,6 +508,29 @@ Result run_simulate_case(const Case& c, const SimulateBackend& backend, const st
         value = recovery_error(second, *sim2, 600, bound);
       }
       r.samples = static_cast<std::size_t>(s.frames + 600);
+    } else if (c.scenario == "block_friction_iterations") {
+      // The same block at 1, 4 and 16 iterations, each a fresh simulation of the backend.
+      auto slide = [&](Simulation& run) {
+        for (int f = 0; f < s.frames; ++f) run.step_frame();
+        double x = 0;
+        for (std::size_t i = 0; i < s.world.x.size(); ++i)
+          x += (run.state().x[i].x() - s.world.x[i].x()) / static_cast<double>(s.world.x.size());
+        return x;
+      };
+      double lo = slide(*sim), hi = lo;
+      for (int iterations : {4, 16}) {
+        SoftBodyWorld w = s.world;
+        w.physics.iterations = iterations;
+        std::unique_ptr<Simulation> more = backend.create(w, &why);
+        if (!more) return done(Status::Skip, why);
+        const double x = slide(*more);
+        lo = std::min(lo, x);
+        hi = std::max(hi, x);
+      }
+      const double theta = std::atan(0.7), t = s.frames * s.world.physics.dt;
+      const double coulomb = 0.5 * kG * (std::sin(theta) - 0.3 * std::cos(theta)) * t * t;
+      value = std::isfinite(hi - lo) ? (hi - lo) / coulomb : kInf;
+      r.samples = static_cast<std::size_t>(3 * s.frames);
     } else {
       value = measure(c.scenario, s, *sim);
     }

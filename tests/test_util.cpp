@@ -79,21 +79,6 @@ SoftBodyWorld chain_world(int n, double m, double l0, double alpha) {
   return w;
 }
 
-SoftBodyWorld block_on_incline_world(double tan_theta, int iterations) {
-  const double theta = std::atan(tan_theta);
-  SoftBodyWorld w;
-  w.physics.gravity = 9.81 * Vec3d(std::sin(theta), -std::cos(theta), 0);
-  w.physics.iterations = iterations;
-  w.physics.ground_height = 0;
-  Body block;
-  block.mesh = "block";
-  block.translate = Vec3d(0.05, 0.1, 0.15);  // resting on the ground, y = 0
-  block.static_friction = 0.5;
-  block.dynamic_friction = 0.3;
-  add_body(w, box_tets(1, 1, 1, 0.1), block, "/bodies/0");
-  return w;
-}
-
 SoftBodyWorld hanging_neo_hookean_bar(int layers, double cell, double young_modulus, double poisson_ratio) {
   Body b;
   b.mesh = "bar";

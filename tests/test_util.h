@@ -54,11 +54,7 @@ double free_mass_height(const SoftBodyWorld& w, const std::vector<Vec3d>& x);
 // of mass m, joined by distance constraints of compliance alpha (no bodies, default physics).
 SoftBodyWorld chain_world(int n, double m, double l0, double alpha);
 
-// A 0.1 m block (one cube of box_tets: 8 particles, 6 tets, compliance 0, μ_s 0.5, μ_d 0.3)
-// resting on the ground y = 0, with gravity tilted by θ = atan(tan_theta) about z (so it pulls
-// along +x), 10 substeps × `iterations`.
-SoftBodyWorld block_on_incline_world(double tan_theta, int iterations);
-// The same block (body 1) resting on a pinned 0.8 × 0.1 × 0.4 m slab (body 0, top at y = 0), both
+// The block of conform::block_on_incline_world (body 1) resting on a pinned 0.8 × 0.1 × 0.4 m slab (body 0, top at y = 0), both
 // μ_s 0.5 and μ_d 0.3, gravity tilted by θ = atan(tan_theta), body contacts on, `substeps`.
 SoftBodyWorld block_on_slab_world(double tan_theta, int substeps);
 // The checks both block-on-slab friction tests make (XpbdBodies and XpbdDirect.BlockSlidingOnASlab-

@@ -389,7 +389,7 @@ TEST(XpbdTwin, InvertedBunnyRecoversInFloat) {
 TEST(XpbdTwin, BlockOnAnInclineSticksInFloat) {
   for (const auto& [tan_theta, iterations] :
        {std::pair{0.4, 2}, std::pair{0.4, 4}, std::pair{0.45, 8}, std::pair{0.45, 32}}) {
-    const SoftBodyWorld w = test::block_on_incline_world(tan_theta, iterations);
+    const SoftBodyWorld w = conform::block_on_incline_world(tan_theta, iterations);
     auto sim = opt::make_optimized_simulation(w);
     double early = 0;
     for (int f = 1; f <= 60; ++f) {
@@ -415,7 +415,7 @@ TEST(XpbdTwin, BlockOnAnInclineFrictionDoesNotGrowWithIterationsInFloat) {
     const double theta = std::atan(tan_theta);
     const double lo = test::sweeps_slide_floor(theta, 0.5, 0.3, t, h), hi = test::coulomb_slide(theta, 0.3, t, h).discrete;
     for (int iterations : {1, 4, 16}) {
-      const SoftBodyWorld w = test::block_on_incline_world(tan_theta, iterations);
+      const SoftBodyWorld w = conform::block_on_incline_world(tan_theta, iterations);
       auto sim = opt::make_optimized_simulation(w);
       for (int f = 0; f < 30; ++f) sim->step_frame();
       const double slid = test::mean_x(sim->state().x) - test::mean_x(w.x);

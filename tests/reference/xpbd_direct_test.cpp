@@ -154,7 +154,7 @@ TEST(XpbdDirect, ParticleOnAnSdfInclineFollowsCoulomb) {
 // substep; 0.40711 m before the restitution's normal impulse entered Coulomb's bound).
 TEST(XpbdDirect, BlockOnAnInclineSticksAtOneIteration) {
   auto slide = [](double tan_theta, int frames, double* at20) {
-    return test::mean_x_shift(direct(test::block_on_incline_world(tan_theta, 1)), frames, at20);
+    return test::mean_x_shift(direct(conform::block_on_incline_world(tan_theta, 1)), frames, at20);
   };
   double early = 0;
   const double stuck = slide(0.45, 60, &early);

@@ -370,7 +370,7 @@ TEST(XpbdPhysics, StaticAndDynamicFrictionOnAnIncline) {
 // 2e-6 to 3e-5 m) it does not move at all between 0.33 s and 1 s (to 1e-9 m, rounding).
 TEST(XpbdPhysics, BlockOnAnInclineSticksBelowTheStaticAngle) {
   auto run = [](double tan_theta, int iterations, int frames, double* at20) {
-    return test::mean_x_shift(test::block_on_incline_world(tan_theta, iterations), frames, at20);
+    return test::mean_x_shift(conform::block_on_incline_world(tan_theta, iterations), frames, at20);
   };
   for (const auto& [tan_theta, iterations] : {std::pair{0.4, 2}, std::pair{0.4, 4}, std::pair{0.45, 8}}) {
     double early = 0;
@@ -399,7 +399,7 @@ TEST(XpbdPhysics, BlockOnAnInclineFrictionDoesNotGrowWithIterations) {
     const double theta = std::atan(tan_theta);
     const double lo = test::sweeps_slide_floor(theta, 0.5, 0.3, t, h), hi = test::coulomb_slide(theta, 0.3, t, h).discrete;
     for (int iterations : {1, 4, 16}) {
-      const double slid = test::mean_x_shift(test::block_on_incline_world(tan_theta, iterations), 30, nullptr);
+      const double slid = test::mean_x_shift(conform::block_on_incline_world(tan_theta, iterations), 30, nullptr);
       EXPECT_GE(slid, lo) << "tan " << tan_theta << ", " << iterations << " iterations";
       EXPECT_LE(slid, hi) << "tan " << tan_theta << ", " << iterations << " iterations";
       std::printf("block on an incline, tan %.1f, %2d iterations: slid %.5f m in 0.5 s, bracket [%.5f, %.5f]\n", tan_theta,
