@@ -199,6 +199,21 @@ double sweeps_slide_floor(double theta, double mu_s, double mu_d, double t, doub
   return K > 0 ? 0.5 * a * h * h * K * (K + 1) : 0.0;
 }
 
+void expect_slide_inside_the_sweeps_bracket(const std::function<double(double, int)>& slide, const std::string& label) {
+  const double t = 0.5, h = 1.0 / 600;
+  for (double tan_theta : {0.7, 1.0}) {
+    const double theta = std::atan(tan_theta);
+    const double lo = sweeps_slide_floor(theta, 0.5, 0.3, t, h), hi = coulomb_slide(theta, 0.3, t, h).discrete;
+    for (int iterations : {1, 4, 16}) {
+      const double s = slide(tan_theta, iterations);
+      EXPECT_GE(s, lo) << label << ", tan " << tan_theta << ", " << iterations << " iterations";
+      EXPECT_LE(s, hi) << label << ", tan " << tan_theta << ", " << iterations << " iterations";
+      std::printf("%s, tan %.1f, 10 × %d: slid %.5f m in 0.5 s, bracket [%.5f, %.5f]\n", label.c_str(), tan_theta, iterations, s,
+                  lo, hi);
+    }
+  }
+}
+
 double mean_x(const std::vector<Vec3d>& x) {
   double c = 0;
   for (const auto& p : x) c += p.x() / static_cast<double>(x.size());

@@ -87,6 +87,11 @@ CoulombSlide coulomb_slide(double theta, double mu_d, double t, double h);
 // μ_s)⌉ substeps late, which bounds how long its friction takes to fall from static to kinetic
 // (each substep adds at least (tan θ − μ_s) d to the slip beyond the cone).
 double sweeps_slide_floor(double theta, double mu_s, double mu_d, double t, double h);
+// The check the four "friction does not grow with the iterations" tests make: slide(tan θ,
+// iterations), the block's slide along x in 0.5 s at 10 substeps (m), must lie inside
+// [sweeps_slide_floor, coulomb_slide's discrete end] (μ_s 0.5, μ_d 0.3) at tan θ 0.7 and 1 and at
+// 1, 4 and 16 iterations; printed with `label`.
+void expect_slide_inside_the_sweeps_bracket(const std::function<double(double, int)>& slide, const std::string& label);
 
 // The mean x of the positions (the block's slide).
 double mean_x(const std::vector<Vec3d>& x);

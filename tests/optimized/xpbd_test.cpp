@@ -410,21 +410,14 @@ TEST(XpbdTwin, BlockOnAnInclineSticksInFloat) {
 // angle the slide must not depend on the iterations, within the same bracket (the float rounding of
 // the slide, ~1e-7 m a substep at most, is far inside it).
 TEST(XpbdTwin, BlockOnAnInclineFrictionDoesNotGrowWithIterationsInFloat) {
-  const double t = 0.5, h = 1.0 / 600;
-  for (double tan_theta : {0.7, 1.0}) {
-    const double theta = std::atan(tan_theta);
-    const double lo = test::sweeps_slide_floor(theta, 0.5, 0.3, t, h), hi = test::coulomb_slide(theta, 0.3, t, h).discrete;
-    for (int iterations : {1, 4, 16}) {
-      const SoftBodyWorld w = conform::block_on_incline_world(tan_theta, iterations);
-      auto sim = opt::make_optimized_simulation(w);
-      for (int f = 0; f < 30; ++f) sim->step_frame();
-      const double slid = test::mean_x(sim->state().x) - test::mean_x(w.x);
-      EXPECT_GE(slid, lo) << "tan " << tan_theta << ", " << iterations << " iterations";
-      EXPECT_LE(slid, hi) << "tan " << tan_theta << ", " << iterations << " iterations";
-      std::printf("float block on an incline, tan %.1f, %2d iterations: slid %.5f m in 0.5 s, bracket [%.5f, %.5f]\n",
-                  tan_theta, iterations, slid, lo, hi);
-    }
-  }
+  test::expect_slide_inside_the_sweeps_bracket(
+      [](double tan_theta, int iterations) {
+        const SoftBodyWorld w = conform::block_on_incline_world(tan_theta, iterations);
+        auto sim = opt::make_optimized_simulation(w);
+        for (int f = 0; f < 30; ++f) sim->step_frame();
+        return test::mean_x(sim->state().x) - test::mean_x(w.x);
+      },
+      "float block on an incline");
 }
 
 // The reference's XpbdBodies.BlockOnASlabSticksFromFourIterations in float: the block on the pinned
@@ -455,18 +448,8 @@ TEST(XpbdTwin, BlockOnASlabSticksFromFourIterationsInFloat) {
     std::printf("float block on slab, tan 0.4, %d × %d: stuck at %.3g m, moved %.3g m after 0.33 s\n", substeps, iterations,
                 stuck, stuck - early);
   }
-  const double t = 0.5, h = 1.0 / 600;
-  for (double tan_theta : {0.7, 1.0}) {
-    const double theta = std::atan(tan_theta);
-    const double lo = test::sweeps_slide_floor(theta, 0.5, 0.3, t, h), hi = test::coulomb_slide(theta, 0.3, t, h).discrete;
-    for (int iterations : {1, 4, 16}) {
-      const double s = slide(tan_theta, 10, iterations, 30, nullptr);
-      EXPECT_GE(s, lo) << "tan " << tan_theta << ", " << iterations << " iterations";
-      EXPECT_LE(s, hi) << "tan " << tan_theta << ", " << iterations << " iterations";
-      std::printf("float block on slab, tan %.1f, 10 × %d: slid %.5f m, bracket [%.5f, %.5f]\n", tan_theta, iterations, s, lo,
-                  hi);
-    }
-  }
+  test::expect_slide_inside_the_sweeps_bracket(
+      [&](double tan_theta, int iterations) { return slide(tan_theta, 10, iterations, 30, nullptr); }, "float block on slab");
 }
 
 namespace {
@@ -756,27 +739,19 @@ TEST(XpbdBodies, ContactSearchGivesTheReferenceSearchsBits) {
   SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 0.1);
   add_bunny(w, Vec3d(0.15, 1.0, 0.1));
   add_bunny(w, Vec3d(-0.1, 1.6, -0.05));
-  std::vector<SimState> results;
-  for (const bool reference_search : {false, true}) {
+  auto run = [](const SoftBodyWorld& world, bool reference_search, int frames) {
     opt::OptimizedXpbdOptions o;
     o.reference_contact_search = reference_search;
-    auto sim = opt::make_optimized_simulation(w, o);
-    for (int f = 0; f < 90; ++f) sim->step_frame();
-    results.push_back(sim->state());
-  }
+    auto sim = opt::make_optimized_simulation(world, o);
+    for (int f = 0; f < frames; ++f) sim->step_frame();
+    return sim->state();
+  };
+  const std::vector<SimState> results = {run(w, false, 90), run(w, true, 90)};
   EXPECT_TRUE(bitwise_equal(results[0], results[1]));
   // and with 3 iterations, a pass after each sweep, the contacts held from pass to pass
   SoftBodyWorld w3 = w;
   w3.physics.iterations = 3;
-  std::vector<SimState> three;
-  for (const bool reference_search : {false, true}) {
-    opt::OptimizedXpbdOptions o;
-    o.reference_contact_search = reference_search;
-    auto sim = opt::make_optimized_simulation(w3, o);
-    for (int f = 0; f < 60; ++f) sim->step_frame();
-    three.push_back(sim->state());
-  }
-  EXPECT_TRUE(bitwise_equal(three[0], three[1]));
+  EXPECT_TRUE(bitwise_equal(run(w3, false, 60), run(w3, true, 60)));
   // and the body pass did act: without it the bunnies end elsewhere
   SoftBodyWorld apart = w;
   apart.physics.body_contacts = false;

@@ -394,18 +394,11 @@ TEST(XpbdPhysics, BlockOnAnInclineSticksBelowTheStaticAngle) {
 // the sweeps' law (test::sweeps_slide_floor, the single particle started late; above, the
 // velocity pass's single particle, test::coulomb_slide's discrete end, the larger of the two laws').
 TEST(XpbdPhysics, BlockOnAnInclineFrictionDoesNotGrowWithIterations) {
-  const double t = 0.5, h = 1.0 / 600;
-  for (double tan_theta : {0.7, 1.0}) {
-    const double theta = std::atan(tan_theta);
-    const double lo = test::sweeps_slide_floor(theta, 0.5, 0.3, t, h), hi = test::coulomb_slide(theta, 0.3, t, h).discrete;
-    for (int iterations : {1, 4, 16}) {
-      const double slid = test::mean_x_shift(conform::block_on_incline_world(tan_theta, iterations), 30, nullptr);
-      EXPECT_GE(slid, lo) << "tan " << tan_theta << ", " << iterations << " iterations";
-      EXPECT_LE(slid, hi) << "tan " << tan_theta << ", " << iterations << " iterations";
-      std::printf("block on an incline, tan %.1f, %2d iterations: slid %.5f m in 0.5 s, bracket [%.5f, %.5f]\n", tan_theta,
-                  iterations, slid, lo, hi);
-    }
-  }
+  test::expect_slide_inside_the_sweeps_bracket(
+      [](double tan_theta, int iterations) {
+        return test::mean_x_shift(conform::block_on_incline_world(tan_theta, iterations), 30, nullptr);
+      },
+      "block on an incline");
 }
 
 // A Neo-Hookean bar (E, ν = 0) hanging under its own weight from its pinned top face. With ν = 0,
@@ -919,17 +912,8 @@ TEST(XpbdBodies, BlockOnASlabSticksFromFourIterations) {
     }
   std::printf("block on slab, tan 0.4, 10 substeps, 1 and 2 iterations: slid %.4f, %.4f m in 0.5 s\n",
               slide(0.4, 10, 1, 30, nullptr), slide(0.4, 10, 2, 30, nullptr));
-  const double t = 0.5, h = 1.0 / 600;
-  for (double tan_theta : {0.7, 1.0}) {
-    const double theta = std::atan(tan_theta);
-    const double lo = test::sweeps_slide_floor(theta, 0.5, 0.3, t, h), hi = test::coulomb_slide(theta, 0.3, t, h).discrete;
-    for (int iterations : {1, 4, 16}) {
-      const double s = slide(tan_theta, 10, iterations, 30, nullptr);
-      EXPECT_GE(s, lo) << "tan " << tan_theta << ", " << iterations << " iterations";
-      EXPECT_LE(s, hi) << "tan " << tan_theta << ", " << iterations << " iterations";
-      std::printf("block on slab, tan %.1f, 10 × %d: slid %.5f m, bracket [%.5f, %.5f]\n", tan_theta, iterations, s, lo, hi);
-    }
-  }
+  test::expect_slide_inside_the_sweeps_bracket(
+      [&](double tan_theta, int iterations) { return slide(tan_theta, 10, iterations, 30, nullptr); }, "block on slab");
 }
 
 TEST(XpbdBodies, VertexJustInsideAThinOverlapIsFound) {
