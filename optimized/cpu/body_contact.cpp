@@ -337,7 +337,7 @@ int ContactSearch::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, V
       B.moved_in_pair = true;
     }
     double step = 0;
-    if (ref::BodyContacts::push(found, with_friction, mu_s, mu_d, x, x_prev, inv_mass, touched, &step, held)) ++pushed;
+    if (ref::BodyContacts::push(found, with_friction, mu_s, x, x_prev, inv_mass, touched, &step, held)) ++pushed;
     else step = 0;
     moved += step * (1 + 1e-12) + 1e-15;  // as the rule rounds it up
   }

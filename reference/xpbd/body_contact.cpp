@@ -429,19 +429,22 @@ double move_relative(const BodyContacts::Held& h, const Vec3d& c, double W, Vec3
 }
 
 // Static friction of a held contact: its correction so far plus the one that cancels the relative
-// tangential motion, kept within the cone μ_s depth. Returns the most it moved a triangle vertex
-// (0 when nothing moved).
-double static_friction(BodyContacts::Held& h, double mu_s, Vec3d* x, const Vec3d* x_prev, const double* inv_mass) {
+// tangential motion, kept within the cone μ_s depth. Returns whether it moved a particle; *most,
+// the most it moved a triangle vertex (0 when it moved none: a pinned triangle moves only p).
+bool static_friction(BodyContacts::Held& h, double mu_s, Vec3d* x, const Vec3d* x_prev, const double* inv_mass,
+                     double* most) {
+  *most = 0;
   const double W = weight(h, inv_mass);
-  if (!(W > 0)) return 0.0;
+  if (!(W > 0)) return false;
   const Vec3d rel = relative_motion(h, x, x_prev);
   const Vec3d wanted = h.friction - (rel - rel.dot(h.n) * h.n);
   const double len = wanted.norm(), cone = mu_s * h.depth;
   const Vec3d next = len <= cone ? wanted : wanted * (cone / len);
   const Vec3d c = next - h.friction;
   h.friction = next;
-  if (c == Vec3d::Zero()) return 0.0;
-  return move_relative(h, c, W, x, inv_mass);
+  if (c == Vec3d::Zero()) return false;
+  *most = move_relative(h, c, W, x, inv_mass);
+  return true;
 }
 
 // Kinetic friction of a held contact after the substep's passes: a contact still slipping by s
@@ -463,9 +466,8 @@ bool kinetic_friction(BodyContacts::Held& h, double mu_d, Vec3d* x, const Vec3d*
 
 }  // namespace
 
-bool BodyContacts::push(const Found& found, bool with_friction, double mu_s, double mu_d, Vec3d* x, const Vec3d* x_prev,
+bool BodyContacts::push(const Found& found, bool with_friction, double mu_s, Vec3d* x, const Vec3d* x_prev,
                         const double* inv_mass, char* touched, double* most, HeldList* held) {
-  (void)mu_d;  // kinetic friction acts after the passes (finish_pass)
   const int i = found.p;
   const auto& f = found.tri;
   const Vec3d& n = found.n;
@@ -494,7 +496,9 @@ bool BodyContacts::push(const Found& found, bool with_friction, double mu_s, dou
   it->depth += -C;
   it->hit = true;
   // |a + b| ≤ |a| + |b|: the push's most plus the friction's most bounds every vertex's move
-  if (with_friction) *most += static_friction(*it, mu_s, x, x_prev, inv_mass);
+  double friction_most = 0;
+  if (with_friction) static_friction(*it, mu_s, x, x_prev, inv_mass, &friction_most);
+  *most += friction_most;
   return true;
 }
 
@@ -502,7 +506,8 @@ int BodyContacts::finish_pass(HeldList& held, bool with_friction, double mu_s, d
                               const Vec3d* x_prev, const double* inv_mass) {
   int moved = 0;
   for (Held& h : held) {
-    if (with_friction && !h.hit && h.depth > 0 && static_friction(h, mu_s, x, x_prev, inv_mass) > 0) ++moved;
+    double most = 0;
+    if (with_friction && !h.hit && h.depth > 0 && static_friction(h, mu_s, x, x_prev, inv_mass, &most)) ++moved;
     h.hit = false;
   }
   if (with_friction && last)
@@ -519,7 +524,7 @@ int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Ve
   int moved = 0;
   each_inside(a, b, box_a, box_b, x, [&](const Found& found) {
     double most = 0;
-    if (!push(found, with_friction, mu_s, mu_d, x, x_prev, inv_mass, touched, &most, held)) return 0.0;
+    if (!push(found, with_friction, mu_s, x, x_prev, inv_mass, touched, &most, held)) return 0.0;
     ++moved;
     return most;
   });

@@ -92,7 +92,7 @@ class BodyContacts {
   static bool in_tet(const Vec3d& p, const std::array<int, 4>& t, const Vec3d* x);
   static double distance2(const Vec3d& p, const std::array<int, 3>& f, const Vec3d* x, Vec3d* beta);
   static bool contact(int i, const std::array<int, 3>& f, const Vec3d& beta, const Vec3d* x, Found* out);
-  static bool push(const Found& found, bool with_friction, double mu_s, double mu_d, Vec3d* x, const Vec3d* x_prev,
+  static bool push(const Found& found, bool with_friction, double mu_s, Vec3d* x, const Vec3d* x_prev,
                    const double* inv_mass, char* touched, double* most, HeldList* held);
   // The nearest-triangle search's pruning: a box at lower bound lb (m) cannot hold a triangle as
   // near as the best so far (squared distance best_d2) when lb > √best_d2 + slack, slack =
@@ -101,7 +101,7 @@ class BodyContacts {
   static bool beyond(double lb, double best_d2, double slack);
   // The end of a pair's pass (after its pushes): static friction for the held contacts the pass did
   // not push, and at the last pass kinetic friction for all; clears their hit flags. Returns how
-  // many moved a particle.
+  // many moved a particle (the caller keeps what moved: a pinned triangle's contact moves only p).
   static int finish_pass(HeldList& held, bool with_friction, double mu_s, double mu_d, bool last, Vec3d* x,
                          const Vec3d* x_prev, const double* inv_mass);
   // Body b's outward boundary triangles (the order that breaks ties between nearest triangles) and

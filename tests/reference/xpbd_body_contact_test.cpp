@@ -14,6 +14,7 @@
 #include "core/io/formats.h"
 #include "core/xpbd.h"
 #include "reference/xpbd/body_contact.h"
+#include "test_util.h"
 
 namespace softmarch {
 namespace {
@@ -123,6 +124,41 @@ RC_GTEST_PROP(XpbdBodyContact, FindAgreesWithTheRuleByBruteForce, ()) {
     found_total += static_cast<int>(got.size());
   }
   RC_CLASSIFY(found_total > 0, "some vertex inside");
+}
+
+// A contact an earlier pass of the substep pushed keeps its static friction at a pass that no
+// longer finds its vertex inside, and that pass counts it as a move (the optimized backend keeps
+// only what a pair reports moved). Found in review: with the slab pinned, such a friction moves
+// only the vertex, and the pass returned 0, so the optimized backend dropped the move. A bottom
+// corner of the block of block_on_slab_world is moved 0.1 mm along x and 1 mm into the slab: the
+// first pass pushes it out and cancels the 0.1 mm (within μ_s d = 0.5 mm); lifted 0.1 mm clear of
+// the slab and moved 0.05 mm more, the second pass must put it back to its start in x and say so.
+TEST(XpbdBodyContact, FrictionOfAHeldContactCountsAsAMove) {
+  const SoftBodyWorld w = test::block_on_slab_world(0.4, 10);
+  const ref::BodyContacts bc(w);
+  int p = -1;
+  for (int i = w.bodies[1].vertex_begin; i < w.bodies[1].vertex_end && p < 0; ++i)
+    if (w.x[static_cast<std::size_t>(i)].y() == 0) p = i;
+  ASSERT_GE(p, 0);
+  const auto u = static_cast<std::size_t>(p);
+  const std::vector<Vec3d> x_prev = w.x;
+  std::vector<Vec3d> x = w.x;
+  x[u] += Vec3d(1e-4, -1e-3, 0);
+  std::vector<char> touched(x.size(), 0);
+  ref::BodyContacts::HeldList held;
+  EXPECT_EQ(bc.resolve(1, 0, bc.box(1, x.data()), bc.box(0, x.data()), x.data(), w.inv_mass.data(), touched.data(),
+                       x_prev.data(), &held, false),
+            1);
+  ASSERT_EQ(held.size(), 1u);
+  EXPECT_NEAR(x[u].x(), x_prev[u].x(), 1e-15) << "static friction cancelled the slip";
+  EXPECT_NEAR(x[u].y(), 0.0, 1e-15) << "pushed out to the slab's top";
+  x[u] += Vec3d(5e-5, 1e-4, 0);
+  EXPECT_EQ(bc.resolve(1, 0, bc.box(1, x.data()), bc.box(0, x.data()), x.data(), w.inv_mass.data(), touched.data(),
+                       x_prev.data(), &held, false),
+            1)
+      << "the held contact's friction moved the vertex";
+  EXPECT_NEAR(x[u].x(), x_prev[u].x(), 1e-15);
+  EXPECT_NEAR(x[u].y(), 1e-4, 1e-15) << "no push: it is outside";
 }
 
 }  // namespace softmarch
