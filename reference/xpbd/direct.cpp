@@ -621,8 +621,8 @@ void ReferenceSimulation::solve_direct(double h, bool first, bool last) {
       };
       const double moved = std::hypot(r.C + J_dx(r), r2.C + J_dx(r2));
       if (moved > kSlipFraction * std::hypot(r.C, r2.C)) {
-        // Sliding: the rows go, and Coulomb's μ_d acts in the velocity pass (xpbd.cpp), as with the
-        // sweeps, on the depth w λ_n of this contact's normal impulse.
+        // Sliding: the rows go, and Coulomb's μ_d acts in the velocity pass (xpbd.cpp), on the depth
+        // w λ_n of this contact's normal impulse (and the pass's restitution).
         r.fixed = r2.fixed = false;
         r.sliding = r2.sliding = true;
         changed = true;
