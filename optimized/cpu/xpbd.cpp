@@ -354,8 +354,9 @@ class OptimizedSimulation final : public Simulation {
  private:
   void step_body(Body& b);
   // One substep in two halves: the positions (predict, the sweeps with ground and SDF collisions);
-  // then velocities, the contact velocity pass and damping. A substep's positions: begin_substep (predict, λ and contacts cleared), `iterations` sweeps,
-  // end_sweeps (kinetic friction); an island runs the body pass after each sweep (step_island).
+  // then velocities, the contact velocity pass and damping. The positions: begin_substep (predict,
+  // λ and contacts cleared), `iterations` sweeps, end_sweeps (kinetic friction); an island runs
+  // the body pass after each sweep (step_island).
   void substep_positions(Body& b);
   void begin_substep(Body& b);
   void sweep(Body& b);
@@ -860,36 +861,31 @@ void OptimizedSimulation::sweep(Body& b) {
   const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
   const double hd = ph_.dt / ph_.substeps;
   const float inv_h2 = static_cast<float>(1.0 / (hd * hd));
-  const bool collide = ph_.ground_height.has_value() || has_sdf_;
-  {
-    float* q = p_.q.data();
-    {
-      for (std::size_t i = lo; i < hi; ++i) {
-        q[4 * i] = p_.x[i];
-        q[4 * i + 1] = p_.y[i];
-        q[4 * i + 2] = p_.z[i];
-      }
-      for (std::size_t c = 0; c + 1 < b.edges.starts.size(); ++c)
-        for_colour(static_cast<std::size_t>(b.edges.starts[c]), static_cast<std::size_t>(b.edges.starts[c + 1]),
-                   [&](std::size_t k) { solve_edges<F8>(q, b.edges, k); },
-                   [&](std::size_t k) { solve_edges<float>(q, b.edges, k); });
-      for (std::size_t c = 0; c + 1 < b.tets.starts.size(); ++c) {
-        const auto tb = static_cast<std::size_t>(b.tets.starts[c]), te = static_cast<std::size_t>(b.tets.starts[c + 1]);
-        if (b.tets.any_nh)
-          for_colour(tb, te, [&](std::size_t k) { solve_neo_hookean<F8>(q, b.tets, k, inv_h2); },
-                     [&](std::size_t k) { solve_neo_hookean<float>(q, b.tets, k, inv_h2); });
-        else
-          for_colour(tb, te, [&](std::size_t k) { solve_volume<F8>(q, b.tets, k); },
-                     [&](std::size_t k) { solve_volume<float>(q, b.tets, k); });
-      }
-      for (std::size_t i = lo; i < hi; ++i) {
-        p_.x[i] = q[4 * i];
-        p_.y[i] = q[4 * i + 1];
-        p_.z[i] = q[4 * i + 2];
-      }
-      if (collide) collisions(b);
-    }
+  float* q = p_.q.data();
+  for (std::size_t i = lo; i < hi; ++i) {
+    q[4 * i] = p_.x[i];
+    q[4 * i + 1] = p_.y[i];
+    q[4 * i + 2] = p_.z[i];
   }
+  for (std::size_t c = 0; c + 1 < b.edges.starts.size(); ++c)
+    for_colour(static_cast<std::size_t>(b.edges.starts[c]), static_cast<std::size_t>(b.edges.starts[c + 1]),
+               [&](std::size_t k) { solve_edges<F8>(q, b.edges, k); },
+               [&](std::size_t k) { solve_edges<float>(q, b.edges, k); });
+  for (std::size_t c = 0; c + 1 < b.tets.starts.size(); ++c) {
+    const auto tb = static_cast<std::size_t>(b.tets.starts[c]), te = static_cast<std::size_t>(b.tets.starts[c + 1]);
+    if (b.tets.any_nh)
+      for_colour(tb, te, [&](std::size_t k) { solve_neo_hookean<F8>(q, b.tets, k, inv_h2); },
+                 [&](std::size_t k) { solve_neo_hookean<float>(q, b.tets, k, inv_h2); });
+    else
+      for_colour(tb, te, [&](std::size_t k) { solve_volume<F8>(q, b.tets, k); },
+                 [&](std::size_t k) { solve_volume<float>(q, b.tets, k); });
+  }
+  for (std::size_t i = lo; i < hi; ++i) {
+    p_.x[i] = q[4 * i];
+    p_.y[i] = q[4 * i + 1];
+    p_.z[i] = q[4 * i + 2];
+  }
+  if (ph_.ground_height.has_value() || has_sdf_) collisions(b);
 }
 
 // 3a. kinetic friction against the ground and the SDF world
