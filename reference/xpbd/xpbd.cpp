@@ -402,9 +402,9 @@ void ReferenceSimulation::substep(double h) {
       if (last)
         for (std::size_t i = 0; i < n; ++i) solve_kinetic_friction(i);
       // 3b. body against body, after each sweep (the direct solve has them as rows of its system),
-      // after 3a: its pushes are the last moves before the velocities, so that no vertex is left
-      // inside another body by a later move (with 3a after the last pass, the benchmark's 100
-      // bunnies ended frames with a vertex 1.8 mm inside another, against 14 µm)
+      // after 3a: its pushes are the last moves before the velocities, so that no later move can
+      // leave a vertex inside another body (the benchmark's 100 bunnies gave the same bits either
+      // way: there 3a and the pass moved different particles)
       if (body_contacts_) body_pass(last);
     }
   }
