@@ -104,8 +104,9 @@ std::unique_ptr<Simulation> make(int which, const SoftBodyWorld& w) {
 template <int Which>
 void BM_Landscape(benchmark::State& st) {
   const int n = static_cast<int>(st.range(0));
-  const SoftBodyWorld w = bunnies_on_landscape(n, 10, 1, /*body_contacts=*/Which >= 3);
-  std::unique_ptr<Simulation> sim = make(Which, w);
+  SoftBodyWorld w = bunnies_on_landscape(n, 10, 1, /*body_contacts=*/Which >= 3);
+  if (Which == 5) w.physics.edge_contacts = false;
+  std::unique_ptr<Simulation> sim = make(Which == 5 ? 3 : Which, w);
   const int warmup = (Which == 0 && n >= 1000) ? 0 : 30;
   for (int f = 0; f < warmup; ++f) sim->step_frame();
   double seconds = 0;
@@ -125,8 +126,11 @@ void BM_Landscape(benchmark::State& st) {
   st.counters["inverted"] = d.inverted_tets;
   st.counters["contacts"] = d.contacts;
   st.counters["non_finite"] = d.non_finite;
-  if (w.physics.body_contacts)  // what the contact pass leaves inside after the last frame (m)
-    st.counters["body_depth"] = ref::BodyContacts(w).overlap(sim->state().x.data()).max_depth;
+  if (w.physics.body_contacts) {  // what the contact pass leaves inside after the last frame (m)
+    const ref::BodyContacts::Overlap o = ref::BodyContacts(w).overlap(sim->state().x.data());
+    st.counters["body_depth"] = o.max_depth;
+    st.counters["edge_depth"] = o.max_edge_depth;
+  }
 }
 
 // Run time against error at equal cost: substeps s and iterations k with s·k = 40 constraint sweeps
@@ -247,14 +251,17 @@ void BM_BodyContactPass(benchmark::State& st) {
 }
 
 // What the body pass leaves inside, as a quality measure beside the timings: the 100 bunnies of
-// BM_XpbdOptimizedBodyContacts, frames 31 to 90, after each frame the boundary vertices of a body
-// inside another (BodyContacts::overlap): their mean count, and the median and worst over the
-// frames of the deepest one (m). One iteration of 90 frames; the time is not a benchmark.
+// BM_XpbdOptimizedBodyContacts (second argument 1) or BM_XpbdOptimizedVertexContacts (0), frames 31
+// to 90, after each frame (BodyContacts::overlap): the boundary vertices of a body inside another,
+// their mean count and the median and worst over the frames of the deepest one (m); and the
+// boundary edges through another with neither end inside, the same. One iteration of 90 frames;
+// the time is not a benchmark.
 void BM_BodyContactOverlap(benchmark::State& st) {
-  const SoftBodyWorld w = bunnies_on_landscape(static_cast<int>(st.range(0)), 10, 1, true);
+  SoftBodyWorld w = bunnies_on_landscape(static_cast<int>(st.range(0)), 10, 1, true);
+  w.physics.edge_contacts = st.range(1) != 0;
   const ref::BodyContacts rule(w);
-  std::vector<double> deepest;
-  long inside = 0;
+  std::vector<double> deepest, deepest_edge;
+  long inside = 0, edges = 0;
   for (auto _ : st) {
     auto sim = opt::make_optimized_simulation(w);
     for (int f = 1; f <= 90; ++f) {
@@ -262,13 +269,20 @@ void BM_BodyContactOverlap(benchmark::State& st) {
       if (f <= 30) continue;
       const ref::BodyContacts::Overlap o = rule.overlap(sim->state().x.data());
       deepest.push_back(o.max_depth);
+      deepest_edge.push_back(o.max_edge_depth);
       inside += o.vertices;
+      edges += o.edges;
     }
   }
   std::sort(deepest.begin(), deepest.end());
-  st.counters["inside_per_frame"] = static_cast<double>(inside) / static_cast<double>(deepest.size());
+  std::sort(deepest_edge.begin(), deepest_edge.end());
+  const double n = static_cast<double>(deepest.size());
+  st.counters["inside_per_frame"] = static_cast<double>(inside) / n;
   st.counters["median_depth"] = deepest[deepest.size() / 2];
   st.counters["worst_depth"] = deepest.back();
+  st.counters["edges_per_frame"] = static_cast<double>(edges) / n;
+  st.counters["median_edge_depth"] = deepest_edge[deepest_edge.size() / 2];
+  st.counters["worst_edge_depth"] = deepest_edge.back();
 }
 
 }  // namespace
@@ -290,13 +304,15 @@ BENCHMARK(BM_Landscape<1>)
     ->UseRealTime();
 // Body against body on (optimized): the contact pass between the halves of each substep.
 BENCHMARK(BM_Landscape<3>)->Name("BM_XpbdOptimizedBodyContacts")->Arg(10)->Arg(100)->Iterations(10)->Unit(benchmark::kMillisecond)->UseRealTime();
+// The same with physics.edge_contacts off: vertex contacts only.
+BENCHMARK(BM_Landscape<5>)->Name("BM_XpbdOptimizedVertexContacts")->Arg(10)->Arg(100)->Iterations(10)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Landscape<4>)->Name("BM_XpbdOptimizedBodyContactsGridSearch")->Arg(10)->Arg(100)->Iterations(10)->Unit(benchmark::kMillisecond)->UseRealTime();
 // The peer: Bullet's btSoftBody on the same meshes, substeps, iterations and landscape (oracles/bullet).
 BENCHMARK(BM_Landscape<2>)->Name("BM_XpbdBullet")->Arg(1)->Arg(10)->Arg(100)->Iterations(10)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Landscape<2>)->Name("BM_XpbdBullet")->Arg(1000)->Iterations(5)->Repetitions(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_BodyContactPass<0>)->Name("BM_BodyContactPassGrid")->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_BodyContactPass<1>)->Name("BM_BodyContactPassHierarchy")->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_BodyContactOverlap)->Arg(100)->Iterations(1)->Repetitions(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_BodyContactOverlap)->Args({100, 1})->Args({100, 0})->Iterations(1)->Repetitions(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Sweep)
     ->ArgNames({"substeps", "iterations"})
     ->Args({1, 40})

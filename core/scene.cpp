@@ -281,7 +281,7 @@ Body read_body(const Object& o, const std::string& source) {
 }
 
 Physics read_physics(const Object& o) {
-  o.only({"dt", "substeps", "iterations", "gravity", "ground", "damping", "sleep", "body_contacts", "solver"});
+  o.only({"dt", "substeps", "iterations", "gravity", "ground", "damping", "sleep", "body_contacts", "edge_contacts", "solver"});
   Physics p;
   p.dt = o.positive("dt", p.dt);
   p.substeps = o.integer("substeps", p.substeps, 1, 100000);
@@ -300,6 +300,7 @@ Physics read_physics(const Object& o) {
     p.sleep_frames = sl.integer("frames", p.sleep_frames, 1, 1000000);
   }
   p.body_contacts = o.boolean("body_contacts", p.body_contacts);
+  p.edge_contacts = o.boolean("edge_contacts", p.edge_contacts);
   const std::string solver = o.string("solver", "gauss_seidel");
   if (solver == "gauss_seidel") p.solver = Physics::Solver::GaussSeidel;
   else if (solver == "direct") p.solver = Physics::Solver::Direct;

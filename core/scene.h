@@ -79,6 +79,10 @@ struct Physics {
   // through the other's nearest boundary triangle (reference/xpbd/body_contact.cpp). Off by
   // default: bodies pass through each other, and the contact pass costs (bench/bench_xpbd).
   bool body_contacts = false;
+  // With body_contacts: also a boundary edge of one body that passes through another with neither
+  // end inside it is pushed out at its deepest crossing (edge contacts, body_contact.cpp). On by
+  // default; off, only vertices are tested (faster where many bodies touch: bench/bench_xpbd).
+  bool edge_contacts = true;
   // How the constraints of a substep are solved (reference/xpbd): Gauss–Seidel sweeps, one
   // constraint at a time (XPBD as published; every backend), or `direct`: each iteration solves
   // every constraint and contact of the substep together, one Gauss–Newton step of the same XPBD

@@ -140,6 +140,24 @@ SoftBodyWorld block_on_slab_world(double tan_theta, int substeps) {
   return w;
 }
 
+SoftBodyWorld crossed_bars_world(double gap, double speed) {
+  SoftBodyWorld w;
+  w.physics.gravity = Vec3d::Zero();
+  w.physics.body_contacts = true;
+  Body lower;
+  lower.mesh = "lower";
+  lower.rotate_deg = Vec3d(45, 0, 0);  // the edge through the origin on top, the bar below it
+  add_body(w, box_tets(5, 1, 1, 0.1), lower, "/bodies/0");
+  for (int i = w.bodies[0].vertex_begin; i < w.bodies[0].vertex_end; ++i) w.inv_mass[static_cast<std::size_t>(i)] = 0;
+  Body upper;
+  upper.mesh = "upper";
+  upper.rotate_deg = Vec3d(0, 0, 135);  // the edge through the origin at the bottom, the bar above it
+  upper.translate = Vec3d(0.25, gap, -0.25);
+  upper.velocity = Vec3d(0, -speed, 0);
+  add_body(w, box_tets(1, 1, 5, 0.1), upper, "/bodies/1");
+  return w;
+}
+
 void expect_block_slide_follows_coulomb(const std::function<double(double)>& slide, double h, const std::string& label) {
   const double t = 0.5, g = 9.81;
   for (double tan_theta : {0.7, 1.0}) {

@@ -57,6 +57,13 @@ SoftBodyWorld chain_world(int n, double m, double l0, double alpha);
 // The block of conform::block_on_incline_world (body 1) resting on a pinned 0.8 × 0.1 × 0.4 m slab (body 0, top at y = 0), both
 // μ_s 0.5 and μ_d 0.3, gravity tilted by θ = atan(tan_theta), body contacts on, `substeps`.
 SoftBodyWorld block_on_slab_world(double tan_theta, int substeps);
+
+// Two square bars of 0.1 m cells (5 cells long) turned 45° about their axes, crossed: the lower
+// along x, pinned, its top edge at y = 0 (x from 0 to 0.5, z = 0); the upper along z, its bottom
+// edge at x = 0.25, z from −0.25 to 0.25, `gap` above, moving down at `speed` in zero gravity
+// (body contacts on, no friction). The edges cross at (0.25, 0, 0), halfway between vertices of
+// both: no vertex of either comes near the other body until the edges are 5 cm into each other.
+SoftBodyWorld crossed_bars_world(double gap, double speed);
 // The checks both block-on-slab friction tests make (XpbdBodies and XpbdDirect.BlockSlidingOnASlab-
 // FollowsCoulomb), given slide(tan θ), the block's slide along x in t = 0.5 s at substep h (m): above
 // the static angle (tan θ 0.7 and 1) it must lie between coulomb_slide's two ends (μ_d 0.3); below it

@@ -169,6 +169,7 @@ void ContactSearch::rebuild(int b, const Vec3d* x) {
   refit(B.tets.item, B.tets.level, rule_.tets(b), x);
   make_cull(B.tets.level, B.tets.cull, B.tets.cull_group);
   refit(B.tris.item, B.tris.level, rule_.surface(b), x);
+  make_cull(B.tris.level, B.tris.cull, B.tris.cull_group);
   std::copy(x + rule_.vertex_begin(b), x + rule_.vertex_end(b), B.x_built.begin());
   B.slack = 0;
   B.built = true;
@@ -295,8 +296,53 @@ std::size_t ContactSearch::nearest(int b, const Vec3d& p, const Vec3d* x, double
   return best_t;
 }
 
+void ContactSearch::crossings(int b, const Vec3d& p, const Vec3d& q, const Vec3d* x, double moved,
+                              std::vector<double>& ts) const {
+  const Body& B = bodies_[static_cast<std::size_t>(b)];
+  const Tree& T = B.tris;
+  const auto& surface = rule_.surface(b);
+  // A node's box, taken at x_built, grown by s, how far its triangles' vertices can have moved
+  // since (the slack to the pair's start, the pushes' bound after it), holds their boxes now: a
+  // node whose grown box misses the segment's box holds no triangle whose box meets it, which
+  // segment_crossing asks first. The nodes are tested 8 at a time in float, as inside() tests the
+  // tets' (their boxes rounded outward; the segment's box grown by s and widened by 1e-6 of the
+  // largest coordinate, rounded outward); a leaf then by the rule's own segment_may_cross.
+  const double s = B.slack + moved;
+  const double widen = 1e-6 * (1 + std::max({B.big, p.cwiseAbs().maxCoeff(), q.cwiseAbs().maxCoeff()}));
+  const Vec3d lo = p.cwiseMin(q), hi = p.cwiseMax(q);
+  const simd::F8 hx(up(hi.x() + s + widen)), hy(up(hi.y() + s + widen)), hz(up(hi.z() + s + widen));
+  const simd::F8 lx(down(lo.x() - s - widen)), ly(down(lo.y() - s - widen)), lz(down(lo.z() - s - widen));
+  struct Group {  // the children kFan·g .. kFan·g + kFan − 1 of level l + 1, which are nodes of level l
+    int level, group;
+  };
+  std::array<Group, 16 * kFan> stack;
+  std::size_t sp = 0;
+  stack[sp++] = {static_cast<int>(T.level.size()) - 1, 0};
+  while (sp > 0) {
+    const Group g = stack[--sp];
+    const std::size_t at = static_cast<std::size_t>(g.group) * kFan;
+    const float* c = &T.cull[(T.cull_group[static_cast<std::size_t>(g.level)] + static_cast<std::size_t>(g.group)) * 6 * kFan];
+    const simd::M8 m = (simd::F8::load(c) <= hx) && (simd::F8::load(c + kFan) <= hy) && (simd::F8::load(c + 2 * kFan) <= hz) &&
+                       (simd::F8::load(c + 3 * kFan) >= lx) && (simd::F8::load(c + 4 * kFan) >= ly) &&
+                       (simd::F8::load(c + 5 * kFan) >= lz);
+    for (int bits = simd::bits(m); bits != 0; bits &= bits - 1) {
+      const std::size_t j = at + static_cast<std::size_t>(__builtin_ctz(static_cast<unsigned>(bits)));
+      if (g.level == 0) {
+        double t;
+        if (ref::BodyContacts::segment_may_cross(p, q, T.level[0][j], s) &&
+            ref::BodyContacts::segment_crossing(p, q, surface[static_cast<std::size_t>(T.item[j])], x, &t))
+          ts.push_back(t);
+      } else {
+        stack[sp++] = {g.level - 1, static_cast<int>(j)};
+      }
+    }
+  }
+}
+
 int ContactSearch::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass,
-                           char* touched, const Vec3d* x_prev, ref::BodyContacts::HeldList* held, bool last) {
+                           char* touched, const Vec3d* x_prev, ref::BodyContacts::HeldList* held, bool last,
+                           ref::BodyContacts::Part part) {
+  using Part = ref::BodyContacts::Part;
   const auto [mu_s, mu_d] = rule_.friction(a, b);
   const bool with_friction = x_prev != nullptr && (mu_s > 0 || mu_d > 0);
   ref::BodyContacts::HeldList alone;
@@ -304,7 +350,7 @@ int ContactSearch::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, V
   int pushed = 0;
   // The rule's end of the pass: friction for the held contacts (they may exist with no search).
   auto finish = [&] {
-    pushed += ref::BodyContacts::finish_pass(*held, with_friction, mu_s, mu_d, last, x, x_prev, inv_mass);
+    pushed += ref::BodyContacts::finish_pass(*held, with_friction, mu_s, mu_d, last, x, x_prev, inv_mass, part);
     if (pushed > 0) {
       invalidate(a);
       invalidate(b);
@@ -315,12 +361,14 @@ int ContactSearch::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, V
   if (rule_.tets(b).empty() || rule_.surface(b).empty() || region.empty()) return finish();
   Body& B = bodies_[static_cast<std::size_t>(b)];
   double moved = 0;  // the most any vertex of B has moved since the pair's start (the rule's bound)
-  for (int i : rule_.boundary_vertices(a)) {
+  static const std::vector<int> kNoVertices;
+  static const std::vector<std::array<int, 2>> kNoEdges;
+  for (int i : part == Part::Edges ? kNoVertices : rule_.boundary_vertices(a)) {
     // A vertex of A moves only by its own push, so it is where it was at the pair's start.
     if (!region.contains(x[i])) continue;
     if (!B.slack_current) measure(b, x);  // before the first push: at the pair's start
     if (B.slack == kInf) {  // a non-finite position in B: the reference's own search
-      const int done = pushed + rule_.resolve(a, b, box_a, box_b, x, inv_mass, touched, x_prev, held, last);
+      const int done = pushed + rule_.resolve(a, b, box_a, box_b, x, inv_mass, touched, x_prev, held, last, part);
       B.moved_in_pair = false;
       invalidate(a);
       invalidate(b);
@@ -340,6 +388,47 @@ int ContactSearch::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, V
     if (ref::BodyContacts::push(found, with_friction, mu_s, x, x_prev, inv_mass, touched, &step, held)) ++pushed;
     else step = 0;
     moved += step * (1 + 1e-12) + 1e-15;  // as the rule rounds it up
+  }
+  // The rule's edge contacts, after the vertices (ref::BodyContacts, each_inside): the same edges,
+  // the same crossings (sorted, so the tree's order does not matter), the same points and pushes.
+  std::vector<double> ts;
+  for (const auto& e : part == Part::Vertices ? kNoEdges : rule_.boundary_edges(a)) {
+    if (ref::BodyContacts::near_vertex_contact(held, e[0], e[1])) continue;
+    const Vec3d &p = x[e[0]], &q = x[e[1]];
+    Aabb eb;
+    eb.extend(p);
+    eb.extend(q);
+    if (Aabb::intersect(eb, region).empty()) continue;
+    if (!B.slack_current) measure(b, x);  // nothing pushed yet: at the pair's start
+    if (B.slack == kInf) {  // as above; no push has happened (a push measures first)
+      const int done = pushed + rule_.resolve(a, b, box_a, box_b, x, inv_mass, touched, x_prev, held, last, part);
+      B.moved_in_pair = false;
+      invalidate(a);
+      invalidate(b);
+      return done;
+    }
+    ts.clear();
+    crossings(b, p, q, x, moved, ts);
+    if (ts.size() < 2) continue;
+    if ((region.contains(p) && inside(b, p, x)) || (region.contains(q) && inside(b, q, x))) continue;
+    for (double sigma : ref::BodyContacts::edge_candidates(ts)) {
+      const Vec3d m = (1 - sigma) * p + sigma * q;
+      if (!region.contains(m) || !inside(b, m, x)) continue;
+      Vec3d beta;
+      const std::size_t t = nearest(b, m, x, moved, &beta);
+      ref::BodyContacts::Found found;
+      if (ref::BodyContacts::edge_contact(e[0], e[1], sigma, rule_.surface(b)[t], beta, x, &found)) {
+        if (!B.moved_in_pair) {
+          std::copy(x + rule_.vertex_begin(b), x + rule_.vertex_end(b), B.start.begin());
+          B.moved_in_pair = true;
+        }
+        double step = 0;
+        if (ref::BodyContacts::push(found, with_friction, mu_s, x, x_prev, inv_mass, touched, &step, held)) ++pushed;
+        else step = 0;
+        moved += step * (1 + 1e-12) + 1e-15;
+      }
+      break;  // one contact point an edge
+    }
   }
   B.moved_in_pair = false;
   return finish();

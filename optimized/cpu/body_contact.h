@@ -20,11 +20,12 @@ class ContactSearch {
   // Body b's positions changed outside resolve (the sweeps of a new substep): its displacement
   // since its boxes were taken is measured again at its next use.
   void invalidate(int b) { bodies_[static_cast<std::size_t>(b)].slack_current = false; }
-  // ref::BodyContacts::resolve(a, b, box_a, box_b, x, inv_mass, touched, x_prev, held, last), bit
+  // ref::BodyContacts::resolve(a, b, box_a, box_b, x, inv_mass, touched, x_prev, held, last, part), bit
   // for bit: the same contacts pushed in the same order, the same friction. Reads and writes only
   // a's and b's state (and `held`, the pair's), so pairs that share no body may run concurrently.
   int resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass, char* touched,
-              const Vec3d* x_prev, ref::BodyContacts::HeldList* held = nullptr, bool last = true);
+              const Vec3d* x_prev, ref::BodyContacts::HeldList* held = nullptr, bool last = true,
+              ref::BodyContacts::Part part = ref::BodyContacts::Part::Both);
   // How many times the hierarchies were rebuilt (the rest of the time they were grown).
   long rebuilds() const;
 
@@ -59,6 +60,10 @@ class ContactSearch {
   // The lowest-indexed of b's boundary triangles nearest to p (the rule's choice), its barycentric
   // coordinates in *beta; `moved` bounds how far b's vertices moved since the pair's start.
   std::size_t nearest(int b, const Vec3d& p, const Vec3d* x, double moved, Vec3d* beta) const;
+  // The parameters of segment p → q where it crosses b's boundary triangles (the rule's
+  // segment_crossing), appended to ts in the tree's order.
+  void crossings(int b, const Vec3d& p, const Vec3d& q, const Vec3d* x, double moved,
+                 std::vector<double>& ts) const;
 
   const ref::BodyContacts& rule_;
   std::vector<Body> bodies_;

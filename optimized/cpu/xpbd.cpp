@@ -1022,16 +1022,19 @@ void OptimizedSimulation::step_island(const std::vector<int>& island) {
 // common body in parallel (below). A sleeping body
 // in a pair that makes a contact is woken; while asleep its previous positions are its positions.
 void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool last_pass) {
+  using Part = ref::BodyContacts::Part;
   const int nb = static_cast<int>(bodies_.size());
   std::vector<Aabb> boxes(bodies_.size());  // of the listed bodies (the others stay empty)
-  for (int k : which) {
-    contact_search_->invalidate(k);  // the sweeps moved it
-    const Body& b = bodies_[static_cast<std::size_t>(k)];
-    Aabb box;
-    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i)
-      box.extend(Vec3d(p_.x[i], p_.y[i], p_.z[i]));
-    boxes[static_cast<std::size_t>(k)] = box;
-  }
+  auto take_boxes = [&] {
+    for (int k : which) {
+      const Body& b = bodies_[static_cast<std::size_t>(k)];
+      Aabb box;
+      for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i)
+        box.extend(Vec3d(p_.x[i], p_.y[i], p_.z[i]));
+      boxes[static_cast<std::size_t>(k)] = box;
+    }
+  };
+  for (int k : which) contact_search_->invalidate(k);  // the sweeps moved it
   // A body's double positions are loaded at its first pair of the pass and kept equal to its float
   // ones from then on (a push is rounded to float and back), so later pairs need not load them.
   for (int k : which) loaded_[static_cast<std::size_t>(k)] = 0;
@@ -1057,17 +1060,17 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
     b.asleep = false;
     b.calm_frames = 0;
   };
-  auto process = [&](int a, int c) {
+  auto process = [&](int a, int c, Part part) {
     const Aabb& box_a = boxes[static_cast<std::size_t>(a)];
     const Aabb& box_c = boxes[static_cast<std::size_t>(c)];
     Body &A = bodies_[static_cast<std::size_t>(a)], &B = bodies_[static_cast<std::size_t>(c)];
     if (A.asleep && B.asleep) return;
-    // resolve() pushes only boundary vertices of A inside both boxes, and moves the contacts held
-    // from earlier passes: neither, nothing to do.
+    // resolve() pushes only boundary vertices of A inside both boxes (edges: whose boxes meet
+    // both), and moves the contacts held from earlier passes: neither, nothing to do.
     auto held = held_[static_cast<std::size_t>(a)].find(c);
     const bool holds = held != held_[static_cast<std::size_t>(a)].end() && !held->second.empty();
     const Aabb region = Aabb::intersect(box_a, box_c);
-    bool any = holds;
+    bool any = holds || (part == Part::Edges && !region.empty());
     if (!region.empty())
       for (std::size_t k = 0; k < body_contacts_->boundary_vertices(a).size() && !any; ++k) {
         const auto u = static_cast<std::size_t>(body_contacts_->boundary_vertices(a)[k]);
@@ -1087,8 +1090,10 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
     load(c);
     ref::BodyContacts::HeldList* list = &held->second;
     const int pushed = reference_contact_search_
-                           ? body_contacts_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data(), xpd_.data(), list, last_pass)
-                           : contact_search_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data(), xpd_.data(), list, last_pass);
+                           ? body_contacts_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data(), xpd_.data(), list,
+                                                     last_pass, part)
+                           : contact_search_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data(), xpd_.data(), list,
+                                                      last_pass, part);
     if (pushed == 0) return;
     store(A);
     store(B);
@@ -1100,27 +1105,34 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
   // bodies (their particles, touched flags and sleep state), so the pairs of one round commute
   // and run in parallel, while two pairs that share a body keep their order: the result is the
   // serial pass's, bit for bit, for any thread count.
-  std::vector<std::vector<std::pair<int, int>>> rounds;
-  std::vector<int> last(static_cast<std::size_t>(nb), -1);
-  for (int a : which)
-    for (int c : which) {
-      if (a == c) continue;
-      const auto& held_a = held_[static_cast<std::size_t>(a)];
-      const auto held = held_a.find(c);
-      if (Aabb::intersect(boxes[static_cast<std::size_t>(a)], boxes[static_cast<std::size_t>(c)]).empty() &&
-          (held == held_a.end() || held->second.empty()))
+  // As the reference, every pair's vertex contacts and then every pair's edge contacts, the boxes
+  // taken again between the two.
+  for (const Part part : {Part::Vertices, Part::Edges}) {
+    if (part == Part::Edges && !ph_.edge_contacts) break;
+    take_boxes();
+    std::vector<std::vector<std::pair<int, int>>> rounds;
+    std::vector<int> last(static_cast<std::size_t>(nb), -1);
+    for (int a : which)
+      for (int c : which) {
+        if (a == c) continue;
+        const auto& held_a = held_[static_cast<std::size_t>(a)];
+        const auto held = held_a.find(c);
+        if (Aabb::intersect(boxes[static_cast<std::size_t>(a)], boxes[static_cast<std::size_t>(c)]).empty() &&
+            (held == held_a.end() || held->second.empty()))
+          continue;
+        const int r = std::max(last[static_cast<std::size_t>(a)], last[static_cast<std::size_t>(c)]) + 1;
+        if (r == static_cast<int>(rounds.size())) rounds.emplace_back();
+        rounds[static_cast<std::size_t>(r)].emplace_back(a, c);
+        last[static_cast<std::size_t>(a)] = last[static_cast<std::size_t>(c)] = r;
+      }
+    for (const auto& round : rounds) {
+      if (round.size() == 1) {
+        process(round[0].first, round[0].second, part);
         continue;
-      const int r = std::max(last[static_cast<std::size_t>(a)], last[static_cast<std::size_t>(c)]) + 1;
-      if (r == static_cast<int>(rounds.size())) rounds.emplace_back();
-      rounds[static_cast<std::size_t>(r)].emplace_back(a, c);
-      last[static_cast<std::size_t>(a)] = last[static_cast<std::size_t>(c)] = r;
+      }
+      tbb::parallel_for(std::size_t{0}, round.size(),
+                        [&](std::size_t k) { process(round[k].first, round[k].second, part); });
     }
-  for (const auto& round : rounds) {
-    if (round.size() == 1) {
-      process(round[0].first, round[0].second);
-      continue;
-    }
-    tbb::parallel_for(std::size_t{0}, round.size(), [&](std::size_t k) { process(round[k].first, round[k].second); });
   }
 }
 

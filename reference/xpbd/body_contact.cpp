@@ -141,6 +141,90 @@ bool BodyContacts::contact(int i, const std::array<int, 3>& f, const Vec3d& beta
   return true;
 }
 
+bool BodyContacts::segment_crossing(const Vec3d& p, const Vec3d& q, const std::array<int, 3>& f, const Vec3d* x,
+                                    double* t) {
+  const Vec3d &a = x[f[0]], &b = x[f[1]], &c = x[f[2]];
+  for (int d = 0; d < 3; ++d) {  // the boxes first: a crossing lies in both
+    const double lo = std::min({a[d], b[d], c[d]}), hi = std::max({a[d], b[d], c[d]});
+    if (std::max(p[d], q[d]) < lo || std::min(p[d], q[d]) > hi) return false;
+  }
+  const Vec3d e1 = b - a, e2 = c - a, dir = q - p, s = dir.cross(e2);
+  const double det = e1.dot(s);
+  if (!(det != 0)) return false;  // parallel to the triangle's plane (or NaN): no single crossing
+  const Vec3d o = p - a;
+  const double u = o.dot(s) / det;
+  if (!(u >= 0 && u <= 1)) return false;
+  const Vec3d r = o.cross(e1);
+  const double v = dir.dot(r) / det;
+  if (!(v >= 0 && u + v <= 1)) return false;
+  *t = e2.dot(r) / det;
+  return *t >= 0 && *t <= 1;
+}
+
+bool BodyContacts::segment_may_cross(const Vec3d& p, const Vec3d& q, const Aabb& box, double grow) {
+  for (int d = 0; d < 3; ++d) {  // the segment's box first (the cheap test)
+    const double margin = grow + 1e-9 * (1 + std::max(std::abs(box.lo[d]), std::abs(box.hi[d])));
+    if (std::max(p[d], q[d]) < box.lo[d] - margin || std::min(p[d], q[d]) > box.hi[d] + margin) return false;
+  }
+  double t0 = 0, t1 = 1;  // the part of the segment inside the slabs so far
+  for (int d = 0; d < 3; ++d) {
+    const double margin = grow + 1e-9 * (1 + std::max(std::abs(box.lo[d]), std::abs(box.hi[d])));
+    const double lo = box.lo[d] - margin, hi = box.hi[d] + margin, dir = q[d] - p[d];
+    if (dir == 0) {
+      if (p[d] < lo || p[d] > hi) return false;
+      continue;
+    }
+    double a = (lo - p[d]) / dir, b = (hi - p[d]) / dir;
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
+
+bool BodyContacts::edge_contact(int u, int v, double sigma, const std::array<int, 3>& f, const Vec3d& beta, const Vec3d* x,
+                                Found* out) {
+  const Vec3d p = (1 - sigma) * x[u] + sigma * x[v];
+  const Vec3d nrm = (x[f[1]] - x[f[0]]).cross(x[f[2]] - x[f[0]]);
+  const double len = nrm.norm();
+  if (!(len > 0)) return false;
+  const Vec3d n = nrm / len;
+  const Vec3d q = beta[0] * x[f[0]] + beta[1] * x[f[1]] + beta[2] * x[f[2]];
+  const double C = n.dot(p - q);
+  if (!(C < 0)) return false;
+  out->p = u;
+  out->p2 = v;
+  out->sigma = sigma;
+  out->tri = f;
+  out->beta = beta;
+  out->n = n;
+  out->C = C;
+  return true;
+}
+
+bool BodyContacts::vertex_held(const HeldList* held, int p) {
+  if (held == nullptr) return false;
+  const auto it = std::lower_bound(held->begin(), held->end(), std::pair{p, -1},
+                                   [](const Held& h, const std::pair<int, int>& k) { return std::pair{h.p, h.p2} < k; });
+  return it != held->end() && it->p == p && it->p2 < 0;
+}
+
+bool BodyContacts::near_vertex_contact(const HeldList* held, int u, int v) {
+  return vertex_held(held, u) || vertex_held(held, v);
+}
+
+std::vector<double> BodyContacts::edge_candidates(std::vector<double> ts) {
+  std::sort(ts.begin(), ts.end());
+  std::vector<std::pair<double, std::size_t>> gaps;  // (−gap, j): widest first, then the lower j
+  for (std::size_t j = 0; j + 1 < ts.size(); ++j)
+    if (ts[j + 1] > ts[j]) gaps.emplace_back(-(ts[j + 1] - ts[j]), j);
+  std::sort(gaps.begin(), gaps.end());
+  std::vector<double> out;
+  for (const auto& [g, j] : gaps) out.push_back(0.5 * (ts[j] + ts[j + 1]));
+  return out;
+}
+
 BodyContacts::BodyContacts(const SoftBodyWorld& world) {
   const std::vector<SoftBodyRange> ranges = body_ranges(world);
   for (const SoftBodyRange& r : ranges) {
@@ -153,6 +237,13 @@ BodyContacts::BodyContacts(const SoftBodyWorld& world) {
     for (const auto& t : r.surface) m.boundary_vertices.insert(m.boundary_vertices.end(), t.begin(), t.end());
     std::sort(m.boundary_vertices.begin(), m.boundary_vertices.end());
     m.boundary_vertices.erase(std::unique(m.boundary_vertices.begin(), m.boundary_vertices.end()), m.boundary_vertices.end());
+    for (const auto& t : r.surface)
+      for (int k = 0; k < 3; ++k) {
+        const int u = t[static_cast<std::size_t>(k)], v = t[static_cast<std::size_t>((k + 1) % 3)];
+        m.boundary_edges.push_back({std::min(u, v), std::max(u, v)});
+      }
+    std::sort(m.boundary_edges.begin(), m.boundary_edges.end());
+    m.boundary_edges.erase(std::unique(m.boundary_edges.begin(), m.boundary_edges.end()), m.boundary_edges.end());
     m.tets.assign(world.tets.begin() + r.tet_begin, world.tets.begin() + r.tet_end);
     // Spatially coherent chunks of tets (only the filter's speed depends on the order: which tets
     // contain a vertex does not): the initial centroids in Morton order, cut into chunks of kChunk.
@@ -188,7 +279,9 @@ int BodyContacts::resolve(int a, int b, Vec3d* x, const double* inv_mass, char* 
 }
 
 template <class Visit>
-void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_b, const Vec3d* x, Visit&& visit) const {
+void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_b, const Vec3d* x, Part part,
+                               Visit&& visit, const HeldList* held) const {
+  const bool vertices = part != Part::Edges, edges = part != Part::Vertices;
   const Mesh& A = meshes_[static_cast<std::size_t>(a)];
   const Mesh& B = meshes_[static_cast<std::size_t>(b)];
   if (B.tets.empty() || B.surface.empty()) return;
@@ -199,9 +292,10 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
   const Aabb region = Aabb::intersect(box_a, box_b);
   if (region.empty()) return;
   std::vector<int> candidates;
-  for (int i : A.boundary_vertices)
-    if (region.contains(x[i])) candidates.push_back(i);
-  if (candidates.empty()) return;
+  if (vertices)
+    for (int i : A.boundary_vertices)
+      if (region.contains(x[i])) candidates.push_back(i);
+  if (candidates.empty() && !edges) return;  // (an edge may cross the region with neither end in it)
   // A tet misses the region when, on some axis, its four corners all lie below it or all above it:
   // six bits per corner, and the AND of a tet's four (the test of its box against the region).
   std::vector<unsigned char> side(static_cast<std::size_t>(B.vertex_end - B.vertex_begin));
@@ -283,18 +377,29 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
         for (int cx = r[0]; cx <= r[3]; ++cx)
           members[static_cast<std::size_t>(fill[static_cast<std::size_t>((cz * g[1] + cy) * g[0] + cx)]++)] = static_cast<int>(k);
   }
-  std::vector<Aabb> tri_boxes;  // B's boundary triangles' boxes, made at the first inside vertex
-  double moved = 0;             // the most any vertex of B has moved since
-  for (int i : candidates) {
-    const Vec3d p = x[i];
+  // Whether p is inside B: in a tet of B whose box, taken at the pair's start, holds p.
+  auto inside = [&](const Vec3d& p) {
     const auto c = static_cast<std::size_t>((cell_of(p[2], 2) * g[1] + cell_of(p[1], 1)) * g[0] + cell_of(p[0], 0));
-    bool inside = false;
-    for (int m = start[c]; m < start[c + 1] && !inside; ++m) {
+    for (int m = start[c]; m < start[c + 1]; ++m) {
       const auto k = static_cast<std::size_t>(members[static_cast<std::size_t>(m)]);
-      if (!tet_boxes[k].contains(p)) continue;
-      inside = in_tet(p, B.tets[tets[k]], x);
+      if (tet_boxes[k].contains(p) && in_tet(p, B.tets[tets[k]], x)) return true;
     }
-    if (!inside) continue;
+    return false;
+  };
+  std::vector<Aabb> tri_boxes;  // B's boundary triangles' boxes, made before the pair's first push
+  double moved = 0;             // the most any vertex of B has moved since
+  double tri_extent = 0;  // the largest |coordinate| of those boxes
+  auto make_tri_boxes = [&] {
+    if (!tri_boxes.empty()) return;
+    for (const auto& f : B.surface) {
+      Aabb tb;
+      for (int v : f) tb.extend(x[v]);
+      tri_boxes.push_back(tb);
+      tri_extent = std::max({tri_extent, tb.lo.cwiseAbs().maxCoeff(), tb.hi.cwiseAbs().maxCoeff()});
+    }
+  };
+  // B's nearest boundary triangle to p (below), its barycentric coordinates in *beta.
+  auto nearest = [&](const Vec3d& p, Vec3d* beta_out) {
     // The nearest boundary triangle of B (the first of the nearest, in triangle order). A triangle
     // is skipped when its box, taken before this pair's first push and grown by how far the pushes
     // since have moved B's vertices at most (`moved`), is farther than the best so far by more than
@@ -303,16 +408,10 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
     // no nearer, a triangle sharing the nearest point with the best, where the computed distances
     // differ by rounding, could be skipped by one search and taken by another: found by
     // XpbdBodyContact.FastSearchPushesTheSameBits.)
-    if (tri_boxes.empty()) {
-      for (const auto& f : B.surface) {
-        Aabb tb;
-        for (int v : f) tb.extend(x[v]);
-        tri_boxes.push_back(tb);
-      }
-    }
+    make_tri_boxes();
     double best = kInf;
     std::size_t best_t = 0;
-    Vec3d best_beta = Vec3d::Zero();
+    *beta_out = Vec3d::Zero();
     const double slack = prune_slack(p);
     for (std::size_t k = 0; k < B.surface.size(); ++k) {
       const Aabb& tb = tri_boxes[k];
@@ -323,20 +422,70 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
       if (d2 < best) {
         best = d2;
         best_t = k;
-        best_beta = beta;
+        *beta_out = beta;
       }
     }
+    return best_t;
+  };
+  for (int i : candidates) {
+    const Vec3d p = x[i];
+    if (!inside(p)) continue;
+    Vec3d beta;
+    const std::size_t t = nearest(p, &beta);
     Found found;
-    if (!contact(i, B.surface[best_t], best_beta, x, &found)) continue;
+    if (!contact(i, B.surface[t], beta, x, &found)) continue;
     const double step = visit(static_cast<const Found&>(found));
     moved += step * (1 + 1e-12) + 1e-15;  // rounded up: the bound must not be short
+  }
+  if (!edges) return;
+  // Edge contacts: each boundary edge (u, v) of A, neither end a vertex contact of the pair in
+  // this substep (`held`; near_vertex_contact), whose box meets the region at the positions now,
+  // with neither end inside B (in the region and in a tet of B: the vertex rule's), crossed by B's
+  // boundary triangles at the sorted parameters ts (two or more): the first of edge_candidates(ts)
+  // whose point m lies in the region and inside B is pushed out through B's nearest triangle to m,
+  // as a vertex would be.
+  std::vector<double> ts;
+  for (const auto& e : A.boundary_edges) {
+    if (near_vertex_contact(held, e[0], e[1])) continue;
+    const Vec3d &p = x[e[0]], &q = x[e[1]];
+    Aabb eb;
+    eb.extend(p);
+    eb.extend(q);
+    if (Aabb::intersect(eb, region).empty()) continue;
+    if ((region.contains(p) && inside(p)) || (region.contains(q) && inside(q))) continue;
+    ts.clear();
+    make_tri_boxes();
+    // A triangle's box now lies in its box at the pair's start grown by `moved`; the boxes' test
+    // with segment_may_cross's largest margin first (it only skips what that test would).
+    const double margin = moved + 1e-9 * (1 + tri_extent);
+    for (std::size_t k = 0; k < B.surface.size(); ++k) {
+      const Aabb& tb = tri_boxes[k];
+      if (tb.lo.x() - margin > eb.hi.x() || tb.hi.x() + margin < eb.lo.x() || tb.lo.y() - margin > eb.hi.y() ||
+          tb.hi.y() + margin < eb.lo.y() || tb.lo.z() - margin > eb.hi.z() || tb.hi.z() + margin < eb.lo.z())
+        continue;
+      double t;
+      if (segment_may_cross(p, q, tb, moved) && segment_crossing(p, q, B.surface[k], x, &t)) ts.push_back(t);
+    }
+    if (ts.size() < 2) continue;
+    for (double sigma : edge_candidates(ts)) {
+      const Vec3d m = (1 - sigma) * p + sigma * q;
+      if (!region.contains(m) || !inside(m)) continue;
+      Vec3d beta;
+      const std::size_t t = nearest(m, &beta);
+      Found found;
+      if (edge_contact(e[0], e[1], sigma, B.surface[t], beta, x, &found)) {
+        const double step = visit(static_cast<const Found&>(found));
+        moved += step * (1 + 1e-12) + 1e-15;
+      }
+      break;  // one contact point an edge
+    }
   }
 }
 
 std::vector<BodyContacts::Found> BodyContacts::find(int a, int b, const Aabb& box_a, const Aabb& box_b,
                                                     const Vec3d* x) const {
   std::vector<Found> out;
-  each_inside(a, b, box_a, box_b, x, [&](const Found& f) {
+  each_inside(a, b, box_a, box_b, x, Part::Vertices, [&](const Found& f) {
     out.push_back(f);
     return 0.0;
   });
@@ -351,14 +500,20 @@ BodyContacts::Overlap BodyContacts::overlap(const Vec3d* x) const {
     for (int b = 0; b < bodies(); ++b) {
       const std::size_t ia = static_cast<std::size_t>(a), ib = static_cast<std::size_t>(b);
       if (a == b || Aabb::intersect(boxes[ia], boxes[ib]).empty()) continue;
-      for (const Found& f : find(a, b, boxes[ia], boxes[ib], x)) {
+      each_inside(a, b, boxes[ia], boxes[ib], x, Part::Both, [&](const Found& f) {
+        if (f.p2 >= 0) {
+          ++o.edges;
+          o.max_edge_depth = std::max(o.max_edge_depth, -f.C);
+          return 0.0;
+        }
         ++o.vertices;
         if (-f.C > o.max_depth) {
           o.max_depth = -f.C;
           o.body = a;
           o.other = b;
         }
-      }
+        return 0.0;
+      });
     }
   return o;
 }
@@ -399,8 +554,12 @@ namespace {
 
 // The relative motion over the substep of a held contact's vertex against its triangle's point,
 // and the weight W = w_p + Σ β_k² w_k of moving it.
+// The weights of a contact's own side: 1 on p for a vertex, 1 − σ on p and σ on p2 for an edge.
+double own_weight(const BodyContacts::Held& h) { return h.p2 < 0 ? 1.0 : 1 - h.sigma; }
+
 Vec3d relative_motion(const BodyContacts::Held& h, const Vec3d* x, const Vec3d* x_prev) {
-  Vec3d rel = x[h.p] - x_prev[h.p];
+  Vec3d rel = own_weight(h) * (x[h.p] - x_prev[h.p]);
+  if (h.p2 >= 0) rel += h.sigma * (x[h.p2] - x_prev[h.p2]);
   for (int k = 0; k < 3; ++k) {
     const int j = h.tri[static_cast<std::size_t>(k)];
     rel -= h.beta[k] * (x[j] - x_prev[j]);
@@ -409,16 +568,20 @@ Vec3d relative_motion(const BodyContacts::Held& h, const Vec3d* x, const Vec3d* 
 }
 
 double weight(const BodyContacts::Held& h, const double* inv_mass) {
-  double W = inv_mass[h.p];
+  const double a0 = own_weight(h);
+  double W = a0 * a0 * inv_mass[h.p];
+  if (h.p2 >= 0) W += h.sigma * h.sigma * inv_mass[h.p2];
   for (int k = 0; k < 3; ++k) W += h.beta[k] * h.beta[k] * inv_mass[h.tri[static_cast<std::size_t>(k)]];
   return W;
 }
 
-// Changes the relative motion by c with the push's weights: p += w_p c / W, x_k −= w_k β_k c / W
-// (momentum is conserved). Returns the most it moved a triangle vertex.
+// Changes the relative motion by c with the push's weights: p += w_p c / W (an edge's p and p2
+// with their weights 1 − σ and σ too), x_k −= w_k β_k c / W (momentum is conserved). Returns the
+// most it moved a triangle vertex.
 double move_relative(const BodyContacts::Held& h, const Vec3d& c, double W, Vec3d* x, const double* inv_mass) {
   const Vec3d c_over_w = c / W;
-  x[h.p] += inv_mass[h.p] * c_over_w;
+  x[h.p] += inv_mass[h.p] * own_weight(h) * c_over_w;
+  if (h.p2 >= 0) x[h.p2] += inv_mass[h.p2] * h.sigma * c_over_w;
   double moved = 0;
   for (int k = 0; k < 3; ++k) {
     const int j = h.tri[static_cast<std::size_t>(k)];
@@ -468,16 +631,24 @@ bool kinetic_friction(BodyContacts::Held& h, double mu_d, Vec3d* x, const Vec3d*
 
 bool BodyContacts::push(const Found& found, bool with_friction, double mu_s, Vec3d* x, const Vec3d* x_prev,
                         const double* inv_mass, char* touched, double* most, HeldList* held) {
-  const int i = found.p;
+  const int i = found.p, i2 = found.p2;
   const auto& f = found.tri;
   const Vec3d& n = found.n;
   const Vec3d& best_beta = found.beta;
   const double C = found.C;
-  double denom = inv_mass[i];
+  // The own side's weights: 1 for a vertex (the products below are then exact: a vertex's push has
+  // the bits it had before edge contacts), 1 − σ and σ for an edge's two ends.
+  const double a0 = i2 < 0 ? 1.0 : 1 - found.sigma, a1 = found.sigma;
+  double denom = a0 * a0 * inv_mass[i];
+  if (i2 >= 0) denom += a1 * a1 * inv_mass[i2];
   for (int k = 0; k < 3; ++k) denom += best_beta[k] * best_beta[k] * inv_mass[f[static_cast<std::size_t>(k)]];
   if (!(denom > 0)) return false;
   const double dlambda = -C / denom;
-  x[i] += inv_mass[i] * dlambda * n;
+  x[i] += inv_mass[i] * a0 * dlambda * n;
+  if (i2 >= 0) {
+    x[i2] += inv_mass[i2] * a1 * dlambda * n;
+    touched[i2] = 1;
+  }
   double moves[3];  // how far each of the triangle's vertices moves (push, then friction)
   for (int k = 0; k < 3; ++k) {
     const int j = f[static_cast<std::size_t>(k)];
@@ -488,8 +659,13 @@ bool BodyContacts::push(const Found& found, bool with_friction, double mu_s, Vec
   *most = std::max({moves[0], moves[1], moves[2]});
   touched[i] = 1;
   // The contact's state over the substep: this push's geometry, its depth added.
-  auto it = std::lower_bound(held->begin(), held->end(), i, [](const Held& h, int p) { return h.p < p; });
-  if (it == held->end() || it->p != i) it = held->insert(it, Held{i, {}, Vec3d::Zero(), Vec3d::Zero(), 0.0, Vec3d::Zero(), false});
+  // Held contacts sorted by (p, p2): a vertex's (p2 = −1) before the edges from it.
+  const std::pair<int, int> key{i, i2};
+  auto it = std::lower_bound(held->begin(), held->end(), key,
+                             [](const Held& h, const std::pair<int, int>& k) { return std::pair{h.p, h.p2} < k; });
+  if (it == held->end() || it->p != i || it->p2 != i2)
+    it = held->insert(it, Held{i, i2, 0.0, {}, Vec3d::Zero(), Vec3d::Zero(), 0.0, Vec3d::Zero(), false});
+  it->sigma = found.sigma;
   it->tri = f;
   it->beta = best_beta;
   it->n = n;
@@ -503,32 +679,35 @@ bool BodyContacts::push(const Found& found, bool with_friction, double mu_s, Vec
 }
 
 int BodyContacts::finish_pass(HeldList& held, bool with_friction, double mu_s, double mu_d, bool last, Vec3d* x,
-                              const Vec3d* x_prev, const double* inv_mass) {
+                              const Vec3d* x_prev, const double* inv_mass, Part part) {
+  auto mine = [part](const Held& h) { return part == Part::Both || (part == Part::Edges) == (h.p2 >= 0); };
   int moved = 0;
   for (Held& h : held) {
+    if (!mine(h)) continue;
     double most = 0;
     if (with_friction && !h.hit && h.depth > 0 && static_friction(h, mu_s, x, x_prev, inv_mass, &most)) ++moved;
     h.hit = false;
   }
   if (with_friction && last)
-    for (Held& h : held) moved += kinetic_friction(h, mu_d, x, x_prev, inv_mass) ? 1 : 0;
+    for (Held& h : held)
+      if (mine(h)) moved += kinetic_friction(h, mu_d, x, x_prev, inv_mass) ? 1 : 0;
   return moved;
 }
 
 int BodyContacts::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass,
-                          char* touched, const Vec3d* x_prev, HeldList* held, bool last) const {
+                          char* touched, const Vec3d* x_prev, HeldList* held, bool last, Part part) const {
   const auto [mu_s, mu_d] = friction(a, b);
   const bool with_friction = x_prev != nullptr && (mu_s > 0 || mu_d > 0);
   HeldList alone;
   if (held == nullptr) held = &alone;
   int moved = 0;
-  each_inside(a, b, box_a, box_b, x, [&](const Found& found) {
+  each_inside(a, b, box_a, box_b, x, part, [&](const Found& found) {
     double most = 0;
     if (!push(found, with_friction, mu_s, x, x_prev, inv_mass, touched, &most, held)) return 0.0;
     ++moved;
     return most;
-  });
-  return moved + finish_pass(*held, with_friction, mu_s, mu_d, last, x, x_prev, inv_mass);
+  }, held);
+  return moved + finish_pass(*held, with_friction, mu_s, mu_d, last, x, x_prev, inv_mass, part);
 }
 
 }  // namespace softmarch::ref

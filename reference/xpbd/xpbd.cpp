@@ -425,17 +425,21 @@ void ReferenceSimulation::substep(double h) {
 // an earlier pass of this substep (their friction goes on), in body order.
 void ReferenceSimulation::body_pass(bool last) {
   const int nb = body_contacts_->bodies();
-  std::vector<Aabb> boxes;
-  for (int b = 0; b < nb; ++b) boxes.push_back(body_contacts_->box(b, x_.data()));
-  for (int a = 0; a < nb; ++a)
-    for (int b = 0; b < nb; ++b) {
-      if (a == b) continue;
-      const Aabb &ba = boxes[static_cast<std::size_t>(a)], &bb = boxes[static_cast<std::size_t>(b)];
-      const auto held = body_held_.find({a, b});
-      if (Aabb::intersect(ba, bb).empty() && held == body_held_.end()) continue;
-      BodyContacts::HeldList& list = held != body_held_.end() ? held->second : body_held_[{a, b}];
-      body_contacts_->resolve(a, b, ba, bb, x_.data(), w_.inv_mass.data(), touched_.data(), x_prev_.data(), &list, last);
-    }
+  for (const auto part : {BodyContacts::Part::Vertices, BodyContacts::Part::Edges}) {
+    if (part == BodyContacts::Part::Edges && !w_.physics.edge_contacts) break;
+    std::vector<Aabb> boxes;  // taken again for the edges: the vertex contacts moved the bodies
+    for (int b = 0; b < nb; ++b) boxes.push_back(body_contacts_->box(b, x_.data()));
+    for (int a = 0; a < nb; ++a)
+      for (int b = 0; b < nb; ++b) {
+        if (a == b) continue;
+        const Aabb &ba = boxes[static_cast<std::size_t>(a)], &bb = boxes[static_cast<std::size_t>(b)];
+        const auto held = body_held_.find({a, b});
+        if (Aabb::intersect(ba, bb).empty() && held == body_held_.end()) continue;
+        BodyContacts::HeldList& list = held != body_held_.end() ? held->second : body_held_[{a, b}];
+        body_contacts_->resolve(a, b, ba, bb, x_.data(), w_.inv_mass.data(), touched_.data(), x_prev_.data(), &list, last,
+                                part);
+      }
+  }
 }
 
 void ReferenceSimulation::step_frame() {

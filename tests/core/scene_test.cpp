@@ -55,6 +55,8 @@ TEST(Scene, ReadsTheIssueExample) {
   EXPECT_DOUBLE_EQ(s.physics.ground_height.value(), 0.0);
   EXPECT_FALSE(s.physics.body_contacts) << "off unless asked";
   EXPECT_TRUE(parse_scene(R"({"physics": {"body_contacts": true}})", "s.json").physics.body_contacts);
+  EXPECT_TRUE(s.physics.edge_contacts) << "with body contacts, edges too unless asked";
+  EXPECT_FALSE(parse_scene(R"({"physics": {"edge_contacts": false}})", "s.json").physics.edge_contacts);
   EXPECT_EQ(s.physics.solver, Physics::Solver::GaussSeidel) << "the sweeps unless asked";
   EXPECT_EQ(parse_scene(R"({"physics": {"solver": "direct"}})", "s.json").physics.solver, Physics::Solver::Direct);
 }
@@ -125,6 +127,7 @@ TEST(Scene, BadInputsNameTheJsonPointer) {
   expect_error(R"({"bodies": [{"mesh": "b.node", "poisson_ratio": 0.5}]})", "/bodies/0/poisson_ratio");
   expect_error(R"({"physics": {"substeps": 0}})", "/physics/substeps");
   expect_error(R"({"physics": {"body_contacts": 1}})", "/physics/body_contacts");
+  expect_error(R"({"physics": {"edge_contacts": "yes"}})", "/physics/edge_contacts");
   expect_error(R"({"physics": {"solver": "jacobi"}})", "/physics/solver: unknown solver \"jacobi\" (expected gauss_seidel or direct)");
   expect_error(R"({"physics": {"ground": {"level": 0}}})", "/physics/ground/level: unknown key");
 }

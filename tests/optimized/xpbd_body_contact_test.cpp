@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <random>
 
 #include "core/io/formats.h"
@@ -45,23 +46,35 @@ SoftBodyWorld three_bunnies(const Vec3d& off_b, double turn_b, const Vec3d& off_
   return w;
 }
 
-// One pass, as the solvers run it: every ordered pair whose boxes (taken at the pass's start)
-// overlap, in body order, by the reference's routine or by the optimized search.
+// One pass: every ordered pair whose boxes (taken at the pass's start) overlap, in body order, by
+// the reference's routine or by the optimized search; each pair one call that makes its vertex and
+// then its edge contacts (Part::Both, no held contacts), or (solver) as the solvers run it: every
+// pair's vertex contacts, then the boxes taken again and every pair's edge contacts, with each
+// pair's held contacts, which leave out the edges at its vertex contacts. *edges, the edge
+// contacts made (solver).
 int pass(const ref::BodyContacts& rule, opt::ContactSearch* fast, std::vector<Vec3d>& x, const std::vector<Vec3d>& x_prev,
-         const std::vector<double>& inv_mass, std::vector<char>& touched) {
-  std::vector<Aabb> boxes;
-  for (int b = 0; b < rule.bodies(); ++b) {
-    boxes.push_back(rule.box(b, x.data()));
-    if (fast) fast->invalidate(b);
-  }
+         const std::vector<double>& inv_mass, std::vector<char>& touched, bool solver = false, int* edges = nullptr) {
+  using Part = ref::BodyContacts::Part;
+  std::map<std::pair<int, int>, ref::BodyContacts::HeldList> held;
   int pushed = 0;
-  for (int a = 0; a < rule.bodies(); ++a)
+  for (const Part part : solver ? std::vector<Part>{Part::Vertices, Part::Edges} : std::vector<Part>{Part::Both}) {
+    std::vector<Aabb> boxes;
     for (int b = 0; b < rule.bodies(); ++b) {
-      const Aabb &ba = boxes[static_cast<std::size_t>(a)], &bb = boxes[static_cast<std::size_t>(b)];
-      if (a == b || Aabb::intersect(ba, bb).empty()) continue;
-      pushed += fast ? fast->resolve(a, b, ba, bb, x.data(), inv_mass.data(), touched.data(), x_prev.data())
-                     : rule.resolve(a, b, ba, bb, x.data(), inv_mass.data(), touched.data(), x_prev.data());
+      boxes.push_back(rule.box(b, x.data()));
+      if (fast) fast->invalidate(b);
     }
+    for (int a = 0; a < rule.bodies(); ++a)
+      for (int b = 0; b < rule.bodies(); ++b) {
+        const Aabb &ba = boxes[static_cast<std::size_t>(a)], &bb = boxes[static_cast<std::size_t>(b)];
+        if (a == b || Aabb::intersect(ba, bb).empty()) continue;
+        ref::BodyContacts::HeldList* list = solver ? &held[{a, b}] : nullptr;
+        pushed += fast ? fast->resolve(a, b, ba, bb, x.data(), inv_mass.data(), touched.data(), x_prev.data(), list, true, part)
+                       : rule.resolve(a, b, ba, bb, x.data(), inv_mass.data(), touched.data(), x_prev.data(), list, true, part);
+      }
+  }
+  if (edges)
+    for (const auto& [pair, list] : held)
+      for (const auto& h : list) *edges += h.p2 >= 0 ? 1 : 0;
   return pushed;
 }
 
@@ -71,7 +84,8 @@ int pass(const ref::BodyContacts& rule, opt::ContactSearch* fast, std::vector<Ve
 // a quarter of the coarse bunny's mean tet is about 5 mm), 0.2 mm. Returns the first pass (0–3)
 // after which the two differ in their count, a position (bit for bit) or a touched flag, −1 when
 // none; *pushed, the pushes over all passes, *rebuilds, the hierarchies'.
-int first_difference(const SoftBodyWorld& w, double jitter, std::uint32_t seed, int* pushed, long* rebuilds) {
+int first_difference(const SoftBodyWorld& w, double jitter, std::uint32_t seed, int* pushed, long* rebuilds,
+                     bool solver = false, int* edges = nullptr) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1, 1);
   std::vector<double> inv_mass = w.inv_mass;
@@ -92,8 +106,8 @@ int first_difference(const SoftBodyWorld& w, double jitter, std::uint32_t seed, 
       x_ref[i] += d;
       x_fast[i] += d;
     }
-    const int n_ref = pass(rule, nullptr, x_ref, x_prev, inv_mass, touched_ref);
-    const int n_fast = pass(rule, &fast, x_fast, x_prev, inv_mass, touched_fast);
+    const int n_ref = pass(rule, nullptr, x_ref, x_prev, inv_mass, touched_ref, solver, edges);
+    const int n_fast = pass(rule, &fast, x_fast, x_prev, inv_mass, touched_fast, solver);
     *pushed += n_ref;
     if (n_fast != n_ref || !same_bits(x_fast, x_ref) || touched_fast != touched_ref) return k;
     ++k;
@@ -106,8 +120,9 @@ int first_difference(const SoftBodyWorld& w, double jitter, std::uint32_t seed, 
 
 // Random placements of three bunnies (offsets up to 0.12 m, turns about y), friction on or off,
 // some particles pinned, every vertex jittered by up to 1 cm; then the four passes of
-// first_difference. Both searches must push the same count and leave every position and touched
-// flag the same, bit for bit.
+// first_difference, one call a pair and as the solvers run them. Both searches must push the same
+// count and leave every position and touched flag the same, bit for bit: vertex contacts and
+// edge contacts.
 RC_GTEST_PROP(XpbdBodyContact, FastSearchPushesTheSameBits, ()) {
   auto offset = [] {
     return Vec3d(*rc::gen::inRange(-120, 121) * 1e-3, *rc::gen::inRange(-120, 121) * 1e-3, *rc::gen::inRange(-120, 121) * 1e-3);
@@ -120,8 +135,10 @@ RC_GTEST_PROP(XpbdBodyContact, FastSearchPushesTheSameBits, ()) {
   const SoftBodyWorld w = three_bunnies(off_b, turn_b, off_c, turn_c, friction ? 0.5 : 0, friction ? 0.3 : 0);
   int total = 0;
   long rebuilds = 0;
-  RC_ASSERT(first_difference(w, jitter, seed, &total, &rebuilds) == -1);
+  int edges = 0;
+  RC_ASSERT(first_difference(w, jitter, seed, &total, &rebuilds, true, &edges) == -1);
   RC_CLASSIFY(total > 0, "some vertex pushed");
+  RC_CLASSIFY(edges > 0, "some edge contact, as the solvers pass");
   RC_CLASSIFY(rebuilds > 3, "rebuilt after the first build");
 }
 

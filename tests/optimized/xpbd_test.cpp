@@ -16,6 +16,7 @@
 #include "optimized/cpu/xpbd.h"
 #include "reference/sdf/sdf.h"
 #include "reference/xpbd/xpbd.h"
+#include "reference/xpbd_stress.h"
 #include "test_util.h"
 
 using namespace softmarch;
@@ -428,6 +429,18 @@ TEST(XpbdTwin, BlockOnAnInclineFrictionDoesNotGrowWithIterationsInFloat) {
 // at 1, 4 and 16 iterations. (At 40 substeps float's rounding of positions, 2 u |x| against the
 // h² g = 1.7e-6 m a substep that friction acts on, is 3.5% of the slide: measured 0.4030–0.4056 m
 // against the reference's 0.4018–0.4021 m at tan θ 0.7, past the bracket's 0.40267; not asserted.)
+// The float twin's edge contacts (the reference's rule, body_contact.h) on the crossed bars of
+// XpbdBodies.CrossedEdgesDoNotPassThrough, the same checks; and with physics.edge_contacts off the
+// edges pass through (vertex contacts alone), which is what the flag trades for speed.
+TEST(XpbdTwin, CrossedEdgesDoNotPassThroughInFloat) {
+  test::expect_crossed_edges_hold([](const SoftBodyWorld& w) { return opt::make_optimized_simulation(w); }, "optimized");
+  SoftBodyWorld off = test::crossed_bars_world(0.01, 1.0);
+  off.physics.edge_contacts = false;
+  auto sim = opt::make_optimized_simulation(off);
+  for (int f = 0; f < 6; ++f) sim->step_frame();  // 0.1 s at 1 m/s: 9 cm past the 1 cm gap
+  EXPECT_GT(ref::BodyContacts(off).overlap(sim->state().x.data()).max_edge_depth, 1e-2) << "without edge contacts";
+}
+
 TEST(XpbdTwin, BlockOnASlabSticksFromFourIterationsInFloat) {
   auto slide = [](double tan_theta, int substeps, int iterations, int frames, double* at20) {
     SoftBodyWorld w = test::block_on_slab_world(tan_theta, substeps);

@@ -3,6 +3,9 @@
 #pragma once
 
 #include <algorithm>
+#include <cstdio>
+#include <functional>
+#include <memory>
 #include <string>
 
 #include "core/xpbd.h"
@@ -57,13 +60,51 @@ inline double lowest_y(const SoftBodyWorld& w, const SimState& s, int b) {
   return y;
 }
 
-// Boundary vertices of either of bodies 0 and 1 inside the other (a push on a copy counts them).
+// Boundary vertices of either of bodies 0 and 1 inside the other (a push of the vertex contacts
+// on a copy counts them).
 inline int penetrating_vertices(const SoftBodyWorld& w, const SimState& s) {
   const ref::BodyContacts bc(w);
   std::vector<Vec3d> x = s.x;
   std::vector<char> touched(x.size(), 0);
-  return bc.resolve(0, 1, x.data(), w.inv_mass.data(), touched.data()) +
-         bc.resolve(1, 0, x.data(), w.inv_mass.data(), touched.data());
+  using Part = ref::BodyContacts::Part;
+  const Aabb b0 = bc.box(0, x.data()), b1 = bc.box(1, x.data());
+  const int first = bc.resolve(0, 1, b0, b1, x.data(), w.inv_mass.data(), touched.data(), nullptr, nullptr, true, Part::Vertices);
+  return first + bc.resolve(1, 0, bc.box(1, x.data()), bc.box(0, x.data()), x.data(), w.inv_mass.data(), touched.data(), nullptr,
+                            nullptr, true, Part::Vertices);
+}
+
+// The checks of the crossed-bars tests (test::crossed_bars_world; XpbdBodies and XpbdTwin), given
+// a maker of the simulation: at 0.2, 1 and 2 m/s the upper bar's edge meets the lower's with no
+// vertex near, and the edge contacts must hold it. Over 0.5 s, after every frame: no vertex of
+// either bar inside the other, and the deepest point of an edge through the other body (overlap's
+// max_edge_depth) at most v h, one substep's approach, which the pass after the sweeps takes out
+// (with vertex contacts alone the edges pass through until vertices meet, 5 cm in); at the end the
+// upper bar no longer approaches (mean vertical velocity ≥ 0 less 1 mm/s: restitution 0).
+inline void expect_crossed_edges_hold(const std::function<std::unique_ptr<Simulation>(const SoftBodyWorld&)>& make,
+                                      const std::string& label) {
+  for (const double speed : {0.2, 1.0, 2.0}) {
+    const SoftBodyWorld w = crossed_bars_world(0.01, speed);
+    const ref::BodyContacts rule(w);
+    const double h = w.physics.dt / w.physics.substeps;
+    auto sim = make(w);
+    double worst = 0;
+    int most_inside = 0;
+    for (int f = 1; f <= 30; ++f) {
+      sim->step_frame();
+      const ref::BodyContacts::Overlap o = rule.overlap(sim->state().x.data());
+      worst = std::max(worst, o.max_edge_depth);
+      most_inside = std::max(most_inside, o.vertices);
+    }
+    const SoftBodyRange& upper = w.bodies[1];
+    double vy = 0;
+    for (int i = upper.vertex_begin; i < upper.vertex_end; ++i) vy += sim->state().v[static_cast<std::size_t>(i)].y();
+    vy /= upper.vertex_end - upper.vertex_begin;
+    EXPECT_EQ(most_inside, 0) << label << ", " << speed << " m/s";
+    EXPECT_LE(worst, speed * h) << label << ", " << speed << " m/s";
+    EXPECT_GE(vy, -1e-3) << label << ", " << speed << " m/s";
+    std::printf("%s, crossed bars at %.1f m/s: deepest edge crossing %.3g m (v h %.3g m), end velocity %.3g m/s\n",
+                label.c_str(), speed, worst, speed * h, vy);
+  }
 }
 
 }  // namespace softmarch::test

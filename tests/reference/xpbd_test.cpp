@@ -797,14 +797,30 @@ TEST(XpbdBodies, BunnyDroppedOnASlabRestsOnIt) {
   EXPECT_EQ(d.inverted_tets, 0);
   EXPECT_NEAR(lowest, 0.2, 0.01);
   EXPECT_LE(inside, 5);
+  // Edges through the other body with neither end inside (the edge contacts' measure): deepest
+  // 7.3e-5 m measured; without edge contacts 1.13e-3 m (the slab's top edges poke into the
+  // bunny's coarse faces between its contact vertices). Bound: 1e-4 m, an order below that.
+  const double edge_depth = ref::BodyContacts(w).overlap(s.x.data()).max_edge_depth;
+  EXPECT_LE(edge_depth, 1e-4);
   // physics.body_contacts off: the bunny passes through the slab to the ground.
   SoftBodyWorld off = w;
   off.physics.body_contacts = false;
   ref::ReferenceSimulation through(off);
   for (int f = 0; f < 180; ++f) through.step_frame();
   EXPECT_LT(test::lowest_y(off, through.state(), 1), 0.01);
-  std::printf("on the slab: bunny's lowest point %.4f m (slab top 0.2 m), %d vertices inside, KE %.3g J\n", lowest, inside,
-              d.kinetic_energy);
+  std::printf("on the slab: bunny's lowest point %.4f m (slab top 0.2 m), %d vertices inside, deepest edge crossing %.3g m, "
+              "KE %.3g J\n",
+              lowest, inside, edge_depth, d.kinetic_energy);
+}
+
+// Edge against edge: two square bars crossed, the upper's bottom edge meeting the lower's top edge
+// halfway between vertices of both (test::crossed_bars_world), so that no vertex of either comes
+// near the other body until the edges are 5 cm into each other. The edge contacts must stop the
+// upper bar at the crossing (test::expect_crossed_edges_hold). Before them the edges passed
+// through each other.
+TEST(XpbdBodies, CrossedEdgesDoNotPassThrough) {
+  test::expect_crossed_edges_hold([](const SoftBodyWorld& w) { return std::make_unique<ref::ReferenceSimulation>(w); },
+                                  "reference");
 }
 
 // Body contacts conserve momentum: two bunnies thrown at each other in zero gravity (±1 m/s along
