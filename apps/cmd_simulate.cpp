@@ -29,6 +29,8 @@ collider) for N frames of physics.dt each, and writes
                         max_edge_strain, inverted_tets, contacts, max_ground_penetration,
                         body_penetrations and max_body_penetration (with physics.body_contacts:
                         boundary vertices of a body inside another, the deepest one's depth),
+                        edge_penetrations and max_edge_penetration (boundary edges through
+                        another body with neither end inside, the deepest point's depth),
                         non_finite, momentum x y z, solver_trouble
   DIR/final.node        positions after the last frame, bodies in scene order, vertices in input
                         order (with final.ele and final.face: the tets and surfaces, global indices)
@@ -150,6 +152,8 @@ int cmd_simulate(const std::vector<std::string>& args) {
       const ref::BodyContacts::Overlap o = body_contacts->overlap(st.x.data());
       fd.body_penetrations = o.vertices;
       fd.max_body_penetration = o.max_depth;
+      fd.edge_penetrations = o.edges;
+      fd.max_edge_penetration = o.max_edge_depth;
       if (o.max_depth > deepest) {
         deepest = o.max_depth;
         deepest_frame = f;

@@ -245,16 +245,17 @@ FrameDiagnostics diagnose(const SoftBodyWorld& w, const SimState& s, int frame, 
 
 std::string diagnostics_csv_header() {
   return "frame,time,kinetic_energy,potential_energy,elastic_energy,total_energy,volume_ratio,max_abs_volume_error,"
-         "max_edge_strain,inverted_tets,contacts,max_ground_penetration,body_penetrations,max_body_penetration,non_finite,momentum_x,momentum_y,momentum_z,solver_trouble\n";
+         "max_edge_strain,inverted_tets,contacts,max_ground_penetration,body_penetrations,max_body_penetration,"
+         "edge_penetrations,max_edge_penetration,non_finite,momentum_x,momentum_y,momentum_z,solver_trouble\n";
 }
 
 std::string diagnostics_csv_row(const FrameDiagnostics& d) {
   char buf[512];
-  std::snprintf(buf, sizeof buf, "%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.12g,%.9g,%.9g,%d,%d,%.9g,%d,%.9g,%d,%.9g,%.9g,%.9g,%d\n", d.frame, d.time,
+  std::snprintf(buf, sizeof buf, "%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.12g,%.9g,%.9g,%d,%d,%.9g,%d,%.9g,%d,%.9g,%d,%.9g,%.9g,%.9g,%d\n", d.frame, d.time,
                 d.kinetic_energy, d.potential_energy, d.elastic_energy,
                 d.kinetic_energy + d.potential_energy + d.elastic_energy, d.volume_ratio, d.max_abs_volume_error,
                 d.max_edge_strain, d.inverted_tets, d.contacts, d.max_ground_penetration, d.body_penetrations,
-                d.max_body_penetration, d.non_finite, d.momentum.x(), d.momentum.y(),
+                d.max_body_penetration, d.edge_penetrations, d.max_edge_penetration, d.non_finite, d.momentum.x(), d.momentum.y(),
                 d.momentum.z(), d.solver_trouble);
   return buf;
 }

@@ -130,6 +130,10 @@ struct FrameDiagnostics {
   // reference/xpbd/body_contact.h, BodyContacts::overlap); the caller sets them.
   int body_penetrations = 0;
   double max_body_penetration = 0;
+  // … and the boundary edges of a body through another with neither end inside, and the deepest
+  // point of one (m; the edge contacts' measure, BodyContacts::Overlap).
+  int edge_penetrations = 0;
+  double max_edge_penetration = 0;
   int non_finite = 0;  // particles whose position or velocity is NaN or infinite
   Vec3d momentum = Vec3d::Zero();  // kg m/s: Σ m v over unpinned particles
   // 1 when the frame's solve reported numerical trouble it went on past (Simulation::trouble():

@@ -24,7 +24,12 @@
 //     nodes are visited nearest first and pruned by the rule's beyond() (a near-tie may hold a
 //     lower index); a triangle gets the rule's bound from its box at the pair's start.
 // The same candidates, the same inside tests and the same triangle give the same bits; the test
-// XpbdBodyContact.FastSearchPushesTheSameBits checks it against the reference routine. The
+// XpbdBodyContact.FastSearchPushesTheSameBits checks it against the reference routine.
+// Edge contacts (the rule's, after the vertices): the same edges in the same order and the same
+// tests; an edge's crossings with B's triangles come from the triangle hierarchy (its nodes' boxes
+// grown by s and by how far the pushes have moved B since the pair's start, tested 8 at a time in
+// float, rounded outward, then the rule's own segment_may_cross and segment_crossing at a leaf),
+// and are sorted before use, so the order the tree visits them in does not matter. The
 // hierarchy is rebuilt (x_built the positions now, s = 0) when s passes a quarter of the mean
 // tet's extent, so that the grown boxes stay tight. A body with a non-finite position (where a box
 // bound could be NaN and hold nothing) is searched by the reference's routine itself.

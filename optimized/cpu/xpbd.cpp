@@ -20,7 +20,8 @@
 //   - body against body (physics.body_contacts): the reference's rule
 //     (reference/xpbd/body_contact.h, in double on the two bodies of each pair, converted from
 //     float and back), in the same place and order, its contacts found by per-body box
-//     hierarchies (body_contact.h: the same bits as the reference's grid per pair). A body that
+//     hierarchies (body_contact.h: the same bits as the reference's grid per pair); every pair's
+//     vertex contacts, then every pair's edge contacts (physics.edge_contacts), as the reference. A body that
 //     cannot meet another in a frame (its box, grown by how far its particles can move in the
 //     frame, overlaps no other's) steps
 //     its whole frame as one task; the others, grouped into islands (the connected components of

@@ -27,6 +27,30 @@
 // alone at any iteration count; now it holds from 4 (test XpbdBodies.BlockOnASlabSticksFromFour-
 // Iterations).
 //
+// Edge contacts (physics.edge_contacts, on by default). Two bodies can pass through each other
+// with no vertex inside either: a boundary edge (u, v) of A crossing a ridge of B (two bars
+// crossed, test XpbdBodies.CrossedEdgesDoNotPassThrough), or the slab's top edges poking into a
+// bunny's coarse faces between its contact vertices (1.1 mm deep in BunnyDroppedOnASlabRestsOnIt
+// before). Such an edge meets B's boundary at the parameters t_1 ≤ … ≤ t_k (segment against
+// triangle, Möller & Trumbore 1997); the stretch between two consecutive crossings lies in B or
+// outside it, and the rule takes the midpoints of the stretches widest first, the first one m =
+// (1 − σ) x_u + σ x_v that lies inside B (the vertex rule's test). m leaves B as a vertex would,
+// through B's nearest triangle to m, with the edge's two ends as its own side: ∇_u C = (1 − σ) n,
+// ∇_v C = σ n, so Δλ = −C/((1 − σ)² w_u + σ² w_v + Σ β_k² w_k) and the push, friction and
+// momentum are the vertex contact's with p's weight split between u and v (a vertex contact is
+// σ = 0 on the edge (p, p): the same arithmetic, the same bits as before edge contacts). One
+// contact an edge; an edge with an end inside B is the vertex rule's, and an edge with an end that
+// is a vertex contact of the pair in this substep is left to that contact: where a face of A lies
+// on a face of B, B's edges under it pass through A's face by what the vertex contacts leave, and
+// made contacts too they took a share of the normal load from the vertex contacts, whose cones then
+// let a block on a pinned slab at tan θ 0.4 slide 0.44 m in 1 s at 40 substeps × 16 (leaving out
+// the edges at the triangle's corners' vertex contacts too kept the bunny on the slab 1.1 mm deep).
+// A solver's pass runs every pair's vertex contacts first, then, the bodies' boxes taken again,
+// every pair's edge contacts (each ending with its own part of finish_pass): run pair by pair,
+// vertices then edges, the slab's edges found the block still inside it before the block's
+// vertices were pushed out, and took load and friction that were the vertices' (the block slid
+// 0.39822 m at tan θ 0.7, 10 × 4, below Coulomb's 0.40049).
+//
 // Where it sits in the loop: after each Gauss–Seidel sweep (after the sweep's collisions), over
 // the ordered pairs (A, B) of bodies whose boxes overlap or that hold contacts from an earlier pass
 // of the substep, A then B in body order; the positions the velocities are taken from include it,

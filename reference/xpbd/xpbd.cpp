@@ -44,8 +44,10 @@
 //        3b. after each sweep (and 3a), body against body (physics.body_contacts;
 //        body_contact.cpp): boundary vertices that entered another body are pushed out through its
 //        nearest boundary triangle, with static friction at the position level, over the ordered
-//        pairs of bodies whose boxes overlap, and after the last sweep their kinetic friction (under
-//        physics.solver direct they are rows of its system instead, direct.cpp)
+//        pairs of bodies whose boxes overlap, then (physics.edge_contacts) the boundary edges that
+//        pass through another body with neither end inside, at the middle of their crossing, over
+//        the pairs again; after the last sweep their kinetic friction (under physics.solver direct
+//        the vertex contacts are rows of its system instead, direct.cpp, and edges are not tested)
 //     4. velocities:  v = (x − x_prev) / h
 //     5. velocity pass for the particles in contact: restitution 0 (and dynamic friction under the
 //        direct solve, [M20] §3.6)

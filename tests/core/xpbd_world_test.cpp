@@ -122,7 +122,7 @@ TEST(XpbdWorld, DiagnosticsOfTheRestStateAndCsv) {
   EXPECT_EQ(count(header), count(row));
   for (const char* col : {"frame", "time", "kinetic_energy", "potential_energy", "volume_ratio", "max_abs_volume_error",
                           "max_edge_strain", "inverted_tets", "contacts", "body_penetrations", "max_body_penetration",
-                          "solver_trouble"})
+                          "edge_penetrations", "max_edge_penetration", "solver_trouble"})
     EXPECT_NE(header.find(col), std::string::npos) << col;
   // solver_trouble is the last column, as the caller set it.
   EXPECT_EQ(header.substr(header.rfind(',') + 1), "solver_trouble\n");
@@ -134,6 +134,8 @@ TEST(XpbdWorld, DiagnosticsOfTheRestStateAndCsv) {
   // under its two column names.
   d.body_penetrations = 7;
   d.max_body_penetration = 0.25;
+  d.edge_penetrations = 3;
+  d.max_edge_penetration = 0.125;
   const std::string bodies = diagnostics_csv_row(d);
   const auto column = [&](const std::string& name) { return std::count(header.begin(), header.begin() + header.find(name), ','); };
   auto field = [&](long k) {
@@ -143,6 +145,8 @@ TEST(XpbdWorld, DiagnosticsOfTheRestStateAndCsv) {
   };
   EXPECT_EQ(field(column("body_penetrations")), "7");
   EXPECT_EQ(field(column("max_body_penetration")), "0.25");
+  EXPECT_EQ(field(column("edge_penetrations")), "3");
+  EXPECT_EQ(field(column("max_edge_penetration")), "0.125");
 }
 
 TEST(XpbdWorld, SleepKeyParses) {
