@@ -366,25 +366,20 @@ int ContactSearch::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, V
   if (rule_.tets(b).empty() || rule_.surface(b).empty() || region.empty()) return finish();
   Body& B = bodies_[static_cast<std::size_t>(b)];
   double moved = 0;  // the most any vertex of B has moved since the pair's start (the rule's bound)
-  static const std::vector<int> kNoVertices;
-  static const std::vector<std::array<int, 2>> kNoEdges;
-  for (int i : part == Part::Edges ? kNoVertices : rule_.boundary_vertices(a)) {
-    // A vertex of A moves only by its own push, so it is where it was at the pair's start.
-    if (!region.contains(x[i])) continue;
-    if (!B.slack_current) measure(b, x);  // before the first push: at the pair's start
-    if (B.slack == kInf) {  // a non-finite position in B: the reference's own search
-      const int done = pushed + rule_.resolve(a, b, box_a, box_b, x, inv_mass, touched, x_prev, held, last, part);
-      B.moved_in_pair = false;
-      invalidate(a);
-      invalidate(b);
-      return done;
-    }
-    const Vec3d p = x[i];
-    if (!inside(b, p, x)) continue;
-    Vec3d beta;
-    const std::size_t t = nearest(b, p, x, moved, &beta);
-    ref::BodyContacts::Found found;
-    if (!ref::BodyContacts::contact(i, rule_.surface(b)[t], beta, x, &found)) continue;
+  // B measured at the pair's start, before its first push (a push follows a measure); false when
+  // B holds a non-finite position, which the reference's own search then takes (by_reference).
+  auto measured = [&] {
+    if (!B.slack_current) measure(b, x);
+    return B.slack != kInf;
+  };
+  auto by_reference = [&] {
+    const int done = pushed + rule_.resolve(a, b, box_a, box_b, x, inv_mass, touched, x_prev, held, last, part);
+    B.moved_in_pair = false;
+    invalidate(a);
+    invalidate(b);
+    return done;
+  };
+  auto push = [&](const ref::BodyContacts::Found& found) {
     if (!B.moved_in_pair) {  // keep the pair's starting positions before anything moves
       std::copy(x + rule_.vertex_begin(b), x + rule_.vertex_end(b), B.start.begin());
       B.moved_in_pair = true;
@@ -393,6 +388,19 @@ int ContactSearch::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, V
     if (ref::BodyContacts::push(found, with_friction, mu_s, x, x_prev, inv_mass, touched, &step, held)) ++pushed;
     else step = 0;
     moved += step * (1 + 1e-12) + 1e-15;  // as the rule rounds it up
+  };
+  static const std::vector<int> kNoVertices;
+  static const std::vector<std::array<int, 2>> kNoEdges;
+  for (int i : part == Part::Edges ? kNoVertices : rule_.boundary_vertices(a)) {
+    // A vertex of A moves only by its own push, so it is where it was at the pair's start.
+    if (!region.contains(x[i])) continue;
+    if (!measured()) return by_reference();
+    const Vec3d p = x[i];
+    if (!inside(b, p, x)) continue;
+    Vec3d beta;
+    const std::size_t t = nearest(b, p, x, moved, &beta);
+    ref::BodyContacts::Found found;
+    if (ref::BodyContacts::contact(i, rule_.surface(b)[t], beta, x, &found)) push(found);
   }
   // The rule's edge contacts, after the vertices (ref::BodyContacts, each_inside): the same edges,
   // the same crossings (sorted, so the tree's order does not matter), the same points and pushes.
@@ -404,14 +412,7 @@ int ContactSearch::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, V
     eb.extend(p);
     eb.extend(q);
     if (Aabb::intersect(eb, region).empty()) continue;
-    if (!B.slack_current) measure(b, x);  // nothing pushed yet: at the pair's start
-    if (B.slack == kInf) {  // as above; no push has happened (a push measures first)
-      const int done = pushed + rule_.resolve(a, b, box_a, box_b, x, inv_mass, touched, x_prev, held, last, part);
-      B.moved_in_pair = false;
-      invalidate(a);
-      invalidate(b);
-      return done;
-    }
+    if (!measured()) return by_reference();
     ts.clear();
     crossings(b, p, q, x, moved, ts);
     if (ts.size() < 2) continue;
@@ -422,16 +423,7 @@ int ContactSearch::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, V
       Vec3d beta;
       const std::size_t t = nearest(b, m, x, moved, &beta);
       ref::BodyContacts::Found found;
-      if (ref::BodyContacts::edge_contact(e[0], e[1], sigma, rule_.surface(b)[t], beta, x, &found)) {
-        if (!B.moved_in_pair) {
-          std::copy(x + rule_.vertex_begin(b), x + rule_.vertex_end(b), B.start.begin());
-          B.moved_in_pair = true;
-        }
-        double step = 0;
-        if (ref::BodyContacts::push(found, with_friction, mu_s, x, x_prev, inv_mass, touched, &step, held)) ++pushed;
-        else step = 0;
-        moved += step * (1 + 1e-12) + 1e-15;
-      }
+      if (ref::BodyContacts::edge_contact(e[0], e[1], sigma, rule_.surface(b)[t], beta, x, &found)) push(found);
       break;  // one contact point an edge
     }
   }
