@@ -143,6 +143,34 @@ void make_cull(const std::vector<std::vector<Aabb>>& level, std::vector<float>& 
     }
 }
 
+// Visits the leaves of a tree's float boxes (cull, cull_group, its level count) that meet the box
+// [lo, hi] (lanes: x, y, z), each node's children 8 at a time, depth first; leaf(slot) returns
+// true to stop (and then so does this).
+template <class Leaf>
+bool visit_cull(const std::vector<float>& cull, const std::vector<std::size_t>& cull_group, std::size_t levels,
+                const simd::F8 (&lo)[3], const simd::F8 (&hi)[3], Leaf&& leaf) {
+  struct Group {  // the children kFan·g .. kFan·g + kFan − 1 of level l + 1, which are nodes of level l
+    int level, group;
+  };
+  std::array<Group, 16 * kFan> stack;  // at most kFan a level: 16 levels is 8^16 items
+  std::size_t sp = 0;
+  stack[sp++] = {static_cast<int>(levels) - 1, 0};
+  while (sp > 0) {
+    const Group g = stack[--sp];
+    const std::size_t at = static_cast<std::size_t>(g.group) * kFan;
+    const float* c = &cull[(cull_group[static_cast<std::size_t>(g.level)] + static_cast<std::size_t>(g.group)) * 6 * kFan];
+    const simd::M8 m = (simd::F8::load(c) <= hi[0]) && (simd::F8::load(c + kFan) <= hi[1]) &&
+                       (simd::F8::load(c + 2 * kFan) <= hi[2]) && (simd::F8::load(c + 3 * kFan) >= lo[0]) &&
+                       (simd::F8::load(c + 4 * kFan) >= lo[1]) && (simd::F8::load(c + 5 * kFan) >= lo[2]);
+    for (int bits = simd::bits(m); bits != 0; bits &= bits - 1) {
+      const std::size_t j = at + static_cast<std::size_t>(__builtin_ctz(static_cast<unsigned>(bits)));
+      if (g.level > 0) stack[sp++] = {g.level - 1, static_cast<int>(j)};
+      else if (leaf(j)) return true;
+    }
+  }
+  return false;
+}
+
 }  // namespace
 
 ContactSearch::ContactSearch(const ref::BodyContacts& rule, const std::vector<Vec3d>& x0) : rule_(rule) {
@@ -221,33 +249,14 @@ bool ContactSearch::inside(int b, const Vec3d& p, const Vec3d* x) const {
   // widened by 1e-6 of the largest coordinate, several float roundings of p, p ± s (2⁻²⁴ each).
   const float sf = up(B.slack + 1e-6 * (1 + B.big));
   const float px = to_float(p.x()), py = to_float(p.y()), pz = to_float(p.z());
-  const simd::F8 hx(px + sf), hy(py + sf), hz(pz + sf), lx(px - sf), ly(py - sf), lz(pz - sf);
-  struct Group {  // the children kFan·g .. kFan·g + kFan − 1 of level l + 1, which are nodes of level l
-    int level, group;
-  };
-  std::array<Group, 16 * kFan> stack;  // at most kFan a level: 16 levels is 8^16 tets
-  std::size_t sp = 0;
-  stack[sp++] = {static_cast<int>(T.level.size()) - 1, 0};
-  while (sp > 0) {
-    const Group g = stack[--sp];
-    const std::size_t at = static_cast<std::size_t>(g.group) * kFan;
-    const float* c = &T.cull[(T.cull_group[static_cast<std::size_t>(g.level)] + static_cast<std::size_t>(g.group)) * 6 * kFan];
-    const simd::M8 m = (simd::F8::load(c) <= hx) && (simd::F8::load(c + kFan) <= hy) && (simd::F8::load(c + 2 * kFan) <= hz) &&
-                       (simd::F8::load(c + 3 * kFan) >= lx) && (simd::F8::load(c + 4 * kFan) >= ly) &&
-                       (simd::F8::load(c + 5 * kFan) >= lz);
-    for (int bits = simd::bits(m); bits != 0; bits &= bits - 1) {
-      const std::size_t j = at + static_cast<std::size_t>(__builtin_ctz(static_cast<unsigned>(bits)));
-      if (g.level == 0) {
-        const auto& t = tets[static_cast<std::size_t>(T.item[j])];
-        Aabb box;  // the tet's box at the pair's start: the rule's test
-        for (int v : t) box.extend(at_start(B, b, v, x));
-        if (holds(box, p) && ref::BodyContacts::in_tet(p, t, x)) return true;
-      } else {
-        stack[sp++] = {g.level - 1, static_cast<int>(j)};
-      }
-    }
-  }
-  return false;
+  const simd::F8 hi[3] = {simd::F8(px + sf), simd::F8(py + sf), simd::F8(pz + sf)};
+  const simd::F8 lo[3] = {simd::F8(px - sf), simd::F8(py - sf), simd::F8(pz - sf)};
+  return visit_cull(T.cull, T.cull_group, T.level.size(), lo, hi, [&](std::size_t j) {
+    const auto& t = tets[static_cast<std::size_t>(T.item[j])];
+    Aabb box;  // the tet's box at the pair's start: the rule's test
+    for (int v : t) box.extend(at_start(B, b, v, x));
+    return holds(box, p) && ref::BodyContacts::in_tet(p, t, x);
+  });
 }
 
 std::size_t ContactSearch::nearest(int b, const Vec3d& p, const Vec3d* x, double moved, Vec3d* beta) const {
@@ -309,39 +318,22 @@ void ContactSearch::crossings(int b, const Vec3d& p, const Vec3d& q, const Vec3d
   // A node's box, taken at x_built, grown by s, how far its triangles' vertices can have moved
   // since (the slack to the pair's start, the pushes' bound after it), holds their boxes now: a
   // node whose grown box misses the segment's box holds no triangle whose box meets it, which
-  // segment_crossing asks first. The nodes are tested 8 at a time in float, as inside() tests the
-  // tets' (their boxes rounded outward; the segment's box grown by s and widened by 1e-6 of the
-  // largest coordinate, rounded outward); a leaf then by the rule's own segment_may_cross.
+  // segment_crossing asks first. The nodes are tested in float, as inside() tests the tets' (their
+  // boxes rounded outward; the segment's box grown by s and widened by 1e-6 of the largest
+  // coordinate, rounded outward); a leaf then by the rule's own segment_may_cross.
   const double s = B.slack + moved;
   const double widen = 1e-6 * (1 + std::max({B.big, p.cwiseAbs().maxCoeff(), q.cwiseAbs().maxCoeff()}));
   const Vec3d lo = p.cwiseMin(q), hi = p.cwiseMax(q);
-  const simd::F8 hx(up(hi.x() + s + widen)), hy(up(hi.y() + s + widen)), hz(up(hi.z() + s + widen));
-  const simd::F8 lx(down(lo.x() - s - widen)), ly(down(lo.y() - s - widen)), lz(down(lo.z() - s - widen));
-  struct Group {  // the children kFan·g .. kFan·g + kFan − 1 of level l + 1, which are nodes of level l
-    int level, group;
-  };
-  std::array<Group, 16 * kFan> stack;
-  std::size_t sp = 0;
-  stack[sp++] = {static_cast<int>(T.level.size()) - 1, 0};
-  while (sp > 0) {
-    const Group g = stack[--sp];
-    const std::size_t at = static_cast<std::size_t>(g.group) * kFan;
-    const float* c = &T.cull[(T.cull_group[static_cast<std::size_t>(g.level)] + static_cast<std::size_t>(g.group)) * 6 * kFan];
-    const simd::M8 m = (simd::F8::load(c) <= hx) && (simd::F8::load(c + kFan) <= hy) && (simd::F8::load(c + 2 * kFan) <= hz) &&
-                       (simd::F8::load(c + 3 * kFan) >= lx) && (simd::F8::load(c + 4 * kFan) >= ly) &&
-                       (simd::F8::load(c + 5 * kFan) >= lz);
-    for (int bits = simd::bits(m); bits != 0; bits &= bits - 1) {
-      const std::size_t j = at + static_cast<std::size_t>(__builtin_ctz(static_cast<unsigned>(bits)));
-      if (g.level == 0) {
-        double t;
-        if (ref::BodyContacts::segment_may_cross(p, q, T.level[0][j], s) &&
-            ref::BodyContacts::segment_crossing(p, q, surface[static_cast<std::size_t>(T.item[j])], x, &t))
-          ts.push_back(t);
-      } else {
-        stack[sp++] = {g.level - 1, static_cast<int>(j)};
-      }
-    }
-  }
+  const simd::F8 h[3] = {simd::F8(up(hi.x() + s + widen)), simd::F8(up(hi.y() + s + widen)), simd::F8(up(hi.z() + s + widen))};
+  const simd::F8 l[3] = {simd::F8(down(lo.x() - s - widen)), simd::F8(down(lo.y() - s - widen)),
+                         simd::F8(down(lo.z() - s - widen))};
+  visit_cull(T.cull, T.cull_group, T.level.size(), l, h, [&](std::size_t j) {
+    double t;
+    if (ref::BodyContacts::segment_may_cross(p, q, T.level[0][j], s) &&
+        ref::BodyContacts::segment_crossing(p, q, surface[static_cast<std::size_t>(T.item[j])], x, &t))
+      ts.push_back(t);
+    return false;
+  });
 }
 
 int ContactSearch::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, Vec3d* x, const double* inv_mass,

@@ -148,8 +148,12 @@ double BodyContacts::distance2(const Vec3d& p, const std::array<int, 3>& f, cons
   return (p - q).squaredNorm();
 }
 
-bool BodyContacts::contact(int i, const std::array<int, 3>& f, const Vec3d& beta, const Vec3d* x, Found* out) {
-  const Vec3d& p = x[i];
+namespace {
+
+// The contact of point p through triangle f at beta (contact() and edge_contact() say whose p):
+// its triangle, beta, outward unit normal and C = n·(p − q); false when the triangle is degenerate
+// or p is not behind it.
+bool through(const Vec3d& p, const std::array<int, 3>& f, const Vec3d& beta, const Vec3d* x, BodyContacts::Found* out) {
   const Vec3d nrm = (x[f[1]] - x[f[0]]).cross(x[f[2]] - x[f[0]]);
   const double len = nrm.norm();
   if (!(len > 0)) return false;
@@ -157,11 +161,20 @@ bool BodyContacts::contact(int i, const std::array<int, 3>& f, const Vec3d& beta
   const Vec3d q = beta[0] * x[f[0]] + beta[1] * x[f[1]] + beta[2] * x[f[2]];
   const double C = n.dot(p - q);
   if (!(C < 0)) return false;
-  out->p = i;
   out->tri = f;
   out->beta = beta;
   out->n = n;
   out->C = C;
+  return true;
+}
+
+}  // namespace
+
+bool BodyContacts::contact(int i, const std::array<int, 3>& f, const Vec3d& beta, const Vec3d* x, Found* out) {
+  if (!through(x[i], f, beta, x, out)) return false;
+  out->p = i;
+  out->p2 = -1;
+  out->sigma = 0;
   return true;
 }
 
@@ -209,21 +222,10 @@ bool BodyContacts::segment_may_cross(const Vec3d& p, const Vec3d& q, const Aabb&
 
 bool BodyContacts::edge_contact(int u, int v, double sigma, const std::array<int, 3>& f, const Vec3d& beta, const Vec3d* x,
                                 Found* out) {
-  const Vec3d p = (1 - sigma) * x[u] + sigma * x[v];
-  const Vec3d nrm = (x[f[1]] - x[f[0]]).cross(x[f[2]] - x[f[0]]);
-  const double len = nrm.norm();
-  if (!(len > 0)) return false;
-  const Vec3d n = nrm / len;
-  const Vec3d q = beta[0] * x[f[0]] + beta[1] * x[f[1]] + beta[2] * x[f[2]];
-  const double C = n.dot(p - q);
-  if (!(C < 0)) return false;
+  if (!through((1 - sigma) * x[u] + sigma * x[v], f, beta, x, out)) return false;
   out->p = u;
   out->p2 = v;
   out->sigma = sigma;
-  out->tri = f;
-  out->beta = beta;
-  out->n = n;
-  out->C = C;
   return true;
 }
 
