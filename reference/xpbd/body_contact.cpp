@@ -578,11 +578,11 @@ double BodyContacts::apply_friction(const Found& f, double depth, double mu_s, d
 
 namespace {
 
-// The relative motion over the substep of a held contact's vertex against its triangle's point,
-// and the weight W = w_p + Σ β_k² w_k of moving it.
 // The weights of a contact's own side: 1 on p for a vertex, 1 − σ on p and σ on p2 for an edge.
 double own_weight(const BodyContacts::Held& h) { return h.p2 < 0 ? 1.0 : 1 - h.sigma; }
 
+// The relative motion over the substep of a held contact's own point (its vertex, or its edge's
+// point) against its triangle's point, and the weight W = Σ own weights² w + Σ β_k² w_k of moving it.
 Vec3d relative_motion(const BodyContacts::Held& h, const Vec3d* x, const Vec3d* x_prev) {
   Vec3d rel = own_weight(h) * (x[h.p] - x_prev[h.p]);
   if (h.p2 >= 0) rel += h.sigma * (x[h.p2] - x_prev[h.p2]);
