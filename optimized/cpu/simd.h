@@ -152,52 +152,90 @@ inline M8 vor(M8 a, M8 b) {
 }  // namespace softmarch::simd
 
 namespace softmarch::simd {
-// Positions stored as 4 floats per particle (x, y, z, 0). gather3 loads the three coordinates of
-// particles idx[0..8) into lanes; scatter_add3 adds lane values to them, component by component
-// (the same IEEE additions as one float at a time). The indices of one call must be distinct,
-// except for a particle to which every lane adds zeros (the dummy of padded groups).
+// Positions stored as 4 floats per particle (x, y, z, 0), a particle i at q + 4 i. The particles
+// are named by their offsets off[l] = 4 i (so an address is q + off, with no multiply). gather3
+// loads the three coordinates of the particles at off[0..8) into lanes; scatter3 stores lane
+// values as their coordinates (and 0 as the fourth float). The particles of one scatter3 must be
+// distinct, except for one to which every lane writes the same value (the dummy of padded groups).
 #if SOFTMARCH_SIMD_AVX2
 [[gnu::always_inline]] inline __m256 load_pair(const float* q, int a, int b) {
-  return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(q + 4 * static_cast<long>(a))),
-                              _mm_loadu_ps(q + 4 * static_cast<long>(b)), 1);
+  return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(q + a)), _mm_loadu_ps(q + b), 1);
 }
-[[gnu::always_inline]] inline void gather3(const float* q, const int* idx, F8* x, F8* y, F8* z) {
-  const __m256 r0 = load_pair(q, idx[0], idx[4]), r1 = load_pair(q, idx[1], idx[5]), r2 = load_pair(q, idx[2], idx[6]),
-               r3 = load_pair(q, idx[3], idx[7]);
+[[gnu::always_inline]] inline void gather3(const float* q, const int* off, F8* x, F8* y, F8* z) {
+  const __m256 r0 = load_pair(q, off[0], off[4]), r1 = load_pair(q, off[1], off[5]), r2 = load_pair(q, off[2], off[6]),
+               r3 = load_pair(q, off[3], off[7]);
   const __m256 t0 = _mm256_unpacklo_ps(r0, r1), t1 = _mm256_unpackhi_ps(r0, r1);  // x0 x1 y0 y1 | z0 z1 . .
   const __m256 t2 = _mm256_unpacklo_ps(r2, r3), t3 = _mm256_unpackhi_ps(r2, r3);
   x->v = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0));
   y->v = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2));
   z->v = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0));
 }
-[[gnu::always_inline]] inline void scatter_add3(float* q, const int* idx, F8 x, F8 y, F8 z) {
+[[gnu::always_inline]] inline void scatter3(float* q, const int* off, F8 x, F8 y, F8 z) {
   const __m256 zero = _mm256_setzero_ps();
-  const __m256 t0 = _mm256_unpacklo_ps(x.v, y.v), t1 = _mm256_unpackhi_ps(x.v, y.v);  // x0 y0 x1 y1 | x2 y2 x3 y3
+  const __m256 t0 = _mm256_unpacklo_ps(x.v, y.v), t1 = _mm256_unpackhi_ps(x.v, y.v);
   const __m256 t2 = _mm256_unpacklo_ps(z.v, zero), t3 = _mm256_unpackhi_ps(z.v, zero);
   const __m256 r[4] = {_mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0)), _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2)),
                        _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0)), _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2))};
   for (int l = 0; l < 4; ++l) {
-    float* a = q + 4 * static_cast<long>(idx[l]);
-    float* b = q + 4 * static_cast<long>(idx[l + 4]);
-    _mm_storeu_ps(a, _mm_add_ps(_mm_loadu_ps(a), _mm256_castps256_ps128(r[l])));
-    _mm_storeu_ps(b, _mm_add_ps(_mm_loadu_ps(b), _mm256_extractf128_ps(r[l], 1)));
+    _mm_storeu_ps(q + off[l], _mm256_castps256_ps128(r[l]));
+    _mm_storeu_ps(q + off[l + 4], _mm256_extractf128_ps(r[l], 1));
   }
 }
+// The same transposes for 8 consecutive particles: q[0..32) = x0 y0 z0 0 x1 y1 z1 0 ... (store_xyz0)
+// and back (load_xyz).
+[[gnu::always_inline]] inline void store_xyz0(float* q, F8 x, F8 y, F8 z) {
+  const __m256 zero = _mm256_setzero_ps();
+  const __m256 t0 = _mm256_unpacklo_ps(x.v, y.v), t1 = _mm256_unpackhi_ps(x.v, y.v);
+  const __m256 t2 = _mm256_unpacklo_ps(z.v, zero), t3 = _mm256_unpackhi_ps(z.v, zero);
+  const __m256 r0 = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0)), r1 = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2)),
+               r2 = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0)), r3 = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2));
+  // r_l holds particles l (low half) and l + 4 (high half).
+  _mm256_storeu_ps(q, _mm256_permute2f128_ps(r0, r1, 0x20));
+  _mm256_storeu_ps(q + 8, _mm256_permute2f128_ps(r2, r3, 0x20));
+  _mm256_storeu_ps(q + 16, _mm256_permute2f128_ps(r0, r1, 0x31));
+  _mm256_storeu_ps(q + 24, _mm256_permute2f128_ps(r2, r3, 0x31));
+}
+[[gnu::always_inline]] inline void load_xyz(const float* q, F8* x, F8* y, F8* z) {
+  const __m256 a = _mm256_loadu_ps(q), b = _mm256_loadu_ps(q + 8), c = _mm256_loadu_ps(q + 16), d = _mm256_loadu_ps(q + 24);
+  const __m256 r0 = _mm256_permute2f128_ps(a, c, 0x20), r1 = _mm256_permute2f128_ps(a, c, 0x31),
+               r2 = _mm256_permute2f128_ps(b, d, 0x20), r3 = _mm256_permute2f128_ps(b, d, 0x31);
+  const __m256 t0 = _mm256_unpacklo_ps(r0, r1), t1 = _mm256_unpackhi_ps(r0, r1);
+  const __m256 t2 = _mm256_unpacklo_ps(r2, r3), t3 = _mm256_unpackhi_ps(r2, r3);
+  x->v = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0));
+  y->v = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2));
+  z->v = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0));
+}
 #else
-inline void gather3(const float* q, const int* idx, F8* x, F8* y, F8* z) {
+inline void store_xyz0(float* q, F8 x, F8 y, F8 z) {
   for (int l = 0; l < kLanes; ++l) {
-    const float* a = q + 4 * static_cast<long>(idx[l]);
+    q[4 * l] = x.v[l];
+    q[4 * l + 1] = y.v[l];
+    q[4 * l + 2] = z.v[l];
+    q[4 * l + 3] = 0.0f;
+  }
+}
+inline void load_xyz(const float* q, F8* x, F8* y, F8* z) {
+  for (int l = 0; l < kLanes; ++l) {
+    x->v[l] = q[4 * l];
+    y->v[l] = q[4 * l + 1];
+    z->v[l] = q[4 * l + 2];
+  }
+}
+inline void scatter3(float* q, const int* off, F8 x, F8 y, F8 z) {
+  for (int l = 0; l < kLanes; ++l) {
+    float* a = q + off[l];
+    a[0] = x.v[l];
+    a[1] = y.v[l];
+    a[2] = z.v[l];
+    a[3] = 0.0f;
+  }
+}
+inline void gather3(const float* q, const int* off, F8* x, F8* y, F8* z) {
+  for (int l = 0; l < kLanes; ++l) {
+    const float* a = q + off[l];
     x->v[l] = a[0];
     y->v[l] = a[1];
     z->v[l] = a[2];
-  }
-}
-inline void scatter_add3(float* q, const int* idx, F8 x, F8 y, F8 z) {
-  for (int l = 0; l < kLanes; ++l) {
-    float* a = q + 4 * static_cast<long>(idx[l]);
-    a[0] += x.v[l];
-    a[1] += y.v[l];
-    a[2] += z.v[l];
   }
 }
 #endif

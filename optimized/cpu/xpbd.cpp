@@ -5,6 +5,12 @@
 //   - each body's edges, then its tets, in colour order (greedy colouring over shared particles);
 //     a colour's constraints are independent, so solving them 8 lanes at a time, or split over
 //     threads, gives the same bits as one after the other (-ffp-contract=off, IEEE lane ops);
+//   - a sweep reads each constraint's particles (gather3) and stores their corrected positions
+//     (scatter3: x + Δx, the same addition as adding Δx in place); λ is not cleared at a substep's
+//     start: the first sweep takes it as 0 and stores its Δλ;
+//   - two groups of 8 are solved as one (F16) so that their dependency chains overlap; the
+//     sweeps have an AVX-512 build (x86-64-v4: 32 vector registers) taken where the CPU has it,
+//     with the same operations (solve_colours);
 //   - bodies share no particle and no constraint, so each body's whole frame runs as one task;
 //   - SDF contacts: the world is split into its objects (union_objects), each with its bounding box;
 //     a body evaluates only the objects whose box meets its own, and only for its particles inside
@@ -54,7 +60,7 @@ namespace {
 using simd::F8;
 using simd::kLanes;
 constexpr float kInfF = std::numeric_limits<float>::infinity();
-constexpr std::size_t kPadFrom = 6;
+constexpr std::size_t kPadFrom = 4;
 
 // ---- colouring ------------------------------------------------------------------------------
 
@@ -136,6 +142,30 @@ inline bool vand(bool a, bool b) { return a && b; }
 inline simd::M8 vand(simd::M8 a, simd::M8 b) { return a && b; }
 inline float vmax_(float a, float b) { return a > b ? a : b; }
 
+// Two groups of 8 lanes solved as one: every operation is done on the first group, then on the
+// second, so the two groups' dependency chains (gather, square root, division, scatter) sit side
+// by side in the instruction stream and overlap in the core. The lanes' operations are those of
+// F8, so the bits are the same.
+struct F16 {
+  F8 a, b;
+  F16() = default;
+  F16(float s) : a(s), b(s) {}  // NOLINT: broadcast on purpose
+  F16(F8 x, F8 y) : a(x), b(y) {}
+};
+struct M16 {
+  simd::M8 a, b;
+};
+inline F16 operator+(F16 x, F16 y) { return {x.a + y.a, x.b + y.b}; }
+inline F16 operator-(F16 x, F16 y) { return {x.a - y.a, x.b - y.b}; }
+inline F16 operator*(F16 x, F16 y) { return {x.a * y.a, x.b * y.b}; }
+inline F16 operator/(F16 x, F16 y) { return {x.a / y.a, x.b / y.b}; }
+inline F16 operator-(F16 x) { return {-x.a, -x.b}; }
+inline M16 operator>(F16 x, F16 y) { return {x.a > y.a, x.b > y.b}; }
+inline M16 operator<=(F16 x, F16 y) { return {x.a <= y.a, x.b <= y.b}; }
+inline F16 vsel(M16 m, F16 x, F16 y) { return {simd::select(m.a, x.a, y.a), simd::select(m.b, x.b, y.b)}; }
+inline F16 vsqrt_(F16 x) { return {simd::sqrt(x.a), simd::sqrt(x.b)}; }
+inline M16 vand(M16 x, M16 y) { return {x.a && y.a, x.b && y.b}; }
+
 template <class T>
 struct V3 {
   T x, y, z;
@@ -159,24 +189,25 @@ struct Particles {
   std::vector<float> q;  // the positions during the sweeps, (x, y, z, 0) per particle
 };
 
-// Loads lane values of particle indices idx[0..L) into T (L = 1 or 8). The sweeps read and write
-// positions in q, 4 floats per particle (x, y, z, 0), so that 8 particles load as 8 vector loads and
-// a transpose, and their corrections add back the same way (simd::gather3, simd::scatter_add3).
+// Loads lane values of the particles at q offsets off[0..L) into T (L = 1, 8 or 16). The sweeps
+// read and write positions in q, 4 floats per particle (x, y, z, 0), so that 8 particles load as 8
+// vector loads and a transpose, and their corrected positions store back the same way
+// (simd::gather3, simd::scatter3).
 template <class T>
 struct Lanes;
 template <>
 struct Lanes<float> {
   static V3<float> pos(const float* q, const int* i) {
-    const float* a = q + 4 * static_cast<std::size_t>(i[0]);
+    const float* a = q + i[0];
     return {a[0], a[1], a[2]};
   }
   static float load(const float* a) { return a[0]; }
   static void store(float v, float* a) { a[0] = v; }
-  static void add(float* q, const int* i, const V3<float>& d) {
-    float* a = q + 4 * static_cast<std::size_t>(i[0]);
-    a[0] += d.x;
-    a[1] += d.y;
-    a[2] += d.z;
+  static void set(float* q, const int* i, const V3<float>& v) {
+    float* a = q + i[0];
+    a[0] = v.x;
+    a[1] = v.y;
+    a[2] = v.z;
   }
 };
 template <>
@@ -188,10 +219,29 @@ struct Lanes<F8> {
   }
   static F8 load(const float* a) { return F8::load(a); }
   static void store(F8 v, float* a) { v.store(a); }
-  static void add(float* q, const int* i, const V3<F8>& d) { simd::scatter_add3(q, i, d.x, d.y, d.z); }
+  static void set(float* q, const int* i, const V3<F8>& v) { simd::scatter3(q, i, v.x, v.y, v.z); }
+};
+template <>
+struct Lanes<F16> {
+  [[gnu::always_inline]] static V3<F16> pos(const float* q, const int* i) {
+    V3<F16> r;
+    simd::gather3(q, i, &r.x.a, &r.y.a, &r.z.a);
+    simd::gather3(q, i + kLanes, &r.x.b, &r.y.b, &r.z.b);
+    return r;
+  }
+  static F16 load(const float* a) { return {F8::load(a), F8::load(a + kLanes)}; }
+  static void store(F16 v, float* a) {
+    v.a.store(a);
+    v.b.store(a + kLanes);
+  }
+  static void set(float* q, const int* i, const V3<F16>& v) {
+    simd::scatter3(q, i, v.x.a, v.y.a, v.z.a);
+    simd::scatter3(q, i + kLanes, v.x.b, v.y.b, v.z.b);
+  }
 };
 
-// Constraint data of one body, in colour order, SoA.
+// Constraint data of one body, in colour order, SoA. The particles are given by their offsets in
+// the sweeps' positions q (4 × the particle's index: simd::gather3).
 struct EdgeSoA {
   std::vector<int> a, b;
   std::vector<float> rest, alpha, lambda;
@@ -216,9 +266,10 @@ struct TetSoA {
   bool any_nh = false, any_volume = false;
 };
 
-// Distance constraints k .. k+L of one colour (reference solve_distance and project).
+// Distance constraints k .. k+L of one colour (reference solve_distance and project). `first`: the
+// substep's first sweep, where λ is 0 (it is not loaded; the store sets it for the next sweeps).
 template <class T>
-void solve_edges(float* p, EdgeSoA& e, std::size_t k) {
+[[gnu::always_inline]] inline void solve_edges(float* p, EdgeSoA& e, std::size_t k, bool first) {
   const int* ia = &e.a[k];
   const int* ib = &e.b[k];
   const V3<T> xa = Lanes<T>::pos(p, ia), xb = Lanes<T>::pos(p, ib);
@@ -234,20 +285,21 @@ void solve_edges(float* p, EdgeSoA& e, std::size_t k) {
   const T nn = dot(n, n);
   const T denom = wa * nn + wb * nn + alpha_tilde;
   const auto active = vand(has_direction, denom > T(0.0f));
-  T lambda = Lanes<T>::load(&e.lambda[k]);
+  const T lambda = first ? T(0.0f) : Lanes<T>::load(&e.lambda[k]);
   const T dl = vsel(active, (-C - alpha_tilde * lambda) / vsel(active, denom, T(1.0f)), T(0.0f));
   Lanes<T>::store(lambda + dl, &e.lambda[k]);
-  Lanes<T>::add(p, ia, (wa * dl) * n);
-  Lanes<T>::add(p, ib, (T(0.0f) - wb * dl) * n);
+  Lanes<T>::set(p, ia, xa + (wa * dl) * n);
+  Lanes<T>::set(p, ib, xb + (T(0.0f) - wb * dl) * n);
 }
 
 // Tet constraints of one colour: the volume constraint (reference solve_volume) or the
 // Neo-Hookean pair solved together (reference solve_neo_hookean).
 template <class T>
-void solve_volume(float* p, TetSoA& t, std::size_t k) {
+[[gnu::always_inline]] inline void solve_volume(float* p, TetSoA& t, std::size_t k, bool first) {
   const int* idx[4] = {&t.i0[k], &t.i1[k], &t.i2[k], &t.i3[k]};
-  const V3<T> x0 = Lanes<T>::pos(p, idx[0]), x1 = Lanes<T>::pos(p, idx[1]), x2 = Lanes<T>::pos(p, idx[2]),
-              x3 = Lanes<T>::pos(p, idx[3]);
+  const V3<T> x[4] = {Lanes<T>::pos(p, idx[0]), Lanes<T>::pos(p, idx[1]), Lanes<T>::pos(p, idx[2]),
+                      Lanes<T>::pos(p, idx[3])};
+  const V3<T>&x0 = x[0], &x1 = x[1], &x2 = x[2], &x3 = x[3];
   V3<T> g[4];
   const T sixth = T(1.0f / 6.0f);
   g[1] = sixth * cross(x2 - x0, x3 - x0);
@@ -264,19 +316,20 @@ void solve_volume(float* p, TetSoA& t, std::size_t k) {
   const T alpha_tilde = Lanes<T>::load(&t.alpha[k]);
   denom = denom + alpha_tilde;
   const auto active = denom > T(0.0f);
-  T lambda = Lanes<T>::load(&t.lambda[k]);
+  const T lambda = first ? T(0.0f) : Lanes<T>::load(&t.lambda[k]);
   const T C = V - Lanes<T>::load(&t.rest[k]);
   const T dl = vsel(active, (-C - alpha_tilde * lambda) / vsel(active, denom, T(1.0f)), T(0.0f));
   Lanes<T>::store(lambda + dl, &t.lambda[k]);
   Lanes<T>::store(vsel(vand(active, V <= T(0.0f)), T(1.0f), T(0.0f)), &t.inverted[k]);
-  for (int c = 0; c < 4; ++c) Lanes<T>::add(p, idx[c], (w[c] * dl) * g[c]);
+  for (int c = 0; c < 4; ++c) Lanes<T>::set(p, idx[c], x[c] + (w[c] * dl) * g[c]);
 }
 
 template <class T>
-void solve_neo_hookean(float* p, TetSoA& t, std::size_t k, float inv_h2) {
+[[gnu::always_inline]] inline void solve_neo_hookean(float* p, TetSoA& t, std::size_t k, float inv_h2, bool first) {
   const int* idx[4] = {&t.i0[k], &t.i1[k], &t.i2[k], &t.i3[k]};
-  const V3<T> x0 = Lanes<T>::pos(p, idx[0]);
-  const V3<T> e[3] = {Lanes<T>::pos(p, idx[1]) - x0, Lanes<T>::pos(p, idx[2]) - x0, Lanes<T>::pos(p, idx[3]) - x0};
+  const V3<T> x[4] = {Lanes<T>::pos(p, idx[0]), Lanes<T>::pos(p, idx[1]), Lanes<T>::pos(p, idx[2]),
+                      Lanes<T>::pos(p, idx[3])};
+  const V3<T> e[3] = {x[1] - x[0], x[2] - x[0], x[3] - x[0]};
   T Dm[9];  // D_m⁻¹ row-major
   for (int r = 0; r < 9; ++r) Dm[r] = Lanes<T>::load(&t.dm[r][k]);
   // F = D_s D_m⁻¹: column j of F = Σ_k e_k Dm(k, j).
@@ -305,7 +358,7 @@ void solve_neo_hookean(float* p, TetSoA& t, std::size_t k, float inv_h2) {
     B = B + w[c] * dot(gD[c], gH[c]);
     D = D + w[c] * dot(gH[c], gH[c]);
   }
-  T lD = Lanes<T>::load(&t.lambda[k]), lH = Lanes<T>::load(&t.lambda2[k]);
+  const T lD = first ? T(0.0f) : Lanes<T>::load(&t.lambda[k]), lH = first ? T(0.0f) : Lanes<T>::load(&t.lambda2[k]);
   const T rD = T(0.0f) - CD - aD * lD, rH = T(0.0f) - CH - aH * lH;
   const T det = A * D - B * B;
   const auto active = vand(has_gradient, det > T(0.0f));
@@ -313,17 +366,18 @@ void solve_neo_hookean(float* p, TetSoA& t, std::size_t k, float inv_h2) {
   const T dD = vsel(active, (D * rD - B * rH) / safe, T(0.0f)), dH = vsel(active, (A * rH - B * rD) / safe, T(0.0f));
   Lanes<T>::store(lD + dD, &t.lambda[k]);
   Lanes<T>::store(lH + dH, &t.lambda2[k]);
-  for (int c = 0; c < 4; ++c) Lanes<T>::add(p, idx[c], w[c] * dD * gD[c] + w[c] * dH * gH[c]);
+  for (int c = 0; c < 4; ++c) Lanes<T>::set(p, idx[c], x[c] + (w[c] * dD * gD[c] + w[c] * dH * gH[c]));
 }
 
 // Runs `kernel<T>(k)` over [begin, end) of one colour: groups of 8 lanes, then single lanes; a big
 // colour (2048 or more) is split over threads in blocks of 512 (the constraints are independent, so the split
 // changes no bit).
-template <class F8Kernel, class F1Kernel>
-void for_colour(std::size_t begin, std::size_t end, F8Kernel&& k8, F1Kernel&& k1) {
+template <class F16Kernel, class F8Kernel, class F1Kernel>
+[[gnu::always_inline]] inline void for_colour(std::size_t begin, std::size_t end, F16Kernel&& k16, F8Kernel&& k8, F1Kernel&& k1) {
   constexpr std::size_t kBlock = 512, kParallel = 2048;
-  auto run = [&](std::size_t b, std::size_t e) {
+  auto run = [&](std::size_t b, std::size_t e) __attribute__((always_inline)) {
     std::size_t k = b;
+    for (; k + 2 * kLanes <= e; k += 2 * kLanes) k16(k);
     for (; k + kLanes <= e; k += kLanes) k8(k);
     for (; k < e; ++k) k1(k);
   };
@@ -337,6 +391,47 @@ void for_colour(std::size_t begin, std::size_t end, F8Kernel&& k8, F1Kernel&& k1
   });
 }
 
+// One sweep of a body's constraints over its positions q: the edge colours in order, then the tet
+// colours. Compiled twice: as the rest of this file (AVX2), and, with GCC and AVX2, for x86-64-v4
+// (AVX-512), whose 32 vector registers hold the two groups of an F16 without spilling; the
+// simulation takes the second where the CPU has it (OptimizedXpbdOptions::avx512). Both do the
+// same F8 operations, with no FMA (-ffp-contract=off), so they give the same bits (test
+// XpbdOptimized.SameBitsWithOrWithoutAvx512).
+[[gnu::always_inline]] inline void solve_colours_body(float* q, EdgeSoA& edges, TetSoA& tets, float inv_h2, bool first) {
+  for (std::size_t c = 0; c + 1 < edges.starts.size(); ++c)
+    for_colour(static_cast<std::size_t>(edges.starts[c]), static_cast<std::size_t>(edges.starts[c + 1]),
+               [&](std::size_t k) __attribute__((always_inline)) { solve_edges<F16>(q, edges, k, first); },
+               [&](std::size_t k) __attribute__((always_inline)) { solve_edges<F8>(q, edges, k, first); },
+               [&](std::size_t k) __attribute__((always_inline)) { solve_edges<float>(q, edges, k, first); });
+  for (std::size_t c = 0; c + 1 < tets.starts.size(); ++c) {
+    const auto tb = static_cast<std::size_t>(tets.starts[c]), te = static_cast<std::size_t>(tets.starts[c + 1]);
+    if (tets.any_nh)
+      for_colour(tb, te, [&](std::size_t k) __attribute__((always_inline)) { solve_neo_hookean<F16>(q, tets, k, inv_h2, first); },
+                 [&](std::size_t k) __attribute__((always_inline)) { solve_neo_hookean<F8>(q, tets, k, inv_h2, first); },
+                 [&](std::size_t k) __attribute__((always_inline)) { solve_neo_hookean<float>(q, tets, k, inv_h2, first); });
+    else
+      for_colour(tb, te, [&](std::size_t k) __attribute__((always_inline)) { solve_volume<F16>(q, tets, k, first); },
+                 [&](std::size_t k) __attribute__((always_inline)) { solve_volume<F8>(q, tets, k, first); },
+                 [&](std::size_t k) __attribute__((always_inline)) { solve_volume<float>(q, tets, k, first); });
+  }
+}
+void solve_colours(float* q, EdgeSoA& edges, TetSoA& tets, float inv_h2, bool first) {
+  solve_colours_body(q, edges, tets, inv_h2, first);
+}
+#if SOFTMARCH_SIMD_AVX2 && defined(__GNUC__) && !defined(__clang__)
+constexpr bool kHaveAvx512Build = true;
+[[gnu::target("arch=x86-64-v4")]] void solve_colours_avx512(float* q, EdgeSoA& edges, TetSoA& tets, float inv_h2, bool first) {
+  solve_colours_body(q, edges, tets, inv_h2, first);
+}
+bool cpu_has_avx512() { return __builtin_cpu_supports("x86-64-v4") != 0; }
+#else
+constexpr bool kHaveAvx512Build = false;
+void solve_colours_avx512(float* q, EdgeSoA& edges, TetSoA& tets, float inv_h2, bool first) {
+  solve_colours_body(q, edges, tets, inv_h2, first);
+}
+bool cpu_has_avx512() { return false; }
+#endif
+
 struct Body {
   int v_begin = 0, v_end = 0;
   int calm_frames = 0;   // frames in a row with every particle slower than physics.sleep_speed
@@ -344,6 +439,9 @@ struct Body {
   float mu_s = 0, mu_d = 0;
   EdgeSoA edges;
   TetSoA tets;
+  // sdf_collisions' scratch, kept so that a sweep allocates nothing: the SDF parts near the
+  // body and its particles near them.
+  std::vector<int> near_parts, near_particles;
 };
 
 class OptimizedSimulation final : public Simulation {
@@ -360,12 +458,12 @@ class OptimizedSimulation final : public Simulation {
   // the body pass after each sweep (step_island).
   void substep_positions(Body& b);
   void begin_substep(Body& b);
-  void sweep(Body& b);
+  void sweep(Body& b, bool first);
   void end_sweeps(Body& b);
   void substep_velocities(Body& b);
   static void soften_inverted(Body& b);
-  void collisions(const Body& b);
-  void sdf_collisions(const Body& b);
+  void collisions(Body& b);
+  void sdf_collisions(Body& b);
   void contact(const Body& b, std::size_t i, float nx, float ny, float nz, float depth, float& own, std::array<float, 3>& F);
   void static_friction(const Body& b, std::size_t i, float nx, float ny, float nz, float own, std::array<float, 3>& F);
   void kinetic_friction(const Body& b);
@@ -407,6 +505,7 @@ class OptimizedSimulation final : public Simulation {
     void distance8(const float* X, const float* Y, const float* Z, float* out) const;
   };
   bool cull_sdf_ = true;
+  bool avx512_ = false;  // the sweeps' AVX-512 build (solve_colours_avx512)
   bool lockstep_all_ = false;
   bool reference_contact_search_ = false;
   std::optional<ref::BodyContacts> body_contacts_;  // with two bodies or more
@@ -437,7 +536,8 @@ void OptimizedSimulation::SdfPart::distance8(const float* X, const float* Y, con
 }
 
 OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const OptimizedXpbdOptions& opts)
-    : ph_(w.physics), h_(static_cast<float>(w.physics.dt / w.physics.substeps)), cull_sdf_(opts.cull_sdf), lockstep_all_(opts.lockstep_all),
+    : ph_(w.physics), h_(static_cast<float>(w.physics.dt / w.physics.substeps)), cull_sdf_(opts.cull_sdf),
+      avx512_(opts.avx512 && kHaveAvx512Build && cpu_has_avx512()), lockstep_all_(opts.lockstep_all),
       reference_contact_search_(opts.reference_contact_search) {
   const std::size_t n = w.x.size();
   for (auto* a : {&p_.x, &p_.y, &p_.z, &p_.px, &p_.py, &p_.pz, &p_.vx, &p_.vy, &p_.vz, &p_.w}) a->resize(n);
@@ -450,6 +550,8 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     p_.vz[i] = static_cast<float>(w.v[i].z());
     p_.w[i] = static_cast<float>(w.inv_mass[i]);
   }
+  if (n >= static_cast<std::size_t>(std::numeric_limits<int>::max() / 4))
+    throw std::invalid_argument("optimized xpbd: " + std::to_string(n) + " particles: more than its int offsets address");
   p_.q.assign(4 * (n + 1), 0.0f);  // and the dummy particle n
   active_.assign(n, 0);
   touched_.assign(n, 0);
@@ -485,16 +587,16 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
       for (std::size_t k = cb; k < ce; ++k) {
         const auto u = static_cast<std::size_t>(o.edges[k]);
         slot_of_edge[u] = static_cast<int>(b.edges.a.size());
-        b.edges.a.push_back(w.edges[u][0]);
-        b.edges.b.push_back(w.edges[u][1]);
+        b.edges.a.push_back(4 * w.edges[u][0]);
+        b.edges.b.push_back(4 * w.edges[u][1]);
         b.edges.rest.push_back(static_cast<float>(w.edge_rest[u]));
         b.edges.alpha.push_back(static_cast<float>(w.edge_compliance[u] / (h * h)));
         b.edges.wa.push_back(p_.w[static_cast<std::size_t>(w.edges[u][0])]);
         b.edges.wb.push_back(p_.w[static_cast<std::size_t>(w.edges[u][1])]);
       }
       for (std::size_t k = pad(ce - cb); k > 0; --k) {  // l = 0: skipped as coincident
-        b.edges.a.push_back(dummy);
-        b.edges.b.push_back(dummy);
+        b.edges.a.push_back(4 * dummy);
+        b.edges.b.push_back(4 * dummy);
         b.edges.rest.push_back(0.0f);
         b.edges.alpha.push_back(0.0f);
         b.edges.wa.push_back(0.0f);
@@ -509,10 +611,10 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
       const auto cb = static_cast<std::size_t>(o.tet_starts[c]), ce = static_cast<std::size_t>(o.tet_starts[c + 1]);
       for (std::size_t k = cb; k < ce; ++k) {
         const auto u = static_cast<std::size_t>(o.tets[k]);
-        b.tets.i0.push_back(w.tets[u][0]);
-        b.tets.i1.push_back(w.tets[u][1]);
-        b.tets.i2.push_back(w.tets[u][2]);
-        b.tets.i3.push_back(w.tets[u][3]);
+        b.tets.i0.push_back(4 * w.tets[u][0]);
+        b.tets.i1.push_back(4 * w.tets[u][1]);
+        b.tets.i2.push_back(4 * w.tets[u][2]);
+        b.tets.i3.push_back(4 * w.tets[u][3]);
         for (int q = 0; q < 4; ++q) b.tets.w[q].push_back(p_.w[static_cast<std::size_t>(w.tets[u][static_cast<std::size_t>(q)])]);
         b.tets.rest.push_back(static_cast<float>(w.tet_rest_volume[u]));
         const bool nh = w.nh_mu[u] > 0;
@@ -538,7 +640,7 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
       // Volume: the gradients are 0, so the denominator is 0 and the lane inactive. Neo-Hookean:
       // D_m⁻¹ = 0 gives F = 0, C_D = 0, and the lane is inactive the same way.
       for (std::size_t k = pad(ce - cb); k > 0; --k) {
-        for (auto* v : {&b.tets.i0, &b.tets.i1, &b.tets.i2, &b.tets.i3}) v->push_back(dummy);
+        for (auto* v : {&b.tets.i0, &b.tets.i1, &b.tets.i2, &b.tets.i3}) v->push_back(4 * dummy);
         b.tets.edge_slot.push_back({-1, -1, -1, -1, -1, -1});
         b.tets.inverted.push_back(0.0f);
         for (auto& v : b.tets.w) v.push_back(0.0f);
@@ -638,7 +740,7 @@ void OptimizedSimulation::contact(const Body& b, std::size_t i, float nx, float 
   if (b.mu_s > 0 || b.mu_d > 0) static_friction(b, i, nx, ny, nz, own, F);
 }
 
-void OptimizedSimulation::collisions(const Body& b) {
+void OptimizedSimulation::collisions(Body& b) {
   const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
   const bool friction = b.mu_s > 0 || b.mu_d > 0;
   // As the reference: a contact that pushed earlier in the substep keeps its friction where the
@@ -659,53 +761,89 @@ void OptimizedSimulation::collisions(const Body& b) {
       if (!sdf_hit_[i] && sdf_depth_[i] > 0) static_friction(b, i, sdf_nx_[i], sdf_ny_[i], sdf_nz_[i], sdf_depth_[i], sdf_friction_[i]);
 }
 
-void OptimizedSimulation::sdf_collisions(const Body& b) {
+void OptimizedSimulation::sdf_collisions(Body& b) {
   const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
   // Cull: the parts whose box meets the body's box, then the particles inside one of those boxes.
   // A culled part has f > 0 at every particle tested, so the minimum over the chosen parts equals
   // the whole union's wherever it is negative, and which part gives it (the first of the least,
   // in world order) is the same: culling changes no bit (tested with cull_sdf off).
-  std::vector<const SdfPart*> parts;
-  std::vector<int> near;
+  std::vector<int>& part_index = b.near_parts;
+  std::vector<int>& near = b.near_particles;
+  part_index.clear();
+  near.clear();
   if (cull_sdf_) {
     // In float, against each part's box grown by 2 mm and rounded outward, so a particle the
     // double test would keep is kept (an extra one changes nothing: no part is negative outside
-    // its box).
+    // its box). The body's box and the particles' tests 8 particles at a time: min, max and the
+    // comparisons are exact, so they decide as one particle at a time would.
     float blo[3] = {kInfF, kInfF, kInfF}, bhi[3] = {-kInfF, -kInfF, -kInfF};
-    for (std::size_t i = lo; i < hi; ++i) {
-      const float c[3] = {p_.x[i], p_.y[i], p_.z[i]};
+    {
+      F8 lo8[3] = {F8(kInfF), F8(kInfF), F8(kInfF)}, hi8[3] = {F8(-kInfF), F8(-kInfF), F8(-kInfF)};
+      const float* c[3] = {p_.x.data(), p_.y.data(), p_.z.data()};
+      std::size_t i = lo;
+      for (; i + kLanes <= hi; i += kLanes)
+        for (int k = 0; k < 3; ++k) {
+          const F8 v = F8::load(c[k] + i);
+          lo8[k] = simd::min(v, lo8[k]);  // v < lo ? v : lo, as std::min(lo, v)
+          hi8[k] = simd::max(v, hi8[k]);
+        }
       for (int k = 0; k < 3; ++k) {
-        blo[k] = std::min(blo[k], c[k]);
-        bhi[k] = std::max(bhi[k], c[k]);
+        alignas(32) float l8[kLanes], h8[kLanes];
+        lo8[k].store(l8);
+        hi8[k].store(h8);
+        for (int l = 0; l < kLanes; ++l) {
+          blo[k] = std::min(blo[k], l8[l]);
+          bhi[k] = std::max(bhi[k], h8[l]);
+        }
       }
+      for (; i < hi; ++i)
+        for (int k = 0; k < 3; ++k) {
+          blo[k] = std::min(blo[k], c[k][i]);
+          bhi[k] = std::max(bhi[k], c[k][i]);
+        }
     }
     bool all = false;  // one part's box holds the whole body: every particle is tested
-    for (const SdfPart& part : sdf_parts_) {
+    for (std::size_t k = 0; k < sdf_parts_.size(); ++k) {
+      const SdfPart& part = sdf_parts_[k];
       bool meets = true, holds = true;
-      for (int k = 0; k < 3; ++k) {
-        meets = meets && part.lo[k] <= bhi[k] && blo[k] <= part.hi[k];
-        holds = holds && part.lo[k] <= blo[k] && bhi[k] <= part.hi[k];
+      for (int j = 0; j < 3; ++j) {
+        meets = meets && part.lo[j] <= bhi[j] && blo[j] <= part.hi[j];
+        holds = holds && part.lo[j] <= blo[j] && bhi[j] <= part.hi[j];
       }
-      if (meets) parts.push_back(&part);
+      if (meets) part_index.push_back(static_cast<int>(k));
       all = all || holds;
     }
-    if (parts.empty()) return;
-    for (std::size_t i = lo; i < hi; ++i) {
+    if (part_index.empty()) return;
+    std::size_t i = lo;
+    for (; i + kLanes <= hi; i += kLanes) {
+      const F8 x = F8::load(&p_.x[i]), y = F8::load(&p_.y[i]), z = F8::load(&p_.z[i]);
+      simd::M8 in = F8(all ? 1.0f : 0.0f) > F8(0.0f);
+      for (std::size_t k = 0; k < part_index.size() && simd::bits(in) != 0xff; ++k) {
+        const SdfPart& part = sdf_parts_[static_cast<std::size_t>(part_index[k])];
+        in = in || (((F8(part.lo[0]) <= x) && (x <= F8(part.hi[0]))) && ((F8(part.lo[1]) <= y) && (y <= F8(part.hi[1]))) &&
+                    ((F8(part.lo[2]) <= z) && (z <= F8(part.hi[2]))));
+      }
+      int m = simd::bits(simd::andnot(in, F8::load(&p_.w[i]) == F8(0.0f)));
+      for (; m != 0; m &= m - 1) near.push_back(static_cast<int>(i) + __builtin_ctz(static_cast<unsigned>(m)));
+    }
+    for (; i < hi; ++i) {
       if (p_.w[i] == 0) continue;
       bool in = all;
       const float c[3] = {p_.x[i], p_.y[i], p_.z[i]};
-      for (std::size_t k = 0; k < parts.size() && !in; ++k) {
-        const SdfPart& part = *parts[k];
+      for (std::size_t k = 0; k < part_index.size() && !in; ++k) {
+        const SdfPart& part = sdf_parts_[static_cast<std::size_t>(part_index[k])];
         in = part.lo[0] <= c[0] && c[0] <= part.hi[0] && part.lo[1] <= c[1] && c[1] <= part.hi[1] &&
              part.lo[2] <= c[2] && c[2] <= part.hi[2];
       }
       if (in) near.push_back(static_cast<int>(i));
     }
   } else {
-    for (const SdfPart& part : sdf_parts_) parts.push_back(&part);
+    for (std::size_t k = 0; k < sdf_parts_.size(); ++k) part_index.push_back(static_cast<int>(k));
     for (std::size_t i = lo; i < hi; ++i)
       if (p_.w[i] != 0) near.push_back(static_cast<int>(i));
   }
+  auto part = [&](std::size_t k) -> const SdfPart& { return sdf_parts_[static_cast<std::size_t>(part_index[k])]; };
+
   alignas(32) float X[kLanes], Y[kLanes], Z[kLanes], d[kLanes], tmp[kLanes], dk[4][kLanes];
   int arg[kLanes];
   const float e = 1e-3f;  // tetrahedron-technique step, m
@@ -718,10 +856,10 @@ void OptimizedSimulation::sdf_collisions(const Body& b) {
       Y[l] = p_.y[i];
       Z[l] = p_.z[i];
     }
-    parts[0]->distance8(X, Y, Z, d);
+    part(0).distance8(X, Y, Z, d);
     for (int l = 0; l < kLanes; ++l) arg[l] = 0;
-    for (std::size_t k = 1; k < parts.size(); ++k) {
-      parts[k]->distance8(X, Y, Z, tmp);
+    for (std::size_t k = 1; k < part_index.size(); ++k) {
+      part(k).distance8(X, Y, Z, tmp);
       for (int l = 0; l < kLanes; ++l)
         if (tmp[l] < d[l]) {
           d[l] = tmp[l];
@@ -735,19 +873,19 @@ void OptimizedSimulation::sdf_collisions(const Body& b) {
     float gx[kLanes] = {}, gy[kLanes] = {}, gz[kLanes] = {};
     for (std::size_t l = 0; l < m; ++l) {
       if (!(d[l] < 0)) continue;
-      const SdfPart& part = *parts[static_cast<std::size_t>(arg[l])];
-      if (part.form == SdfPart::Form::Sphere) {
-        gx[l] = X[l] - part.a;
-        gy[l] = Y[l] - part.b;
-        gz[l] = Z[l] - part.c;
-      } else if (part.form == SdfPart::Form::Plane) {
-        gx[l] = part.a;
-        gy[l] = part.b;
-        gz[l] = part.c;
+      const SdfPart& pa = part(static_cast<std::size_t>(arg[l]));
+      if (pa.form == SdfPart::Form::Sphere) {
+        gx[l] = X[l] - pa.a;
+        gy[l] = Y[l] - pa.b;
+        gz[l] = Z[l] - pa.c;
+      } else if (pa.form == SdfPart::Form::Plane) {
+        gx[l] = pa.a;
+        gy[l] = pa.b;
+        gz[l] = pa.c;
       }
     }
-    for (std::size_t k = 0; k < parts.size(); ++k) {
-      if (parts[k]->form != SdfPart::Form::Program) continue;
+    for (std::size_t k = 0; k < part_index.size(); ++k) {
+      if (part(k).form != SdfPart::Form::Program) continue;
       bool used = false;
       for (std::size_t l = 0; l < m; ++l) used |= d[l] < 0 && arg[l] == static_cast<int>(k);
       if (!used) continue;
@@ -758,7 +896,7 @@ void OptimizedSimulation::sdf_collisions(const Body& b) {
           qy[l] = Y[l] + e * K[q][1];
           qz[l] = Z[l] + e * K[q][2];
         }
-        parts[k]->distance8(qx, qy, qz, dk[q]);
+        part(k).distance8(qx, qy, qz, dk[q]);
       }
       for (std::size_t l = 0; l < m; ++l) {
         if (!(d[l] < 0) || arg[l] != static_cast<int>(k)) continue;
@@ -816,7 +954,7 @@ void OptimizedSimulation::soften_inverted(Body& b) {
 
 void OptimizedSimulation::substep_positions(Body& b) {
   begin_substep(b);
-  for (int it = 0; it < ph_.iterations; ++it) sweep(b);
+  for (int it = 0; it < ph_.iterations; ++it) sweep(b, it == 0);
   end_sweeps(b);
 }
 
@@ -827,8 +965,27 @@ void OptimizedSimulation::begin_substep(Body& b) {
               gz = static_cast<float>(ph_.gravity.z());
   const bool collide = ph_.ground_height.has_value() || has_sdf_;
   {
-    // 1. predict
-    for (std::size_t i = lo; i < hi; ++i) {
+    // 1. predict (8 particles at a time, a particle of inverse mass 0 kept where it is; the
+    // same operations as the single-particle loop after it)
+    const F8 hgx = F8(h * gx), hgy = F8(h * gy), hgz = F8(h * gz), h8 = F8(h);
+    std::size_t i = lo;
+    for (; i + kLanes <= hi; i += kLanes) {
+      const F8 x = F8::load(&p_.x[i]), y = F8::load(&p_.y[i]), z = F8::load(&p_.z[i]);
+      x.store(&p_.px[i]);
+      y.store(&p_.py[i]);
+      z.store(&p_.pz[i]);
+      const simd::M8 fixed = F8::load(&p_.w[i]) == F8(0.0f);
+      const F8 vx0 = F8::load(&p_.vx[i]), vy0 = F8::load(&p_.vy[i]), vz0 = F8::load(&p_.vz[i]);
+      const F8 vx = simd::select(fixed, vx0, vx0 + hgx), vy = simd::select(fixed, vy0, vy0 + hgy),
+               vz = simd::select(fixed, vz0, vz0 + hgz);
+      vx.store(&p_.vx[i]);
+      vy.store(&p_.vy[i]);
+      vz.store(&p_.vz[i]);
+      simd::select(fixed, x, x + h8 * vx).store(&p_.x[i]);
+      simd::select(fixed, y, y + h8 * vy).store(&p_.y[i]);
+      simd::select(fixed, z, z + h8 * vz).store(&p_.z[i]);
+    }
+    for (; i < hi; ++i) {
       p_.px[i] = p_.x[i];
       p_.py[i] = p_.y[i];
       p_.pz[i] = p_.z[i];
@@ -840,48 +997,41 @@ void OptimizedSimulation::begin_substep(Body& b) {
       p_.y[i] += h * p_.vy[i];
       p_.z[i] += h * p_.vz[i];
     }
-    // 2. λ = 0, contacts cleared
-    std::fill(b.edges.lambda.begin(), b.edges.lambda.end(), 0.0f);
-    std::fill(b.tets.lambda.begin(), b.tets.lambda.end(), 0.0f);
-    std::fill(b.tets.lambda2.begin(), b.tets.lambda2.end(), 0.0f);
+    // 2. contacts cleared (λ = 0: the first sweep takes it so, solve_edges)
     // 2b. inversion recovery: soften the edges of the tets that were inverted
     if (b.tets.any_volume) soften_inverted(b);
-    if (collide)
-      for (std::size_t i = lo; i < hi; ++i) {
-        active_[i] = 0;
-        depth_[i] = 0;
-        ground_depth_[i] = 0;
-        sdf_depth_[i] = 0;
-        ground_friction_[i] = sdf_friction_[i] = {0, 0, 0};
-      }
+    if (collide) {
+      const auto from = static_cast<std::ptrdiff_t>(lo), to = static_cast<std::ptrdiff_t>(hi);
+      std::fill(active_.begin() + from, active_.begin() + to, 0);
+      for (auto* v : {&depth_, &ground_depth_, &sdf_depth_}) std::fill(v->begin() + from, v->begin() + to, 0.0f);
+      for (auto* v : {&ground_friction_, &sdf_friction_}) std::fill(v->begin() + from, v->begin() + to, std::array<float, 3>{0, 0, 0});
+    }
   }
 }
 
 // 3. one sweep: edge colours, tet colours, collisions
-void OptimizedSimulation::sweep(Body& b) {
+void OptimizedSimulation::sweep(Body& b, bool first) {
   const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
   const double hd = ph_.dt / ph_.substeps;
   const float inv_h2 = static_cast<float>(1.0 / (hd * hd));
   float* q = p_.q.data();
-  for (std::size_t i = lo; i < hi; ++i) {
+  std::size_t i = lo;
+  for (; i + kLanes <= hi; i += kLanes)
+    simd::store_xyz0(q + 4 * i, F8::load(&p_.x[i]), F8::load(&p_.y[i]), F8::load(&p_.z[i]));
+  for (; i < hi; ++i) {
     q[4 * i] = p_.x[i];
     q[4 * i + 1] = p_.y[i];
     q[4 * i + 2] = p_.z[i];
   }
-  for (std::size_t c = 0; c + 1 < b.edges.starts.size(); ++c)
-    for_colour(static_cast<std::size_t>(b.edges.starts[c]), static_cast<std::size_t>(b.edges.starts[c + 1]),
-               [&](std::size_t k) { solve_edges<F8>(q, b.edges, k); },
-               [&](std::size_t k) { solve_edges<float>(q, b.edges, k); });
-  for (std::size_t c = 0; c + 1 < b.tets.starts.size(); ++c) {
-    const auto tb = static_cast<std::size_t>(b.tets.starts[c]), te = static_cast<std::size_t>(b.tets.starts[c + 1]);
-    if (b.tets.any_nh)
-      for_colour(tb, te, [&](std::size_t k) { solve_neo_hookean<F8>(q, b.tets, k, inv_h2); },
-                 [&](std::size_t k) { solve_neo_hookean<float>(q, b.tets, k, inv_h2); });
-    else
-      for_colour(tb, te, [&](std::size_t k) { solve_volume<F8>(q, b.tets, k); },
-                 [&](std::size_t k) { solve_volume<float>(q, b.tets, k); });
+  (avx512_ ? solve_colours_avx512 : solve_colours)(q, b.edges, b.tets, inv_h2, first);
+  for (i = lo; i + kLanes <= hi; i += kLanes) {
+    F8 x, y, z;
+    simd::load_xyz(q + 4 * i, &x, &y, &z);
+    x.store(&p_.x[i]);
+    y.store(&p_.y[i]);
+    z.store(&p_.z[i]);
   }
-  for (std::size_t i = lo; i < hi; ++i) {
+  for (; i < hi; ++i) {
     p_.x[i] = q[4 * i];
     p_.y[i] = q[4 * i + 1];
     p_.z[i] = q[4 * i + 2];
@@ -1006,7 +1156,7 @@ void OptimizedSimulation::step_island(const std::vector<int>& island) {
     for (int it = 0; it < ph_.iterations; ++it) {
       const bool last = it + 1 == ph_.iterations;
       each([&](Body& b) {
-        sweep(b);
+        sweep(b, it == 0);
         if (last) end_sweeps(b);  // before the last pass, as the reference
       });
       body_contact_pass(island, last);
@@ -1201,7 +1351,8 @@ class OptimizedBackend final : public SimulateBackend {
   std::string name() const override { return "optimized"; }
   BackendRole role() const override { return BackendRole::Optimized; }
   std::string description() const override {
-    return std::string("XPBD, float SoA, coloured constraints, ") + (SOFTMARCH_SIMD_AVX2 ? "AVX2" : "scalar lanes") +
+    return std::string("XPBD, float SoA, coloured constraints, ") +
+           (SOFTMARCH_SIMD_AVX2 ? (cpu_has_avx512() ? "AVX2 (sweeps AVX-512)" : "AVX2") : "scalar lanes") +
            ", TBB over bodies (optimized/cpu/xpbd)";
   }
   std::unique_ptr<Simulation> create(const SoftBodyWorld& world, std::string* why) const override {
@@ -1261,6 +1412,8 @@ XpbdColouring colouring_summary(const SoftBodyWorld& world) {
   }
   return c;
 }
+
+bool avx512_sweeps_available() { return kHaveAvx512Build && cpu_has_avx512(); }
 
 std::unique_ptr<Simulation> make_optimized_simulation(const SoftBodyWorld& world, const OptimizedXpbdOptions& opts) {
   return std::make_unique<OptimizedSimulation>(world, opts);

@@ -28,6 +28,9 @@ struct OptimizedXpbdOptions {
   // Cull the SDF world's objects by their boxes against each body's (on by default; off only to
   // test that culling changes no bit).
   bool cull_sdf = true;
+  // Solve the constraint colours with the AVX-512 (x86-64-v4) build of the sweeps where the CPU
+  // has it (on by default; off only to test that it changes no bit, and where AVX-512 runs slower).
+  bool avx512 = true;
   // Step every body substep by substep whenever any two may meet, instead of only those that may
   // (off by default; on only to test that stepping the others alone changes no bit).
   bool lockstep_all = false;
@@ -35,6 +38,9 @@ struct OptimizedXpbdOptions {
   // hierarchies of body_contact.h (off by default; on only to test that they give the same bits).
   bool reference_contact_search = false;
 };
+// Whether this build and this CPU take the sweeps' AVX-512 build (OptimizedXpbdOptions::avx512).
+bool avx512_sweeps_available();
+
 std::unique_ptr<Simulation> make_optimized_simulation(const SoftBodyWorld& world, const OptimizedXpbdOptions& opts = {});
 
 // Registers the `optimized` backend of the simulate capability.

@@ -591,6 +591,30 @@ TEST(XpbdTwin, SdfCullingChangesNoBit) {
   EXPECT_TRUE(bitwise_equal(out[0], out[2])) << "unculled";
 }
 
+// The sweeps' AVX-512 build (x86-64-v4, 32 vector registers) and the AVX2 one do the same lane
+// operations without FMA, so they give the same bits: two bunnies with volume constraints and two
+// Neo-Hookean ones (each kernel, groups of 16, 8 and single lanes), on the ground and an SDF box,
+// with friction, at 1 iteration and at 3 (λ taken from the sweep before), 40 frames each.
+TEST(XpbdTwin, SameBitsWithOrWithoutAvx512) {
+  if (!opt::avx512_sweeps_available())
+    GTEST_SKIP() << "this build or CPU has no AVX-512 sweeps: both runs would take the AVX2 ones";
+  for (const bool nh : {false, true})
+    for (const int iterations : {1, 3}) {
+      SoftBodyWorld w = bunnies(2, nh, 2, 0.5);
+      w.physics.iterations = iterations;
+      std::vector<SimState> out;
+      for (const bool wide : {true, false}) {
+        opt::OptimizedXpbdOptions o;
+        o.avx512 = wide;
+        auto sim = opt::make_optimized_simulation(w, o);
+        for (int f = 0; f < 40; ++f) sim->step_frame();
+        out.push_back(sim->state());
+      }
+      EXPECT_GT(out[0].contacts, 0) << "the bunnies should land";
+      EXPECT_TRUE(bitwise_equal(out[0], out[1])) << (nh ? "Neo-Hookean" : "volume") << ", " << iterations << " iterations";
+    }
+}
+
 // Sleeping: a bunny at rest on the ground falls asleep (no more stepping, velocities exactly 0) and
 // stays where it was; without a sleep speed it never does. Scene key physics.sleep.
 TEST(XpbdTwin, RestingBodyFallsAsleep) {
