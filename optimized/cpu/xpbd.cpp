@@ -65,9 +65,13 @@ constexpr std::size_t kPadFrom = 4;
 // ---- colouring ------------------------------------------------------------------------------
 
 // Greedy colouring of constraints `which`, whose particles lie in [v_begin, v_end), in index
-// order: each takes the smallest colour none of its particles has yet. Returns the constraint
-// indices sorted by (colour, index) and the start of each colour in that list. (Rebalancing the
-// colours so that fewer partial groups of 8 remain was tried: no gain measured at 100 bunnies.)
+// order: each takes the smallest colour none of its particles has yet. The greedy colours shrink
+// from first to last (the coarse bunny's 43 tet colours: 65 tets down to 2), so they are then
+// evened out: a constraint of a colour above the cap (the mean size rounded up to a multiple of 8)
+// moves, in index order, to the first colour below the cap that none of its particles has. The
+// small colours are each a dependency chain too short to overlap (one group of 8 or a few single
+// lanes). Returns the constraint indices sorted by (colour, index) and the start of each colour in
+// that list.
 template <std::size_t K>
 void colour(const std::vector<std::array<int, K>>& cons, const std::vector<int>& which, int v_begin, int v_end,
             std::vector<int>* order, std::vector<int>* starts) {
@@ -93,6 +97,35 @@ void colour(const std::vector<std::array<int, K>>& cons, const std::vector<int>&
     for (int p : c) used[local(p)].push_back(pick);
     col[k] = pick;
     n_colours = std::max(n_colours, pick + 1);
+  }
+  if (n_colours > 1) {
+    std::vector<std::size_t> size(static_cast<std::size_t>(n_colours), 0);
+    for (int c : col) ++size[static_cast<std::size_t>(c)];
+    const std::size_t mean = (which.size() + static_cast<std::size_t>(n_colours) - 1) / static_cast<std::size_t>(n_colours);
+    const std::size_t cap = (mean + kLanes - 1) / kLanes * kLanes;
+    auto has = [&](int p, int colour) {
+      const auto& u = used[local(p)];
+      return std::find(u.begin(), u.end(), colour) != u.end();
+    };
+    for (std::size_t k = 0; k < which.size(); ++k) {
+      const int from = col[k];
+      if (size[static_cast<std::size_t>(from)] <= cap) continue;
+      const auto& c = cons[static_cast<std::size_t>(which[k])];
+      for (int to = 0; to < n_colours; ++to) {
+        if (size[static_cast<std::size_t>(to)] >= cap) continue;
+        bool free = true;
+        for (int p : c) free = free && !has(p, to);
+        if (!free) continue;
+        for (int p : c) {
+          auto& u = used[local(p)];
+          *std::find(u.begin(), u.end(), from) = to;
+        }
+        col[k] = to;
+        --size[static_cast<std::size_t>(from)];
+        ++size[static_cast<std::size_t>(to)];
+        break;
+      }
+    }
   }
   std::vector<int> idx(which.size());
   std::iota(idx.begin(), idx.end(), 0);
