@@ -556,14 +556,13 @@ class OptimizedSimulation final : public Simulation {
 void OptimizedSimulation::SdfPart::distance8(const float* X, const float* Y, const float* Z, float* out) const {
   switch (form) {
     case Form::Program: program->distance8(X, Y, Z, out); return;
-    case Form::Sphere:
-      for (int l = 0; l < kLanes; ++l) {
-        const float dx = X[l] - a, dy = Y[l] - b, dz = Z[l] - c;
-        out[l] = std::sqrt(dx * dx + dy * dy + dz * dz) - r;
-      }
+    case Form::Sphere: {  // 8 lanes of the same float operations (IEEE square root)
+      const F8 dx = F8::load(X) - F8(a), dy = F8::load(Y) - F8(b), dz = F8::load(Z) - F8(c);
+      (simd::sqrt(dx * dx + dy * dy + dz * dz) - F8(r)).store(out);
       return;
+    }
     case Form::Plane:
-      for (int l = 0; l < kLanes; ++l) out[l] = a * X[l] + b * Y[l] + c * Z[l] - r;
+      (F8(a) * F8::load(X) + F8(b) * F8::load(Y) + F8(c) * F8::load(Z) - F8(r)).store(out);
       return;
   }
 }
@@ -1111,13 +1110,40 @@ void OptimizedSimulation::substep_velocities(Body& b) {
   {
     // 4. velocities; 5. restitution 0 (friction acted on the positions); 6. damping
     const float inv_h = 1.0f / h;
-    for (std::size_t i = lo; i < hi; ++i) {
+    std::size_t i = lo;
+    if (collide) {
+      // 8 particles at a time, as the loops below one at a time: the same operations, a
+      // contact's normal velocity removed where it approaches.
+      const F8 ih = F8(inv_h), zero = F8(0.0f);
+      for (; i + kLanes <= hi; i += kLanes) {
+        const F8 vx = (F8::load(&p_.x[i]) - F8::load(&p_.px[i])) * ih, vy = (F8::load(&p_.y[i]) - F8::load(&p_.py[i])) * ih,
+                 vz = (F8::load(&p_.z[i]) - F8::load(&p_.pz[i])) * ih;
+        int act = 0;
+        for (int l = 0; l < kLanes; ++l) act |= (active_[i + static_cast<std::size_t>(l)] != 0 ? 1 : 0) << l;
+        if (act == 0) {
+          vx.store(&p_.vx[i]);
+          vy.store(&p_.vy[i]);
+          vz.store(&p_.vz[i]);
+          continue;
+        }
+        for (int l = 0; l < kLanes; ++l)
+          if (act >> l & 1) touched_[i + static_cast<std::size_t>(l)] = 1;
+        const F8 nx = F8::load(&nx_[i]), ny = F8::load(&ny_[i]), nz = F8::load(&nz_[i]);
+        const F8 vn = vx * nx + vy * ny + vz * nz;
+        const simd::M8 remove = simd::from_bits(act) && (vn < zero);
+        simd::select(remove, vx - vn * nx, vx).store(&p_.vx[i]);
+        simd::select(remove, vy - vn * ny, vy).store(&p_.vy[i]);
+        simd::select(remove, vz - vn * nz, vz).store(&p_.vz[i]);
+      }
+    }
+    const std::size_t rest = i;
+    for (; i < hi; ++i) {
       p_.vx[i] = (p_.x[i] - p_.px[i]) * inv_h;
       p_.vy[i] = (p_.y[i] - p_.py[i]) * inv_h;
       p_.vz[i] = (p_.z[i] - p_.pz[i]) * inv_h;
     }
     if (collide)
-      for (std::size_t i = lo; i < hi; ++i) {
+      for (i = rest; i < hi; ++i) {
         if (!active_[i]) continue;
         touched_[i] = 1;
         const float vn = p_.vx[i] * nx_[i] + p_.vy[i] * ny_[i] + p_.vz[i] * nz_[i];
@@ -1128,7 +1154,7 @@ void OptimizedSimulation::substep_velocities(Body& b) {
         }
       }
     if (damp != 1.0f)
-      for (std::size_t i = lo; i < hi; ++i) {
+      for (i = lo; i < hi; ++i) {
         p_.vx[i] *= damp;
         p_.vy[i] *= damp;
         p_.vz[i] *= damp;
@@ -1439,9 +1465,17 @@ SoftBodyWorld colour_ordered(const SoftBodyWorld& world) {
 
 XpbdColouring colouring_summary(const SoftBodyWorld& world) {
   XpbdColouring c;
+  c.edge_colour.assign(world.edges.size(), -1);
+  c.tet_colour.assign(world.tets.size(), -1);
   for (const BodyOrder& b : plan(world)) {
     c.edge_colours = std::max(c.edge_colours, static_cast<int>(b.edge_starts.size()) - 1);
     c.tet_colours = std::max(c.tet_colours, static_cast<int>(b.tet_starts.size()) - 1);
+    for (std::size_t k = 0; k + 1 < b.edge_starts.size(); ++k)
+      for (int j = b.edge_starts[k]; j < b.edge_starts[k + 1]; ++j)
+        c.edge_colour[static_cast<std::size_t>(b.edges[static_cast<std::size_t>(j)])] = static_cast<int>(k);
+    for (std::size_t k = 0; k + 1 < b.tet_starts.size(); ++k)
+      for (int j = b.tet_starts[k]; j < b.tet_starts[k + 1]; ++j)
+        c.tet_colour[static_cast<std::size_t>(b.tets[static_cast<std::size_t>(j)])] = static_cast<int>(k);
   }
   return c;
 }

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <memory>
+#include <vector>
 
 #include "core/backend.h"
 #include "core/xpbd.h"
@@ -21,6 +22,8 @@ SoftBodyWorld colour_ordered(const SoftBodyWorld& world);
 
 struct XpbdColouring {
   int edge_colours = 0, tet_colours = 0;  // the most over the bodies
+  // Per edge and per tet of the world: its colour within its body (−1: an inactive constraint).
+  std::vector<int> edge_colour, tet_colour;
 };
 XpbdColouring colouring_summary(const SoftBodyWorld& world);
 

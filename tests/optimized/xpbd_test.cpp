@@ -591,6 +591,32 @@ TEST(XpbdTwin, SdfCullingChangesNoBit) {
   EXPECT_TRUE(bitwise_equal(out[0], out[2])) << "unculled";
 }
 
+// The colouring: no two constraints of a colour share a particle, every active constraint has a
+// colour, and the greedy colours are evened out (optimized/cpu/xpbd.cpp colour()): on the coarse
+// bunny no colour is above the cap (the mean rounded up to 8: 88 edges, 32 tets) and the smallest
+// tet colour holds 19 (the greedy colouring's last ones held 2).
+TEST(XpbdColouring, ColoursShareNoParticleAndAreEvenedOut) {
+  const SoftBodyWorld w = bunnies(1, false, 0, 0);
+  const opt::XpbdColouring c = opt::colouring_summary(w);
+  EXPECT_EQ(c.edge_colours, 24);
+  EXPECT_EQ(c.tet_colours, 43);
+  auto check = [&](const auto& cons, const std::vector<int>& colour, int colours, std::size_t cap, std::size_t smallest,
+                   const char* what) {
+    std::vector<std::size_t> size(static_cast<std::size_t>(colours), 0);
+    std::set<std::pair<int, int>> taken;  // (colour, particle)
+    for (std::size_t k = 0; k < cons.size(); ++k) {
+      ASSERT_GE(colour[k], 0) << what << " " << k << " has no colour";
+      ASSERT_LT(colour[k], colours);
+      ++size[static_cast<std::size_t>(colour[k])];
+      for (int p : cons[k]) EXPECT_TRUE(taken.insert({colour[k], p}).second) << what << " " << k << " shares particle " << p;
+    }
+    EXPECT_LE(*std::max_element(size.begin(), size.end()), cap) << what;
+    EXPECT_GE(*std::min_element(size.begin(), size.end()), smallest) << what;
+  };
+  check(w.edges, c.edge_colour, c.edge_colours, 88, 1, "edge");
+  check(w.tets, c.tet_colour, c.tet_colours, 32, 19, "tet");
+}
+
 // The sweeps' AVX-512 build (x86-64-v4, 32 vector registers) and the AVX2 one do the same lane
 // operations without FMA, so they give the same bits: two bunnies with volume constraints and two
 // Neo-Hookean ones (each kernel, groups of 16, 8 and single lanes), on the ground and an SDF box,
