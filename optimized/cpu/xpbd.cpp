@@ -429,7 +429,7 @@ template <class F16Kernel, class F8Kernel, class F1Kernel>
 // (AVX-512), whose 32 vector registers hold the two groups of an F16 without spilling; the
 // simulation takes the second where the CPU has it (OptimizedXpbdOptions::avx512). Both do the
 // same F8 operations, with no FMA (-ffp-contract=off), so they give the same bits (test
-// XpbdOptimized.SameBitsWithOrWithoutAvx512).
+// XpbdTwin.SameBitsWithOrWithoutAvx512).
 [[gnu::always_inline]] inline void solve_colours_body(float* q, EdgeSoA& edges, TetSoA& tets, float inv_h2, bool first) {
   for (std::size_t c = 0; c + 1 < edges.starts.size(); ++c)
     for_colour(static_cast<std::size_t>(edges.starts[c]), static_cast<std::size_t>(edges.starts[c + 1]),
