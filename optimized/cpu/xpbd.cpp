@@ -42,6 +42,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <map>
 #include <numeric>
@@ -77,24 +78,31 @@ void colour(const std::vector<std::array<int, K>>& cons, const std::vector<int>&
             std::vector<int>* order, std::vector<int>* starts) {
   const auto n_local = static_cast<std::size_t>(std::max(0, v_end - v_begin));
   auto local = [&](int p) { return static_cast<std::size_t>(p - v_begin); };
-  std::vector<std::vector<int>> used(n_local);  // colours taken, per particle
+  // The colours taken at each particle, as bits, W words a particle. A constraint's particles
+  // are in at most K (d − 1) other constraints (d: the most at one particle), so its colour is
+  // below K (d − 1) + 1 and W words hold every colour.
+  std::vector<int> degree(n_local, 0);
+  for (int k : which)
+    for (int p : cons[static_cast<std::size_t>(k)]) ++degree[local(p)];
+  const int d = degree.empty() ? 0 : *std::max_element(degree.begin(), degree.end());
+  const std::size_t W = (K * static_cast<std::size_t>(std::max(d - 1, 0)) + 1 + 63) / 64;
+  std::vector<std::uint64_t> used(n_local * W, 0);
+  auto word = [&](int p, int colour) -> std::uint64_t& {
+    return used[local(p) * W + static_cast<std::size_t>(colour) / 64];
+  };
+  auto bit = [](int colour) { return std::uint64_t{1} << (static_cast<unsigned>(colour) % 64); };
   std::vector<int> col(which.size());
   int n_colours = 0;
   for (std::size_t k = 0; k < which.size(); ++k) {
     const auto& c = cons[static_cast<std::size_t>(which[k])];
-    int pick = 0;
-    for (;; ++pick) {
-      bool free = true;
-      for (int p : c) {
-        const auto& u = used[local(p)];
-        if (std::find(u.begin(), u.end(), pick) != u.end()) {
-          free = false;
-          break;
-        }
-      }
-      if (free) break;
+    int pick = -1;
+    for (std::size_t wd = 0; pick < 0 && wd < W; ++wd) {  // the smallest colour none of c's particles has
+      std::uint64_t taken = 0;
+      for (int p : c) taken |= used[local(p) * W + wd];
+      if (~taken != 0) pick = static_cast<int>(64 * wd) + __builtin_ctzll(~taken);
     }
-    for (int p : c) used[local(p)].push_back(pick);
+    if (pick < 0) throw std::logic_error("optimized xpbd: colouring ran past its bound");
+    for (int p : c) word(p, pick) |= bit(pick);
     col[k] = pick;
     n_colours = std::max(n_colours, pick + 1);
   }
@@ -103,10 +111,6 @@ void colour(const std::vector<std::array<int, K>>& cons, const std::vector<int>&
     for (int c : col) ++size[static_cast<std::size_t>(c)];
     const std::size_t mean = (which.size() + static_cast<std::size_t>(n_colours) - 1) / static_cast<std::size_t>(n_colours);
     const std::size_t cap = (mean + kLanes - 1) / kLanes * kLanes;
-    auto has = [&](int p, int colour) {
-      const auto& u = used[local(p)];
-      return std::find(u.begin(), u.end(), colour) != u.end();
-    };
     for (std::size_t k = 0; k < which.size(); ++k) {
       const int from = col[k];
       if (size[static_cast<std::size_t>(from)] <= cap) continue;
@@ -114,11 +118,11 @@ void colour(const std::vector<std::array<int, K>>& cons, const std::vector<int>&
       for (int to = 0; to < n_colours; ++to) {
         if (size[static_cast<std::size_t>(to)] >= cap) continue;
         bool free = true;
-        for (int p : c) free = free && !has(p, to);
+        for (int p : c) free = free && (word(p, to) & bit(to)) == 0;
         if (!free) continue;
         for (int p : c) {
-          auto& u = used[local(p)];
-          *std::find(u.begin(), u.end(), from) = to;
+          word(p, from) &= ~bit(from);
+          word(p, to) |= bit(to);
         }
         col[k] = to;
         --size[static_cast<std::size_t>(from)];
@@ -601,6 +605,9 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
   sdf_hit_.assign(n, 0);
   const double h = w.physics.dt / w.physics.substeps;
   const std::vector<std::array<int, 6>> tet_edges = tet_edge_indices(w);
+  // Each active edge's slot in its body's EdgeSoA (−1: inactive). One array for every body: a
+  // body writes and reads only its own edges (its tets' edges are its own).
+  std::vector<int> slot_of_edge(w.edges.size(), -1);
   for (const BodyOrder& o : plan(w)) {
     Body b;
     b.v_begin = o.v_begin;
@@ -613,7 +620,6 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     const int dummy = static_cast<int>(n);
     auto pad = [](std::size_t count) { return count % kLanes >= kPadFrom ? kLanes - count % kLanes : 0; };
     b.edges.starts.assign(1, 0);
-    std::vector<int> slot_of_edge(w.edges.size(), -1);
     for (std::size_t c = 0; c + 1 < o.edge_starts.size(); ++c) {
       const auto cb = static_cast<std::size_t>(o.edge_starts[c]), ce = static_cast<std::size_t>(o.edge_starts[c + 1]);
       for (std::size_t k = cb; k < ce; ++k) {
