@@ -573,7 +573,7 @@ void OptimizedSimulation::SdfPart::distance8(const float* X, const float* Y, con
 
 OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const OptimizedXpbdOptions& opts)
     : ph_(w.physics), h_(static_cast<float>(w.physics.dt / w.physics.substeps)), cull_sdf_(opts.cull_sdf),
-      avx512_(opts.avx512 && kHaveAvx512Build && cpu_has_avx512()), lockstep_all_(opts.lockstep_all),
+      avx512_(opts.avx512 && avx512_sweeps_available()), lockstep_all_(opts.lockstep_all),
       reference_contact_search_(opts.reference_contact_search) {
   const std::size_t n = w.x.size();
   for (auto* a : {&p_.x, &p_.y, &p_.z, &p_.px, &p_.py, &p_.pz, &p_.vx, &p_.vy, &p_.vz, &p_.w}) a->resize(n);
@@ -1417,7 +1417,7 @@ class OptimizedBackend final : public SimulateBackend {
   BackendRole role() const override { return BackendRole::Optimized; }
   std::string description() const override {
     return std::string("XPBD, float SoA, coloured constraints, ") +
-           (SOFTMARCH_SIMD_AVX2 ? (cpu_has_avx512() ? "AVX2 (sweeps AVX-512)" : "AVX2") : "scalar lanes") +
+           (SOFTMARCH_SIMD_AVX2 ? (avx512_sweeps_available() ? "AVX2 (sweeps AVX-512)" : "AVX2") : "scalar lanes") +
            ", TBB over bodies (optimized/cpu/xpbd)";
   }
   std::unique_ptr<Simulation> create(const SoftBodyWorld& world, std::string* why) const override {
