@@ -30,6 +30,7 @@ softmarch_test(test_reference
   LIBS softmarch_reference softmarch_conformance)
 softmarch_test(test_optimized
   SOURCES optimized/sdf_program_test.cpp optimized/delaunay_test.cpp optimized/xpbd_test.cpp optimized/xpbd_body_contact_test.cpp
+          optimized/xpbd_property_test.cpp
           optimized/raymarch_test.cpp
   LIBS softmarch_optimized softmarch_conformance TBB::tbb)
 softmarch_test(test_oracles

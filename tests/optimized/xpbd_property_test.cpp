@@ -1,0 +1,388 @@
+// Property tests of the optimized XPBD twin over random worlds (RapidCheck): 1 to 4 jittered
+// blocks of tets of 1 to 3 cubes a side (bodies whose particle counts are not multiples of the 8
+// lanes, colours of a few constraints, some particles pinned), random compliances (rigid,
+// compliant, volume off, Neo-Hookean), substeps, iterations, damping, friction, ground, SDF worlds
+// of several objects, body contacts and sleeping. What must hold for every one of them:
+//   - the options that change scheduling, not arithmetic, change no bit (thread count, SDF
+//     culling, the sweeps' AVX-512 build, bodies stepped alone or in lockstep, either contact
+//     search): XpbdProperty.SchedulingChangesNoBit;
+//   - in free fall the twin follows the reference on the colour-ordered world within float's
+//     rounding, the bound derived in XpbdTwin.MatchesTheReferenceInFreeFall:
+//     XpbdProperty.FreeFallMatchesTheReferenceWithinRounding;
+//   - in free flight (no gravity, ground or SDF) the twin keeps the linear momentum of the free
+//     particles, to float rounding: XpbdProperty.FreeFlightKeepsMomentum;
+//   - stressed starts (mirrored, flattened, collapsed to a point, a frame 10× too long, compliance
+//     0 or 10³) stay finite in both solvers: XpbdProperty.StressedStartsStayFinite.
+// RapidCheck prints the seed and the shrunk case on a failure; each one found becomes a named test
+// below the properties.
+#include <gtest/gtest.h>
+#include <rapidcheck.h>
+#include <rapidcheck/gtest.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <string>
+
+#include "core/mesh.h"
+#include "core/xpbd.h"
+#include "optimized/cpu/xpbd.h"
+#include "reference/xpbd/xpbd.h"
+
+namespace softmarch {
+namespace {
+
+// A uniform integer in [lo, hi) and a fair coin. (rc::gen::inRange scales its range with the test's
+// size, so the first tests would draw only the low end: resized to the nominal size it draws from
+// the whole range, and still shrinks toward lo.)
+int pick(int lo, int hi) { return *rc::gen::resize(100, rc::gen::inRange(lo, hi)); }
+bool coin() { return *rc::gen::element(false, true); }
+
+struct WorldChoice {
+  bool gravity = true, ground = false, sdf = false, body_contacts = false, sleep = false, pins = true;
+  double spacing = 1.0;  // between the bodies' corners along x (m); blocks are at most 0.6 m wide
+};
+
+// One random body: a block of nx × ny × nz Kuhn-split cubes of side 5–20 cm, each vertex jittered
+// by up to 15% of the cell before the rest state is taken (so it starts at rest shape), turned,
+// with a velocity, a density, compliances and friction drawn at random.
+void add_random_body(SoftBodyWorld& w, int k, double x0, double y0, std::mt19937& rng) {
+  const int nx = pick(1, 4), ny = pick(1, 4), nz = pick(1, 4);
+  const double cell = pick(5, 21) * 0.01;
+  const double jitter = pick(0, 16) * 0.01 * cell;
+  TetMesh m = grid_tet_mesh(nx, ny, nz, cell);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (Vec3d& v : m.vertices) v += jitter * Vec3d(u(rng), u(rng), u(rng));
+  Body b;
+  b.mesh = "block " + std::to_string(k);
+  b.translate = Vec3d(x0, y0, 0);
+  b.rotate_deg = Vec3d(pick(0, 360), pick(0, 360), pick(0, 360));
+  b.velocity = Vec3d(pick(-20, 21), pick(-20, 21), pick(-20, 21)) * 0.1;
+  b.density = *rc::gen::element(100.0, 1000.0, 5000.0);
+  b.edge_compliance = *rc::gen::element(0.0, 1e-6, 1e-3);
+  b.volume_compliance = *rc::gen::element(-1.0, 0.0, 1e-8, 1e-5);
+  if (pick(0, 4) == 0) {
+    b.young_modulus = *rc::gen::element(1e4, 1e5);
+    b.poisson_ratio = *rc::gen::element(0.0, 0.3, 0.45);
+  }
+  if (coin()) {
+    b.static_friction = *rc::gen::element(0.3, 0.5, 1.0);
+    b.dynamic_friction = 0.6 * b.static_friction;
+  }
+  add_body(w, m, b, "/bodies/" + std::to_string(k));
+}
+
+// A random world as `c` allows. Per particle: pinned with probability 1/20 (inverse mass 0) and a
+// velocity perturbation of up to 0.2 m/s, so that the constraints have work from the first substep.
+SoftBodyWorld random_world(const WorldChoice& c) {
+  std::mt19937 rng(*rc::gen::resize(100, rc::gen::arbitrary<std::uint32_t>()));
+  SoftBodyWorld w;
+  w.physics.substeps = pick(1, 11);
+  w.physics.iterations = pick(1, 4);
+  w.physics.damping = *rc::gen::element(0.0, 0.5, 5.0);
+  if (!c.gravity) w.physics.gravity = Vec3d::Zero();
+  if (c.ground) w.physics.ground_height = 0.0;
+  w.physics.body_contacts = c.body_contacts;
+  if (c.body_contacts) w.physics.edge_contacts = coin();
+  if (c.sleep) {
+    w.physics.sleep_speed = 0.05;
+    w.physics.sleep_frames = 3;
+  }
+  const int n = pick(1, 5);
+  for (int k = 0; k < n; ++k) add_random_body(w, k, k * c.spacing, 0.15 + 0.05 * k, rng);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> pin(0, 19);
+  for (std::size_t i = 0; i < w.x.size(); ++i) {
+    if (c.pins && pin(rng) == 0) {
+      w.inv_mass[i] = 0;
+      w.v[i] = Vec3d::Zero();
+    } else {
+      w.v[i] += 0.2 * Vec3d(u(rng), u(rng), u(rng));
+    }
+  }
+  if (c.sdf) {
+    // A union of objects along the bodies' path: a sphere (closed form), a box and a capsule
+    // (programs), a tilted plane (closed form), each present or not; culling sees several parts.
+    SdfNode root;
+    root.kind = SdfKind::Union;
+    if (coin()) {
+      SdfNode s;
+      s.kind = SdfKind::Sphere;
+      s.radius = pick(10, 40) * 0.01;
+      s.transform.translate = Vec3d(pick(0, 30) * 0.1, -0.1, 0.1);
+      root.children.push_back(s);
+    }
+    if (coin()) {
+      SdfNode s;
+      s.kind = SdfKind::Box;
+      s.half_extents = Vec3d(0.4, 0.05, 0.4);
+      s.transform.translate = Vec3d(pick(0, 30) * 0.1, 0.05, 0);
+      s.transform.rotate_deg = Vec3d(0, pick(0, 90), pick(-20, 21));
+      root.children.push_back(s);
+    }
+    if (coin()) {
+      SdfNode s;
+      s.kind = SdfKind::Capsule;
+      s.a = Vec3d(-1, 0.1, 0.2);
+      s.b = Vec3d(3, 0.0, -0.2);
+      s.radius = 0.08;
+      root.children.push_back(s);
+    }
+    if (coin()) {
+      SdfNode s;
+      s.kind = SdfKind::Plane;
+      const double t = pick(-30, 31) * (M_PI / 180);
+      s.normal = Vec3d(std::sin(t), std::cos(t), 0);
+      s.offset = -0.3;
+      root.children.push_back(s);
+    }
+    if (!root.children.empty()) w.sdf = root;
+  }
+  return w;
+}
+
+SimState run_optimized(const SoftBodyWorld& w, int frames, int threads, const opt::OptimizedXpbdOptions& o = {}) {
+  tbb::task_arena arena(threads);
+  auto sim = opt::make_optimized_simulation(w, o);
+  arena.execute([&] {
+    for (int f = 0; f < frames; ++f) sim->step_frame();
+  });
+  return sim->state();
+}
+
+bool same_bits(const SimState& a, const SimState& b) {
+  return a.x.size() == b.x.size() && std::memcmp(a.x.data(), b.x.data(), a.x.size() * sizeof(Vec3d)) == 0 &&
+         std::memcmp(a.v.data(), b.v.data(), a.v.size() * sizeof(Vec3d)) == 0 && a.contacts == b.contacts;
+}
+
+bool all_finite(const SimState& s) {
+  for (std::size_t i = 0; i < s.x.size(); ++i)
+    if (!s.x[i].allFinite() || !s.v[i].allFinite()) return false;
+  return true;
+}
+
+}  // namespace
+
+// Thread count (1, 2 and 3 workers), SDF culling off, the AVX2 sweeps instead of the AVX-512 build,
+// every body in lockstep, and the reference's contact search: none may change a bit of the state
+// after 12 frames of a random world with ground, SDF objects, friction, body contacts and sleeping.
+RC_GTEST_PROP(XpbdProperty, SchedulingChangesNoBit, ()) {
+  WorldChoice c;
+  c.ground = coin();
+  c.sdf = coin();
+  c.body_contacts = coin();
+  c.sleep = coin();
+  c.spacing = pick(3, 11) * 0.1;
+  const SoftBodyWorld w = random_world(c);
+  constexpr int kFrames = 12;
+  const SimState base = run_optimized(w, kFrames, 2);
+  RC_ASSERT(same_bits(base, run_optimized(w, kFrames, 1)));
+  RC_ASSERT(same_bits(base, run_optimized(w, kFrames, 3)));
+  opt::OptimizedXpbdOptions o;
+  o.cull_sdf = false;
+  RC_ASSERT(same_bits(base, run_optimized(w, kFrames, 2, o)));
+  o = {};
+  o.avx512 = false;
+  RC_ASSERT(same_bits(base, run_optimized(w, kFrames, 2, o)));
+  if (c.body_contacts) {
+    o = {};
+    o.lockstep_all = true;
+    RC_ASSERT(same_bits(base, run_optimized(w, kFrames, 2, o)));
+    o = {};
+    o.reference_contact_search = true;
+    RC_ASSERT(same_bits(base, run_optimized(w, kFrames, 2, o)));
+  }
+  RC_CLASSIFY(base.contacts > 0, "contacts");
+  RC_CLASSIFY(w.bodies.size() > 1, "several bodies");
+}
+
+// Free fall (gravity, no ground, SDF or body contacts), 3 frames: the twin against the reference
+// on the colour-ordered world, the bound of XpbdTwin.MatchesTheReferenceInFreeFall with the
+// corrections a particle takes per substep counted as iterations × (its edges + its tets, twice
+// for a Neo-Hookean body's pair). A case in which the reference inverts a tet is discarded: the
+// inversion recovery decides by the sign of V, and float and double may decide it differently.
+// So is a Neo-Hookean body past the stable stiffness number (kNeoHookeanStableStiffness, for which
+// `softmarch simulate` warns): there the sweeps gain energy and amplify any difference, rounding
+// included (the shrunk counterexample below, StiffNeoHookeanPartsFromTheReferenceByMoreThanRounding).
+// Measured over 3000 cases within the stable range: every difference below a quarter of the bound.
+RC_GTEST_PROP(XpbdProperty, FreeFallMatchesTheReferenceWithinRounding, ()) {
+  WorldChoice c;
+  const SoftBodyWorld w = random_world(c);
+  RC_PRE(neo_hookean_stiffness(w).number <= kNeoHookeanStableStiffness);
+  std::vector<int> valence(w.x.size(), 0);
+  for (const auto& e : w.edges)
+    for (int i : e) ++valence[static_cast<std::size_t>(i)];
+  for (std::size_t t = 0; t < w.tets.size(); ++t)
+    for (int i : w.tets[t]) valence[static_cast<std::size_t>(i)] += w.nh_mu[t] > 0 ? 2 : 1;
+  const double nc = w.physics.iterations * *std::max_element(valence.begin(), valence.end());
+  const double u = std::ldexp(1.0, -24);
+  const SoftBodyWorld ordered = opt::colour_ordered(w);
+  ref::ReferenceSimulation r(ordered);
+  auto o = opt::make_optimized_simulation(w);
+  for (int f = 1; f <= 3; ++f) {
+    r.step_frame();
+    o->step_frame();
+    const SimState rs = r.state(), os = o->state();
+    if (diagnose(w, rs, f, f * w.physics.dt).inverted_tets > 0) RC_DISCARD("the reference inverted a tet");
+    double X = 0, d = 0;
+    for (std::size_t i = 0; i < rs.x.size(); ++i) {
+      X = std::max(X, rs.x[i].cwiseAbs().maxCoeff());
+      d = std::max(d, (rs.x[i] - os.x[i]).norm());
+    }
+    const double K = f * w.physics.substeps;
+    const double bound = K * (K + 1) / 2 * nc * u * X;
+    RC_LOG() << "frame " << f << ": |x_opt - x_ref| " << d << " m, bound " << bound << " m\n";
+    RC_ASSERT(d <= bound);
+  }
+}
+
+// No gravity, ground or SDF, no pins: the constraints' corrections are internal, w_i ∇C_i Δλ with
+// Σ ∇C_i = 0, so Σ m v over a body is kept, exactly in exact arithmetic. In float a particle's
+// position is rounded, by at most u X, at each of its n_c corrections a substep, at the predict and
+// (over h) in v = Δx/h; the error enters the momentum through v and is carried, so over K substeps
+// of N particles the drift is at most K · N · m_max · (n_c + 2) u X / h.
+RC_GTEST_PROP(XpbdProperty, FreeFlightKeepsMomentum, ()) {
+  WorldChoice c;
+  c.gravity = false;
+  c.pins = false;
+  SoftBodyWorld w = random_world(c);
+  std::vector<int> valence(w.x.size(), 0);
+  for (const auto& e : w.edges)
+    for (int i : e) ++valence[static_cast<std::size_t>(i)];
+  for (std::size_t t = 0; t < w.tets.size(); ++t)
+    for (int i : w.tets[t]) valence[static_cast<std::size_t>(i)] += w.nh_mu[t] > 0 ? 2 : 1;
+  const double nc = w.physics.iterations * *std::max_element(valence.begin(), valence.end());
+  w.physics.damping = 0;
+  auto o = opt::make_optimized_simulation(w);
+  constexpr int kFrames = 5;
+  for (int f = 0; f < kFrames; ++f) o->step_frame();
+  const SimState s = o->state();
+  const double u = std::ldexp(1.0, -24), h = w.physics.dt / w.physics.substeps, K = kFrames * w.physics.substeps;
+  for (const SoftBodyRange& b : w.bodies) {
+    Vec3d p0 = Vec3d::Zero(), p1 = Vec3d::Zero();
+    double m_max = 0, X = 0;
+    for (int i = b.vertex_begin; i < b.vertex_end; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      const double m = 1 / w.inv_mass[k];
+      p0 += m * w.v[k];
+      p1 += m * s.v[k];
+      m_max = std::max(m_max, m);
+      X = std::max({X, w.x[k].cwiseAbs().maxCoeff(), s.x[k].cwiseAbs().maxCoeff()});
+    }
+    const double N = b.vertex_end - b.vertex_begin;
+    const double bound = K * N * m_max * (nc + 2) * u * X / h;
+    RC_LOG() << "body at vertex " << b.vertex_begin << ": |dP| " << (p1 - p0).norm() << " kg m/s, bound " << bound << "\n";
+    RC_ASSERT((p1 - p0).norm() <= bound);
+  }
+}
+
+// Stressed starts: every body of a random world mirrored through its centre's x plane (every tet
+// inverted), flattened onto the plane y = its centre's, or collapsed to its centre (coincident
+// particles); a frame 10× too long; compliance 0 or 10³ on every edge. 20 frames with the ground
+// and SDF objects under them: every position and velocity finite, in the optimized twin and in
+// the reference.
+RC_GTEST_PROP(XpbdProperty, StressedStartsStayFinite, ()) {
+  WorldChoice c;
+  c.ground = true;
+  c.sdf = coin();
+  c.body_contacts = coin();
+  SoftBodyWorld w = random_world(c);
+  const int start = pick(0, 4);  // 0 as built, 1 mirrored, 2 flattened, 3 collapsed
+  for (const SoftBodyRange& b : w.bodies) {
+    Vec3d centre = Vec3d::Zero();
+    for (int i = b.vertex_begin; i < b.vertex_end; ++i) centre += w.x[static_cast<std::size_t>(i)];
+    centre /= b.vertex_end - b.vertex_begin;
+    for (int i = b.vertex_begin; i < b.vertex_end; ++i) {
+      Vec3d& x = w.x[static_cast<std::size_t>(i)];
+      if (start == 1) x.x() = 2 * centre.x() - x.x();
+      if (start == 2) x.y() = centre.y();
+      if (start == 3) x = centre;
+    }
+  }
+  if (coin()) w.physics.dt *= 10;
+  const int compliance = pick(0, 3);  // 0 as drawn, 1 all 0, 2 all 10³
+  if (compliance > 0)
+    std::fill(w.edge_compliance.begin(), w.edge_compliance.end(), compliance == 1 ? 0.0 : 1e3);
+  constexpr int kFrames = 20;
+  auto o = opt::make_optimized_simulation(w);
+  ref::ReferenceSimulation r(w);
+  for (int f = 1; f <= kFrames; ++f) {
+    o->step_frame();
+    r.step_frame();
+    RC_ASSERT(all_finite(o->state()));
+    RC_ASSERT(all_finite(r.state()));
+  }
+  RC_CLASSIFY(start == 1, "mirrored");
+  RC_CLASSIFY(start == 2, "flattened");
+  RC_CLASSIFY(start == 3, "collapsed");
+}
+
+namespace {
+
+// The difference between the twin and the reference on the colour-ordered world after one frame,
+// over the rounding bound of FreeFallMatchesTheReferenceWithinRounding.
+double free_fall_difference_over_bound(const SoftBodyWorld& w) {
+  std::vector<int> valence(w.x.size(), 0);
+  for (const auto& e : w.edges)
+    for (int i : e) ++valence[static_cast<std::size_t>(i)];
+  for (std::size_t t = 0; t < w.tets.size(); ++t)
+    for (int i : w.tets[t]) valence[static_cast<std::size_t>(i)] += w.nh_mu[t] > 0 ? 2 : 1;
+  const double nc = w.physics.iterations * *std::max_element(valence.begin(), valence.end());
+  ref::ReferenceSimulation r(opt::colour_ordered(w));
+  auto o = opt::make_optimized_simulation(w);
+  r.step_frame();
+  o->step_frame();
+  const SimState rs = r.state(), os = o->state();
+  double X = 0, d = 0;
+  for (std::size_t i = 0; i < rs.x.size(); ++i) {
+    X = std::max(X, rs.x[i].cwiseAbs().maxCoeff());
+    d = std::max(d, (rs.x[i] - os.x[i]).norm());
+  }
+  const double K = w.physics.substeps;
+  return d / (K * (K + 1) / 2 * nc * std::ldexp(1.0, -24) * X);
+}
+
+}  // namespace
+
+// The first shrunk counterexample of FreeFallMatchesTheReferenceWithinRounding, before its
+// precondition: one cube of 5 cm (6 tets), density 100, Neo-Hookean E = 10⁴ Pa, ν = 0.45, one
+// substep of 1/60 s, thrown at (−2, −2, −1.9) m/s with its vertices' velocities perturbed. Its
+// stiffness number is past the stable range (simulate warns), and after one frame the twin stood
+// 1.7 times the rounding bound from the reference (measured 7.2e-7 m against 4.2e-7 m). At the
+// substeps the warning advises it is back within the bound.
+TEST(XpbdProperty, StiffNeoHookeanPartsFromTheReferenceByMoreThanRounding) {
+  auto world = [](int substeps) {
+    SoftBodyWorld w;
+    w.physics.substeps = substeps;
+    w.physics.damping = 5;
+    Body b;
+    b.mesh = "cube";
+    b.translate = Vec3d(0, 0.4, 0);
+    b.rotate_deg = Vec3d(0, 0, 5);
+    b.velocity = Vec3d(-2, -2, -1.9);
+    b.density = 100;
+    b.edge_compliance = 1e-6;
+    b.volume_compliance = 1e-8;
+    b.young_modulus = 1e4;
+    b.poisson_ratio = 0.45;
+    add_body(w, grid_tet_mesh(1, 1, 1, 0.05), b, "/bodies/0");
+    for (std::size_t i = 0; i < w.v.size(); ++i)
+      w.v[i] += 0.2 * Vec3d(i % 2 ? 1 : -1, i % 3 ? 0.5 : -1, i % 5 ? -0.5 : 1);
+    return w;
+  };
+  const SoftBodyWorld stiff = world(1);
+  const double s = neo_hookean_stiffness(stiff).number;
+  const double ratio = free_fall_difference_over_bound(stiff);
+  const int advised = static_cast<int>(std::ceil(std::sqrt(s / kNeoHookeanStableStiffness)));
+  const SoftBodyWorld advised_world = world(advised);
+  const double advised_ratio = free_fall_difference_over_bound(advised_world);
+  std::printf("stiffness number %.3g at 1 substep: difference %.3g of the bound; at %d substeps (s %.3g): %.3g of it\n", s, ratio,
+              advised, neo_hookean_stiffness(advised_world).number, advised_ratio);
+  EXPECT_GT(s, kNeoHookeanStableStiffness);
+  EXPECT_LE(neo_hookean_stiffness(advised_world).number, kNeoHookeanStableStiffness);
+  EXPECT_LE(advised_ratio, 1.0);
+}
+
+}  // namespace softmarch
