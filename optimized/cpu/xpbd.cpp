@@ -41,6 +41,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -470,6 +471,7 @@ bool cpu_has_avx512() { return false; }
 #endif
 
 struct Body {
+  int index = 0;  // in the world's bodies
   int v_begin = 0, v_end = 0;
   int calm_frames = 0;   // frames in a row with every particle slower than physics.sleep_speed
   bool asleep = false;
@@ -507,7 +509,27 @@ class OptimizedSimulation final : public Simulation {
   // The bodies that may touch another in this frame, grouped into islands: the connected
   // components of the may-meet graph, each ascending, in the order of their first body (none
   // without body contacts; a body that can meet no other is in none).
-  std::vector<std::vector<int>> islands_that_may_meet() const;
+  // Also sets grown_ to every body's grown box.
+  std::vector<std::vector<int>> islands_that_may_meet();
+  // While islands step apart (watch_escape_): the grown boxes of this frame, and whether a body's
+  // box left its own (a push or a constraint moved it farther than the growth allows), after which
+  // the frame is stepped again with every body in lockstep (step_frame).
+  std::vector<Aabb> grown_;
+  bool watch_escape_ = false;
+  std::atomic<bool> escaped_{false};
+  // The frame's start, kept while watch_escape_: positions, velocities, and per body what a frame
+  // carries to the next (the inversion flags, the softened edges' flag, sleep).
+  struct Kept {
+    std::vector<float> x, y, z, vx, vy, vz;
+    struct PerBody {
+      std::vector<float> inverted;
+      bool any_softened = false, asleep = false;
+      int calm_frames = 0;
+    };
+    std::vector<PerBody> bodies;
+  } kept_;
+  void note_escape(const Body& b, const Aabb& box);
+  void note_escape(const Body& b);
   // One frame of an island, substep by substep with the body pass after each sweep.
   void step_island(const std::vector<int>& island);
   // The reference's body pass over the listed bodies (ascending), once; `last_pass` after the
@@ -694,6 +716,7 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     b.tets.lambda2.assign(b.tets.i0.size(), 0.0f);
     if (b.tets.any_nh && b.tets.any_volume)
       throw std::invalid_argument("optimized xpbd: a body mixes Neo-Hookean and volume tets");
+    b.index = static_cast<int>(bodies_.size());
     bodies_.push_back(std::move(b));
   }
   if (w.physics.body_contacts && bodies_.size() >= 2) {
@@ -962,6 +985,7 @@ void OptimizedSimulation::sdf_collisions(Body& b) {
 
 void OptimizedSimulation::step_body(Body& b) {
   for (int s = 0; s < ph_.substeps; ++s) {
+    if (watch_escape_ && escaped_.load(std::memory_order_relaxed)) return;  // the frame is stepped again
     substep_positions(b);
     substep_velocities(b);
   }
@@ -990,10 +1014,61 @@ void OptimizedSimulation::soften_inverted(Body& b) {
   b.edges.any_softened = any;
 }
 
+// A body stepping alone: where a body pass would take its box (after each sweep, and after the
+// kinetic friction before the last pass), the box must lie in its grown box (note_escape).
 void OptimizedSimulation::substep_positions(Body& b) {
   begin_substep(b);
-  for (int it = 0; it < ph_.iterations; ++it) sweep(b, it == 0);
+  for (int it = 0; it < ph_.iterations; ++it) {
+    sweep(b, it == 0);
+    if (watch_escape_ && it + 1 < ph_.iterations) note_escape(b);
+  }
   end_sweeps(b);
+  if (watch_escape_) note_escape(b);
+}
+
+// Islands and lone bodies step apart on the promise that no two of them come near in the frame:
+// every body's box, wherever a body pass takes it, inside its box grown for the frame
+// (islands_that_may_meet), and the grown boxes of different islands disjoint, so no pass of the
+// lockstep would pair them. The growth bounds a free particle's travel, not what a push or a
+// constraint adds (a body started inside another is pushed out by metres a second), so it is
+// checked, and a body that broke it sets escaped_.
+void OptimizedSimulation::note_escape(const Body& b, const Aabb& box) {
+  if (!watch_escape_) return;
+  const Aabb& g = grown_[static_cast<std::size_t>(b.index)];
+  // Written so that a NaN coordinate counts as outside.
+  const bool inside = box.lo.x() >= g.lo.x() && box.lo.y() >= g.lo.y() && box.lo.z() >= g.lo.z() && box.hi.x() <= g.hi.x() &&
+                      box.hi.y() <= g.hi.y() && box.hi.z() <= g.hi.z();
+  if (!inside) escaped_.store(true, std::memory_order_relaxed);
+}
+void OptimizedSimulation::note_escape(const Body& b) {
+  // Each particle against the grown box rounded inward to float: a float x is ≥ the double lo
+  // exactly when it is ≥ the least float ≥ lo (and likewise for hi), so the test is exact, and a
+  // NaN fails it. 8 particles at a time.
+  const Aabb& g = grown_[static_cast<std::size_t>(b.index)];
+  auto up = [](double v) {
+    auto f = static_cast<float>(v);
+    return static_cast<double>(f) < v ? std::nextafter(f, kInfF) : f;
+  };
+  auto down = [](double v) {
+    auto f = static_cast<float>(v);
+    return static_cast<double>(f) > v ? std::nextafter(f, -kInfF) : f;
+  };
+  const float lo[3] = {up(g.lo.x()), up(g.lo.y()), up(g.lo.z())}, hi[3] = {down(g.hi.x()), down(g.hi.y()), down(g.hi.z())};
+  const auto from = static_cast<std::size_t>(b.v_begin), to = static_cast<std::size_t>(b.v_end);
+  const float* c[3] = {p_.x.data(), p_.y.data(), p_.z.data()};
+  bool inside = true;
+  std::size_t i = from;
+  for (int a = 0; a < 3 && inside; ++a) {
+    const F8 l8(lo[a]), h8(hi[a]);
+    simd::M8 in = l8 <= l8;  // all set
+    for (i = from; i + kLanes <= to; i += kLanes) {
+      const F8 v = F8::load(c[a] + i);
+      in = in && (v >= l8) && (v <= h8);
+    }
+    inside = simd::bits(in) == (1 << kLanes) - 1;
+    for (; i < to; ++i) inside = inside && c[a][i] >= lo[a] && c[a][i] <= hi[a];
+  }
+  if (!inside) escaped_.store(true, std::memory_order_relaxed);
 }
 
 void OptimizedSimulation::begin_substep(Body& b) {
@@ -1174,10 +1249,11 @@ void OptimizedSimulation::substep_velocities(Body& b) {
 // connected components of that overlap graph, found by union–find). The bodies of different
 // islands stay within their grown boxes over the frame, so no pair of the body pass joins two
 // islands, and each island can step its frame on its own.
-std::vector<std::vector<int>> OptimizedSimulation::islands_that_may_meet() const {
+std::vector<std::vector<int>> OptimizedSimulation::islands_that_may_meet() {
   if (!body_contacts_) return {};
   const double dt = ph_.dt, g = ph_.gravity.norm();
-  std::vector<Aabb> boxes;
+  std::vector<Aabb>& boxes = grown_;
+  boxes.clear();
   for (const Body& b : bodies_) {
     Aabb box;
     float v2 = 0;
@@ -1216,6 +1292,7 @@ void OptimizedSimulation::step_island(const std::vector<int>& island) {
     });
   };
   for (int s = 0; s < ph_.substeps; ++s) {
+    if (watch_escape_ && escaped_.load(std::memory_order_relaxed)) return;  // the frame is stepped again
     for (int k : island) held_[static_cast<std::size_t>(k)].clear();  // the substep's contacts
     each([&](Body& b) { begin_substep(b); });
     for (int it = 0; it < ph_.iterations; ++it) {
@@ -1248,6 +1325,7 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
       for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i)
         box.extend(Vec3d(p_.x[i], p_.y[i], p_.z[i]));
       boxes[static_cast<std::size_t>(k)] = box;
+      note_escape(b, box);
     }
   };
   for (int k : which) contact_search_->invalidate(k);  // the sweeps moved it
@@ -1358,25 +1436,76 @@ void OptimizedSimulation::step_frame() {
   // body's substeps read and write only its own particles); each island of those that may touch
   // one (islands_that_may_meet) steps its frame as one task, substep by substep with the body
   // pass between the halves. Pairs exist only within an island (a body's positions stay within
-  // its grown box over the frame), and the pass takes an island's pairs in the order it takes all
-  // pairs, so the result is that of stepping everything in lockstep, bit for bit (test
-  // BodiesThatCannotMeetStepAloneWithTheSameBits). An island's bodies stay close in the caches
-  // over its frame, as a lone body's do.
+  // its grown box over the frame, which is checked: note_escape), and the pass takes an island's
+  // pairs in the order it takes all pairs, so the result is that of stepping everything in
+  // lockstep, bit for bit (test BodiesThatCannotMeetStepAloneWithTheSameBits). An island's bodies
+  // stay close in the caches over its frame, as a lone body's do.
   std::vector<std::vector<int>> islands = islands_that_may_meet();
-  if (lockstep_all_ && !islands.empty()) {
+  auto everything = [&] {
     islands.assign(1, std::vector<int>(bodies_.size()));
     for (std::size_t k = 0; k < bodies_.size(); ++k) islands[0][k] = static_cast<int>(k);
+  };
+  if (lockstep_all_ && !islands.empty()) everything();
+  auto step = [&] {
+    std::vector<char> in_island(bodies_.size(), 0);
+    for (const auto& island : islands)
+      for (int k : island) in_island[static_cast<std::size_t>(k)] = 1;
+    std::vector<std::size_t> alone;
+    for (std::size_t k = 0; k < bodies_.size(); ++k)
+      if (!in_island[k] && !bodies_[k].asleep) alone.push_back(k);
+    tbb::parallel_for(std::size_t{0}, alone.size() + islands.size(), [&](std::size_t j) {
+      if (j < alone.size()) step_body(bodies_[alone[j]]);
+      else step_island(islands[j - alone.size()]);
+    });
+  };
+  // With body contacts, unless every body already steps in one island, the frame's start is kept
+  // so that the frame can be stepped again in lockstep if a body leaves its grown box.
+  watch_escape_ = body_contacts_.has_value() && bodies_.size() > 1 && !(islands.size() == 1 && islands[0].size() == bodies_.size());
+  if (!watch_escape_) {
+    step();
+  } else {
+    escaped_.store(false);
+    Kept& k0 = kept_;
+    k0.x = p_.x;  // into the buffers of the frame before: no allocation
+    k0.y = p_.y;
+    k0.z = p_.z;
+    k0.vx = p_.vx;
+    k0.vy = p_.vy;
+    k0.vz = p_.vz;
+    k0.bodies.resize(bodies_.size());
+    for (std::size_t k = 0; k < bodies_.size(); ++k) {
+      const Body& b = bodies_[k];
+      k0.bodies[k].inverted = b.tets.inverted;
+      k0.bodies[k].any_softened = b.edges.any_softened;
+      k0.bodies[k].asleep = b.asleep;
+      k0.bodies[k].calm_frames = b.calm_frames;
+    }
+    step();
+    if (escaped_.load()) {
+      // Back to the frame's start, and every body in lockstep. The edges' softened α is set again
+      // from the inversion flags at the first substep (soften_inverted), the search's boxes are
+      // measured again, the held contacts are cleared at each substep.
+      p_.x = k0.x;
+      p_.y = k0.y;
+      p_.z = k0.z;
+      p_.vx = k0.vx;
+      p_.vy = k0.vy;
+      p_.vz = k0.vz;
+      for (std::size_t k = 0; k < bodies_.size(); ++k) {
+        Body& b = bodies_[k];
+        b.tets.inverted = k0.bodies[k].inverted;
+        b.edges.any_softened = k0.bodies[k].any_softened || b.edges.any_softened;
+        b.asleep = k0.bodies[k].asleep;
+        b.calm_frames = k0.bodies[k].calm_frames;
+        if (contact_search_) contact_search_->invalidate(static_cast<int>(k));
+      }
+      std::fill(touched_.begin(), touched_.end(), 0);
+      watch_escape_ = false;
+      everything();
+      step();
+    }
+    watch_escape_ = false;
   }
-  std::vector<char> in_island(bodies_.size(), 0);
-  for (const auto& island : islands)
-    for (int k : island) in_island[static_cast<std::size_t>(k)] = 1;
-  std::vector<std::size_t> alone;
-  for (std::size_t k = 0; k < bodies_.size(); ++k)
-    if (!in_island[k] && !bodies_[k].asleep) alone.push_back(k);
-  tbb::parallel_for(std::size_t{0}, alone.size() + islands.size(), [&](std::size_t j) {
-    if (j < alone.size()) step_body(bodies_[alone[j]]);
-    else step_island(islands[j - alone.size()]);
-  });
   if (ph_.sleep_speed > 0)
     tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) {
       Body& b = bodies_[k];

@@ -54,12 +54,12 @@ void add_random_body(SoftBodyWorld& w, int k, double x0, double y0, std::mt19937
   const double jitter = pick(0, 16) * 0.01 * cell;
   TetMesh m = grid_tet_mesh(nx, ny, nz, cell);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  for (Vec3d& v : m.vertices) v += jitter * Vec3d(u(rng), u(rng), u(rng));
+  for (Vec3d& v : m.vertices) v += jitter * Vec3d{u(rng), u(rng), u(rng)};
   Body b;
   b.mesh = "block " + std::to_string(k);
   b.translate = Vec3d(x0, y0, 0);
-  b.rotate_deg = Vec3d(pick(0, 360), pick(0, 360), pick(0, 360));
-  b.velocity = Vec3d(pick(-20, 21), pick(-20, 21), pick(-20, 21)) * 0.1;
+  b.rotate_deg = Vec3d{double(pick(0, 360)), double(pick(0, 360)), double(pick(0, 360))};  // braces: drawn x, y, z
+  b.velocity = Vec3d{pick(-20, 21) * 0.1, pick(-20, 21) * 0.1, pick(-20, 21) * 0.1};
   b.density = *rc::gen::element(100.0, 1000.0, 5000.0);
   b.edge_compliance = *rc::gen::element(0.0, 1e-6, 1e-3);
   b.volume_compliance = *rc::gen::element(-1.0, 0.0, 1e-8, 1e-5);
@@ -99,7 +99,7 @@ SoftBodyWorld random_world(const WorldChoice& c) {
       w.inv_mass[i] = 0;
       w.v[i] = Vec3d::Zero();
     } else {
-      w.v[i] += 0.2 * Vec3d(u(rng), u(rng), u(rng));
+      w.v[i] += 0.2 * Vec3d{u(rng), u(rng), u(rng)};
     }
   }
   if (c.sdf) {
@@ -111,7 +111,7 @@ SoftBodyWorld random_world(const WorldChoice& c) {
       SdfNode s;
       s.kind = SdfKind::Sphere;
       s.radius = pick(10, 40) * 0.01;
-      s.transform.translate = Vec3d(pick(0, 30) * 0.1, -0.1, 0.1);
+      s.transform.translate = Vec3d(pick(0, 30) * 0.1, -0.1, 0.1);  // one draw: any order
       root.children.push_back(s);
     }
     if (coin()) {
@@ -119,7 +119,7 @@ SoftBodyWorld random_world(const WorldChoice& c) {
       s.kind = SdfKind::Box;
       s.half_extents = Vec3d(0.4, 0.05, 0.4);
       s.transform.translate = Vec3d(pick(0, 30) * 0.1, 0.05, 0);
-      s.transform.rotate_deg = Vec3d(0, pick(0, 90), pick(-20, 21));
+      s.transform.rotate_deg = Vec3d{0.0, double(pick(0, 90)), double(pick(-20, 21))};
       root.children.push_back(s);
     }
     if (coin()) {
@@ -348,28 +348,36 @@ double free_fall_difference_over_bound(const SoftBodyWorld& w) {
 
 // The first shrunk counterexample of FreeFallMatchesTheReferenceWithinRounding, before its
 // precondition: one cube of 5 cm (6 tets), density 100, Neo-Hookean E = 10⁴ Pa, ν = 0.45, one
-// substep of 1/60 s, thrown at (−2, −2, −1.9) m/s with its vertices' velocities perturbed. Its
-// stiffness number is past the stable range (simulate warns), and after one frame the twin stood
-// 1.7 times the rounding bound from the reference (measured 7.2e-7 m against 4.2e-7 m). At the
-// substeps the warning advises it is back within the bound.
+// substep of 1/60 s, thrown at 2 m/s with its vertices' velocities perturbed by up to 0.2 m/s (the
+// draws of its seed, written out). Its stiffness number is 12, past the stable range (simulate
+// warns), and after one frame the twin stands 1.7 times the rounding bound from the reference
+// (7.2e-7 m against 4.2e-7 m). At the substeps the warning advises (7) it is back within the bound.
 TEST(XpbdProperty, StiffNeoHookeanPartsFromTheReferenceByMoreThanRounding) {
-  auto world = [](int substeps) {
+  const Vec3d perturbation[8] = {
+                                 {0.88933783748064799, -0.71329342872741641, 0.2798420343178476},
+                                 {-0.62733531079042915, -0.052799154345569255, -0.78818478690374261},
+                                 {-0.96242040389440109, 0.13686789675455091, -0.087699327740390687},
+                                 {-0.22702204360769407, -0.55535722867953785, -0.70065027213765518},
+                                 {-0.12593609438600784, -0.28098419567106758, 0.36364059611344635},
+                                 {0.30628006470704761, 0.93961813722747634, -0.80143929659499269},
+                                 {-0.36914330034019138, -0.7421474031367562, -0.57923487659035733},
+                                 {0.26854810651326622, -0.92314914866807085, -0.34990554472258739}};
+  auto world = [&](int substeps) {
     SoftBodyWorld w;
     w.physics.substeps = substeps;
     w.physics.damping = 5;
     Body b;
     b.mesh = "cube";
     b.translate = Vec3d(0, 0.4, 0);
-    b.rotate_deg = Vec3d(0, 0, 5);
-    b.velocity = Vec3d(-2, -2, -1.9);
+    b.rotate_deg = Vec3d(5, 0, 0);
+    b.velocity = Vec3d(-1.9, -2, -2);
     b.density = 100;
     b.edge_compliance = 1e-6;
     b.volume_compliance = 1e-8;
     b.young_modulus = 1e4;
     b.poisson_ratio = 0.45;
     add_body(w, grid_tet_mesh(1, 1, 1, 0.05), b, "/bodies/0");
-    for (std::size_t i = 0; i < w.v.size(); ++i)
-      w.v[i] += 0.2 * Vec3d(i % 2 ? 1 : -1, i % 3 ? 0.5 : -1, i % 5 ? -0.5 : 1);
+    for (std::size_t i = 0; i < w.v.size(); ++i) w.v[i] += 0.2 * perturbation[i];
     return w;
   };
   const SoftBodyWorld stiff = world(1);
@@ -381,8 +389,108 @@ TEST(XpbdProperty, StiffNeoHookeanPartsFromTheReferenceByMoreThanRounding) {
   std::printf("stiffness number %.3g at 1 substep: difference %.3g of the bound; at %d substeps (s %.3g): %.3g of it\n", s, ratio,
               advised, neo_hookean_stiffness(advised_world).number, advised_ratio);
   EXPECT_GT(s, kNeoHookeanStableStiffness);
+  EXPECT_GT(ratio, 1.0);
   EXPECT_LE(neo_hookean_stiffness(advised_world).number, kNeoHookeanStableStiffness);
   EXPECT_LE(advised_ratio, 1.0);
+}
+
+namespace {
+
+// The shrunk counterexample of SchedulingChangesNoBit that found the escape from the grown boxes,
+// written out: four blocks 0.4 m apart along x (rotated, so the second and third start inside each
+// other), thrown at about 2 m/s, body contacts with edge contacts, sleeping on, an SDF box, capsule
+// and tilted plane; 3 substeps, damping 0.5/s. `perturb`: each particle's velocity perturbed by a
+// fixed pattern of up to 0.2 m/s and one particle in 20 pinned, as the generator does.
+SoftBodyWorld escape_world(bool perturb) {
+  SoftBodyWorld w;
+  w.physics.substeps = 3;
+  w.physics.damping = 0.5;
+  w.physics.body_contacts = true;
+  w.physics.sleep_speed = 0.05;
+  w.physics.sleep_frames = 3;
+  struct Block {
+    int nx, ny, nz;
+    double cell;
+    Vec3d rotate, velocity;
+    double density, edge, volume;
+    bool nh, friction;
+  };
+  const Block blocks[4] = {{1, 1, 1, 0.05, {0, 0, 0}, {-2, -2, -2}, 100, 1e-3, -1, false, false},
+                           {2, 1, 1, 0.14, {41, 0, 0}, {-1.3, -1.1, -1.4}, 5000, 0, -1, false, false},
+                           {3, 3, 1, 0.13, {261, 38, 265}, {-1.2, -0.8, -0.3}, 1000, 0, 1e-8, true, true},
+                           {2, 2, 2, 0.10, {0, 18, 129}, {-2, -2, -2}, 1000, 1e-6, 1e-5, false, false}};
+  for (int k = 0; k < 4; ++k) {
+    const Block& c = blocks[k];
+    Body b;
+    b.mesh = "block " + std::to_string(k);
+    b.translate = Vec3d(0.4 * k, 0.15 + 0.05 * k, 0);
+    b.rotate_deg = c.rotate;
+    b.velocity = c.velocity;
+    b.density = c.density;
+    b.edge_compliance = c.edge;
+    b.volume_compliance = c.volume;
+    if (c.nh) {
+      b.young_modulus = 1e4;
+      b.poisson_ratio = 0.0;
+    }
+    if (c.friction) {
+      b.static_friction = 0.5;
+      b.dynamic_friction = 0.3;
+    }
+    add_body(w, grid_tet_mesh(c.nx, c.ny, c.nz, c.cell), b, "/bodies/" + std::to_string(k));
+  }
+  if (perturb)
+    for (std::size_t i = 0; i < w.x.size(); ++i) {
+      if (i % 20 == 7) {
+        w.inv_mass[i] = 0;
+        w.v[i] = Vec3d::Zero();
+      } else {
+        const double t = static_cast<double>(i);
+        w.v[i] += 0.2 * Vec3d(std::sin(t), std::cos(2 * t), std::sin(3 * t + 1));
+      }
+    }
+  SdfNode root;
+  root.kind = SdfKind::Union;
+  SdfNode box;
+  box.kind = SdfKind::Box;
+  box.half_extents = Vec3d(0.4, 0.05, 0.4);
+  box.transform.translate = Vec3d(0, 0.05, 0);
+  box.transform.rotate_deg = Vec3d(0, 0, -20);
+  root.children.push_back(box);
+  SdfNode capsule;
+  capsule.kind = SdfKind::Capsule;
+  capsule.a = Vec3d(-1, 0.1, 0.2);
+  capsule.b = Vec3d(3, 0.0, -0.2);
+  capsule.radius = 0.08;
+  root.children.push_back(capsule);
+  SdfNode plane;
+  plane.kind = SdfKind::Plane;
+  plane.normal = Vec3d(std::sin(-M_PI / 6), std::cos(-M_PI / 6), 0);
+  plane.offset = -0.3;
+  root.children.push_back(plane);
+  w.sdf = root;
+  return w;
+}
+
+}  // namespace
+
+// Islands and lone bodies step apart only while no body leaves the box it was given for the frame
+// (its fastest speed × dt + |g| dt² + 1 cm). In escape_world the second and third blocks start
+// inside each other and the pass pushes them apart at up to 70 m/s in the first frame, out of their
+// boxes and into the reach of bodies of other islands, which the islands' passes never paired: the
+// state parted from the lockstep's by 1.5 and 2.9 mm in frame 1 (before the check). The frame is
+// now stepped again in lockstep when that happens (OptimizedSimulation::note_escape), so the bits
+// are the lockstep's, for 1 and 2 threads.
+TEST(XpbdProperty, BodyPushedOutOfItsGrownBoxStepsInLockstep) {
+  for (const bool perturb : {false, true}) {
+    const SoftBodyWorld w = escape_world(perturb);
+    opt::OptimizedXpbdOptions lockstep;
+    lockstep.lockstep_all = true;
+    const SimState all = run_optimized(w, 12, 2, lockstep);
+    EXPECT_TRUE(same_bits(all, run_optimized(w, 12, 2))) << (perturb ? "perturbed" : "as thrown");
+    EXPECT_TRUE(same_bits(all, run_optimized(w, 12, 1))) << (perturb ? "perturbed" : "as thrown");
+    EXPECT_TRUE(all_finite(all));
+  }
 }
 
 }  // namespace softmarch
