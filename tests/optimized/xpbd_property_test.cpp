@@ -23,6 +23,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <random>
 #include <string>
 
@@ -43,13 +44,14 @@ bool coin() { return *rc::gen::element(false, true); }
 struct WorldChoice {
   bool gravity = true, ground = false, sdf = false, body_contacts = false, sleep = false, pins = true;
   double spacing = 1.0;  // between the bodies' corners along x (m); blocks are at most 0.6 m wide
+  int max_bodies = 4, max_cubes = 3;  // bodies in the world, cubes along a block's side
 };
 
 // One random body: a block of nx × ny × nz Kuhn-split cubes of side 5–20 cm, each vertex jittered
 // by up to 15% of the cell before the rest state is taken (so it starts at rest shape), turned,
 // with a velocity, a density, compliances and friction drawn at random.
-void add_random_body(SoftBodyWorld& w, int k, double x0, double y0, std::mt19937& rng) {
-  const int nx = pick(1, 4), ny = pick(1, 4), nz = pick(1, 4);
+void add_random_body(SoftBodyWorld& w, int k, double x0, double y0, int max_cubes, std::mt19937& rng) {
+  const int nx = pick(1, max_cubes + 1), ny = pick(1, max_cubes + 1), nz = pick(1, max_cubes + 1);
   const double cell = pick(5, 21) * 0.01;
   const double jitter = pick(0, 16) * 0.01 * cell;
   TetMesh m = grid_tet_mesh(nx, ny, nz, cell);
@@ -90,8 +92,8 @@ SoftBodyWorld random_world(const WorldChoice& c) {
     w.physics.sleep_speed = 0.05;
     w.physics.sleep_frames = 3;
   }
-  const int n = pick(1, 5);
-  for (int k = 0; k < n; ++k) add_random_body(w, k, k * c.spacing, 0.15 + 0.05 * k, rng);
+  const int n = pick(1, c.max_bodies + 1);
+  for (int k = 0; k < n; ++k) add_random_body(w, k, k * c.spacing, 0.15 + 0.05 * k, c.max_cubes, rng);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   std::uniform_int_distribution<int> pin(0, 19);
   for (std::size_t i = 0; i < w.x.size(); ++i) {
@@ -317,6 +319,74 @@ RC_GTEST_PROP(XpbdProperty, StressedStartsStayFinite, ()) {
   RC_CLASSIFY(start == 1, "mirrored");
   RC_CLASSIFY(start == 2, "flattened");
   RC_CLASSIFY(start == 3, "collapsed");
+}
+
+// The direct solve (reference only) on the same stressed starts, in worlds of at most 2 bodies of
+// at most 2 cubes a side (its sparse factorization per iteration costs), 10 frames: finite, and
+// where it is not, the frame's trouble() must have said so by then (a Gauss–Newton step that raised
+// its residual, or the active set at its cap: reference/xpbd/direct.cpp) — never a silent NaN.
+// Measured over 200 cases of up to 4 bodies of 3 cubes a side: trouble in 68% of them, a non-finite
+// state within 10 frames in 18% (as built with a frame 10× too long among them), each after its
+// trouble was reported; the sweeps stayed finite on every start of StressedStartsStayFinite
+// (docs/xpbd.md, known limitations).
+RC_GTEST_PROP(XpbdProperty, StressedStartsUnderTheDirectSolveStayFiniteOrReportTrouble, ()) {
+  WorldChoice c;
+  c.max_bodies = 2;
+  c.max_cubes = 2;
+  c.ground = true;
+  c.sdf = coin();
+  c.body_contacts = coin();
+  SoftBodyWorld w = random_world(c);
+  w.physics.solver = Physics::Solver::Direct;
+  const int start = pick(0, 4);
+  for (const SoftBodyRange& b : w.bodies) {
+    Vec3d centre = Vec3d::Zero();
+    for (int i = b.vertex_begin; i < b.vertex_end; ++i) centre += w.x[static_cast<std::size_t>(i)];
+    centre /= b.vertex_end - b.vertex_begin;
+    for (int i = b.vertex_begin; i < b.vertex_end; ++i) {
+      Vec3d& x = w.x[static_cast<std::size_t>(i)];
+      if (start == 1) x.x() = 2 * centre.x() - x.x();
+      if (start == 2) x.y() = centre.y();
+      if (start == 3) x = centre;
+    }
+  }
+  if (coin()) w.physics.dt *= 10;
+  ref::ReferenceSimulation r(w);
+  bool trouble = false;
+  for (int f = 1; f <= 10; ++f) {
+    r.step_frame();
+    const bool finite = all_finite(r.state());
+    RC_ASSERT(finite || trouble || !r.trouble().empty());
+    if (!r.trouble().empty()) trouble = true;
+    if (!finite) break;
+  }
+  RC_CLASSIFY(trouble, "trouble reported");
+}
+
+// The colouring of random bodies (colouring_summary): every active constraint has a colour, and no
+// two constraints of one colour in one body share a particle (what lets a colour be solved 8 lanes
+// at a time and split over threads).
+RC_GTEST_PROP(XpbdProperty, ColoursShareNoParticle, ()) {
+  WorldChoice c;
+  const SoftBodyWorld w = random_world(c);
+  const opt::XpbdColouring col = opt::colouring_summary(w);
+  for (const SoftBodyRange& b : w.bodies) {
+    std::map<std::pair<int, int>, int> owner;  // (colour, particle) → a constraint, edges as 2k, tets as 2k + 1
+    for (int e = b.edge_begin; e < b.edge_end; ++e) {
+      const int k = col.edge_colour[static_cast<std::size_t>(e)];
+      RC_ASSERT((k >= 0) == (w.edge_compliance[static_cast<std::size_t>(e)] >= 0));
+      if (k < 0) continue;
+      for (int p : w.edges[static_cast<std::size_t>(e)]) RC_ASSERT(owner.emplace(std::make_pair(k, p), 2 * e).second);
+    }
+    owner.clear();
+    for (int t = b.tet_begin; t < b.tet_end; ++t) {
+      const auto u = static_cast<std::size_t>(t);
+      const int k = col.tet_colour[u];
+      RC_ASSERT((k >= 0) == (w.nh_mu[u] > 0 || w.volume_compliance[u] >= 0));
+      if (k < 0) continue;
+      for (int p : w.tets[u]) RC_ASSERT(owner.emplace(std::make_pair(k, p), 2 * t + 1).second);
+    }
+  }
 }
 
 namespace {
