@@ -325,8 +325,8 @@ RC_GTEST_PROP(XpbdProperty, StressedStartsStayFinite, ()) {
 // at most 2 cubes a side (its sparse factorization per iteration costs), 10 frames: finite, and
 // where it is not, the frame's trouble() must have said so by then (a Gauss–Newton step that raised
 // its residual, or the active set at its cap: reference/xpbd/direct.cpp) — never a silent NaN.
-// Measured over 200 cases of up to 4 bodies of 3 cubes a side: trouble in 68% of them, a non-finite
-// state within 10 frames in 18% (as built with a frame 10× too long among them), each after its
+// Measured over 200 cases of up to 4 bodies of 3 cubes a side: trouble in 66% of them, a non-finite
+// state within 10 frames in 14% (as built with a frame 10× too long among them), each after its
 // trouble was reported; the sweeps stayed finite on every start of StressedStartsStayFinite
 // (docs/xpbd.md, known limitations).
 RC_GTEST_PROP(XpbdProperty, StressedStartsUnderTheDirectSolveStayFiniteOrReportTrouble, ()) {
