@@ -415,3 +415,51 @@ TEST(XpbdDirect, NeoHookeanBarSagMatchesElasticity) {
   EXPECT_EQ(sim.trouble(), "");
   std::printf("direct, Neo-Hookean bar: sag %.6g m, expected %.6g m (%.3g)\n", sag, expected, sag / expected - 1);
 }
+
+// The shrunk counterexample of XpbdProperty.StressedStartsUnderTheDirectSolveStayFiniteOrReportTrouble
+// (tests/optimized/xpbd_property_test.cpp), written out: a rigid block (edges of compliance 0,
+// volumes 1e-8) of 1 × 2 × 2 cubes of 12 cm, turned 33° about x so that it starts 18 cm into the
+// ground, two of its particles pinned there (below the ground, where no contact can move them),
+// thrown at (−2, −2, −2) m/s, 6 substeps × 3 iterations. Its rows cannot all hold: the rigid edges
+// from the pins keep their neighbours below the ground that the contact rows push them out of.
+// The sweeps settle on a compromise and stay finite; the direct solve's Gauss–Newton steps raise
+// the rows' residual from the first frame (trouble reported) and its state is no longer finite by
+// frame 5 (measured; with the pins freed it stays finite). The test holds the sweeps to finite and
+// the direct solve to reporting its trouble no later than the frame it goes non-finite.
+TEST(XpbdDirect, PinnedBlockStartedInTheGroundReportsTrouble) {
+  SoftBodyWorld w;
+  w.physics.substeps = 6;
+  w.physics.iterations = 3;
+  w.physics.damping = 5;
+  w.physics.ground_height = 0.0;
+  Body b;
+  b.mesh = "block";
+  b.translate = Vec3d(0, 0.15, 0);
+  b.rotate_deg = Vec3d(33, 0, 0);
+  b.velocity = Vec3d(-2, -2, -2);
+  b.density = 100;
+  b.edge_compliance = 0;
+  b.volume_compliance = 1e-8;
+  add_body(w, grid_tet_mesh(1, 2, 2, 0.12), b, "/bodies/0");
+  for (std::size_t i : {9u, 17u}) {
+    ASSERT_LT(w.x[i].y(), 0.0) << "particle " << i << " starts below the ground";
+    w.inv_mass[i] = 0;
+    w.v[i] = Vec3d::Zero();
+  }
+  const test::StressOutcome sweeps = test::run_stress(w, 10);
+  EXPECT_TRUE(sweeps.finite);
+  w.physics.solver = Physics::Solver::Direct;
+  ref::ReferenceSimulation direct(w);
+  int trouble_frame = -1, non_finite_frame = -1;
+  for (int f = 1; f <= 10 && non_finite_frame < 0; ++f) {
+    direct.step_frame();
+    if (trouble_frame < 0 && !direct.trouble().empty()) trouble_frame = f;
+    if (diagnose(w, direct.state(), f, f * w.physics.dt).non_finite > 0) non_finite_frame = f;
+  }
+  std::printf("sweeps: max KE %.3g J; direct: trouble from frame %d, non-finite from frame %d\n", sweeps.max_kinetic,
+              trouble_frame, non_finite_frame);
+  EXPECT_GE(trouble_frame, 1);
+  if (non_finite_frame > 0) {
+    EXPECT_LE(trouble_frame, non_finite_frame);
+  }
+}
