@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <unordered_map>
 
@@ -39,6 +40,13 @@ std::vector<SoftBodyRange> body_ranges(const SoftBodyWorld& w) {
 
 void add_body(SoftBodyWorld& w, const TetMesh& mesh, const Body& body, const std::string& where) {
   if (mesh.tets.empty()) throw InputError(body.mesh, 0, where, "the tet mesh has no tets");
+  // The body's own pointer (where names its mesh key): errors of placement and density name theirs.
+  auto g3 = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.3g", v);
+    return std::string(buf);
+  };
+  const std::string body_ptr = where.size() > 5 && where.compare(where.size() - 5, 5, "/mesh") == 0 ? where.substr(0, where.size() - 5) : where;
   const int base = static_cast<int>(w.x.size());
   const int n = static_cast<int>(mesh.vertices.size());
   SoftBodyRange r;
@@ -78,10 +86,34 @@ void add_body(SoftBodyWorld& w, const TetMesh& mesh, const Body& body, const std
     for (int k = 0; k < 4; ++k) g[static_cast<std::size_t>(k)] = base + mesh.tets[t][static_cast<std::size_t>(k)];
     const double V0 = triple(w.x[static_cast<std::size_t>(g[0])], w.x[static_cast<std::size_t>(g[1])],
                              w.x[static_cast<std::size_t>(g[2])], w.x[static_cast<std::size_t>(g[3])]);
-    if (!(V0 > 0) || !std::isfinite(V0))
+    if (!(V0 > 0) || !std::isfinite(V0)) {
+      // Where the mesh's own tet is sound, the placement lost it: a scale that overflows or
+      // underflows its volume, or coordinates so far out that rounding flattens it.
+      const auto& q = mesh.tets[t];
+      const double V_mesh = triple(mesh.vertices[static_cast<std::size_t>(q[0])], mesh.vertices[static_cast<std::size_t>(q[1])],
+                                   mesh.vertices[static_cast<std::size_t>(q[2])], mesh.vertices[static_cast<std::size_t>(q[3])]);
+      const double V_scaled = V_mesh * body.scale * body.scale * body.scale;
+      if (V_mesh > 0 && std::isfinite(V_mesh) && !(V_scaled > 0 && std::isfinite(V_scaled)))
+        throw InputError(body.mesh, 0, body_ptr + "/scale",
+                         "scale " + g3(body.scale) + " takes tet " + std::to_string(t) + "'s volume of " + g3(V_mesh) +
+                             " m^3 out of the range of doubles");
+      if (V_mesh > 0 && std::isfinite(V_mesh)) {
+        double far = 0;
+        for (int k = 0; k < 4; ++k) far = std::max(far, w.x[static_cast<std::size_t>(g[static_cast<std::size_t>(k)])].cwiseAbs().maxCoeff());
+        // The scale is to blame where the tet at scale 1 survives the same placement.
+        Vec3d at1[4];
+        for (int k = 0; k < 4; ++k) at1[k] = body.translate + R * mesh.vertices[static_cast<std::size_t>(q[static_cast<std::size_t>(k)])];
+        const double V1 = triple(at1[0], at1[1], at1[2], at1[3]);
+        const bool scale_to_blame = body.scale != 1 && V1 > 0 && std::isfinite(V1);
+        throw InputError(body.mesh, 0, body_ptr + (scale_to_blame ? "/scale" : "/translate"),
+                         "tet " + std::to_string(t) + " (volume " + g3(V_scaled) + " m^3) is flattened by rounding at " + g3(far) +
+                             " m from the origin, where it is placed; " +
+                             (scale_to_blame ? "scale it up or place it nearer the origin" : "place the body nearer the origin"));
+      }
       throw InputError(body.mesh, 0, where,
                        "tet " + std::to_string(t) + " has rest volume " + std::to_string(V0) +
                            " m^3 after placement; tets must be positively oriented and not flat");
+    }
     w.tets.push_back(g);
     w.tet_rest_volume.push_back(V0);
     w.volume_compliance.push_back(nh ? -1.0 : body.volume_compliance);
@@ -98,9 +130,18 @@ void add_body(SoftBodyWorld& w, const TetMesh& mesh, const Body& body, const std
         edge_list.emplace_back(std::min(i, j), std::max(i, j));
       }
   }
+  std::vector<char> in_tet(static_cast<std::size_t>(n), 0);
+  for (const auto& q : mesh.tets)
+    for (int k : q) in_tet[static_cast<std::size_t>(k)] = 1;
   for (int i = 0; i < n; ++i) {
-    if (!(mass[static_cast<std::size_t>(i)] > 0))
+    if (!in_tet[static_cast<std::size_t>(i)])
       throw InputError(body.mesh, 0, where, "vertex " + std::to_string(i) + " is in no tet, so it has no mass");
+    // A density that underflows or overflows the lumped mass, or its inverse.
+    const double m = mass[static_cast<std::size_t>(i)];
+    if (!(m >= std::numeric_limits<double>::min() && std::isfinite(m) && std::isfinite(1.0 / m)))
+      throw InputError(body.mesh, 0, body_ptr + "/density",
+                       "density " + g3(body.density) + " kg/m^3 gives vertex " + std::to_string(i) + " a mass of " + g3(m) +
+                           " kg, outside the range of doubles");
     w.inv_mass.push_back(1.0 / mass[static_cast<std::size_t>(i)]);
   }
   // One distance constraint per unique edge, in sorted order (deterministic).

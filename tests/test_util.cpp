@@ -11,6 +11,8 @@
 #include <limits>
 #include <random>
 
+#include <nlohmann/json.hpp>
+
 namespace softmarch::test {
 
 TempDir::TempDir() {
@@ -245,4 +247,38 @@ double mean_x(const std::vector<Vec3d>& x, const SoftBodyRange& body) {
   return c;
 }
 
+std::string mutated_xpbd_scene(const std::string& key, const std::string& value) {
+  nlohmann::json scene = nlohmann::json::parse(R"({
+    "bodies": [{"mesh": "", "translate": [0, 1, 0], "rotate_deg": [0, 30, 0], "scale": 1, "velocity": [0, 0, 0],
+                "density": 1000, "edge_compliance": 1e-6, "volume_compliance": 0,
+                "friction": {"static": 0.5, "dynamic": 0.3}, "young_modulus": 1e5, "poisson_ratio": 0.3}],
+    "physics": {"dt": 0.016666666666666666, "substeps": 10, "iterations": 1, "gravity": [0, -9.81, 0],
+                "ground": {"height": 0}, "damping": 0.1, "sleep": {"speed": 0.01, "frames": 30},
+                "body_contacts": false, "edge_contacts": true, "solver": "gauss_seidel"}})");
+  scene["bodies"][0]["mesh"] = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/bodies/bunny-coarse.node";
+  scene[nlohmann::json::json_pointer(key)] = nlohmann::json::parse(value);
+  return scene.dump();
+}
+
+const std::vector<std::string>& xpbd_scene_keys() {
+  static const std::vector<std::string> keys = {
+      "/bodies/0/translate",       "/bodies/0/rotate_deg",        "/bodies/0/scale",         "/bodies/0/velocity",
+      "/bodies/0/density",         "/bodies/0/edge_compliance",   "/bodies/0/volume_compliance",
+      "/bodies/0/friction/static", "/bodies/0/friction/dynamic",  "/bodies/0/young_modulus", "/bodies/0/poisson_ratio",
+      "/bodies/0/translate/1",     "/bodies/0/velocity/0",        "/physics/dt",             "/physics/substeps",
+      "/physics/iterations",       "/physics/gravity",            "/physics/gravity/1",      "/physics/ground/height",
+      "/physics/damping",          "/physics/sleep/speed",        "/physics/sleep/frames",   "/physics/body_contacts",
+      "/physics/edge_contacts",    "/physics/solver"};
+  return keys;
+}
+
+const std::vector<std::string>& xpbd_scene_values() {
+  static const std::vector<std::string> values = {"null",   "true",  "\"x\"",   "-1",      "0",     "1",        "-1e308",
+                                                  "1e308",  "1e-320", "0.5",    "2.5",     "[]",    "{}",       "[1, 2]",
+                                                  "[1e308, 1e308, 1e308]", "[\"a\", 0, 0]", "1e20", "-1e20", "100000000000",
+                                                  "1e-30",  "\"direct\""};
+  return values;
+}
+
 }  // namespace softmarch::test
+

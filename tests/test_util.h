@@ -105,4 +105,13 @@ double mean_x(const std::vector<Vec3d>& x);
 // The mean x of one body's vertices (the block of block_on_slab_world: its body 1).
 double mean_x(const std::vector<Vec3d>& x, const SoftBodyRange& body);
 
+// The scene-mutation properties (XpbdWorld.MutatedKeyIsRefusedByNameOrGivesAFiniteWorld, XpbdProperty.
+// MutatedSceneIsRefusedOrStepped): a valid scene of one coarse bunny with every body and physics key
+// given (JSON text), with the value at JSON pointer `key` replaced by the JSON text `value`; and the
+// keys and the values (other types, extremes: JSON has no NaN or infinity, but 1e308 overflows once
+// scaled or squared) they draw from.
+std::string mutated_xpbd_scene(const std::string& key, const std::string& value);
+const std::vector<std::string>& xpbd_scene_keys();
+const std::vector<std::string>& xpbd_scene_values();
+
 }  // namespace softmarch::test

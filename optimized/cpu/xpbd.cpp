@@ -42,6 +42,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstdio>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -593,8 +594,71 @@ void OptimizedSimulation::SdfPart::distance8(const float* X, const float* Y, con
   }
 }
 
+// The float twin holds the world in float: every number it takes must be a float (finite, and
+// where it divides or is divided by, normal: [1.2e-38, 3.4e38]). A world that is not is refused
+// with what and where, rather than stepped with an infinity, a zero or a flushed inverse mass (a
+// density of 1e308 kg/m^3 would make every particle pinned). The reference takes it in double.
+void check_float_range(const SoftBodyWorld& w) {
+  constexpr double kMax = std::numeric_limits<float>::max(), kMin = std::numeric_limits<float>::min();
+  auto finite = [&](double v) { return std::isfinite(v) && std::abs(v) <= kMax; };
+  auto normal = [&](double v) { return finite(v) && std::abs(v) >= kMin; };
+  const std::vector<SoftBodyRange> ranges = body_ranges(w);
+  auto body_of = [&](int i, int SoftBodyRange::*begin, int SoftBodyRange::*end) {
+    for (std::size_t b = 0; b < ranges.size(); ++b)
+      if (i >= ranges[b].*begin && i < ranges[b].*end) return static_cast<int>(b);
+    return -1;
+  };
+  auto refuse = [&](const std::string& what, double v) {
+    char num[32];
+    std::snprintf(num, sizeof num, "%.3g", v);
+    throw std::invalid_argument("optimized xpbd works in float: " + what + " is " + num +
+                                ", which a float cannot hold (finite, normal where it divides: 1.2e-38 to 3.4e38); the reference backend takes it in double");
+  };
+  for (std::size_t i = 0; i < w.x.size(); ++i) {
+    const std::string who = "particle " + std::to_string(i) + " of body " +
+                            std::to_string(body_of(static_cast<int>(i), &SoftBodyRange::vertex_begin, &SoftBodyRange::vertex_end));
+    for (int k = 0; k < 3; ++k) {
+      if (!finite(w.x[i][k])) refuse("the position of " + who, w.x[i][k]);
+      if (!finite(w.v[i][k])) refuse("the velocity of " + who, w.v[i][k]);
+    }
+    if (w.inv_mass[i] != 0 && !normal(w.inv_mass[i])) refuse("the inverse mass of " + who, w.inv_mass[i]);
+  }
+  const double h = w.physics.dt / w.physics.substeps;
+  if (!normal(h)) refuse("the substep dt / substeps", h);
+  if (!normal(1 / (h * h))) refuse("1 / h^2, h the substep dt / substeps,", 1 / (h * h));
+  for (std::size_t e = 0; e < w.edges.size(); ++e) {
+    if (w.edge_compliance[e] < 0) continue;
+    const std::string who = "edge " + std::to_string(e) + " of body " +
+                            std::to_string(body_of(static_cast<int>(e), &SoftBodyRange::edge_begin, &SoftBodyRange::edge_end));
+    if (!normal(w.edge_rest[e])) refuse("the rest length of " + who, w.edge_rest[e]);
+    if (!finite(w.edge_compliance[e] / (h * h))) refuse("the compliance over h^2 of " + who, w.edge_compliance[e] / (h * h));
+  }
+  for (std::size_t t = 0; t < w.tets.size(); ++t) {
+    const std::string who = "tet " + std::to_string(t) + " of body " +
+                            std::to_string(body_of(static_cast<int>(t), &SoftBodyRange::tet_begin, &SoftBodyRange::tet_end));
+    if (!normal(w.tet_rest_volume[t])) refuse("the rest volume of " + who, w.tet_rest_volume[t]);
+    if (w.volume_compliance[t] > 0 && !finite(w.volume_compliance[t] / (h * h)))
+      refuse("the volume compliance over h^2 of " + who, w.volume_compliance[t] / (h * h));
+    if (w.nh_mu[t] > 0) {
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c)
+          if (!finite(w.tet_inv_rest[t](r, c))) refuse("the inverse rest shape of " + who, w.tet_inv_rest[t](r, c));
+      if (!normal(w.nh_mu[t])) refuse("the Lame parameter mu of " + who, w.nh_mu[t]);
+      if (!normal(w.nh_lambda[t])) refuse("the Lame parameter lambda + mu of " + who, w.nh_lambda[t]);
+      // The pair's compliances over h^2, 1 / (mu V0 h^2) and 1 / ((lambda + mu) V0 h^2).
+      const double a_dev = 1 / (w.nh_mu[t] * w.tet_rest_volume[t] * h * h), a_hyd = 1 / (w.nh_lambda[t] * w.tet_rest_volume[t] * h * h);
+      if (!normal(a_dev)) refuse("the deviatoric compliance over h^2 of " + who, a_dev);
+      if (!normal(a_hyd)) refuse("the hydrostatic compliance over h^2 of " + who, a_hyd);
+    }
+  }
+  for (int k = 0; k < 3; ++k)
+    if (!finite(w.physics.gravity[k])) refuse("gravity", w.physics.gravity[k]);
+  if (w.physics.ground_height && !finite(*w.physics.ground_height)) refuse("the ground height", *w.physics.ground_height);
+  if (!finite(w.physics.damping)) refuse("the damping", w.physics.damping);
+}
+
 OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const OptimizedXpbdOptions& opts)
-    : ph_(w.physics), h_(static_cast<float>(w.physics.dt / w.physics.substeps)), cull_sdf_(opts.cull_sdf),
+    : ph_((check_float_range(w), w.physics)), h_(static_cast<float>(w.physics.dt / w.physics.substeps)), cull_sdf_(opts.cull_sdf),
       avx512_(opts.avx512 && avx512_sweeps_available()), lockstep_all_(opts.lockstep_all),
       reference_contact_search_(opts.reference_contact_search) {
   const std::size_t n = w.x.size();

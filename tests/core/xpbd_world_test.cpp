@@ -1,6 +1,9 @@
 // build_world / add_body: placement, mass lumping, unique edges, boundary surface, and errors that
 // name the body (JSON pointer) and the file; the diagnostics CSV.
 #include <gtest/gtest.h>
+#include <rapidcheck.h>
+#include <rapidcheck/gtest.h>
+
 
 #include "core/error.h"
 #include "core/io/formats.h"
@@ -192,4 +195,77 @@ TEST(XpbdWorld, NeoHookeanStiffnessNumberInClosedForm) {
   add_body(w2, m, plain, "/bodies/0");
   EXPECT_EQ(neo_hookean_stiffness(w2).number, 0.0);
   EXPECT_EQ(neo_hookean_stiffness(w2).tet, -1);
+}
+
+namespace {
+
+// Whether every number a backend reads from the world is finite (and masses, rest lengths and
+// volumes positive where they must be).
+std::string first_non_finite(const SoftBodyWorld& w) {
+  for (std::size_t i = 0; i < w.x.size(); ++i) {
+    if (!w.x[i].allFinite() || !w.v[i].allFinite()) return "particle " + std::to_string(i);
+    if (!(std::isfinite(w.inv_mass[i]) && w.inv_mass[i] >= 0)) return "inverse mass " + std::to_string(i);
+  }
+  for (std::size_t e = 0; e < w.edges.size(); ++e)
+    if (!(std::isfinite(w.edge_rest[e]) && w.edge_rest[e] > 0 && std::isfinite(w.edge_compliance[e]))) return "edge " + std::to_string(e);
+  for (std::size_t t = 0; t < w.tets.size(); ++t)
+    if (!(std::isfinite(w.tet_rest_volume[t]) && w.tet_rest_volume[t] > 0 && std::isfinite(w.volume_compliance[t]) &&
+          w.tet_inv_rest[t].allFinite() && std::isfinite(w.nh_mu[t]) && std::isfinite(w.nh_lambda[t])))
+      return "tet " + std::to_string(t);
+  const Physics& p = w.physics;
+  if (!(std::isfinite(p.dt) && p.dt > 0 && p.gravity.allFinite() && std::isfinite(p.damping) &&
+        (!p.ground_height || std::isfinite(*p.ground_height)) && std::isfinite(p.sleep_speed)))
+    return "physics";
+  return "";
+}
+
+}  // namespace
+
+// A valid scene of one coarse bunny with every body and physics key given, one of them replaced by
+// a value of another type or an extreme one (test::mutated_xpbd_scene). Loading and building the world must either throw InputError naming that
+// key (its JSON pointer) or give a world whose every number is finite — never another exception,
+// and never an infinity or NaN left for the solvers to meet.
+RC_GTEST_PROP(XpbdWorld, MutatedKeyIsRefusedByNameOrGivesAFiniteWorld, ()) {
+  const std::string key = *rc::gen::elementOf(test::xpbd_scene_keys());
+  const std::string value = *rc::gen::elementOf(test::xpbd_scene_values());
+  const std::string scene = test::mutated_xpbd_scene(key, value);
+  RC_LOG() << key << " = " << value << "\n";
+  std::string what;
+  try {
+    const SoftBodyWorld w = build_world(parse_scene(scene, "s.json"));
+    what = first_non_finite(w);
+    RC_LOG() << "accepted" << (what.empty() ? "" : ", with a non-finite " + what) << "\n";
+    RC_ASSERT(what.empty());
+    RC_CLASSIFY(true, "accepted");
+  } catch (const InputError& e) {
+    RC_LOG() << "refused: " << e.what() << "\n";
+    // The pointer names the key, or the part of it that is wrong (an element of a vector).
+    const std::string ptr = e.pointer();
+    RC_ASSERT(!ptr.empty());
+    RC_ASSERT(key.rfind(ptr, 0) == 0 || ptr.rfind(key, 0) == 0 ||
+              (key.find("/friction/") != std::string::npos && ptr.rfind("/bodies/0/friction", 0) == 0) ||
+              ((key == "/bodies/0/young_modulus" || key == "/bodies/0/poisson_ratio") &&
+               (ptr == "/bodies/0/young_modulus" || ptr == "/bodies/0/poisson_ratio")));
+    RC_CLASSIFY(true, "refused");
+  }
+}
+
+// Found by MutatedKeyIsRefusedByNameOrGivesAFiniteWorld: a sound mesh placed where rounding
+// flattens its tets was refused as "/bodies/0/mesh: tet 0 has rest volume 0", and a density that
+// underflows the lumped masses as "vertex 0 is in no tet"; each now names the key to change.
+TEST(XpbdWorld, PlacementAndDensityErrorsNameTheirKey) {
+  auto pointer_of = [](const std::string& key, const std::string& value) {
+    try {
+      build_world(parse_scene(test::mutated_xpbd_scene(key, value), "s.json"));
+    } catch (const InputError& e) {
+      std::printf("%s = %s: %s\n", key.c_str(), value.c_str(), e.what());
+      return e.pointer();
+    }
+    return std::string("(accepted)");
+  };
+  EXPECT_EQ(pointer_of("/bodies/0/translate/1", "1e308"), "/bodies/0/translate");
+  EXPECT_EQ(pointer_of("/bodies/0/scale", "1e-30"), "/bodies/0/scale");
+  EXPECT_EQ(pointer_of("/bodies/0/scale", "1e-320"), "/bodies/0/scale");
+  EXPECT_EQ(pointer_of("/bodies/0/density", "1e-320"), "/bodies/0/density");
+  EXPECT_EQ(pointer_of("/bodies/0/density", "1e308"), "(accepted)") << "a large but finite mass is the float twin's to refuse";
 }

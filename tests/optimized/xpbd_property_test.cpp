@@ -26,11 +26,15 @@
 #include <map>
 #include <random>
 #include <string>
+#include <tuple>
 
+#include "core/error.h"
 #include "core/mesh.h"
+#include "core/scene.h"
 #include "core/xpbd.h"
 #include "optimized/cpu/xpbd.h"
 #include "reference/xpbd/xpbd.h"
+#include "test_util.h"
 
 namespace softmarch {
 namespace {
@@ -389,6 +393,40 @@ RC_GTEST_PROP(XpbdProperty, ColoursShareNoParticle, ()) {
   }
 }
 
+// The scenes of XpbdWorld.MutatedKeyIsRefusedByNameOrGivesAFiniteWorld (one key of a coarse-bunny
+// scene replaced by another type or an extreme value) that load: the optimized backend either
+// refuses the world with a reason (std::invalid_argument: a number a float cannot hold, the direct
+// solve) or steps it, and where it steps it for 3 frames its state goes non-finite only where the
+// reference's, in double, does too — float's range is checked at the door, not met in the sweeps.
+RC_GTEST_PROP(XpbdProperty, MutatedSceneIsRefusedOrSteppedLikeTheReference, ()) {
+  const std::string key = *rc::gen::elementOf(test::xpbd_scene_keys());
+  const std::string value = *rc::gen::elementOf(test::xpbd_scene_values());
+  RC_LOG() << key << " = " << value << "\n";
+  SoftBodyWorld w;
+  try {
+    w = build_world(parse_scene(test::mutated_xpbd_scene(key, value), "s.json"));
+  } catch (const InputError&) {
+    RC_SUCCEED("refused at load (XpbdWorld's property checks how)");
+  }
+  std::unique_ptr<Simulation> o;
+  try {
+    o = opt::make_optimized_simulation(w);
+  } catch (const std::invalid_argument& e) {
+    RC_LOG() << "refused by the optimized backend: " << e.what() << "\n";
+    RC_CLASSIFY(true, "refused by the optimized backend");
+    return;
+  }
+  w.physics.solver = Physics::Solver::GaussSeidel;  // the reference's sweeps, as the twin's
+  ref::ReferenceSimulation r(w);
+  for (int f = 0; f < 3; ++f) {
+    o->step_frame();
+    r.step_frame();
+  }
+  RC_LOG() << "stepped: optimized finite " << all_finite(o->state()) << ", reference finite " << all_finite(r.state()) << "\n";
+  RC_ASSERT(all_finite(o->state()) || !all_finite(r.state()));
+  RC_CLASSIFY(true, "stepped");
+}
+
 namespace {
 
 // The difference between the twin and the reference on the colour-ordered world after one frame,
@@ -560,6 +598,29 @@ TEST(XpbdProperty, BodyPushedOutOfItsGrownBoxStepsInLockstep) {
     EXPECT_TRUE(same_bits(all, run_optimized(w, 12, 2))) << (perturb ? "perturbed" : "as thrown");
     EXPECT_TRUE(same_bits(all, run_optimized(w, 12, 1))) << (perturb ? "perturbed" : "as thrown");
     EXPECT_TRUE(all_finite(all));
+  }
+}
+
+// Found by MutatedSceneIsRefusedOrSteppedLikeTheReference: Young's modulus 1e-30 Pa loads (a
+// positive number) and the reference steps it, but its compliance over h² (1e38) overflows a float
+// and the twin's state went NaN in the first frame. The twin now refuses, at creation, any number
+// a float cannot hold, naming it (optimized/cpu/xpbd.cpp, check_float_range); these are the
+// mutations that reach it.
+TEST(XpbdProperty, FloatRangeIsCheckedAtTheDoor) {
+  for (const auto& [key, value, what] :
+       {std::tuple<std::string, std::string, std::string>{"/bodies/0/young_modulus", "1e-30", "deviatoric compliance"},
+        {"/bodies/0/density", "1e308", "inverse mass"},
+        {"/bodies/0/velocity/0", "1e308", "velocity"},
+        {"/physics/gravity/1", "-1e308", "gravity"},
+        {"/physics/dt", "1e-30", "substep"}}) {
+    const SoftBodyWorld w = build_world(parse_scene(test::mutated_xpbd_scene(key, value), "s.json"));
+    try {
+      opt::make_optimized_simulation(w);
+      ADD_FAILURE() << key << " = " << value << " was taken";
+    } catch (const std::invalid_argument& e) {
+      std::printf("%s = %s: %s\n", key.c_str(), value.c_str(), e.what());
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
   }
 }
 
