@@ -39,8 +39,9 @@ collider) for N frames of physics.dt each, and writes
 
   --frames N      frames to simulate, N >= 1 (required)
   --out DIR       output folder, created when missing (required)
-  --impl NAME     the simulate backend: reference (double, Gauss-Seidel) or optimized (float,
-                  coloured, SIMD, threads); default reference
+  --impl NAME     the simulate backend: reference (double, Gauss-Seidel or the direct solve),
+                  optimized (float, coloured, SIMD, threads) or bullet (Bullet's btSoftBody as a
+                  peer, its parameters mapped approximately: docs/xpbd.md); default reference
   --vtk           write the surface series
   --vtk-every K   every K-th frame only (default 1)
 

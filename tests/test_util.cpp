@@ -12,6 +12,7 @@
 #include <random>
 
 #include <nlohmann/json.hpp>
+#include <rapidcheck.h>
 
 namespace softmarch::test {
 
@@ -280,5 +281,110 @@ const std::vector<std::string>& xpbd_scene_values() {
   return values;
 }
 
-}  // namespace softmarch::test
+int pick(int lo, int hi) { return *rc::gen::resize(100, rc::gen::inRange(lo, hi)); }
+bool coin() { return *rc::gen::element(false, true); }
 
+
+// One random body: a block of nx × ny × nz Kuhn-split cubes of side 5–20 cm, each vertex jittered
+// by up to 15% of the cell before the rest state is taken (so it starts at rest shape), turned,
+// with a velocity, a density, compliances and friction drawn at random.
+namespace {
+void add_random_body(SoftBodyWorld& w, int k, double x0, double y0, int max_cubes, std::mt19937& rng) {
+  const int nx = pick(1, max_cubes + 1), ny = pick(1, max_cubes + 1), nz = pick(1, max_cubes + 1);
+  const double cell = pick(5, 21) * 0.01;
+  const double jitter = pick(0, 16) * 0.01 * cell;
+  TetMesh m = grid_tet_mesh(nx, ny, nz, cell);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (Vec3d& v : m.vertices) v += jitter * Vec3d{u(rng), u(rng), u(rng)};
+  Body b;
+  b.mesh = "block " + std::to_string(k);
+  b.translate = Vec3d(x0, y0, 0);
+  b.rotate_deg = Vec3d{double(pick(0, 360)), double(pick(0, 360)), double(pick(0, 360))};  // braces: drawn x, y, z
+  b.velocity = Vec3d{pick(-20, 21) * 0.1, pick(-20, 21) * 0.1, pick(-20, 21) * 0.1};
+  b.density = *rc::gen::element(100.0, 1000.0, 5000.0);
+  b.edge_compliance = *rc::gen::element(0.0, 1e-6, 1e-3);
+  b.volume_compliance = *rc::gen::element(-1.0, 0.0, 1e-8, 1e-5);
+  if (pick(0, 4) == 0) {
+    b.young_modulus = *rc::gen::element(1e4, 1e5);
+    b.poisson_ratio = *rc::gen::element(0.0, 0.3, 0.45);
+  }
+  if (coin()) {
+    b.static_friction = *rc::gen::element(0.3, 0.5, 1.0);
+    b.dynamic_friction = 0.6 * b.static_friction;
+  }
+  add_body(w, m, b, "/bodies/" + std::to_string(k));
+}
+
+}  // namespace
+
+// A random world as `c` allows. Per particle: pinned with probability 1/20 (inverse mass 0) and a
+// velocity perturbation of up to 0.2 m/s, so that the constraints have work from the first substep.
+SoftBodyWorld random_world(const RandomWorld& c) {
+  std::mt19937 rng(*rc::gen::resize(100, rc::gen::arbitrary<std::uint32_t>()));
+  SoftBodyWorld w;
+  w.physics.substeps = pick(1, 11);
+  w.physics.iterations = pick(1, 4);
+  w.physics.damping = *rc::gen::element(0.0, 0.5, 5.0);
+  if (!c.gravity) w.physics.gravity = Vec3d::Zero();
+  if (c.ground) w.physics.ground_height = 0.0;
+  w.physics.body_contacts = c.body_contacts;
+  if (c.body_contacts) w.physics.edge_contacts = coin();
+  if (c.sleep) {
+    w.physics.sleep_speed = 0.05;
+    w.physics.sleep_frames = 3;
+  }
+  const int n = pick(1, c.max_bodies + 1);
+  for (int k = 0; k < n; ++k) add_random_body(w, k, k * c.spacing, 0.15 + 0.05 * k, c.max_cubes, rng);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> pin(0, 19);
+  for (std::size_t i = 0; i < w.x.size(); ++i) {
+    if (c.pins && pin(rng) == 0) {
+      w.inv_mass[i] = 0;
+      w.v[i] = Vec3d::Zero();
+    } else {
+      w.v[i] += 0.2 * Vec3d{u(rng), u(rng), u(rng)};
+    }
+  }
+  if (c.sdf) {
+    // A union of objects along the bodies' path: a sphere (closed form), a box and a capsule
+    // (programs), a tilted plane (closed form), each present or not; culling sees several parts.
+    SdfNode root;
+    root.kind = SdfKind::Union;
+    if (coin()) {
+      SdfNode s;
+      s.kind = SdfKind::Sphere;
+      s.radius = pick(10, 40) * 0.01;
+      s.transform.translate = Vec3d(pick(0, 30) * 0.1, -0.1, 0.1);  // one draw: any order
+      root.children.push_back(s);
+    }
+    if (coin()) {
+      SdfNode s;
+      s.kind = SdfKind::Box;
+      s.half_extents = Vec3d(0.4, 0.05, 0.4);
+      s.transform.translate = Vec3d(pick(0, 30) * 0.1, 0.05, 0);
+      s.transform.rotate_deg = Vec3d{0.0, double(pick(0, 90)), double(pick(-20, 21))};
+      root.children.push_back(s);
+    }
+    if (coin()) {
+      SdfNode s;
+      s.kind = SdfKind::Capsule;
+      s.a = Vec3d(-1, 0.1, 0.2);
+      s.b = Vec3d(3, 0.0, -0.2);
+      s.radius = 0.08;
+      root.children.push_back(s);
+    }
+    if (coin()) {
+      SdfNode s;
+      s.kind = SdfKind::Plane;
+      const double t = pick(-30, 31) * (M_PI / 180);
+      s.normal = Vec3d(std::sin(t), std::cos(t), 0);
+      s.offset = -0.3;
+      root.children.push_back(s);
+    }
+    if (!root.children.empty()) w.sdf = root;
+  }
+  return w;
+}
+
+
+}  // namespace softmarch::test

@@ -105,6 +105,26 @@ double mean_x(const std::vector<Vec3d>& x);
 // The mean x of one body's vertices (the block of block_on_slab_world: its body 1).
 double mean_x(const std::vector<Vec3d>& x, const SoftBodyRange& body);
 
+// Random worlds for the property tests (RapidCheck; call only inside a property). pick: a uniform
+// integer in [lo, hi), coin: a fair coin (rc::gen::inRange scales its range with the test's size,
+// so the first tests would draw only the low end: these draw from the whole range, and still
+// shrink toward lo and false).
+int pick(int lo, int hi);
+bool coin();
+// What random_world may put in: 1 to max_bodies blocks of 1 to max_cubes Kuhn-split cubes a side
+// (5–20 cm cells, vertices jittered by up to 15% of a cell before the rest state is taken, turned,
+// thrown at up to 2 m/s), `spacing` apart along x, with random density, compliances (a quarter
+// Neo-Hookean), friction, substeps (1–10), iterations (1–3) and damping; per particle one in 20
+// pinned (pins) and a velocity perturbation of up to 0.2 m/s; the ground at y = 0, an SDF union of
+// a sphere, box, capsule and tilted plane (each present or not), body contacts and sleeping as
+// asked.
+struct RandomWorld {
+  bool gravity = true, ground = false, sdf = false, body_contacts = false, sleep = false, pins = true;
+  double spacing = 1.0;  // between the bodies' corners along x (m); blocks are at most 0.6 m wide
+  int max_bodies = 4, max_cubes = 3;
+};
+SoftBodyWorld random_world(const RandomWorld& c);
+
 // The scene-mutation properties (XpbdWorld.MutatedKeyIsRefusedByNameOrGivesAFiniteWorld, XpbdProperty.
 // MutatedSceneIsRefusedOrStepped): a valid scene of one coarse bunny with every body and physics key
 // given (JSON text), with the value at JSON pointer `key` replaced by the JSON text `value`; and the

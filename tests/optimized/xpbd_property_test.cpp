@@ -39,116 +39,6 @@
 namespace softmarch {
 namespace {
 
-// A uniform integer in [lo, hi) and a fair coin. (rc::gen::inRange scales its range with the test's
-// size, so the first tests would draw only the low end: resized to the nominal size it draws from
-// the whole range, and still shrinks toward lo.)
-int pick(int lo, int hi) { return *rc::gen::resize(100, rc::gen::inRange(lo, hi)); }
-bool coin() { return *rc::gen::element(false, true); }
-
-struct WorldChoice {
-  bool gravity = true, ground = false, sdf = false, body_contacts = false, sleep = false, pins = true;
-  double spacing = 1.0;  // between the bodies' corners along x (m); blocks are at most 0.6 m wide
-  int max_bodies = 4, max_cubes = 3;  // bodies in the world, cubes along a block's side
-};
-
-// One random body: a block of nx × ny × nz Kuhn-split cubes of side 5–20 cm, each vertex jittered
-// by up to 15% of the cell before the rest state is taken (so it starts at rest shape), turned,
-// with a velocity, a density, compliances and friction drawn at random.
-void add_random_body(SoftBodyWorld& w, int k, double x0, double y0, int max_cubes, std::mt19937& rng) {
-  const int nx = pick(1, max_cubes + 1), ny = pick(1, max_cubes + 1), nz = pick(1, max_cubes + 1);
-  const double cell = pick(5, 21) * 0.01;
-  const double jitter = pick(0, 16) * 0.01 * cell;
-  TetMesh m = grid_tet_mesh(nx, ny, nz, cell);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  for (Vec3d& v : m.vertices) v += jitter * Vec3d{u(rng), u(rng), u(rng)};
-  Body b;
-  b.mesh = "block " + std::to_string(k);
-  b.translate = Vec3d(x0, y0, 0);
-  b.rotate_deg = Vec3d{double(pick(0, 360)), double(pick(0, 360)), double(pick(0, 360))};  // braces: drawn x, y, z
-  b.velocity = Vec3d{pick(-20, 21) * 0.1, pick(-20, 21) * 0.1, pick(-20, 21) * 0.1};
-  b.density = *rc::gen::element(100.0, 1000.0, 5000.0);
-  b.edge_compliance = *rc::gen::element(0.0, 1e-6, 1e-3);
-  b.volume_compliance = *rc::gen::element(-1.0, 0.0, 1e-8, 1e-5);
-  if (pick(0, 4) == 0) {
-    b.young_modulus = *rc::gen::element(1e4, 1e5);
-    b.poisson_ratio = *rc::gen::element(0.0, 0.3, 0.45);
-  }
-  if (coin()) {
-    b.static_friction = *rc::gen::element(0.3, 0.5, 1.0);
-    b.dynamic_friction = 0.6 * b.static_friction;
-  }
-  add_body(w, m, b, "/bodies/" + std::to_string(k));
-}
-
-// A random world as `c` allows. Per particle: pinned with probability 1/20 (inverse mass 0) and a
-// velocity perturbation of up to 0.2 m/s, so that the constraints have work from the first substep.
-SoftBodyWorld random_world(const WorldChoice& c) {
-  std::mt19937 rng(*rc::gen::resize(100, rc::gen::arbitrary<std::uint32_t>()));
-  SoftBodyWorld w;
-  w.physics.substeps = pick(1, 11);
-  w.physics.iterations = pick(1, 4);
-  w.physics.damping = *rc::gen::element(0.0, 0.5, 5.0);
-  if (!c.gravity) w.physics.gravity = Vec3d::Zero();
-  if (c.ground) w.physics.ground_height = 0.0;
-  w.physics.body_contacts = c.body_contacts;
-  if (c.body_contacts) w.physics.edge_contacts = coin();
-  if (c.sleep) {
-    w.physics.sleep_speed = 0.05;
-    w.physics.sleep_frames = 3;
-  }
-  const int n = pick(1, c.max_bodies + 1);
-  for (int k = 0; k < n; ++k) add_random_body(w, k, k * c.spacing, 0.15 + 0.05 * k, c.max_cubes, rng);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  std::uniform_int_distribution<int> pin(0, 19);
-  for (std::size_t i = 0; i < w.x.size(); ++i) {
-    if (c.pins && pin(rng) == 0) {
-      w.inv_mass[i] = 0;
-      w.v[i] = Vec3d::Zero();
-    } else {
-      w.v[i] += 0.2 * Vec3d{u(rng), u(rng), u(rng)};
-    }
-  }
-  if (c.sdf) {
-    // A union of objects along the bodies' path: a sphere (closed form), a box and a capsule
-    // (programs), a tilted plane (closed form), each present or not; culling sees several parts.
-    SdfNode root;
-    root.kind = SdfKind::Union;
-    if (coin()) {
-      SdfNode s;
-      s.kind = SdfKind::Sphere;
-      s.radius = pick(10, 40) * 0.01;
-      s.transform.translate = Vec3d(pick(0, 30) * 0.1, -0.1, 0.1);  // one draw: any order
-      root.children.push_back(s);
-    }
-    if (coin()) {
-      SdfNode s;
-      s.kind = SdfKind::Box;
-      s.half_extents = Vec3d(0.4, 0.05, 0.4);
-      s.transform.translate = Vec3d(pick(0, 30) * 0.1, 0.05, 0);
-      s.transform.rotate_deg = Vec3d{0.0, double(pick(0, 90)), double(pick(-20, 21))};
-      root.children.push_back(s);
-    }
-    if (coin()) {
-      SdfNode s;
-      s.kind = SdfKind::Capsule;
-      s.a = Vec3d(-1, 0.1, 0.2);
-      s.b = Vec3d(3, 0.0, -0.2);
-      s.radius = 0.08;
-      root.children.push_back(s);
-    }
-    if (coin()) {
-      SdfNode s;
-      s.kind = SdfKind::Plane;
-      const double t = pick(-30, 31) * (M_PI / 180);
-      s.normal = Vec3d(std::sin(t), std::cos(t), 0);
-      s.offset = -0.3;
-      root.children.push_back(s);
-    }
-    if (!root.children.empty()) w.sdf = root;
-  }
-  return w;
-}
-
 SimState run_optimized(const SoftBodyWorld& w, int frames, int threads, const opt::OptimizedXpbdOptions& o = {}) {
   tbb::task_arena arena(threads);
   auto sim = opt::make_optimized_simulation(w, o);
@@ -175,13 +65,13 @@ bool all_finite(const SimState& s) {
 // every body in lockstep, and the reference's contact search: none may change a bit of the state
 // after 12 frames of a random world with ground, SDF objects, friction, body contacts and sleeping.
 RC_GTEST_PROP(XpbdProperty, SchedulingChangesNoBit, ()) {
-  WorldChoice c;
-  c.ground = coin();
-  c.sdf = coin();
-  c.body_contacts = coin();
-  c.sleep = coin();
-  c.spacing = pick(3, 11) * 0.1;
-  const SoftBodyWorld w = random_world(c);
+  test::RandomWorld c;
+  c.ground = test::coin();
+  c.sdf = test::coin();
+  c.body_contacts = test::coin();
+  c.sleep = test::coin();
+  c.spacing = test::pick(3, 11) * 0.1;
+  const SoftBodyWorld w = test::random_world(c);
   constexpr int kFrames = 12;
   const SimState base = run_optimized(w, kFrames, 2);
   RC_ASSERT(same_bits(base, run_optimized(w, kFrames, 1)));
@@ -214,8 +104,8 @@ RC_GTEST_PROP(XpbdProperty, SchedulingChangesNoBit, ()) {
 // included (the shrunk counterexample below, StiffNeoHookeanPartsFromTheReferenceByMoreThanRounding).
 // Measured over 3000 cases within the stable range: every difference below a quarter of the bound.
 RC_GTEST_PROP(XpbdProperty, FreeFallMatchesTheReferenceWithinRounding, ()) {
-  WorldChoice c;
-  const SoftBodyWorld w = random_world(c);
+  test::RandomWorld c;
+  const SoftBodyWorld w = test::random_world(c);
   RC_PRE(neo_hookean_stiffness(w).number <= kNeoHookeanStableStiffness);
   std::vector<int> valence(w.x.size(), 0);
   for (const auto& e : w.edges)
@@ -250,10 +140,10 @@ RC_GTEST_PROP(XpbdProperty, FreeFallMatchesTheReferenceWithinRounding, ()) {
 // (over h) in v = Δx/h; the error enters the momentum through v and is carried, so over K substeps
 // of N particles the drift is at most K · N · m_max · (n_c + 2) u X / h.
 RC_GTEST_PROP(XpbdProperty, FreeFlightKeepsMomentum, ()) {
-  WorldChoice c;
+  test::RandomWorld c;
   c.gravity = false;
   c.pins = false;
-  SoftBodyWorld w = random_world(c);
+  SoftBodyWorld w = test::random_world(c);
   std::vector<int> valence(w.x.size(), 0);
   for (const auto& e : w.edges)
     for (int i : e) ++valence[static_cast<std::size_t>(i)];
@@ -290,12 +180,12 @@ RC_GTEST_PROP(XpbdProperty, FreeFlightKeepsMomentum, ()) {
 // and SDF objects under them: every position and velocity finite, in the optimized twin and in
 // the reference.
 RC_GTEST_PROP(XpbdProperty, StressedStartsStayFinite, ()) {
-  WorldChoice c;
+  test::RandomWorld c;
   c.ground = true;
-  c.sdf = coin();
-  c.body_contacts = coin();
-  SoftBodyWorld w = random_world(c);
-  const int start = pick(0, 4);  // 0 as built, 1 mirrored, 2 flattened, 3 collapsed
+  c.sdf = test::coin();
+  c.body_contacts = test::coin();
+  SoftBodyWorld w = test::random_world(c);
+  const int start = test::pick(0, 4);  // 0 as built, 1 mirrored, 2 flattened, 3 collapsed
   for (const SoftBodyRange& b : w.bodies) {
     Vec3d centre = Vec3d::Zero();
     for (int i = b.vertex_begin; i < b.vertex_end; ++i) centre += w.x[static_cast<std::size_t>(i)];
@@ -307,8 +197,8 @@ RC_GTEST_PROP(XpbdProperty, StressedStartsStayFinite, ()) {
       if (start == 3) x = centre;
     }
   }
-  if (coin()) w.physics.dt *= 10;
-  const int compliance = pick(0, 3);  // 0 as drawn, 1 all 0, 2 all 10³
+  if (test::coin()) w.physics.dt *= 10;
+  const int compliance = test::pick(0, 3);  // 0 as drawn, 1 all 0, 2 all 10³
   if (compliance > 0)
     std::fill(w.edge_compliance.begin(), w.edge_compliance.end(), compliance == 1 ? 0.0 : 1e3);
   constexpr int kFrames = 20;
@@ -334,15 +224,15 @@ RC_GTEST_PROP(XpbdProperty, StressedStartsStayFinite, ()) {
 // trouble was reported; the sweeps stayed finite on every start of StressedStartsStayFinite
 // (docs/xpbd.md, known limitations).
 RC_GTEST_PROP(XpbdProperty, StressedStartsUnderTheDirectSolveStayFiniteOrReportTrouble, ()) {
-  WorldChoice c;
+  test::RandomWorld c;
   c.max_bodies = 2;
   c.max_cubes = 2;
   c.ground = true;
-  c.sdf = coin();
-  c.body_contacts = coin();
-  SoftBodyWorld w = random_world(c);
+  c.sdf = test::coin();
+  c.body_contacts = test::coin();
+  SoftBodyWorld w = test::random_world(c);
   w.physics.solver = Physics::Solver::Direct;
-  const int start = pick(0, 4);
+  const int start = test::pick(0, 4);
   for (const SoftBodyRange& b : w.bodies) {
     Vec3d centre = Vec3d::Zero();
     for (int i = b.vertex_begin; i < b.vertex_end; ++i) centre += w.x[static_cast<std::size_t>(i)];
@@ -354,7 +244,7 @@ RC_GTEST_PROP(XpbdProperty, StressedStartsUnderTheDirectSolveStayFiniteOrReportT
       if (start == 3) x = centre;
     }
   }
-  if (coin()) w.physics.dt *= 10;
+  if (test::coin()) w.physics.dt *= 10;
   ref::ReferenceSimulation r(w);
   bool trouble = false;
   for (int f = 1; f <= 10; ++f) {
@@ -371,8 +261,8 @@ RC_GTEST_PROP(XpbdProperty, StressedStartsUnderTheDirectSolveStayFiniteOrReportT
 // two constraints of one colour in one body share a particle (what lets a colour be solved 8 lanes
 // at a time and split over threads).
 RC_GTEST_PROP(XpbdProperty, ColoursShareNoParticle, ()) {
-  WorldChoice c;
-  const SoftBodyWorld w = random_world(c);
+  test::RandomWorld c;
+  const SoftBodyWorld w = test::random_world(c);
   const opt::XpbdColouring col = opt::colouring_summary(w);
   for (const SoftBodyRange& b : w.bodies) {
     std::map<std::pair<int, int>, int> owner;  // (colour, particle) → a constraint, edges as 2k, tets as 2k + 1

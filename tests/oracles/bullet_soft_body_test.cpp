@@ -1,6 +1,8 @@
 // The `bullet` simulate peer: Bullet's btSoftBody from the same tet mesh, against the reference on
 // outcomes (Bullet is PBD with its own collision margins, so trajectories are not compared).
 #include <gtest/gtest.h>
+#include <rapidcheck.h>
+#include <rapidcheck/gtest.h>
 
 #include "conformance/conformance.h"
 #include "core/io/formats.h"
@@ -8,6 +10,7 @@
 #include "reference/sdf/sdf.h"
 #include "reference/xpbd/body_contact.h"
 #include "reference/xpbd/xpbd.h"
+#include "test_util.h"
 
 using namespace softmarch;
 
@@ -218,4 +221,49 @@ TEST(BulletPeer, BodiesCollideWithVertexFaceContacts) {
   std::printf("two bunnies at 0.3 m/s each, 2 s: bullet VF_SS closest centres %.4f m, deepest vertex %.3g m; without "
               "contacts %.4f m; reference closest %.4f m, deepest %.3g m\n",
               peer[1].min_gap, peer[1].depth, peer[0].min_gap, reference.min_gap, reference.depth);
+}
+
+// The peer on the random worlds of the XPBD property tests (test::random_world: blocks with pins,
+// rigid to soft edges, volumes off or on, Neo-Hookean bodies, friction, the ground, SDF unions of a
+// sphere, box, capsule and tilted plane, body contacts), and on their stressed starts (mirrored,
+// flattened, collapsed to a point): Bullet is the benchmark's baseline and a conformance backend, so
+// on every world it must either refuse with a reason (a Neo-Hookean body) or step 10 frames without
+// crashing, and say whether its state is finite (the conformance runner reports a non-finite state
+// as a failure; measured: finite in every case).
+RC_GTEST_PROP(BulletPeer, RandomWorldsAreRefusedWithAReasonOrStepped, ()) {
+  test::RandomWorld c;
+  c.ground = test::coin();
+  c.sdf = test::coin();
+  c.body_contacts = test::coin();
+  c.spacing = test::pick(3, 11) * 0.1;
+  SoftBodyWorld w = test::random_world(c);
+  const int start = test::pick(0, 4);  // 0 as built, 1 mirrored, 2 flattened, 3 collapsed
+  for (const SoftBodyRange& b : w.bodies) {
+    Vec3d centre = Vec3d::Zero();
+    for (int i = b.vertex_begin; i < b.vertex_end; ++i) centre += w.x[static_cast<std::size_t>(i)];
+    centre /= b.vertex_end - b.vertex_begin;
+    for (int i = b.vertex_begin; i < b.vertex_end; ++i) {
+      Vec3d& x = w.x[static_cast<std::size_t>(i)];
+      if (start == 1) x.x() = 2 * centre.x() - x.x();
+      if (start == 2) x.y() = centre.y();
+      if (start == 3) x = centre;
+    }
+  }
+  std::string why;
+  auto peer = bullet_backend().create(w, &why);
+  bool nh = false;
+  for (double m : w.nh_mu) nh = nh || m > 0;
+  if (!peer) {
+    RC_LOG() << "refused: " << why << "\n";
+    RC_ASSERT(!why.empty());
+    RC_ASSERT(nh);  // the only thing these worlds hold that it cannot map
+    return;
+  }
+  RC_ASSERT(!nh);
+  for (int f = 0; f < 10; ++f) peer->step_frame();
+  const SimState s = peer->state();
+  bool finite = true;
+  for (std::size_t i = 0; i < s.x.size(); ++i) finite = finite && s.x[i].allFinite() && s.v[i].allFinite();
+  RC_CLASSIFY(finite, "finite");
+  RC_CLASSIFY(start > 0, "stressed start");
 }
