@@ -387,4 +387,18 @@ SoftBodyWorld random_world(const RandomWorld& c) {
 }
 
 
+void stress_start(SoftBodyWorld& w, int start) {
+  for (const SoftBodyRange& b : w.bodies) {
+    Vec3d centre = Vec3d::Zero();
+    for (int i = b.vertex_begin; i < b.vertex_end; ++i) centre += w.x[static_cast<std::size_t>(i)];
+    centre /= b.vertex_end - b.vertex_begin;
+    for (int i = b.vertex_begin; i < b.vertex_end; ++i) {
+      Vec3d& x = w.x[static_cast<std::size_t>(i)];
+      if (start == 1) x.x() = 2 * centre.x() - x.x();
+      if (start == 2) x.y() = centre.y();
+      if (start == 3) x = centre;
+    }
+  }
+}
+
 }  // namespace softmarch::test

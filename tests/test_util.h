@@ -124,6 +124,10 @@ struct RandomWorld {
   int max_bodies = 4, max_cubes = 3;
 };
 SoftBodyWorld random_world(const RandomWorld& c);
+// The stressed starts of the properties, per body about its centre: 0 as built, 1 mirrored through
+// the centre's x plane (every tet inverted), 2 flattened onto the centre's y plane, 3 collapsed to
+// the centre (coincident particles).
+void stress_start(SoftBodyWorld& w, int start);
 
 // The scene-mutation properties (XpbdWorld.MutatedKeyIsRefusedByNameOrGivesAFiniteWorld, XpbdProperty.
 // MutatedSceneIsRefusedOrStepped): a valid scene of one coarse bunny with every body and physics key

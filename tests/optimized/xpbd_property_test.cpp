@@ -39,6 +39,17 @@
 namespace softmarch {
 namespace {
 
+// The most rounded corrections a particle takes in a substep: iterations × (its edges + its tets,
+// twice for a Neo-Hookean tet's pair), the n_c of the rounding bounds below.
+double corrections_per_substep(const SoftBodyWorld& w) {
+  std::vector<int> valence(w.x.size(), 0);
+  for (const auto& e : w.edges)
+    for (int i : e) ++valence[static_cast<std::size_t>(i)];
+  for (std::size_t t = 0; t < w.tets.size(); ++t)
+    for (int i : w.tets[t]) valence[static_cast<std::size_t>(i)] += w.nh_mu[t] > 0 ? 2 : 1;
+  return w.physics.iterations * *std::max_element(valence.begin(), valence.end());
+}
+
 SimState run_optimized(const SoftBodyWorld& w, int frames, int threads, const opt::OptimizedXpbdOptions& o = {}) {
   tbb::task_arena arena(threads);
   auto sim = opt::make_optimized_simulation(w, o);
@@ -107,12 +118,7 @@ RC_GTEST_PROP(XpbdProperty, FreeFallMatchesTheReferenceWithinRounding, ()) {
   test::RandomWorld c;
   const SoftBodyWorld w = test::random_world(c);
   RC_PRE(neo_hookean_stiffness(w).number <= kNeoHookeanStableStiffness);
-  std::vector<int> valence(w.x.size(), 0);
-  for (const auto& e : w.edges)
-    for (int i : e) ++valence[static_cast<std::size_t>(i)];
-  for (std::size_t t = 0; t < w.tets.size(); ++t)
-    for (int i : w.tets[t]) valence[static_cast<std::size_t>(i)] += w.nh_mu[t] > 0 ? 2 : 1;
-  const double nc = w.physics.iterations * *std::max_element(valence.begin(), valence.end());
+  const double nc = corrections_per_substep(w);
   const double u = std::ldexp(1.0, -24);
   const SoftBodyWorld ordered = opt::colour_ordered(w);
   ref::ReferenceSimulation r(ordered);
@@ -144,12 +150,7 @@ RC_GTEST_PROP(XpbdProperty, FreeFlightKeepsMomentum, ()) {
   c.gravity = false;
   c.pins = false;
   SoftBodyWorld w = test::random_world(c);
-  std::vector<int> valence(w.x.size(), 0);
-  for (const auto& e : w.edges)
-    for (int i : e) ++valence[static_cast<std::size_t>(i)];
-  for (std::size_t t = 0; t < w.tets.size(); ++t)
-    for (int i : w.tets[t]) valence[static_cast<std::size_t>(i)] += w.nh_mu[t] > 0 ? 2 : 1;
-  const double nc = w.physics.iterations * *std::max_element(valence.begin(), valence.end());
+  const double nc = corrections_per_substep(w);
   w.physics.damping = 0;
   auto o = opt::make_optimized_simulation(w);
   constexpr int kFrames = 5;
@@ -185,18 +186,8 @@ RC_GTEST_PROP(XpbdProperty, StressedStartsStayFinite, ()) {
   c.sdf = test::coin();
   c.body_contacts = test::coin();
   SoftBodyWorld w = test::random_world(c);
-  const int start = test::pick(0, 4);  // 0 as built, 1 mirrored, 2 flattened, 3 collapsed
-  for (const SoftBodyRange& b : w.bodies) {
-    Vec3d centre = Vec3d::Zero();
-    for (int i = b.vertex_begin; i < b.vertex_end; ++i) centre += w.x[static_cast<std::size_t>(i)];
-    centre /= b.vertex_end - b.vertex_begin;
-    for (int i = b.vertex_begin; i < b.vertex_end; ++i) {
-      Vec3d& x = w.x[static_cast<std::size_t>(i)];
-      if (start == 1) x.x() = 2 * centre.x() - x.x();
-      if (start == 2) x.y() = centre.y();
-      if (start == 3) x = centre;
-    }
-  }
+  const int start = test::pick(0, 4);  // test::stress_start's
+  test::stress_start(w, start);
   if (test::coin()) w.physics.dt *= 10;
   const int compliance = test::pick(0, 3);  // 0 as drawn, 1 all 0, 2 all 10³
   if (compliance > 0)
@@ -232,18 +223,8 @@ RC_GTEST_PROP(XpbdProperty, StressedStartsUnderTheDirectSolveStayFiniteOrReportT
   c.body_contacts = test::coin();
   SoftBodyWorld w = test::random_world(c);
   w.physics.solver = Physics::Solver::Direct;
-  const int start = test::pick(0, 4);
-  for (const SoftBodyRange& b : w.bodies) {
-    Vec3d centre = Vec3d::Zero();
-    for (int i = b.vertex_begin; i < b.vertex_end; ++i) centre += w.x[static_cast<std::size_t>(i)];
-    centre /= b.vertex_end - b.vertex_begin;
-    for (int i = b.vertex_begin; i < b.vertex_end; ++i) {
-      Vec3d& x = w.x[static_cast<std::size_t>(i)];
-      if (start == 1) x.x() = 2 * centre.x() - x.x();
-      if (start == 2) x.y() = centre.y();
-      if (start == 3) x = centre;
-    }
-  }
+  const int start = test::pick(0, 4);  // test::stress_start's
+  test::stress_start(w, start);
   if (test::coin()) w.physics.dt *= 10;
   ref::ReferenceSimulation r(w);
   bool trouble = false;
@@ -322,12 +303,7 @@ namespace {
 // The difference between the twin and the reference on the colour-ordered world after one frame,
 // over the rounding bound of FreeFallMatchesTheReferenceWithinRounding.
 double free_fall_difference_over_bound(const SoftBodyWorld& w) {
-  std::vector<int> valence(w.x.size(), 0);
-  for (const auto& e : w.edges)
-    for (int i : e) ++valence[static_cast<std::size_t>(i)];
-  for (std::size_t t = 0; t < w.tets.size(); ++t)
-    for (int i : w.tets[t]) valence[static_cast<std::size_t>(i)] += w.nh_mu[t] > 0 ? 2 : 1;
-  const double nc = w.physics.iterations * *std::max_element(valence.begin(), valence.end());
+  const double nc = corrections_per_substep(w);
   ref::ReferenceSimulation r(opt::colour_ordered(w));
   auto o = opt::make_optimized_simulation(w);
   r.step_frame();

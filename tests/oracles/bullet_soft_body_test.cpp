@@ -237,18 +237,8 @@ RC_GTEST_PROP(BulletPeer, RandomWorldsAreRefusedWithAReasonOrStepped, ()) {
   c.body_contacts = test::coin();
   c.spacing = test::pick(3, 11) * 0.1;
   SoftBodyWorld w = test::random_world(c);
-  const int start = test::pick(0, 4);  // 0 as built, 1 mirrored, 2 flattened, 3 collapsed
-  for (const SoftBodyRange& b : w.bodies) {
-    Vec3d centre = Vec3d::Zero();
-    for (int i = b.vertex_begin; i < b.vertex_end; ++i) centre += w.x[static_cast<std::size_t>(i)];
-    centre /= b.vertex_end - b.vertex_begin;
-    for (int i = b.vertex_begin; i < b.vertex_end; ++i) {
-      Vec3d& x = w.x[static_cast<std::size_t>(i)];
-      if (start == 1) x.x() = 2 * centre.x() - x.x();
-      if (start == 2) x.y() = centre.y();
-      if (start == 3) x = centre;
-    }
-  }
+  const int start = test::pick(0, 4);  // test::stress_start's
+  test::stress_start(w, start);
   std::string why;
   auto peer = bullet_backend().create(w, &why);
   bool nh = false;
