@@ -298,6 +298,55 @@ RC_GTEST_PROP(XpbdProperty, MutatedSceneIsRefusedOrSteppedLikeTheReference, ()) 
   RC_CLASSIFY(true, "stepped");
 }
 
+// One particle on an SDF plane tilted by θ (0–60°), μ_s from 0 to 1, μ_d from 0 to μ_s, 1–20
+// substeps, 1–3 iterations, 30 frames: the distance slid is the friction law's recurrence (core
+// incline_slide_of_sweeps) in the reference to double rounding (1e-12 m per metre slid and per
+// substep), and in the twin to float's: each substep rounds the position at about 4 operations
+// (predict, contact, friction, the SoA copy), u X each, X the largest coordinate, and an error in
+// a position enters the velocity and is carried (as in FreeFallMatchesTheReferenceWithinRounding),
+// so K(K+1)/2 · 4 u X. (Measured: relative differences of both signs growing with K, up to 6.5e-5
+// of the slide at 9 substeps, against a bound of about 1e-2: the bound is the worst case.)
+// A particle held (the law's slide 0) may drift by rounding only: in double by less than 1e-15 m a
+// substep (its corrections are of h² g ≤ 2.7 mm), in float by the twin's bound.
+RC_GTEST_PROP(XpbdProperty, ParticleOnAnInclineFollowsTheFrictionLaw, ()) {
+  const double deg = M_PI / 180;
+  const double theta = test::pick(0, 61) * deg;
+  const double mu_s = test::pick(0, 11) * 0.1;
+  const double mu_d = mu_s * test::pick(0, 11) * 0.1;
+  SoftBodyWorld w = test::particle_on_incline_world(theta, mu_s, mu_d);
+  w.physics.substeps = test::pick(1, 21);
+  w.physics.iterations = test::pick(1, 4);
+  constexpr int kFrames = 30;
+  ref::ReferenceSimulation r(w);
+  auto o = opt::make_optimized_simulation(w);
+  for (int f = 0; f < kFrames; ++f) {
+    r.step_frame();
+    o->step_frame();
+  }
+  const double h = w.physics.dt / w.physics.substeps;
+  const int K = kFrames * w.physics.substeps;
+  const Vec3d down(-std::cos(theta), -std::sin(theta), 0);
+  const double law = incline_slide_of_sweeps(theta, mu_s, mu_d, h, K);
+  const double by_ref = r.state().x[0].dot(down), by_opt = o->state().x[0].dot(down);
+  const double X = std::max(1.0, o->state().x[0].cwiseAbs().maxCoeff());
+  RC_LOG() << "tan θ " << std::tan(theta) << ", μ_s " << mu_s << ", μ_d " << mu_d << ": law " << law << " m, reference "
+           << by_ref << ", optimized " << by_opt << "\n";
+  RC_ASSERT(std::abs(by_ref - law) <= 1e-12 * K * std::max(1.0, law));
+  if (law == 0) RC_ASSERT(r.state().x[0].norm() <= 1e-15 * K);
+  const double float_bound = K * (K + 1) / 2.0 * 4 * std::ldexp(1.0, -24) * X;
+  // At the static angle itself (tan θ = μ_s to float's rounding of the plane's normal, a few u)
+  // the static test is a tie that float and double may decide apart: the shrunk case
+  // StaticAngleTieIsDecidedByRounding. There only the reference is held to the law.
+  const bool tie = std::abs(std::tan(theta) - mu_s) <= 1e-6 * std::max(1.0, mu_s);
+  RC_CLASSIFY(tie, "at the static angle");
+  if (tie) return;
+  RC_ASSERT(std::abs(by_opt - law) <= float_bound);
+  if (law == 0) {  // held: it may drift by rounding only, along the plane or off it
+    RC_ASSERT(o->state().x[0].norm() <= float_bound);
+  }
+  RC_CLASSIFY(law == 0, "held");
+}
+
 namespace {
 
 // The difference between the twin and the reference on the colour-ordered world after one frame,
@@ -488,6 +537,26 @@ TEST(XpbdProperty, FloatRangeIsCheckedAtTheDoor) {
       EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
     }
   }
+}
+
+// The shrunk counterexample of ParticleOnAnInclineFollowsTheFrictionLaw before its tie clause:
+// θ = 45°, μ_s = 1, μ_d = 0. In double tan 45° is 0.9999999999999999 < μ_s, and the reference holds
+// the particle, as the law says; in float the plane's normal rounds so that the particle's
+// tangential motion exceeds μ_s times its depth, it slips, and with μ_d = 0 it slides freely
+// (measured: 0.749 m in 0.5 s at 10 substeps). At the static angle the test is a tie, and float and double may decide it
+// apart; the reference's holding is what is asserted, the twin's outcome printed.
+TEST(XpbdProperty, StaticAngleTieIsDecidedByRounding) {
+  const SoftBodyWorld w = test::particle_on_incline_world(M_PI / 4, 1.0, 0.0);
+  ref::ReferenceSimulation r(w);
+  auto o = opt::make_optimized_simulation(w);
+  for (int f = 0; f < 30; ++f) {
+    r.step_frame();
+    o->step_frame();
+  }
+  EXPECT_EQ(incline_slide_of_sweeps(M_PI / 4, 1.0, 0.0, w.physics.dt / w.physics.substeps, 30 * w.physics.substeps), 0.0);
+  EXPECT_LE(r.state().x[0].norm(), 1e-15 * 30 * w.physics.substeps);
+  std::printf("tan 45 deg = %.17g: the reference moved %.3g m, the float twin %.3g m\n", std::tan(M_PI / 4), r.state().x[0].norm(),
+              o->state().x[0].norm());
 }
 
 }  // namespace softmarch
