@@ -110,7 +110,11 @@
 // takes that, and a zero pivot is reported by trouble(). Added for edges and volumes too it made
 // the crushed slab worse (docs/xpbd.md), so it is not.
 //
-// Trouble, reported by trouble() and not mended. (1) The active set at its cap of passes. (2) A
+// Trouble, reported by trouble(), and the substep in which it happens solved again from its
+// prediction by the Gauss–Seidel sweeps (xpbd.cpp, substep()): the sweeps stay finite where the
+// rows cannot all hold (a rigid block pinned inside the ground: the solve went non-finite within 5
+// frames; test PinnedBlockStartedInTheGroundFallsBackToTheSweeps), at the sweeps' own lag there. (1)
+// The active set at its cap of passes. (2) A
 // zero pivot in the factorization (the solve then moves nothing). (3) A step outside the range of
 // its linearization. The step solves the linear model of every row it keeps,
 // C + J Δx + α̃ (λ + Δλ) = 0, exactly, so what the rows' residual r = Σ (C + α̃ λ)²/α̃ (the
@@ -122,9 +126,10 @@
 // the other tests of tests/reference/xpbd_direct_test.cpp: r falls in each by 0.31 at most (the
 // frame 10x too long), except one at rounding level (the alternating-mass bunny, 1.29 times from
 // 4.8e-20, 0.003 of its rounding bound); the crushed slab (test
-// CrushedSlabReportsTheBadStepAndTheActiveSetCap): 5.6e3 and 6.9e4 times in the last two solves of
-// frame 4, the frame its kinetic energy jumps from 2.15e4 J to 7.6e10 J, one frame before its
-// active set reaches the cap.
+// CrushedSlabReportsTheBadStepAndFallsBackToTheSweeps): 5.6e3 and 6.9e4 times in the last two
+// solves of frame 4, the frame its kinetic energy jumped from 2.15e4 J to 7.6e10 J, one frame before
+// its active set reached the cap, when the steps were kept; solved again by the sweeps, that frame
+// ends at 3.73e4 J (the sweeps alone: 3.70e4 J).
 #include <Eigen/SparseCholesky>
 #include <cmath>
 #include <cstdio>
@@ -722,7 +727,7 @@ std::string ReferenceSimulation::trouble() const {
     std::snprintf(ratio, sizeof ratio, "%.3g", direct_worst_rise_);
     out = "physics.solver direct: a Gauss-Newton step raised the residual sum (C + alpha~ lambda)^2 / alpha~ of its rows "
           "(" + std::string(ratio) + " times at worst) in " + std::to_string(direct_rising_) + " of the frame's " +
-          std::to_string(direct_solves_) + " solves: the linearization is out of its range there (the steps were kept)";
+          std::to_string(direct_solves_) + " solves: the linearization is out of its range there";
   }
   if (direct_failed_ > 0)
     out += (out.empty() ? "physics.solver direct: " : "; ") + std::string("the LDL^T factorization failed in ") +
@@ -732,6 +737,9 @@ std::string ReferenceSimulation::trouble() const {
     out += (out.empty() ? "physics.solver direct: " : "; ") + std::string("the contact active set did not settle within ") +
            std::to_string(kDirectActiveSetPasses) + " passes in " + std::to_string(direct_capped_) + " of the frame's " +
            std::to_string(direct_solves_) + " solves (those solves went on with their last pass)";
+  if (direct_fallbacks_ > 0)
+    out += "; " + std::to_string(direct_fallbacks_) + " of the frame's " + std::to_string(w_.physics.substeps) +
+           " substeps were solved again from their prediction by the Gauss-Seidel sweeps";
   return out;
 }
 

@@ -368,17 +368,7 @@ void ReferenceSimulation::substep(double h) {
     lambda_dev_prev_ = lambda_dev_;
     lambda_hyd_prev_ = lambda_hyd_;
   }
-  std::fill(lambda_edge_.begin(), lambda_edge_.end(), 0.0);
-  std::fill(lambda_vol_.begin(), lambda_vol_.end(), 0.0);
-  std::fill(lambda_dev_.begin(), lambda_dev_.end(), 0.0);
-  std::fill(lambda_hyd_.begin(), lambda_hyd_.end(), 0.0);
-  std::fill(lambda_ground_.begin(), lambda_ground_.end(), 0.0);
-  std::fill(lambda_sdf_.begin(), lambda_sdf_.end(), 0.0);
-  std::fill(lambda_stick_.begin(), lambda_stick_.end(), std::array<double, 4>{0.0, 0.0, 0.0, 0.0});
-  lambda_body_.clear();
-  lambda_body_stick_.clear();
-  body_held_.clear();
-  std::fill(contact_.begin(), contact_.end(), Contact{});
+  clear_multipliers_and_contacts();
   // 2b. inversion recovery: soften the edges of the tets that were inverted
   std::fill(edge_softened_.begin(), edge_softened_.end(), 0);
   for (std::size_t t = 0; t < w_.tets.size(); ++t)
@@ -386,29 +376,28 @@ void ReferenceSimulation::substep(double h) {
       for (int e : tet_edges_[t])
         if (e >= 0) edge_softened_[static_cast<std::size_t>(e)] = 1;
   // 3. Gauss–Seidel sweeps, or (physics.solver direct, direct.cpp) every constraint and contact
-  // solved together per iteration, then one collision projection per particle
+  // solved together per iteration, then one collision projection per particle. A substep in which
+  // the direct solve reported trouble (a Gauss–Newton step that raised its rows' residual: the
+  // linearization out of its range; a failed factorization; the active set at its cap) is solved
+  // again from its prediction by the sweeps, which stay finite where its rows cannot all hold
+  // (test XpbdDirect.PinnedBlockStartedInTheGroundFallsBackToTheSweeps); trouble() says so.
   if (ph.solver == Physics::Solver::Direct) {
+    const std::vector<Vec3d> predicted = x_;
+    const std::vector<char> inverted = tet_inverted_, touched = touched_;
+    const int troubles = direct_rising_ + direct_failed_ + direct_capped_;
     for (int it = 0; it < ph.iterations; ++it) solve_direct(h, it == 0, it + 1 == ph.iterations);
-    for (std::size_t i = 0; i < n; ++i) solve_collisions(i, false);
-  } else {
-    for (int it = 0; it < ph.iterations; ++it) {
-      for (std::size_t e = 0; e < w_.edges.size(); ++e)
-        if (w_.edge_compliance[e] >= 0) solve_distance(e, h);
-      for (std::size_t t = 0; t < w_.tets.size(); ++t) {
-        if (w_.nh_mu[t] > 0) solve_neo_hookean(t, h);
-        else if (w_.volume_compliance[t] >= 0) solve_volume(t, h);
-      }
-      for (std::size_t i = 0; i < n; ++i) solve_collisions(i);
-      const bool last = it + 1 == ph.iterations;
-      // 3a. after the last sweep, kinetic friction against the ground and the SDF world
-      if (last)
-        for (std::size_t i = 0; i < n; ++i) solve_kinetic_friction(i);
-      // 3b. body against body, after each sweep (the direct solve has them as rows of its system),
-      // after 3a: its pushes are the last moves before the velocities, so that no later move can
-      // leave a vertex inside another body (the benchmark's 100 bunnies gave the same bits either
-      // way: there 3a and the pass moved different particles)
-      if (body_contacts_) body_pass(last);
+    if (direct_rising_ + direct_failed_ + direct_capped_ == troubles) {
+      for (std::size_t i = 0; i < n; ++i) solve_collisions(i, false);
+    } else {
+      x_ = predicted;
+      tet_inverted_ = inverted;
+      touched_ = touched;
+      clear_multipliers_and_contacts();
+      ++direct_fallbacks_;
+      sweeps(h);
     }
+  } else {
+    sweeps(h);
   }
   // 4. velocities from positions
   for (std::size_t i = 0; i < n; ++i) v_[i] = (x_[i] - x_prev_[i]) / h;
@@ -421,6 +410,43 @@ void ReferenceSimulation::substep(double h) {
   }
   for (std::size_t i = 0; i < n; ++i)
     if (contact_[i].active) touched_[i] = 1;
+}
+
+void ReferenceSimulation::clear_multipliers_and_contacts() {
+  std::fill(lambda_edge_.begin(), lambda_edge_.end(), 0.0);
+  std::fill(lambda_vol_.begin(), lambda_vol_.end(), 0.0);
+  std::fill(lambda_dev_.begin(), lambda_dev_.end(), 0.0);
+  std::fill(lambda_hyd_.begin(), lambda_hyd_.end(), 0.0);
+  std::fill(lambda_ground_.begin(), lambda_ground_.end(), 0.0);
+  std::fill(lambda_sdf_.begin(), lambda_sdf_.end(), 0.0);
+  std::fill(lambda_stick_.begin(), lambda_stick_.end(), std::array<double, 4>{0.0, 0.0, 0.0, 0.0});
+  lambda_body_.clear();
+  lambda_body_stick_.clear();
+  body_held_.clear();
+  std::fill(contact_.begin(), contact_.end(), Contact{});
+}
+
+// 3. The Gauss–Seidel sweeps: each iteration every constraint in order, then the collisions.
+void ReferenceSimulation::sweeps(double h) {
+  const std::size_t n = x_.size();
+  for (int it = 0; it < w_.physics.iterations; ++it) {
+    for (std::size_t e = 0; e < w_.edges.size(); ++e)
+      if (w_.edge_compliance[e] >= 0) solve_distance(e, h);
+    for (std::size_t t = 0; t < w_.tets.size(); ++t) {
+      if (w_.nh_mu[t] > 0) solve_neo_hookean(t, h);
+      else if (w_.volume_compliance[t] >= 0) solve_volume(t, h);
+    }
+    for (std::size_t i = 0; i < n; ++i) solve_collisions(i);
+    const bool last = it + 1 == w_.physics.iterations;
+    // 3a. after the last sweep, kinetic friction against the ground and the SDF world
+    if (last)
+      for (std::size_t i = 0; i < n; ++i) solve_kinetic_friction(i);
+    // 3b. body against body, after each sweep (the direct solve has them as rows of its system),
+    // after 3a: its pushes are the last moves before the velocities, so that no later move can
+    // leave a vertex inside another body (the benchmark's 100 bunnies gave the same bits either
+    // way: there 3a and the pass moved different particles)
+    if (body_contacts_) body_pass(last);
+  }
 }
 
 // One pass of body against body: the ordered pairs whose boxes overlap, or that hold contacts from
@@ -446,7 +472,7 @@ void ReferenceSimulation::body_pass(bool last) {
 
 void ReferenceSimulation::step_frame() {
   const double h = w_.physics.dt / w_.physics.substeps;
-  direct_solves_ = direct_capped_ = direct_rising_ = direct_failed_ = 0;
+  direct_solves_ = direct_capped_ = direct_rising_ = direct_failed_ = direct_fallbacks_ = 0;
   direct_worst_rise_ = 0;
   std::fill(touched_.begin(), touched_.end(), 0);
   for (int s = 0; s < w_.physics.substeps; ++s) substep(h);

@@ -48,6 +48,10 @@ class ReferenceSimulation final : public Simulation {
   // physics.solver = direct: one iteration of every constraint and contact together (direct.cpp).
   // first, last: the substep's first iteration (geometric stiffness), its last (body friction).
   void solve_direct(double h, bool first, bool last);
+  // A substep's step 2 (every multiplier 0, the contact records cleared) and step 3 under the
+  // Gauss–Seidel sweeps, apart so that a substep the direct solve could not take is solved again.
+  void clear_multipliers_and_contacts();
+  void sweeps(double h);
   // Δλ = (−C − α̃ λ) / (Σ w_i |∇C_i|² + α̃) and x_i += w_i ∇C_i Δλ for the n particles in idx.
   void project(double C, const Vec3d* grad, const int* idx, int n, double alpha, double h, double& lambda);
 
@@ -97,6 +101,8 @@ class ReferenceSimulation final : public Simulation {
   int direct_rising_ = 0;
   double direct_worst_rise_ = 0;
   int direct_failed_ = 0;  // … and those whose matrix the LDLᵀ factorization could not take (x left as it was)
+  // The substeps in this frame that the direct solve's trouble sent back to the sweeps (substep()).
+  int direct_fallbacks_ = 0;
 };
 
 // Registers the `reference` backend of the simulate capability.

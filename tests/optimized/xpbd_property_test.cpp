@@ -207,14 +207,12 @@ RC_GTEST_PROP(XpbdProperty, StressedStartsStayFinite, ()) {
 }
 
 // The direct solve (reference only) on the same stressed starts, in worlds of at most 2 bodies of
-// at most 2 cubes a side (its sparse factorization per iteration costs), 10 frames: finite, and
-// where it is not, the frame's trouble() must have said so by then (a Gauss–Newton step that raised
-// its residual, or the active set at its cap: reference/xpbd/direct.cpp) — never a silent NaN.
-// Measured over 200 cases of up to 4 bodies of 3 cubes a side: trouble in 66% of them, a non-finite
-// state within 10 frames in 14% (as built with a frame 10× too long among them), each after its
-// trouble was reported; the sweeps stayed finite on every start of StressedStartsStayFinite
-// (docs/xpbd.md, known limitations).
-RC_GTEST_PROP(XpbdProperty, StressedStartsUnderTheDirectSolveStayFiniteOrReportTrouble, ()) {
+// at most 2 cubes a side (its sparse factorization per iteration costs), 10 frames: finite. Before
+// a substep whose solve reports trouble (direct.cpp, "Trouble") was solved again by the sweeps,
+// 14% of 200 cases of up to 4 bodies of 3 cubes went non-finite within 10 frames, each after its
+// trouble was reported (the shrunk case: XpbdDirect.PinnedBlockStartedInTheGroundFallsBackToTheSweeps);
+// since, those 200 stayed finite (trouble in 66% of them), and 500 of the suite's size too (52%).
+RC_GTEST_PROP(XpbdProperty, StressedStartsUnderTheDirectSolveStayFinite, ()) {
   test::RandomWorld c;
   c.max_bodies = 2;
   c.max_cubes = 2;
@@ -231,7 +229,7 @@ RC_GTEST_PROP(XpbdProperty, StressedStartsUnderTheDirectSolveStayFiniteOrReportT
   for (int f = 1; f <= 10; ++f) {
     r.step_frame();
     const bool finite = all_finite(r.state());
-    RC_ASSERT(finite || trouble || !r.trouble().empty());
+    RC_ASSERT(finite);
     if (!r.trouble().empty()) trouble = true;
     if (!finite) break;
   }

@@ -284,36 +284,46 @@ TEST(XpbdDirect, HeavyBunnyRestsOnAStiffSlab) {
 }
 
 // The same heavy bunny with the slab's edges left at 1e-6 m/N: the 200-tonne bunny crushes the slab,
-// and the direct solve blows up (docs/xpbd.md). What it cannot do must be reported when it happens,
-// not passed over: trouble() names the Gauss–Newton step that raised its rows' residual (direct.cpp,
-// "Trouble") from the frame the kinetic energy jumps (measured: frame 4, from 2.15e4 J to 7.6e10 J),
-// and was empty before it; the active set's cap follows (measured: frame 5).
-TEST(XpbdDirect, CrushedSlabReportsTheBadStepAndTheActiveSetCap) {
+// and the direct solve cannot take it (docs/xpbd.md). What it cannot do must be reported when it
+// happens, not passed over: trouble() names the Gauss–Newton step that raised its rows' residual
+// (direct.cpp, "Trouble") from the frame the slab gives way (measured: frame 4), empty before it,
+// and says that those substeps were solved again by the sweeps. Before that fallback the kinetic
+// energy jumped in that frame from 2.15e4 J to 7.6e10 J and the active set reached its cap in frame
+// 5; now the run stays finite, its kinetic energy within twice the sweeps' own on the same scene
+// to that frame (measured: 3.73e4 against 3.70e4 J); the sweeps let the bunny through the slab.
+// (Each such substep costs the direct solve's 30 passes and then the sweeps: 12 frames took 4
+// minutes, so the test stops at the first frame with trouble.)
+TEST(XpbdDirect, CrushedSlabReportsTheBadStepAndFallsBackToTheSweeps) {
   SoftBodyWorld w = direct(conform::bunny_on_slab_world(kBunny, 0.01));
   for (int i = w.bodies[1].vertex_begin; i < w.bodies[1].vertex_end; ++i) w.inv_mass[static_cast<std::size_t>(i)] *= 1e-3;
   ref::ReferenceSimulation sim(w);
-  int first = 0, capped = 0;
+  int first = 0, frames = 0;
   std::string what;
-  double kinetic_before = 0, kinetic_at_first = 0;
-  for (int f = 1; f <= 12 && !capped; ++f) {
+  double max_kinetic = 0;
+  bool finite = true;
+  for (int f = 1; f <= 12 && !first; ++f) {  // to the first frame with trouble
+    frames = f;
     sim.step_frame();
     const std::string t = sim.trouble();
-    const double kinetic = diagnose(w, sim.state(), f, f * w.physics.dt).kinetic_energy;
+    const FrameDiagnostics d = diagnose(w, sim.state(), f, f * w.physics.dt);
+    max_kinetic = std::max(max_kinetic, d.kinetic_energy);
+    finite = finite && d.non_finite == 0;
     if (!t.empty() && !first) {
       first = f;
       what = t;
-      kinetic_at_first = kinetic;
     }
-    if (!first) kinetic_before = kinetic;
-    if (t.find("did not settle within 30 passes") != std::string::npos) capped = f;
   }
+  SoftBodyWorld gs = w;
+  gs.physics.solver = Physics::Solver::GaussSeidel;
+  const test::StressOutcome sweeps = test::run_stress(gs, frames);
   ASSERT_GT(first, 0) << "no trouble in 12 frames";
   EXPECT_NE(what.find("a Gauss-Newton step raised the residual"), std::string::npos) << what;
-  // Reported in the frame the energy jumps, not after it: the frames before it had no trouble.
-  EXPECT_GT(kinetic_at_first, 1e3 * kinetic_before);
-  EXPECT_GE(capped, first) << "the active set reached its cap within 12 frames";
-  std::printf("crushed slab: trouble from frame %d (KE %.3g J, the frame before %.3g J): %s\nactive-set cap from frame %d\n",
-              first, kinetic_at_first, kinetic_before, what.c_str(), capped);
+  EXPECT_NE(what.find("solved again from their prediction by the Gauss-Seidel sweeps"), std::string::npos) << what;
+  EXPECT_TRUE(finite);
+  EXPECT_TRUE(sweeps.finite);
+  EXPECT_LE(max_kinetic, 2 * sweeps.max_kinetic);
+  std::printf("crushed slab: trouble from frame %d: %s\nmax KE over %d frames %.3g J (the sweeps alone: %.3g J)\n", first,
+              what.c_str(), frames, max_kinetic, sweeps.max_kinetic);
 }
 
 // Friction between bodies under the direct solve: the pair's rule of body_contact.cpp, applied once
@@ -416,17 +426,18 @@ TEST(XpbdDirect, NeoHookeanBarSagMatchesElasticity) {
   std::printf("direct, Neo-Hookean bar: sag %.6g m, expected %.6g m (%.3g)\n", sag, expected, sag / expected - 1);
 }
 
-// The shrunk counterexample of XpbdProperty.StressedStartsUnderTheDirectSolveStayFiniteOrReportTrouble
+// The shrunk counterexample of XpbdProperty.StressedStartsUnderTheDirectSolveStayFinite
 // (tests/optimized/xpbd_property_test.cpp), written out: a rigid block (edges of compliance 0,
 // volumes 1e-8) of 1 × 2 × 2 cubes of 12 cm, turned 33° about x so that it starts 18 cm into the
 // ground, two of its particles pinned there (below the ground, where no contact can move them),
 // thrown at (−2, −2, −2) m/s, 6 substeps × 3 iterations. Its rows cannot all hold: the rigid edges
 // from the pins keep their neighbours below the ground that the contact rows push them out of.
-// The sweeps settle on a compromise and stay finite; the direct solve's Gauss–Newton steps raise
-// the rows' residual from the first frame (trouble reported) and its state is no longer finite by
-// frame 5 (measured; with the pins freed it stays finite). The test holds the sweeps to finite and
-// the direct solve to reporting its trouble no later than the frame it goes non-finite.
-TEST(XpbdDirect, PinnedBlockStartedInTheGroundReportsTrouble) {
+// The sweeps settle on a compromise and stay finite (max KE 60 J); the direct solve's Gauss–Newton
+// steps raised the rows' residual from the first frame and its state was no longer finite by frame
+// 5 (with the pins freed it stayed finite). Now those substeps are solved again by the sweeps
+// (xpbd.cpp, substep()): trouble is reported from frame 1 and the run stays finite, its kinetic
+// energy within twice the sweeps' own.
+TEST(XpbdDirect, PinnedBlockStartedInTheGroundFallsBackToTheSweeps) {
   SoftBodyWorld w;
   w.physics.substeps = 6;
   w.physics.iterations = 3;
@@ -449,17 +460,10 @@ TEST(XpbdDirect, PinnedBlockStartedInTheGroundReportsTrouble) {
   const test::StressOutcome sweeps = test::run_stress(w, 10);
   EXPECT_TRUE(sweeps.finite);
   w.physics.solver = Physics::Solver::Direct;
-  ref::ReferenceSimulation direct(w);
-  int trouble_frame = -1, non_finite_frame = -1;
-  for (int f = 1; f <= 10 && non_finite_frame < 0; ++f) {
-    direct.step_frame();
-    if (trouble_frame < 0 && !direct.trouble().empty()) trouble_frame = f;
-    if (diagnose(w, direct.state(), f, f * w.physics.dt).non_finite > 0) non_finite_frame = f;
-  }
-  std::printf("sweeps: max KE %.3g J; direct: trouble from frame %d, non-finite from frame %d\n", sweeps.max_kinetic,
-              trouble_frame, non_finite_frame);
-  EXPECT_GE(trouble_frame, 1);
-  if (non_finite_frame > 0) {
-    EXPECT_LE(trouble_frame, non_finite_frame);
-  }
+  const test::StressOutcome direct = test::run_stress(w, 10);
+  std::printf("sweeps: max KE %.3g J; direct: max KE %.3g J, finite %d, trouble: %s\n", sweeps.max_kinetic, direct.max_kinetic,
+              direct.finite, direct.trouble.c_str());
+  EXPECT_TRUE(direct.finite);
+  EXPECT_NE(direct.trouble.find("solved again from their prediction by the Gauss-Seidel sweeps"), std::string::npos) << direct.trouble;
+  EXPECT_LE(direct.max_kinetic, 2 * sweeps.max_kinetic);
 }
