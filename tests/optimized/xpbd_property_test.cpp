@@ -345,6 +345,42 @@ RC_GTEST_PROP(XpbdProperty, ParticleOnAnInclineFollowsTheFrictionLaw, ()) {
   RC_CLASSIFY(law == 0, "held");
 }
 
+// colour_ordered (the world the twin tests give the reference) only reorders: each body's edges and
+// tets, with every per-constraint value, are a permutation of the world's within the body's range,
+// and the particles are untouched.
+RC_GTEST_PROP(XpbdProperty, ColourOrderedWorldIsAPermutation, ()) {
+  test::RandomWorld c;
+  const SoftBodyWorld w = test::random_world(c);
+  const SoftBodyWorld o = opt::colour_ordered(w);
+  RC_ASSERT(o.x == w.x && o.v == w.v && o.inv_mass == w.inv_mass);
+  using Edge = std::tuple<std::array<int, 2>, double, double>;
+  using Tet = std::tuple<std::array<int, 4>, double, double, double, double, std::array<double, 9>>;
+  auto tet = [](const SoftBodyWorld& x, std::size_t t) {
+    std::array<double, 9> m{};
+    for (int k = 0; k < 9; ++k) m[static_cast<std::size_t>(k)] = x.tet_inv_rest[t](k / 3, k % 3);
+    return Tet{x.tets[t], x.tet_rest_volume[t], x.volume_compliance[t], x.nh_mu[t], x.nh_lambda[t], m};
+  };
+  for (const SoftBodyRange& b : w.bodies) {
+    std::vector<Edge> e0, e1;
+    for (int e = b.edge_begin; e < b.edge_end; ++e) {
+      const auto u = static_cast<std::size_t>(e);
+      e0.emplace_back(w.edges[u], w.edge_rest[u], w.edge_compliance[u]);
+      e1.emplace_back(o.edges[u], o.edge_rest[u], o.edge_compliance[u]);
+    }
+    std::vector<Tet> t0, t1;
+    for (int t = b.tet_begin; t < b.tet_end; ++t) {
+      t0.push_back(tet(w, static_cast<std::size_t>(t)));
+      t1.push_back(tet(o, static_cast<std::size_t>(t)));
+    }
+    std::sort(e0.begin(), e0.end());
+    std::sort(e1.begin(), e1.end());
+    std::sort(t0.begin(), t0.end());
+    std::sort(t1.begin(), t1.end());
+    RC_ASSERT(e0 == e1);
+    RC_ASSERT(t0 == t1);
+  }
+}
+
 namespace {
 
 // The difference between the twin and the reference on the colour-ordered world after one frame,
