@@ -482,6 +482,9 @@ struct Body {
   // sdf_collisions' scratch, kept so that a sweep allocates nothing: the SDF parts near the
   // body and its particles near them.
   std::vector<int> near_parts, near_particles;
+  // The particles in contact with the ground or the SDF world in this substep (active_), in the
+  // order they first touched: the contact state to clear, and kinetic friction's particles.
+  std::vector<int> in_contact;
 };
 
 class OptimizedSimulation final : public Simulation {
@@ -504,7 +507,7 @@ class OptimizedSimulation final : public Simulation {
   static void soften_inverted(Body& b);
   void collisions(Body& b);
   void sdf_collisions(Body& b);
-  void contact(const Body& b, std::size_t i, float nx, float ny, float nz, float depth, float& own, std::array<float, 3>& F);
+  void contact(Body& b, std::size_t i, float nx, float ny, float nz, float depth, float& own, std::array<float, 3>& F);
   void static_friction(const Body& b, std::size_t i, float nx, float ny, float nz, float own, std::array<float, 3>& F);
   void kinetic_friction(const Body& b);
   // The bodies that may touch another in this frame, grouped into islands: the connected
@@ -851,11 +854,12 @@ void OptimizedSimulation::static_friction(const Body& b, std::size_t i, float nx
   F = {wx, wy, wz};
 }
 
-void OptimizedSimulation::contact(const Body& b, std::size_t i, float nx, float ny, float nz, float depth, float& own,
+void OptimizedSimulation::contact(Body& b, std::size_t i, float nx, float ny, float nz, float depth, float& own,
                                   std::array<float, 3>& F) {
   p_.x[i] += depth * nx;
   p_.y[i] += depth * ny;
   p_.z[i] += depth * nz;
+  if (!active_[i]) b.in_contact.push_back(static_cast<int>(i));
   active_[i] = 1;
   nx_[i] = nx;
   ny_[i] = ny;
@@ -879,11 +883,15 @@ void OptimizedSimulation::collisions(Body& b) {
     }
   }
   if (!has_sdf_) return;
-  if (friction) std::fill(sdf_hit_.begin() + static_cast<std::ptrdiff_t>(lo), sdf_hit_.begin() + static_cast<std::ptrdiff_t>(hi), 0);
+  // sdf_hit_ and sdf_depth_ are set only at contacts (contact()), so only theirs need looking at.
+  if (friction)
+    for (int c : b.in_contact) sdf_hit_[static_cast<std::size_t>(c)] = 0;
   sdf_collisions(b);
   if (friction)
-    for (std::size_t i = lo; i < hi; ++i)
+    for (int c : b.in_contact) {
+      const auto i = static_cast<std::size_t>(c);
       if (!sdf_hit_[i] && sdf_depth_[i] > 0) static_friction(b, i, sdf_nx_[i], sdf_ny_[i], sdf_nz_[i], sdf_depth_[i], sdf_friction_[i]);
+    }
 }
 
 void OptimizedSimulation::sdf_collisions(Body& b) {
@@ -1177,11 +1185,15 @@ void OptimizedSimulation::begin_substep(Body& b) {
     // 2. contacts cleared (λ = 0: the first sweep takes it so, solve_edges)
     // 2b. inversion recovery: soften the edges of the tets that were inverted
     if (b.tets.any_volume) soften_inverted(b);
+    // (the contact state is written only at contacts, so only theirs is cleared)
     if (collide) {
-      const auto from = static_cast<std::ptrdiff_t>(lo), to = static_cast<std::ptrdiff_t>(hi);
-      std::fill(active_.begin() + from, active_.begin() + to, 0);
-      for (auto* v : {&depth_, &ground_depth_, &sdf_depth_}) std::fill(v->begin() + from, v->begin() + to, 0.0f);
-      for (auto* v : {&ground_friction_, &sdf_friction_}) std::fill(v->begin() + from, v->begin() + to, std::array<float, 3>{0, 0, 0});
+      for (int c : b.in_contact) {
+        const auto k = static_cast<std::size_t>(c);
+        active_[k] = sdf_hit_[k] = 0;
+        depth_[k] = ground_depth_[k] = sdf_depth_[k] = 0.0f;
+        ground_friction_[k] = sdf_friction_[k] = {0, 0, 0};
+      }
+      b.in_contact.clear();
     }
   }
 }
@@ -1224,8 +1236,8 @@ void OptimizedSimulation::end_sweeps(Body& b) {
 // The reference's step 3a: a contact that still slips over the substep has its friction lowered
 // toward μ_d times its depth by at most the slip.
 void OptimizedSimulation::kinetic_friction(const Body& b) {
-  for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
-    if (!active_[i]) continue;
+  for (int k : b.in_contact) {  // each contact on its own: the order changes no bit
+    const auto i = static_cast<std::size_t>(k);
     const float dx = p_.x[i] - p_.px[i], dy = p_.y[i] - p_.py[i], dz = p_.z[i] - p_.pz[i];
     const float dn = dx * nx_[i] + dy * ny_[i] + dz * nz_[i];
     const float sx = dx - dn * nx_[i], sy = dy - dn * ny_[i], sz = dz - dn * nz_[i];
