@@ -3,7 +3,7 @@ target_link_libraries(bench_sdf PRIVATE softmarch_reference softmarch_optimized 
 add_executable(bench_delaunay bench_delaunay.cpp)
 target_link_libraries(bench_delaunay PRIVATE softmarch_conformance benchmark::benchmark)
 add_executable(bench_xpbd bench_xpbd.cpp)
-target_link_libraries(bench_xpbd PRIVATE softmarch_optimized softmarch_reference softmarch_oracle_bullet benchmark::benchmark)
+target_link_libraries(bench_xpbd PRIVATE softmarch_conformance benchmark::benchmark)
 target_compile_definitions(bench_xpbd PRIVATE SOFTMARCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_executable(bench_render bench_render.cpp)
 target_link_libraries(bench_render PRIVATE softmarch_optimized softmarch_reference softmarch_oracle_embree softmarch_oracle_osmesa benchmark::benchmark)

@@ -3,10 +3,10 @@
 // iteration, dt 1/60 s, reference, optimized and the Bullet btSoftBody peer in one run; and run
 // time against error at equal cost (substeps x iterations = 40).
 //
-// The landscape (landscape() below): an SDF plane y = 0 for the ground and one hill per 2 x 2
-// bunnies, a sphere of radius 1.5 m sunk to a 0.2 m high dome, centred between four bunnies, so
-// every bunny lands on a hill's flank and the plane. Only primitives, so the Bullet peer takes the
-// same world as rigid shapes (oracles/bullet/soft_body.cpp). Bunnies on a 1.2 m grid, lowest point
+// The landscape (conform::landscape, conformance/simulate_runner.cpp): an SDF plane y = 0 for the
+// ground and one hill per 2 x 2 bunnies, a sphere of radius 1.5 m sunk to a 0.2 m high dome,
+// centred between four bunnies, so every bunny lands on a hill's flank and the plane. Only
+// primitives, so the Bullet peer takes the same world as rigid shapes (oracles/bullet/soft_body.cpp). Bunnies on a 1.2 m grid, lowest point
 // 0.3 m up (0.1 m above the hilltops); edge compliance 1e-6, volume compliance 0, friction 0.5/0.3.
 // One benchmark iteration is one frame, measured after `warmup` frames (30: every bunny has landed
 // by frame 20; the reference at 1000 bunnies, about 10 s a frame, starts measuring at frame 0), over
@@ -26,6 +26,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "conformance/conformance.h"
 #include "core/io/formats.h"
 #include "core/xpbd.h"
 #include "optimized/cpu/body_contact.h"
@@ -40,47 +41,8 @@ using namespace softmarch;
 
 const std::string kBunny = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/bodies/bunny-coarse";
 
-int grid_side(int n) { return static_cast<int>(std::ceil(std::sqrt(n))); }
-
-SdfNode landscape(int n) {
-  SdfNode world;
-  world.kind = SdfKind::Union;
-  SdfNode plane;
-  plane.kind = SdfKind::Plane;
-  plane.normal = Vec3d::UnitY();
-  plane.offset = 0;
-  world.children.push_back(plane);
-  const int side = grid_side(n), rows = (n + side - 1) / side;
-  for (int iz = 0; iz < rows; iz += 2)
-    for (int ix = 0; ix < side; ix += 2) {
-      SdfNode hill;
-      hill.kind = SdfKind::Sphere;
-      hill.radius = 1.5;
-      hill.transform.translate = Vec3d(1.2 * ix + 0.6, 0.2 - 1.5, 1.2 * iz + 0.6);
-      world.children.push_back(hill);
-    }
-  return world;
-}
-
 SoftBodyWorld bunnies_on_landscape(int n, int substeps = 10, int iterations = 1, bool body_contacts = false) {
-  SoftBodyWorld w;
-  w.physics.body_contacts = body_contacts;
-  w.physics.substeps = substeps;
-  w.physics.iterations = iterations;
-  const TetMesh mesh = io::read_tetgen(kBunny);
-  const int side = grid_side(n);
-  for (int i = 0; i < n; ++i) {
-    Body b;
-    b.mesh = kBunny;
-    b.translate = Vec3d(1.2 * (i % side), 0.8, 1.2 * (i / side));  // lowest point 0.3 m up
-    b.edge_compliance = 1e-6;
-    b.volume_compliance = 0;
-    b.static_friction = 0.5;
-    b.dynamic_friction = 0.3;
-    add_body(w, mesh, b, "/bodies/" + std::to_string(i));
-  }
-  w.sdf = landscape(n);
-  return w;
+  return conform::bunnies_on_landscape(kBunny, n, substeps, iterations, body_contacts);
 }
 
 std::unique_ptr<Simulation> make(int which, const SoftBodyWorld& w) {
@@ -317,7 +279,7 @@ BENCHMARK(BM_Landscape<2>)->Name("BM_XpbdBullet")->Arg(1000)->Iterations(5)->Rep
 BENCHMARK(BM_BodyContactPass<0>)->Name("BM_BodyContactPassGrid")->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_BodyContactPass<1>)->Name("BM_BodyContactPassHierarchy")->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_BodyContactPass<1, 0>)->Name("BM_BodyContactPassHierarchyVertices")->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_BodyContactOverlap)->Args({100, 1})->Args({100, 0})->Iterations(1)->Repetitions(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_BodyContactOverlap)->Args({10, 1})->Args({20, 1})->Args({40, 1})->Args({100, 1})->Args({100, 0})->Iterations(1)->Repetitions(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Sweep)
     ->ArgNames({"substeps", "iterations"})
     ->Args({1, 40})

@@ -163,6 +163,13 @@ SoftBodyWorld bunny_on_slab_world(const std::string& bunny, double gap);
 // off in z), thrown at each other at ±1 m/s along x and ±0.5 m/s along y, zero gravity, body
 // contacts on; friction μ_s 0.5, μ_d 0.3 when `friction`, else none.
 SoftBodyWorld head_on_collision_world(const std::string& bunny, bool friction);
+// The benchmark's landscape (bench/bench_xpbd.cpp) for n bunnies: an SDF union of the plane y = 0
+// and one hill per 2 x 2 bunnies (a sphere of radius 1.5 m sunk to a 0.2 m high dome, centred
+// between four bunnies).
+SdfNode landscape(int n);
+// n copies of the tet mesh `bunny` on a 1.2 m grid, lowest point 0.3 m up, over landscape(n):
+// edges 1e-6 m/N, volumes 0, friction 0.5 / 0.3; `substeps` x `iterations`, body contacts as given.
+SoftBodyWorld bunnies_on_landscape(const std::string& bunny, int n, int substeps, int iterations, bool body_contacts);
 // A 0.1 m block (one cube of core/mesh.h's grid_tet_mesh: 8 particles, 6 tets, compliance 0,
 // μ_s 0.5, μ_d 0.3) resting on the ground y = 0, with gravity tilted by θ = atan(tan_theta) about
 // z (so it pulls along +x), 10 substeps × `iterations` (the scenarios block_friction_iterations and

@@ -451,6 +451,52 @@ SoftBodyWorld block_on_incline_world(double tan_theta, int iterations) {
   return w;
 }
 
+namespace {
+int grid_side(int n) { return static_cast<int>(std::ceil(std::sqrt(n))); }
+
+}  // namespace
+
+SdfNode landscape(int n) {
+  SdfNode world;
+  world.kind = SdfKind::Union;
+  SdfNode plane;
+  plane.kind = SdfKind::Plane;
+  plane.normal = Vec3d::UnitY();
+  plane.offset = 0;
+  world.children.push_back(plane);
+  const int side = grid_side(n), rows = (n + side - 1) / side;
+  for (int iz = 0; iz < rows; iz += 2)
+    for (int ix = 0; ix < side; ix += 2) {
+      SdfNode hill;
+      hill.kind = SdfKind::Sphere;
+      hill.radius = 1.5;
+      hill.transform.translate = Vec3d(1.2 * ix + 0.6, 0.2 - 1.5, 1.2 * iz + 0.6);
+      world.children.push_back(hill);
+    }
+  return world;
+}
+
+SoftBodyWorld bunnies_on_landscape(const std::string& bunny, int n, int substeps, int iterations, bool body_contacts) {
+  SoftBodyWorld w;
+  w.physics.body_contacts = body_contacts;
+  w.physics.substeps = substeps;
+  w.physics.iterations = iterations;
+  const TetMesh mesh = io::read_tetgen(bunny);
+  const int side = grid_side(n);
+  for (int i = 0; i < n; ++i) {
+    Body b;
+    b.mesh = bunny;
+    b.translate = Vec3d(1.2 * (i % side), 0.8, 1.2 * (i / side));  // lowest point 0.3 m up
+    b.edge_compliance = 1e-6;
+    b.volume_compliance = 0;
+    b.static_friction = 0.5;
+    b.dynamic_friction = 0.3;
+    add_body(w, mesh, b, "/bodies/" + std::to_string(i));
+  }
+  w.sdf = landscape(n);
+  return w;
+}
+
 SoftBodyWorld head_on_collision_world(const std::string& bunny, bool friction) {
   SoftBodyWorld w;
   w.physics.gravity = Vec3d::Zero();

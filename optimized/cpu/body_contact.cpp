@@ -602,7 +602,7 @@ int ContactSearch::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, V
       const int k = cand[next++];
       from = k + 1;
       const auto& e = edges[static_cast<std::size_t>(k)];
-      if (ref::BodyContacts::near_vertex_contact(held, e[0], e[1])) continue;
+      const bool at_vertex_contact = ref::BodyContacts::near_vertex_contact(held, e[0], e[1]);
       const Vec3d &p = x[e[0]], &q = x[e[1]];
       Aabb eb;
       eb.extend(p);
@@ -618,7 +618,9 @@ int ContactSearch::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, V
         Vec3d beta;
         const std::size_t t = nearest(b, m, x, moved, &beta);
         ref::BodyContacts::Found found;
-        if (ref::BodyContacts::edge_contact(e[0], e[1], sigma, rule_.surface(b)[t], beta, x, &found)) push(found);
+        if (ref::BodyContacts::edge_contact(e[0], e[1], sigma, rule_.surface(b)[t], beta, x, &found) &&
+            !(at_vertex_contact && !(-found.C > rule_.deep_edge())))
+          push(found);
         break;  // one contact point an edge
       }
     }

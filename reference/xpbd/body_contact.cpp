@@ -40,11 +40,15 @@
 // momentum are the vertex contact's with p's weight split between u and v (a vertex contact is
 // σ = 0 on the edge (p, p): the same arithmetic, the same bits as before edge contacts). One
 // contact an edge; an edge with an end inside B is the vertex rule's, and an edge with an end that
-// is a vertex contact of the pair in this substep is left to that contact: where a face of A lies
-// on a face of B, B's edges under it pass through A's face by what the vertex contacts leave, and
-// made contacts too they took a share of the normal load from the vertex contacts, whose cones then
-// let a block on a pinned slab at tan θ 0.4 slide 0.44 m in 1 s at 40 substeps × 16 (leaving out
-// the edges at the triangle's corners' vertex contacts too kept the bunny on the slab 1.1 mm deep).
+// is a vertex contact of the pair in this substep is left to that contact unless its point m lies
+// deeper than deep_edge_ = 2 |g| h², twice what a resting contact falls back in in one substep:
+// where a face of A lies on a face of B, B's edges under it pass through A's face by what the
+// vertex contacts leave, and made contacts too they took a share of the normal load from the
+// vertex contacts, whose cones then let a block on a pinned slab at tan θ 0.4 slide 0.44 m in 1 s
+// at 40 substeps × 16 (leaving out the edges at the triangle's corners' vertex contacts too kept
+// the bunny on the slab 1.1 mm deep); left out however deep, an edge at a vertex contact went
+// 12.7 mm through a ridge in the benchmark's pile of 100 bunnies (1.34 mm with deep_edge_; test
+// XpbdBodyContact.EdgeAtAVertexContactIsPushedWhenDeep).
 // A solver's pass runs every pair's vertex contacts first, then, the bodies' boxes taken again,
 // every pair's edge contacts (each ending with its own part of finish_pass): run pair by pair,
 // vertices then edges, the slab's edges found the block still inside it before the block's
@@ -252,6 +256,8 @@ std::vector<double> BodyContacts::edge_candidates(std::vector<double> ts) {
 }
 
 BodyContacts::BodyContacts(const SoftBodyWorld& world) {
+  const double h = world.physics.dt / world.physics.substeps;
+  deep_edge_ = 2 * world.physics.gravity.norm() * h * h;
   const std::vector<SoftBodyRange> ranges = body_ranges(world);
   for (const SoftBodyRange& r : ranges) {
     Mesh m;
@@ -464,15 +470,16 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
     moved += step * (1 + 1e-12) + 1e-15;  // rounded up: the bound must not be short
   }
   if (!edges) return;
-  // Edge contacts: each boundary edge (u, v) of A, neither end a vertex contact of the pair in
-  // this substep (`held`; near_vertex_contact), whose box meets the region at the positions now,
+  // Edge contacts: each boundary edge (u, v) of A (one with an end a vertex contact of the pair in
+  // this substep, `held`, near_vertex_contact, only where m lies deeper than deep_edge_), whose box
+  // meets the region at the positions now,
   // with neither end inside B (in the region and in a tet of B: the vertex rule's), crossed by B's
   // boundary triangles at the sorted parameters ts (two or more): the first of edge_candidates(ts)
   // whose point m lies in the region and inside B is pushed out through B's nearest triangle to m,
   // as a vertex would be.
   std::vector<double> ts;
   for (const auto& e : A.boundary_edges) {
-    if (near_vertex_contact(held, e[0], e[1])) continue;
+    const bool at_vertex_contact = near_vertex_contact(held, e[0], e[1]);
     const Vec3d &p = x[e[0]], &q = x[e[1]];
     Aabb eb;
     eb.extend(p);
@@ -499,7 +506,8 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
       Vec3d beta;
       const std::size_t t = nearest(m, &beta);
       Found found;
-      if (edge_contact(e[0], e[1], sigma, B.surface[t], beta, x, &found)) {
+      if (edge_contact(e[0], e[1], sigma, B.surface[t], beta, x, &found) &&
+          !(at_vertex_contact && !(-found.C > deep_edge_))) {
         const double step = visit(static_cast<const Found&>(found));
         moved += step * (1 + 1e-12) + 1e-15;
       }

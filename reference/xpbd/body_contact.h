@@ -154,6 +154,10 @@ class BodyContacts {
   // The vertex range of body b.
   int vertex_begin(int b) const { return meshes_[static_cast<std::size_t>(b)].vertex_begin; }
   int vertex_end(int b) const { return meshes_[static_cast<std::size_t>(b)].vertex_end; }
+  // The depth (m) past which an edge with an end at a vertex contact of the pair is an edge contact
+  // (body_contact.cpp, edge contacts): 2 |g| h², twice what a resting vertex contact re-enters in
+  // one substep.
+  double deep_edge() const { return deep_edge_; }
 
  private:
   struct Mesh {
@@ -168,6 +172,7 @@ class BodyContacts {
     double static_friction = 0, dynamic_friction = 0;
   };
   std::vector<Mesh> meshes_;
+  double deep_edge_ = 0;
   // The search both share: visit(found) is called for each inside vertex in order and returns the
   // most it moved any vertex of b (0 when it moves nothing), which keeps the triangle culling exact.
   // The vertex contacts in vertex order, the edge contacts in edge order (body_contact.cpp), or

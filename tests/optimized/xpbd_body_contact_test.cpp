@@ -17,6 +17,7 @@
 #include "optimized/cpu/body_contact.h"
 #include "reference/xpbd/body_contact.h"
 #include "test_util.h"
+#include "reference/xpbd_stress.h"
 
 namespace softmarch {
 namespace {
@@ -248,6 +249,18 @@ TEST(XpbdBodyContact, FastSearchHandsANonFiniteBodyToTheReference) {
   EXPECT_EQ(n_fast, n_ref);
   EXPECT_TRUE(same_bits(x_fast, x_ref));
   EXPECT_EQ(touched_fast, touched_ref);
+}
+
+// The optimized search keeps the rule for edges at vertex contacts (test::expect_edge_at_vertex_contact_rule).
+TEST(XpbdBodyContact, FastSearchPushesAnEdgeAtAVertexContactWhenDeep) {
+  test::expect_edge_at_vertex_contact_rule(
+      [](const SoftBodyWorld& w, const ref::BodyContacts& rule, std::vector<Vec3d>& x, ref::BodyContacts::HeldList* held) {
+        opt::ContactSearch fast(rule, x);
+        std::vector<char> touched(x.size(), 0);
+        return fast.resolve(1, 0, rule.box(1, x.data()), rule.box(0, x.data()), x.data(), w.inv_mass.data(), touched.data(),
+                            nullptr, held, true, ref::BodyContacts::Part::Both);
+      },
+      "optimized search");
 }
 
 }  // namespace softmarch

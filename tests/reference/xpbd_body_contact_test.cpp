@@ -15,6 +15,7 @@
 #include "core/xpbd.h"
 #include "reference/xpbd/body_contact.h"
 #include "test_util.h"
+#include "xpbd_stress.h"
 
 namespace softmarch {
 namespace {
@@ -159,6 +160,20 @@ TEST(XpbdBodyContact, FrictionOfAHeldContactCountsAsAMove) {
       << "the held contact's friction moved the vertex";
   EXPECT_NEAR(x[u].x(), x_prev[u].x(), 1e-15);
   EXPECT_NEAR(x[u].y(), 1e-4, 1e-15) << "no push: it is outside";
+}
+
+// An edge with an end at a vertex contact of the pair, crossing the other body deeper than
+// deep_edge(), is an edge contact (test::expect_edge_at_vertex_contact_rule). Before, such an edge
+// was left to the vertex contact however deep: in the benchmark's pile of 100 bunnies an edge went
+// 12.7 mm through (now 1.34 mm; docs/xpbd.md, edge contacts).
+TEST(XpbdBodyContact, EdgeAtAVertexContactIsPushedWhenDeep) {
+  test::expect_edge_at_vertex_contact_rule(
+      [](const SoftBodyWorld& w, const ref::BodyContacts& rule, std::vector<Vec3d>& x, ref::BodyContacts::HeldList* held) {
+        std::vector<char> touched(x.size(), 0);
+        return rule.resolve(1, 0, rule.box(1, x.data()), rule.box(0, x.data()), x.data(), w.inv_mass.data(), touched.data(),
+                            nullptr, held, true, ref::BodyContacts::Part::Both);
+      },
+      "reference");
 }
 
 }  // namespace softmarch

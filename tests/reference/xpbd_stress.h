@@ -107,4 +107,62 @@ inline void expect_crossed_edges_hold(const std::function<std::unique_ptr<Simula
   }
 }
 
+// The rule for an edge with an end at a vertex contact of the pair (body_contact.cpp, edge
+// contacts): it is pushed when the point it would push lies deeper than BodyContacts::deep_edge()
+// = 2 |g| h² (what a resting contact re-enters in a substep, twice), else left to the vertex
+// contact. The crossed bars (crossed_bars_world) with the upper's bottom edge `depth` below the
+// lower's ridge (no vertex near the other body) and, as the held list of the pair (upper, lower),
+// a vertex contact at one end of the crossing edge (the bottom-edge vertex at z = 0.05); one pass
+// of `resolve(w, rule, x, held)` (a pass over the pair (1, 0), Part::Both, no friction). Checked:
+// in zero gravity (deep_edge 0) a 5 mm crossing is pushed out (before, an edge at a vertex contact
+// was always left: 5 mm stayed); with gravity (deep_edge 5.45e-5 m at 600 substeps a second) a
+// 5 mm crossing is pushed and a 20 µm one is left, which the same pass without the held vertex
+// pushes. Pushed means a push and the edges' overlap afterwards below 0.6 of what it was: one push
+// takes the point out through the lower bar's nearest face, whose normal is 45° off the vertical,
+// so it lifts the edge at the ridge by the depth / √2 and leaves half of the overlap (measured 0.51
+// of it; the crossed bars hold over the substeps' passes, CrossedEdgesDoNotPassThrough); not pushed
+// means no push and the overlap unchanged, bit for bit.
+using ResolveWithHeld =
+    std::function<int(const SoftBodyWorld&, const ref::BodyContacts&, std::vector<Vec3d>&, ref::BodyContacts::HeldList*)>;
+inline void expect_edge_at_vertex_contact_rule(const ResolveWithHeld& resolve, const std::string& label) {
+  struct Case {
+    double depth;
+    bool gravity, held, pushed;
+  };
+  for (const Case c : {Case{5e-3, false, true, true}, Case{5e-3, true, true, true}, Case{2e-5, true, true, false},
+                       Case{2e-5, true, false, true}}) {
+    SoftBodyWorld w = crossed_bars_world(-c.depth, 0);
+    if (c.gravity) w.physics.gravity = Vec3d(0, -9.81, 0);
+    const ref::BodyContacts rule(w);
+    if (c.gravity) {
+      EXPECT_NEAR(rule.deep_edge(), 2 * 9.81 / (600.0 * 600.0), 1e-15) << label;
+    }
+    int v = -1;
+    for (int i = w.bodies[1].vertex_begin; i < w.bodies[1].vertex_end; ++i)
+      if ((w.x[static_cast<std::size_t>(i)] - Vec3d(0.25, -c.depth, 0.05)).norm() < 1e-9) v = i;
+    ASSERT_GE(v, 0) << label << ": the bottom-edge vertex at z = 0.05";
+    ref::BodyContacts::HeldList held;
+    if (c.held) {
+      ref::BodyContacts::Held h;
+      h.p = v;
+      held.push_back(h);
+    }
+    std::vector<Vec3d> x = w.x;
+    const double before = rule.overlap(x.data()).max_edge_depth;
+    const int pushes = resolve(w, rule, x, &held);
+    const double after = rule.overlap(x.data()).max_edge_depth;
+    const std::string what = label + ", crossing " + std::to_string(c.depth) + " m" + (c.gravity ? ", gravity" : "") +
+                             (c.held ? ", an end held" : ", no end held");
+    EXPECT_GT(before, 0.5 * c.depth) << what;
+    if (c.pushed) {
+      EXPECT_GE(pushes, 1) << what;
+      EXPECT_LT(after, 0.6 * before) << what;
+    } else {
+      EXPECT_EQ(pushes, 0) << what;
+      EXPECT_EQ(after, before) << what;
+    }
+    std::printf("%s: edge depth %.3g -> %.3g m, %d pushes\n", what.c_str(), before, after, pushes);
+  }
+}
+
 }  // namespace softmarch::test
