@@ -66,7 +66,9 @@
 // static friction, which is in the system) runs once per particle, so that a particle the solve moved into the ground or the SDF world, or left there
 // by the linearization of a curved surface, ends the substep outside, as with the sweeps.
 // Body against body (physics.body_contacts) is a row of the same system (vertex contacts only:
-// the sweeps' edge contacts, body_contact.cpp, are not rows here, physics.edge_contacts aside): a
+// the sweeps' edge contacts, body_contact.cpp, are not rows here; with physics.edge_contacts the
+// edges deeper than BodyContacts::deep_edge are pushed after the solve, without friction,
+// xpbd.cpp direct_edge_pass): a
 // boundary vertex p of one body inside another (found as body_contact.cpp finds it) gives
 // C = n·(p − q) ≥ 0, q = Σ β_k x_k on the other body's nearest boundary triangle with n and β held
 // at the linearization, ∇_p C = n, ∇_k C = −β_k n, compliance 0 (floored), in the active set as the

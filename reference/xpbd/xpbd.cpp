@@ -47,7 +47,8 @@
 //        pairs of bodies whose boxes overlap, then (physics.edge_contacts) the boundary edges that
 //        pass through another body with neither end inside, at the middle of their crossing, over
 //        the pairs again; after the last sweep their kinetic friction (under physics.solver direct
-//        the vertex contacts are rows of its system instead, direct.cpp, and edges are not tested)
+//        the vertex contacts are rows of its system instead, direct.cpp, and after it the edges
+//        deeper than 2 |g| h² are pushed, without friction: direct_edge_pass)
 //     4. velocities:  v = (x − x_prev) / h
 //     5. velocity pass for the particles in contact: restitution 0 (and dynamic friction under the
 //        direct solve, [M20] §3.6)
@@ -388,6 +389,7 @@ void ReferenceSimulation::substep(double h) {
     for (int it = 0; it < ph.iterations; ++it) solve_direct(h, it == 0, it + 1 == ph.iterations);
     if (direct_rising_ + direct_failed_ + direct_capped_ == troubles) {
       for (std::size_t i = 0; i < n; ++i) solve_collisions(i, false);
+      if (body_contacts_ && ph.edge_contacts) direct_edge_pass();
     } else {
       x_ = predicted;
       tet_inverted_ = inverted;
@@ -446,6 +448,36 @@ void ReferenceSimulation::sweeps(double h) {
     // leave a vertex inside another body (the benchmark's 100 bunnies gave the same bits either
     // way: there 3a and the pass moved different particles)
     if (body_contacts_) body_pass(last);
+  }
+}
+
+// Edge contacts under the direct solve (physics.edge_contacts), whose system has rows for the
+// vertex contacts only: after its collision projection, one pass of body_contact.cpp's edge
+// contacts over the ordered pairs whose boxes overlap, in body order, without friction (x_prev not
+// given), for edges deeper than BodyContacts::deep_edge only: every vertex of the pair's first
+// body is given as held, so that the edge rule leaves every edge less deep to the rows, which carry
+// the resting load and its friction. With every edge pushed, the frictionless pushes of the slab's
+// top edges under a resting block took the load from its rows' friction cones and the block slid
+// at tan θ 0.4 below μ_s 0.5 (0.112 m in 0.5 s; the rows alone hold it: BlockSlidingOnASlab-
+// FollowsCoulomb).
+void ReferenceSimulation::direct_edge_pass() {
+  const int nb = body_contacts_->bodies();
+  std::vector<Aabb> boxes;
+  for (int b = 0; b < nb; ++b) boxes.push_back(body_contacts_->box(b, x_.data()));
+  for (int a = 0; a < nb; ++a) {
+    BodyContacts::HeldList held;  // sorted by vertex
+    for (int i = body_contacts_->vertex_begin(a); i < body_contacts_->vertex_end(a); ++i) {
+      BodyContacts::Held h;
+      h.p = i;
+      held.push_back(h);
+    }
+    for (int b = 0; b < nb; ++b) {
+      const Aabb &ba = boxes[static_cast<std::size_t>(a)], &bb = boxes[static_cast<std::size_t>(b)];
+      if (a == b || Aabb::intersect(ba, bb).empty()) continue;
+      BodyContacts::HeldList list = held;  // the pass adds its edge contacts to it
+      body_contacts_->resolve(a, b, ba, bb, x_.data(), w_.inv_mass.data(), touched_.data(), nullptr, &list, true,
+                              BodyContacts::Part::Edges);
+    }
   }
 }
 

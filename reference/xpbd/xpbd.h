@@ -92,6 +92,7 @@ class ReferenceSimulation final : public Simulation {
   std::optional<BodyContacts> body_contacts_;  // with two bodies or more
   std::map<std::pair<int, int>, BodyContacts::HeldList> body_held_;  // the substep's contacts per ordered pair
   void body_pass(bool last);
+  void direct_edge_pass();
   int contacts_ = 0;
   // The direct solve's solves in this frame, and those whose active set did not settle within its
   // cap of passes (the last pass's solution is used).

@@ -467,3 +467,18 @@ TEST(XpbdDirect, PinnedBlockStartedInTheGroundFallsBackToTheSweeps) {
   EXPECT_NE(direct.trouble.find("solved again from their prediction by the Gauss-Seidel sweeps"), std::string::npos) << direct.trouble;
   EXPECT_LE(direct.max_kinetic, 2 * sweeps.max_kinetic);
 }
+
+// Edge contacts under the direct solve (xpbd.cpp, direct_edge_pass: body_contact.cpp's edge rule
+// after the solve, without friction): the crossed bars, whose edges meet with no vertex near, hold
+// as under the sweeps (test::expect_crossed_edges_hold: no vertex inside, the deepest edge
+// crossing at most v h, the upper bar no longer approaching). Before, the direct solve tested
+// vertices only and the edges passed through until vertices met, 5 cm in.
+TEST(XpbdDirect, CrossedEdgesDoNotPassThrough) {
+  test::expect_crossed_edges_hold(
+      [](const SoftBodyWorld& w) {
+        SoftBodyWorld d = w;
+        d.physics.solver = Physics::Solver::Direct;
+        return std::make_unique<ref::ReferenceSimulation>(d);
+      },
+      "direct");
+}
