@@ -6,8 +6,9 @@
 // The landscape (conform::landscape, conformance/simulate_runner.cpp): an SDF plane y = 0 for the
 // ground and one hill per 2 x 2 bunnies, a sphere of radius 1.5 m sunk to a 0.2 m high dome,
 // centred between four bunnies, so every bunny lands on a hill's flank and the plane. Only
-// primitives, so the Bullet peer takes the same world as rigid shapes (oracles/bullet/soft_body.cpp). Bunnies on a 1.2 m grid, lowest point
-// 0.3 m up (0.1 m above the hilltops); edge compliance 1e-6, volume compliance 0, friction 0.5/0.3.
+// primitives, so the Bullet peer takes the same world as rigid shapes (oracles/bullet/soft_body.cpp).
+// Bunnies on a 1.2 m grid, lowest point 0.3 m up (0.1 m above the hilltops); edge compliance 1e-6,
+// volume compliance 0, friction 0.5/0.3.
 // One benchmark iteration is one frame, measured after `warmup` frames (30: every bunny has landed
 // by frame 20; the reference at 1000 bunnies, about 10 s a frame, starts measuring at frame 0), over
 // a fixed number of frames (the registrations below), so every backend measures the same window.

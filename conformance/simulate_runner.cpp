@@ -453,7 +453,6 @@ SoftBodyWorld block_on_incline_world(double tan_theta, int iterations) {
 
 namespace {
 int grid_side(int n) { return static_cast<int>(std::ceil(std::sqrt(n))); }
-
 }  // namespace
 
 SdfNode landscape(int n) {

@@ -619,7 +619,7 @@ int ContactSearch::resolve(int a, int b, const Aabb& box_a, const Aabb& box_b, V
         const std::size_t t = nearest(b, m, x, moved, &beta);
         ref::BodyContacts::Found found;
         if (ref::BodyContacts::edge_contact(e[0], e[1], sigma, rule_.surface(b)[t], beta, x, &found) &&
-            !(at_vertex_contact && !(-found.C > rule_.deep_edge())))
+            !rule_.left_to_vertex_contact(at_vertex_contact, found))
           push(found);
         break;  // one contact point an edge
       }

@@ -507,7 +507,7 @@ void BodyContacts::each_inside(int a, int b, const Aabb& box_a, const Aabb& box_
       const std::size_t t = nearest(m, &beta);
       Found found;
       if (edge_contact(e[0], e[1], sigma, B.surface[t], beta, x, &found) &&
-          !(at_vertex_contact && !(-found.C > deep_edge_))) {
+          !left_to_vertex_contact(at_vertex_contact, found)) {
         const double step = visit(static_cast<const Found&>(found));
         moved += step * (1 + 1e-12) + 1e-15;
       }

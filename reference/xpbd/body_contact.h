@@ -158,6 +158,11 @@ class BodyContacts {
   // (body_contact.cpp, edge contacts): 2 |g| h², twice what a resting vertex contact re-enters in
   // one substep.
   double deep_edge() const { return deep_edge_; }
+  // Whether the edge rule leaves the edge contact f to the vertex contact at one of its ends
+  // (at_vertex_contact: near_vertex_contact of its edge): f is no deeper than deep_edge().
+  bool left_to_vertex_contact(bool at_vertex_contact, const Found& f) const {
+    return at_vertex_contact && !(-f.C > deep_edge_);
+  }
 
  private:
   struct Mesh {
