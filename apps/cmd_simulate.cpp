@@ -113,12 +113,28 @@ int cmd_simulate(const std::vector<std::string>& args) {
   // the direct solve's geometric stiffness holds it, reference/xpbd/direct.cpp).
   const NeoHookeanStiffness stiff = neo_hookean_stiffness(world);
   if (stiff.number > kNeoHookeanStableStiffness && world.physics.solver == Physics::Solver::GaussSeidel) {
-    const int needed = static_cast<int>(std::ceil(world.physics.substeps * std::sqrt(stiff.number / kNeoHookeanStableStiffness)));
+    // In double: for a young_modulus of 1e308 Pa the count is 1e152, which as an int printed
+    // "substeps >= -2147483648". Above the scene format's limit of 100000 the advice is the other two.
+    const double needed = std::ceil(world.physics.substeps * std::sqrt(stiff.number / kNeoHookeanStableStiffness));
+    char advice[96];
+    if (needed <= Physics::kMaxSubsteps)
+      std::snprintf(advice, sizeof advice, "use physics.substeps >= %.0f (now %d), ", needed, world.physics.substeps);
+    else
+      std::snprintf(advice, sizeof advice, "it would need %.3g substeps (the scene format takes up to %d), so use ", needed, Physics::kMaxSubsteps);
     std::fprintf(stderr,
                  "simulate: warning: /bodies/%d: Neo-Hookean stiffness number (omega h)^2 = %.3g at tet %d, above %.3g, "
-                 "the largest measured stable; one sweep per substep may gain energy: use physics.substeps >= %d "
-                 "(now %d), a smaller young_modulus, or physics.solver \"direct\" (reference backend)\n",
-                 stiff.body, stiff.number, stiff.tet, kNeoHookeanStableStiffness, needed, world.physics.substeps);
+                 "the largest measured stable; one sweep per substep may gain energy: %sa smaller young_modulus, or "
+                 "physics.solver \"direct\" (reference backend)\n",
+                 stiff.body, stiff.number, stiff.tet, kNeoHookeanStableStiffness, advice);
+  }
+  for (std::size_t b = 0; b < world.bodies.size(); ++b) {
+    const SoftBodyRange& r = world.bodies[b];
+    if (r.overlapping_pairs == 0) continue;
+    std::fprintf(stderr,
+                 "simulate: warning: /bodies/%zu/mesh: %d pairs of tets lie on the same side of a face they share, so they "
+                 "overlap (the first: tets %d and %d at face (%d, %d, %d)); their common volume's mass is counted twice\n",
+                 b, r.overlapping_pairs, r.first_overlap[0], r.first_overlap[1], r.first_overlap_face[0], r.first_overlap_face[1],
+                 r.first_overlap_face[2]);
   }
   std::string why;
   std::unique_ptr<Simulation> sim = backend.create(world, &why);

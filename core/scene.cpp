@@ -2,7 +2,10 @@
 // otherwise silently fall back to a default).
 #include "core/scene.h"
 
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
+#include <limits>
 
 #include "core/io/text_reader.h"
 #include "core/json_util.h"
@@ -260,6 +263,18 @@ Body read_body(const Object& o, const std::string& source) {
   b.density = o.positive("density", b.density);
   b.edge_compliance = o.non_negative("edge_compliance", 0.0);
   b.volume_compliance = o.non_negative("volume_compliance", 0.0);
+  // A compliance is 0 (rigid) or the inverse of a stiffness a double holds: 1e-320 (a subnormal)
+  // has the stiffness inf, and the diagnostics' elastic energy C² / (2 α) was inf at rest.
+  for (const char* key : {"edge_compliance", "volume_compliance"}) {
+    const double a = std::string(key) == "edge_compliance" ? b.edge_compliance : b.volume_compliance;
+    if (a > 0 && !std::isfinite(1.0 / a)) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf,
+                    "%s %.3g is positive but below %.3g, where its stiffness 1 / compliance overflows a double; give 0 for a rigid constraint",
+                    key, a, 1.0 / std::numeric_limits<double>::max());
+      o.fail(key, buf);
+    }
+  }
   if (o.has("friction")) {
     const Object f(o.raw("friction"), o.source(), o.child("friction"));
     f.only({"static", "dynamic"});
@@ -284,8 +299,19 @@ Physics read_physics(const Object& o) {
   o.only({"dt", "substeps", "iterations", "gravity", "ground", "damping", "sleep", "body_contacts", "edge_contacts", "solver"});
   Physics p;
   p.dt = o.positive("dt", p.dt);
-  p.substeps = o.integer("substeps", p.substeps, 1, 100000);
-  p.iterations = o.integer("iterations", p.iterations, 1, 100000);
+  p.substeps = o.integer("substeps", p.substeps, 1, Physics::kMaxSubsteps);
+  p.iterations = o.integer("iterations", p.iterations, 1, Physics::kMaxSubsteps);
+  // XPBD divides compliances by h², h = dt / substeps, and moves particles by g h²: both need h² to
+  // be a normal double. A dt of 1e-300 s made h² 0, α / h² inf, and the reference's first sweep NaN.
+  const double h = p.dt / p.substeps;
+  if (!(h * h >= std::numeric_limits<double>::min() && std::isfinite(h * h))) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "the substep dt / substeps = %.3g s has a square of %.3g s^2, outside the normal doubles that XPBD "
+                  "divides compliances by (substeps between 1.5e-154 and 1.3e+154 s)",
+                  h, h * h);
+    o.fail(o.has("dt") ? "dt" : "substeps", buf);
+  }
   p.gravity = o.vec3("gravity", p.gravity);
   if (o.has("ground")) {
     const Object g(o.raw("ground"), o.source(), o.child("ground"));

@@ -64,6 +64,7 @@ struct Body {
 };
 
 struct Physics {
+  static constexpr int kMaxSubsteps = 100000;  // the scene format's limit (also of iterations)
   double dt = 1.0 / 60.0;  // s per frame
   int substeps = 10;
   int iterations = 1;

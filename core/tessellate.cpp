@@ -28,7 +28,10 @@ namespace {
 int steps_for(double rel, double span_angle) {
   // smallest n with 1 − cos(span/(2n)) ≤ rel, i.e. span/(2n) ≤ acos(1 − rel)
   const double half = std::acos(std::max(-1.0, 1.0 - rel));
-  return std::clamp(static_cast<int>(std::ceil(span_angle / (2.0 * half))), 2, 1024);
+  // Clamped as a double: a rel so small that 1 − rel rounds to 1 gives half = 0 and an infinite
+  // count, which cast to int first would be undefined.
+  const double n = std::ceil(span_angle / (2.0 * half));
+  return n >= 1024 || !(n == n) ? 1024 : std::max(2, static_cast<int>(n));
 }
 
 void orient_outward(Mesh& m) {

@@ -148,25 +148,83 @@ void add_body(SoftBodyWorld& w, const TetMesh& mesh, const Body& body, const std
   std::sort(edge_list.begin(), edge_list.end());
   edge_list.erase(std::unique(edge_list.begin(), edge_list.end()), edge_list.end());
   for (const auto& [i, j] : edge_list) {
+    const double l = (w.x[static_cast<std::size_t>(i)] - w.x[static_cast<std::size_t>(j)]).norm();
+    // Every tet has a positive finite volume, so its edges have positive lengths; but the length
+    // is the square root of a sum of squares, which overflows where coordinates pass about
+    // 1.3e154 m (a mesh vertex at 1e300 m kept its tets' volumes finite, and the edge's rest
+    // length became inf; the reference then stepped it to NaN energies).
+    if (!std::isfinite(l))
+      throw InputError(body.mesh, 0, where,
+                       "edge (" + std::to_string(i - base) + ", " + std::to_string(j - base) + ") has no finite length after placement: " +
+                           "its vertices lie so far from each other (" + g3(w.x[static_cast<std::size_t>(i)].cwiseAbs().maxCoeff()) +
+                           " and " + g3(w.x[static_cast<std::size_t>(j)].cwiseAbs().maxCoeff()) +
+                           " m from the origin) that the square of their distance overflows a double");
     w.edges.push_back({i, j});
-    w.edge_rest.push_back((w.x[static_cast<std::size_t>(i)] - w.x[static_cast<std::size_t>(j)]).norm());
+    w.edge_rest.push_back(l);
     w.edge_compliance.push_back(nh ? -1.0 : body.edge_compliance);
   }
   // Boundary triangles: tet faces that appear once, outward. For a positive tet (a, b, c, d) the
-  // outward faces are (a, c, b), (a, b, d), (b, c, d), (a, d, c).
-  std::map<std::array<int, 3>, std::pair<int, std::array<int, 3>>> faces;
+  // outward faces are (a, c, b), (a, b, d), (b, c, d), (a, d, c). A face bounds one tet (boundary)
+  // or two, one on each side, so that the second sees it turned the other way. A tet listed twice
+  // or a face in three tets is refused: the mass there would be counted twice and the surface
+  // would have holes where the repeated faces drop out (body contacts test vertices against it).
+  // Two tets on the same side of their common face overlap too, but the surface stays closed; such
+  // pairs are counted (SoftBodyRange::overlapping_pairs) for `simulate` to warn about, as public
+  // meshes have them around slivers (the Ten Minute Physics dragon: 9 pairs, tets 1459 and 2953).
+  struct FaceUse {
+    int count = 0;
+    std::array<int, 3> tri{};
+    int tet = -1;  // the first tet that has it
+  };
+  auto same_turn = [](const std::array<int, 3>& a, const std::array<int, 3>& b) {
+    for (int k = 0; k < 3; ++k)
+      if (a[0] == b[static_cast<std::size_t>(k)] && a[1] == b[static_cast<std::size_t>((k + 1) % 3)] &&
+          a[2] == b[static_cast<std::size_t>((k + 2) % 3)])
+        return true;
+    return false;
+  };
+  auto face_name = [&](const std::array<int, 3>& key) {
+    return "(" + std::to_string(key[0] - base) + ", " + std::to_string(key[1] - base) + ", " + std::to_string(key[2] - base) + ")";
+  };
+  std::map<std::array<int, 4>, int> vertex_sets;  // the first tet of each set of four vertices
+  for (std::size_t t = static_cast<std::size_t>(r.tet_begin); t < w.tets.size(); ++t) {
+    std::array<int, 4> key = w.tets[t];
+    std::sort(key.begin(), key.end());
+    const int local_t = static_cast<int>(t) - r.tet_begin;
+    const auto [it, fresh] = vertex_sets.try_emplace(key, local_t);
+    if (!fresh)
+      throw InputError(body.mesh, 0, where,
+                       "tets " + std::to_string(it->second) + " and " + std::to_string(local_t) +
+                           " have the same four vertices; a tet mesh lists each tet once");
+  }
+  std::map<std::array<int, 3>, FaceUse> faces;
   for (std::size_t t = static_cast<std::size_t>(r.tet_begin); t < w.tets.size(); ++t) {
     const auto& q = w.tets[t];
+    const int local_t = static_cast<int>(t) - r.tet_begin;
     const std::array<std::array<int, 3>, 4> f{{{q[0], q[2], q[1]}, {q[0], q[1], q[3]}, {q[1], q[2], q[3]}, {q[0], q[3], q[2]}}};
     for (const auto& tri : f) {
       std::array<int, 3> key = tri;
       std::sort(key.begin(), key.end());
-      auto [it, fresh] = faces.try_emplace(key, 0, tri);
-      it->second.first++;
+      FaceUse& use = faces[key];
+      if (use.count == 0) {
+        use.tri = tri;
+        use.tet = local_t;
+      } else if (use.count >= 2) {
+        throw InputError(body.mesh, 0, where,
+                         "face " + face_name(key) + " belongs to three tets or more (tet " + std::to_string(local_t) +
+                             " and two before it, the first tet " + std::to_string(use.tet) +
+                             "); a face of a tet mesh bounds at most two tets");
+      } else if (same_turn(use.tri, tri)) {
+        if (r.overlapping_pairs++ == 0) {
+          r.first_overlap = {use.tet, local_t};
+          r.first_overlap_face = {key[0] - base, key[1] - base, key[2] - base};
+        }
+      }
+      ++use.count;
     }
   }
-  for (const auto& [key, val] : faces)
-    if (val.first == 1) r.surface.push_back(val.second);
+  for (const auto& [key, use] : faces)
+    if (use.count == 1) r.surface.push_back(use.tri);
   r.tet_end = static_cast<int>(w.tets.size());
   r.edge_end = static_cast<int>(w.edges.size());
   w.bodies.push_back(std::move(r));
@@ -276,8 +334,10 @@ FrameDiagnostics diagnose(const SoftBodyWorld& w, const SimState& s, int frame, 
       const double mu = w.nh_mu[t], lam = w.nh_lambda[t], gamma = 1 + mu / lam;
       const double J = F.determinant();
       // V0 · Ψ with Ψ = μ/2 (tr FᵀF − 3) + λ'/2 (J − γ)², less its rest value μ²/(2λ').
+      // μ (μ / λ') rather than μ² / λ': the square overflowed from μ ≈ 1e154 Pa, and inf − inf gave
+      // a NaN energy where the terms themselves are finite.
       d.elastic_energy += V0 * (0.5 * mu * (F.squaredNorm() - 3) + 0.5 * lam * (J - gamma) * (J - gamma) -
-                                0.5 * mu * mu / lam);
+                                0.5 * mu * (mu / lam));
     }
   }
   if (vol0 > 0) d.volume_ratio = vol / vol0;

@@ -33,6 +33,12 @@ struct SoftBodyRange {
   int edge_begin = 0, edge_end = 0;
   double static_friction = 0, dynamic_friction = 0;
   std::vector<std::array<int, 3>> surface;  // boundary triangles, global vertex indices, outward
+  // Pairs of tets on the same side of a face they share (they overlap; add_body takes them, as
+  // the Ten Minute Physics dragon has 9 such pairs around slivers, and `simulate` warns): how
+  // many, and the first one's tets (the body's own numbering) and face (its vertex numbers).
+  int overlapping_pairs = 0;
+  std::array<int, 2> first_overlap{-1, -1};
+  std::array<int, 3> first_overlap_face{-1, -1, -1};
 };
 
 // Everything a backend needs to step a world. Built from a scene by build_world(), or by hand in

@@ -139,6 +139,13 @@ softmarch_cli(simulate_direct_body_contacts 0 "wrote ${OUT}/direct_bodies/diagno
 softmarch_cli(simulate_body_overlap 0 "deepest body penetration 0.0673 m, at frame 0 (a vertex of /bodies/1 inside /bodies/0)"
               simulate ${ST}/body_overlap.json --frames 2 --out ${OUT}/overlap)
 softmarch_cli(simulate_stiff_warning 0 "warning: /bodies/0: Neo-Hookean stiffness number" simulate ${ST}/stiff_neo_hookean.json --frames 1 --out ${OUT}/stiff)
+# Two tets on the same side of their common face (tests/core XpbdWorld.OverlappingTetsAreRefusedOrCounted).
+softmarch_cli(simulate_overlap_warning 0 "warning: /bodies/0/mesh: 1 pairs of tets lie on the same side of a face they share, so they overlap (the first: tets 0 and 1 at face (1, 2, 3))"
+              simulate ${ST}/overlap.json --frames 1 --out ${OUT}/overlap_tets)
+# Found by fuzzing: at young_modulus 1e300 the advised substep count, cast to int, read
+# "substeps >= -2147483648"; past the scene format's limit the warning now names the other remedies.
+softmarch_cli_without(simulate_stiff_warning_extreme 0 "substeps (the scene format takes up to 100000), so use a smaller young_modulus"
+                      "-2147483648" simulate ${ST}/stiff_neo_hookean_extreme.json --frames 1 --out ${OUT}/stiff_extreme)
 # The same body under the direct solve, whose geometric stiffness holds it: no warning.
 softmarch_cli_without(simulate_stiff_direct 0 "wrote ${OUT}/stiff_direct/diagnostics.csv" "Neo-Hookean stiffness number"
                       simulate ${ST}/stiff_neo_hookean_direct.json --frames 1 --out ${OUT}/stiff_direct)

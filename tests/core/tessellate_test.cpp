@@ -96,3 +96,14 @@ TEST(CornerNormals, AngleWeightsMakeACylinderRadialAndKeepItsRimSharp) {
     }
   EXPECT_GT(side, 100);
 }
+
+// Found reading the casts of unbounded doubles after fuzzing `simulate`: a torus whose tube is so
+// thin that 1 − rel r / (R + r) rounds to 1 asked for an infinite step count, cast to int before
+// it was clamped (undefined behaviour). The count is now clamped as a double: 1024 around.
+TEST(Tessellate, ThinTorusTakesTheLargestStepCount) {
+  const SdfNode n = parse_sdf_json(R"({"shape": "torus", "major_radius": 1, "minor_radius": 1e-17})", "t", "");
+  std::string why;
+  const auto t = tessellate(n, 1e-3, &why);
+  ASSERT_TRUE(t) << why;
+  EXPECT_EQ(t->mesh.vertices.size() % 1024, 0u) << t->mesh.vertices.size();
+}

@@ -269,3 +269,119 @@ TEST(XpbdWorld, PlacementAndDensityErrorsNameTheirKey) {
   EXPECT_EQ(pointer_of("/bodies/0/density", "1e-320"), "/bodies/0/density");
   EXPECT_EQ(pointer_of("/bodies/0/density", "1e308"), "(accepted)") << "a large but finite mass is the float twin's to refuse";
 }
+
+namespace {
+// Two positive tets (0, 1, 2, 3) and (1, 2, 3, 4), one on each side of their common face
+// (1, 2, 3), vertex 4 at `far`, and whatever tets `more` adds: the InputError's message (its
+// pointer checked), or "" when the mesh is taken.
+std::string refusal_of_two_tets_and(const std::vector<std::array<int, 4>>& more, const Vec3d& far = Vec3d(1, 1, 1),
+                                    const std::vector<Vec3d>& more_vertices = {}) {
+  TetMesh m;
+  m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, far};
+  for (const Vec3d& v : more_vertices) m.vertices.push_back(v);
+  m.tets = {{0, 1, 2, 3}, {1, 2, 3, 4}};
+  for (const auto& t : more) m.tets.push_back(t);
+  Body b;
+  b.mesh = "two.node";
+  SoftBodyWorld w;
+  try {
+    add_body(w, m, b, "/bodies/0/mesh");
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.pointer(), "/bodies/0/mesh");
+    return e.what();
+  }
+  return "";
+}
+bool says(const std::string& message, const std::string& part) { return message.find(part) != std::string::npos; }
+}  // namespace
+
+// Found by fuzzing `softmarch simulate` with mutated meshes: a tet listed twice was taken, its mass
+// counted twice and its faces dropped from the boundary surface (each then appeared three times
+// or more), so body contacts tested vertices against a surface with holes. Refused now, as is a
+// face in three tets; two tets on one side of a face are counted instead.
+TEST(XpbdWorld, OverlappingTetsAreRefusedOrCounted) {
+  EXPECT_EQ(refusal_of_two_tets_and({}), "");
+  // The same tet twice, the second time in another order of the same orientation.
+  const std::string twice = refusal_of_two_tets_and({{1, 0, 3, 2}});
+  EXPECT_TRUE(says(twice, "tets 0 and 2 have the same four vertices; a tet mesh lists each tet once")) << twice;
+  // A third tet on face (1, 2, 3), vertex 5 beyond it as vertex 4 is.
+  const std::string three = refusal_of_two_tets_and({{1, 2, 3, 5}}, Vec3d(1, 1, 1), {Vec3d(2, 2, 2)});
+  EXPECT_TRUE(says(three, "face (1, 2, 3) belongs to three tets or more")) << three;
+  // Vertex 4 inside tet 0 and tet (2, 1, 3, 4), positive, on tet 0's side of face (1, 2, 3): taken
+  // (the surface stays closed; public meshes have such pairs) and counted, for `simulate` to warn.
+  TetMesh m;
+  m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0.1, 0.1, 0.1}};
+  m.tets = {{0, 1, 2, 3}, {2, 1, 3, 4}};
+  Body b;
+  b.mesh = "inside.node";
+  SoftBodyWorld w;
+  add_body(w, m, b, "/bodies/0/mesh");
+  EXPECT_EQ(w.bodies[0].overlapping_pairs, 1);
+  EXPECT_EQ(w.bodies[0].first_overlap, (std::array<int, 2>{0, 1}));
+  EXPECT_EQ(w.bodies[0].first_overlap_face, (std::array<int, 3>{1, 2, 3}));
+  SoftBodyWorld sound;
+  m.tets = {{0, 1, 2, 3}};
+  m.vertices.pop_back();
+  add_body(sound, m, b, "/bodies/0/mesh");
+  EXPECT_EQ(sound.bodies[0].overlapping_pairs, 0);
+}
+
+// Found by the same fuzzing: a mesh vertex at 1e300 m kept its tets' volumes finite (about 1e299
+// m³), but its edges' rest lengths overflowed to inf, and the reference stepped the body to NaN
+// energies with exit code 0.
+TEST(XpbdWorld, EdgeLengthBeyondDoublesIsRefused) {
+  const std::string far = refusal_of_two_tets_and({}, Vec3d(1e300, 1, 1));
+  EXPECT_TRUE(says(far, "edge (1, 4) has no finite length after placement")) << far;
+  EXPECT_EQ(refusal_of_two_tets_and({}, Vec3d(1e150, 1, 1)), "");  // its square, 1e300, is a double
+}
+
+// Found by the same fuzzing: physics.dt 1e-300 s made h² 0, α / h² inf, and the reference's first
+// sweep NaN (exit code 1, "numerical failure") where the input is what is wrong.
+TEST(XpbdWorld, SubstepWhoseSquareIsNotANormalDoubleIsRefused) {
+  auto pointer_of = [](const std::string& physics) {
+    try {
+      parse_scene(R"({"bodies": [{"mesh": "b.node"}], "physics": )" + physics + "}", "s.json");
+    } catch (const InputError& e) {
+      EXPECT_TRUE(says(e.what(), "outside the normal doubles")) << e.what();
+      return e.pointer();
+    }
+    return std::string("(accepted)");
+  };
+  EXPECT_EQ(pointer_of(R"({"dt": 1e-300})"), "/physics/dt");
+  EXPECT_EQ(pointer_of(R"({"dt": 1e300})"), "/physics/dt");
+  EXPECT_EQ(pointer_of(R"({"dt": 1e-150, "substeps": 100})"), "(accepted)");  // h² = 1e-304, a normal double
+}
+
+// Found by the same fuzzing: an edge_compliance of 1e-320 (a subnormal, whose stiffness 1 / α is
+// inf) was taken, and the diagnostics' elastic energy C² / (2 α) was inf at rest.
+TEST(XpbdWorld, ComplianceWithoutAFiniteStiffnessIsRefused) {
+  for (const char* key : {"edge_compliance", "volume_compliance"}) {
+    SCOPED_TRACE(key);
+    const std::string scene = R"({"bodies": [{"mesh": "b.node", ")" + std::string(key) + R"(": 1e-320}]})";
+    try {
+      parse_scene(scene, "s.json");
+      ADD_FAILURE() << "taken";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.pointer(), "/bodies/0/" + std::string(key));
+      EXPECT_TRUE(says(e.what(), "stiffness 1 / compliance overflows a double")) << e.what();
+    }
+    EXPECT_NO_THROW(parse_scene(R"({"bodies": [{"mesh": "b.node", ")" + std::string(key) + R"(": 1e-300}]})", "s.json"));
+    EXPECT_NO_THROW(parse_scene(R"({"bodies": [{"mesh": "b.node", ")" + std::string(key) + R"(": 0}]})", "s.json"));
+  }
+}
+
+// Found by the same fuzzing: the diagnostics' Neo-Hookean energy subtracted μ² / λ', which
+// overflows from μ ≈ 1e154 Pa, so a body of young_modulus 1e300 had a NaN elastic energy at rest.
+TEST(XpbdWorld, StiffNeoHookeanRestEnergyIsFinite) {
+  Body b;
+  b.mesh = kBunny;
+  b.young_modulus = 1e300;
+  b.poisson_ratio = 0.3;
+  SoftBodyWorld w;
+  add_body(w, io::read_tetgen(kBunny), b, "/bodies/0");
+  SimState s;
+  s.x = w.x;
+  s.v = w.v;
+  const FrameDiagnostics d = diagnose(w, s, 0, 0);
+  EXPECT_TRUE(std::isfinite(d.elastic_energy)) << d.elastic_energy;
+}

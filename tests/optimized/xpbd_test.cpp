@@ -523,6 +523,9 @@ TEST(XpbdAnchors, TenMinutePhysicsBunnyAndDragon) {
     int a, c, d;
     while (sf >> a >> c >> d) faces.push_back({a, c, d});
     EXPECT_EQ(sorted_triangles(w.bodies[0].surface), sorted_triangles(faces)) << name;
+    // The dragon's tetrahedralizer left 9 pairs of tets on one side of a common face, around the
+    // slivers 1459 and 2953 (counted with a script over its tets.txt); add_body counts them.
+    EXPECT_EQ(w.bodies[0].overlapping_pairs, std::string(name) == "tmp-dragon/dragon_tet" ? 9 : 0) << name;
     for (int impl = 0; impl < 2; ++impl) {
       std::unique_ptr<Simulation> sim;
       if (impl == 0) sim = std::make_unique<ref::ReferenceSimulation>(w);
