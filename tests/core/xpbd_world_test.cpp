@@ -4,6 +4,8 @@
 #include <rapidcheck.h>
 #include <rapidcheck/gtest.h>
 
+#include <algorithm>
+#include <map>
 
 #include "core/error.h"
 #include "core/io/formats.h"
@@ -384,4 +386,64 @@ TEST(XpbdWorld, StiffNeoHookeanRestEnergyIsFinite) {
   s.v = w.v;
   const FrameDiagnostics d = diagnose(w, s, 0, 0);
   EXPECT_TRUE(std::isfinite(d.elastic_energy)) << d.elastic_energy;
+}
+
+// A 2 × 2 × 1 block of Kuhn-split cubes (test::box_tets) with one to three of these mutations,
+// the kinds `softmarch simulate` was fuzzed with: a tet corner renumbered to another vertex (a
+// repeated vertex, an inversion, a duplicate or overlapping tet), a tet appended again in a
+// rotated order, a tet's orientation swapped, a vertex moved to an extreme coordinate (1e300 m,
+// 1e150 m) or onto another vertex. add_body must either refuse with an InputError naming the body,
+// or give a world whose every number is finite, with no set of four vertices twice and no face in
+// more than two tets (counted here independently).
+RC_GTEST_PROP(XpbdWorld, MutatedMeshIsRefusedOrGivesASoundWorld, ()) {
+  TetMesh m = test::box_tets(2, 2, 1, 0.1);
+  const int mutations = *rc::gen::inRange(1, 4);
+  for (int k = 0; k < mutations; ++k) {
+    const auto t = static_cast<std::size_t>(*rc::gen::inRange<std::size_t>(0, m.tets.size()));
+    const auto v = static_cast<std::size_t>(*rc::gen::inRange<std::size_t>(0, m.vertices.size()));
+    const int corner = *rc::gen::inRange(0, 4);
+    switch (*rc::gen::inRange(0, 6)) {
+      case 0: m.tets[t][static_cast<std::size_t>(corner)] = static_cast<int>(v); RC_LOG() << "tet " << t << " corner " << corner << " -> " << v << "\n"; break;
+      case 1: {
+        const auto& q = m.tets[t];
+        m.tets.push_back({q[1], q[2], q[0], q[3]});  // an even permutation: the same orientation
+        RC_LOG() << "tet " << t << " appended again\n";
+        break;
+      }
+      case 2: std::swap(m.tets[t][0], m.tets[t][1]); RC_LOG() << "tet " << t << " swapped\n"; break;
+      case 3: m.vertices[v].x() = 1e300; RC_LOG() << "vertex " << v << " at 1e300\n"; break;
+      case 4: m.vertices[v].x() = 1e150; RC_LOG() << "vertex " << v << " at 1e150\n"; break;
+      default: {
+        const auto u = static_cast<std::size_t>(*rc::gen::inRange<std::size_t>(0, m.vertices.size()));
+        m.vertices[v] = m.vertices[u];
+        RC_LOG() << "vertex " << v << " onto " << u << "\n";
+      }
+    }
+  }
+  Body b;
+  b.mesh = "block.node";
+  SoftBodyWorld w;
+  try {
+    add_body(w, m, b, "/bodies/0/mesh");
+  } catch (const InputError& e) {
+    RC_LOG() << "refused: " << e.what() << "\n";
+    RC_ASSERT(e.pointer().rfind("/bodies/0", 0) == 0);
+    RC_CLASSIFY(true, "refused");
+    return;
+  }
+  RC_ASSERT(first_non_finite(w).empty());
+  std::map<std::array<int, 4>, int> sets;
+  std::map<std::array<int, 3>, int> faces;
+  for (const auto& q : w.tets) {
+    std::array<int, 4> s = q;
+    std::sort(s.begin(), s.end());
+    RC_ASSERT(++sets[s] == 1);
+    for (int skip = 0; skip < 4; ++skip) {
+      std::array<int, 3> f{};
+      for (int j = 0, o = 0; j < 4; ++j)
+        if (j != skip) f[static_cast<std::size_t>(o++)] = s[static_cast<std::size_t>(j)];
+      RC_ASSERT(++faces[f] <= 2);
+    }
+  }
+  RC_CLASSIFY(true, "taken");
 }
