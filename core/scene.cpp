@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <utility>
 
 #include "core/io/text_reader.h"
 #include "core/json_util.h"
@@ -265,8 +266,7 @@ Body read_body(const Object& o, const std::string& source) {
   b.volume_compliance = o.non_negative("volume_compliance", 0.0);
   // A compliance is 0 (rigid) or the inverse of a stiffness a double holds: 1e-320 (a subnormal)
   // has the stiffness inf, and the diagnostics' elastic energy C² / (2 α) was inf at rest.
-  for (const char* key : {"edge_compliance", "volume_compliance"}) {
-    const double a = std::string(key) == "edge_compliance" ? b.edge_compliance : b.volume_compliance;
+  for (const auto& [key, a] : {std::pair{"edge_compliance", b.edge_compliance}, std::pair{"volume_compliance", b.volume_compliance}}) {
     if (a > 0 && !std::isfinite(1.0 / a)) {
       char buf[200];
       std::snprintf(buf, sizeof buf,
