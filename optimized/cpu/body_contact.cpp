@@ -120,24 +120,27 @@ float to_float(double v) {  // round to nearest, saturating to ±infinity
   const float inf = std::numeric_limits<float>::infinity();
   return v > kFloatMax ? inf : v < -kFloatMax ? -inf : static_cast<float>(v);
 }
-// The next float toward +infinity (sign +1) or −infinity (−1) of a finite f: std::nextafter
-// without the library call (measured: 2% of the contact pass).
-float next_float(float f, int sign) {
-  if (f == 0) return static_cast<float>(sign) * std::numeric_limits<float>::denorm_min();
-  const auto u = std::bit_cast<std::uint32_t>(f);
-  return std::bit_cast<float>((f > 0) == (sign > 0) ? u + 1 : u - 1);
-}
+// down / up: v rounded to the float at or below / at or above it, without branches on the data:
+// the contact frame's coordinates are rarely floats, so a branch here went either way at random
+// (make_cull took 16% of the body-contact benchmark's samples with one, 4% before the frame). The
+// next float of a finite f toward −infinity is u − 1 above 0, u + 1 below and −denorm_min at ±0
+// (u its bits); toward +infinity the mirror. A v beyond float's range gives the largest float on
+// the safe side.
 float down(double v) {
   if (v > kFloatMax) return std::numeric_limits<float>::max();
-  float f = to_float(v);
-  if (static_cast<double>(f) > v) f = next_float(f, -1);  // f finite: v ≥ −kFloatMax here
-  return f;
+  const float f = to_float(v);
+  const auto u = std::bit_cast<std::uint32_t>(f);
+  const std::uint32_t s = u >> 31, zero = (u & 0x7fffffffu) == 0;
+  const std::uint32_t next = zero ? 0x80000001u : u - 1 + 2 * s;
+  return std::bit_cast<float>(static_cast<double>(f) > v ? next : u);  // f finite: v ≥ −kFloatMax here
 }
 float up(double v) {
   if (v < -kFloatMax) return -std::numeric_limits<float>::max();
-  float f = to_float(v);
-  if (static_cast<double>(f) < v) f = next_float(f, 1);
-  return f;
+  const float f = to_float(v);
+  const auto u = std::bit_cast<std::uint32_t>(f);
+  const std::uint32_t s = u >> 31, zero = (u & 0x7fffffffu) == 0;
+  const std::uint32_t next = zero ? 0x00000001u : u + 1 - 2 * s;
+  return std::bit_cast<float>(static_cast<double>(f) < v ? next : u);
 }
 
 // Box b grown by g on every side, in float, rounded outward, as lanes.

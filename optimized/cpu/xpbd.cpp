@@ -1,7 +1,11 @@
 // softmarch/optimized/cpu/xpbd.cpp — XPBD in float SoA with coloured constraints (see xpbd.h).
 //
 // Departures from the reference, all of storage and scheduling, none of physics:
-//   - float instead of double; positions, velocities and λ in separate arrays (SoA);
+//   - float instead of double; positions, velocities and λ in separate arrays (SoA); each body's
+//     positions relative to an origin of its own (Body::ox, a multiple of kOriginGrid near its
+//     box's centre, moved when it drifts), so float's rounding is the body's size's wherever it is
+//     (the ground and SDF spheres and planes taken relative to it; a compiled SDF program at the
+//     world position; the body pass in double relative to the first body's origin);
 //   - each body's edges, then its tets, in colour order (greedy colouring over shared particles);
 //     a colour's constraints are independent, so solving them 8 lanes at a time, or split over
 //     threads, gives the same bits as one after the other (-ffp-contract=off, IEEE lane ops);
@@ -64,6 +68,10 @@ using simd::F8;
 using simd::kLanes;
 constexpr float kInfF = std::numeric_limits<float>::infinity();
 constexpr std::size_t kPadFrom = 4;
+// Body origins are multiples of this (m): a world moved by a multiple of it steps with the same
+// bits relative to its bodies' origins (test XpbdTwin.TranslatedWorldStepsTheSameBits).
+constexpr double kOriginGrid = 1.0 / 1024;
+double on_grid(double v) { return std::round(v / kOriginGrid) * kOriginGrid; }
 
 // ---- colouring ------------------------------------------------------------------------------
 
@@ -474,14 +482,26 @@ bool cpu_has_avx512() { return false; }
 struct Body {
   int index = 0;  // in the world's bodies
   int v_begin = 0, v_end = 0;
+  // The body's origin (world, m): its particles' float positions are held relative to it
+  // (world = o + x), so their rounding is that of the body's size, not of its distance from the
+  // world's origin. A multiple of kOriginGrid, moved by one at a frame's start when the body has
+  // drifted from it by more than its own size (recentre).
+  double ox = 0, oy = 0, oz = 0;
+  float ground = 0;  // the ground's height relative to oy
   int calm_frames = 0;   // frames in a row with every particle slower than physics.sleep_speed
   bool asleep = false;
   float mu_s = 0, mu_d = 0;
   EdgeSoA edges;
   TetSoA tets;
   // sdf_collisions' scratch, kept so that a sweep allocates nothing: the SDF parts near the
-  // body and its particles near them.
-  std::vector<int> near_parts, near_particles;
+  // body (their boxes and closed forms relative to its origin) and its particles near them.
+  struct NearPart {
+    int part;
+    float lo[3], hi[3];  // the part's culling box, relative to the body's origin, rounded outward
+    float a, b, c, r;    // sphere or plane: the closed form's constants relative to the origin
+  };
+  std::vector<NearPart> near_parts;
+  std::vector<int> near_particles;
   // The particles in contact with the ground or the SDF world in this substep (active_), in the
   // order they first touched: the contact state to clear, and kinetic friction's particles.
   std::vector<int> in_contact;
@@ -561,12 +581,37 @@ class OptimizedSimulation final : public Simulation {
     enum class Form { Program, Sphere, Plane } form = Form::Program;
     std::unique_ptr<SdfProgram> program;  // Form::Program
     Aabb box;
-    float lo[3], hi[3];  // box grown by the 2 mm culling slack, rounded outward to float
     // Sphere: centre (a, b, c) and radius r, world units. Plane: the world normal (a, b, c) and
-    // offset r, so f = (a, b, c)·x − r.
-    float a = 0, b = 0, c = 0, r = 0;
-    void distance8(const float* X, const float* Y, const float* Z, float* out) const;
+    // offset r, so f = (a, b, c)·x − r. In double: a body takes them relative to its origin.
+    double a = 0, b = 0, c = 0, r = 0;
   };
+  // Part k of the SDF world near body b: its culling box and closed form relative to b's origin.
+  Body::NearPart near_part(const Body& b, int k) const;
+  // Distances at 8 particles of b, X, Y, Z relative to its origin (Xw, Yw, Zw: the same in world
+  // coordinates, for a compiled program).
+  void distance8(const Body::NearPart& np, const float* X, const float* Y, const float* Z, const float* Xw, const float* Yw,
+                 const float* Zw, float* out) const;
+  // World positions: the body's origin plus its float ones.
+  Vec3d world(const Body& b, std::size_t i) const { return Vec3d(b.ox + double{p_.x[i]}, b.oy + double{p_.y[i]}, b.oz + double{p_.z[i]}); }
+  // The contact frame: world positions less O_, the first body's first origin. The body pass, its
+  // search and the islands' boxes work in it (double), so that a world moved by a multiple of
+  // kOriginGrid gives them the same numbers, and the same bits (TranslatedWorldStepsTheSameBits):
+  // a body's origin less O_ is exact, and so is its sum with a float position of its size.
+  Vec3d O_ = Vec3d::Zero();
+  Vec3d offset(const Body& b) const { return Vec3d(b.ox - O_.x(), b.oy - O_.y(), b.oz - O_.z()); }
+  Vec3d framed(const Body& b, float x, float y, float z) const {
+    return Vec3d((b.ox - O_.x()) + double{x}, (b.oy - O_.y()) + double{y}, (b.oz - O_.z()) + double{z});
+  }
+  Vec3d framed(const Body& b, std::size_t i) const { return framed(b, p_.x[i], p_.y[i], p_.z[i]); }
+  // Sets b's origin to o (multiples of kOriginGrid) and its positions to x − o, x its positions in
+  // the world (x_world: double, or null for its float ones moved from the old origin).
+  void set_origin(Body& b, const Vec3d& o, const std::vector<Vec3d>* x_world);
+  // At a frame's start: a body whose box centre has drifted from its origin by more than its box's
+  // largest half-extent takes the centre (rounded to kOriginGrid) as its origin.
+  void recentre(Body& b);
+  // The box of b's float positions (relative to its origin), 8 particles at a time; min and max
+  // are exact, so it is the box one particle at a time would give (a NaN is skipped).
+  void float_box(const Body& b, float blo[3], float bhi[3]) const;
   bool cull_sdf_ = true;
   bool avx512_ = false;  // the sweeps' AVX-512 build (solve_colours_avx512)
   bool lockstep_all_ = false;
@@ -583,16 +628,40 @@ class OptimizedSimulation final : public Simulation {
   int contacts_ = 0;
 };
 
-void OptimizedSimulation::SdfPart::distance8(const float* X, const float* Y, const float* Z, float* out) const {
-  switch (form) {
-    case Form::Program: program->distance8(X, Y, Z, out); return;
-    case Form::Sphere: {  // 8 lanes of the same float operations (IEEE square root)
-      const F8 dx = F8::load(X) - F8(a), dy = F8::load(Y) - F8(b), dz = F8::load(Z) - F8(c);
-      (simd::sqrt(dx * dx + dy * dy + dz * dz) - F8(r)).store(out);
+Body::NearPart OptimizedSimulation::near_part(const Body& b, int k) const {
+  const SdfPart& part = sdf_parts_[static_cast<std::size_t>(k)];
+  Body::NearPart np{};
+  np.part = k;
+  const double o[3] = {b.ox, b.oy, b.oz};
+  for (int j = 0; j < 3; ++j) {  // the box grown by the 2 mm culling slack, rounded outward
+    np.lo[j] = std::nextafter(static_cast<float>(part.box.lo[j] - 2e-3 - o[j]), -kInfF);
+    np.hi[j] = std::nextafter(static_cast<float>(part.box.hi[j] + 2e-3 - o[j]), kInfF);
+  }
+  if (part.form == SdfPart::Form::Sphere) {  // |x − c| − r with x and c relative to the origin
+    np.a = static_cast<float>(part.a - b.ox);
+    np.b = static_cast<float>(part.b - b.oy);
+    np.c = static_cast<float>(part.c - b.oz);
+    np.r = static_cast<float>(part.r);
+  } else if (part.form == SdfPart::Form::Plane) {  // n·(o + x) − r = n·x − (r − n·o)
+    np.a = static_cast<float>(part.a);
+    np.b = static_cast<float>(part.b);
+    np.c = static_cast<float>(part.c);
+    np.r = static_cast<float>(part.r - (part.a * b.ox + part.b * b.oy + part.c * b.oz));
+  }
+  return np;
+}
+
+void OptimizedSimulation::distance8(const Body::NearPart& np, const float* X, const float* Y, const float* Z, const float* Xw,
+                                    const float* Yw, const float* Zw, float* out) const {
+  switch (sdf_parts_[static_cast<std::size_t>(np.part)].form) {
+    case SdfPart::Form::Program: sdf_parts_[static_cast<std::size_t>(np.part)].program->distance8(Xw, Yw, Zw, out); return;
+    case SdfPart::Form::Sphere: {  // 8 lanes of the same float operations (IEEE square root)
+      const F8 dx = F8::load(X) - F8(np.a), dy = F8::load(Y) - F8(np.b), dz = F8::load(Z) - F8(np.c);
+      (simd::sqrt(dx * dx + dy * dy + dz * dz) - F8(np.r)).store(out);
       return;
     }
-    case Form::Plane:
-      (F8(a) * F8::load(X) + F8(b) * F8::load(Y) + F8(c) * F8::load(Z) - F8(r)).store(out);
+    case SdfPart::Form::Plane:
+      (F8(np.a) * F8::load(X) + F8(np.b) * F8::load(Y) + F8(np.c) * F8::load(Z) - F8(np.r)).store(out);
       return;
   }
 }
@@ -786,11 +855,21 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     b.index = static_cast<int>(bodies_.size());
     bodies_.push_back(std::move(b));
   }
+  // Each body's origin: its box's centre rounded to kOriginGrid (a body of no particle keeps 0).
+  for (Body& b : bodies_) {
+    Aabb box;
+    for (int i = b.v_begin; i < b.v_end; ++i) box.extend(w.x[static_cast<std::size_t>(i)]);
+    set_origin(b, box.empty() ? Vec3d::Zero() : Vec3d(on_grid(box.center().x()), on_grid(box.center().y()), on_grid(box.center().z())),
+               &w.x);
+  }
+  if (!bodies_.empty()) O_ = Vec3d(bodies_[0].ox, bodies_[0].oy, bodies_[0].oz);
   if (w.physics.body_contacts && bodies_.size() >= 2) {
     body_contacts_.emplace(w);
     if (body_contacts_->bodies() != static_cast<int>(bodies_.size()))
       throw std::logic_error("optimized xpbd: body order differs from the contact meshes'");
-    contact_search_.emplace(*body_contacts_, w.x);
+    std::vector<Vec3d> x0 = w.x;  // in the contact frame
+    for (Vec3d& x : x0) x -= O_;
+    contact_search_.emplace(*body_contacts_, x0);
     xd_.resize(n);
     xpd_.resize(n);
     wd_.resize(n);
@@ -805,26 +884,22 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     for (const SdfNode* part : parts) {
       SdfPart sp;
       sp.box = ref::bounds(*part);
-      for (int k = 0; k < 3; ++k) {
-        sp.lo[k] = std::nextafter(static_cast<float>(sp.box.lo[k] - 2e-3), -kInfF);
-        sp.hi[k] = std::nextafter(static_cast<float>(sp.box.hi[k] + 2e-3), kInfF);
-      }
       const Transform& t = part->transform;
       if (part->kind == SdfKind::Sphere) {
         // f = s (|R^T (x − t)| / s − r) = |x − t| − s r: the rotation does not matter.
         sp.form = SdfPart::Form::Sphere;
-        sp.a = static_cast<float>(t.translate.x());
-        sp.b = static_cast<float>(t.translate.y());
-        sp.c = static_cast<float>(t.translate.z());
-        sp.r = static_cast<float>(t.scale * part->radius);
+        sp.a = t.translate.x();
+        sp.b = t.translate.y();
+        sp.c = t.translate.z();
+        sp.r = t.scale * part->radius;
       } else if (part->kind == SdfKind::Plane) {
         // f = s (n · R^T (x − t) / s − o) = (R n) · x − ((R n) · t + s o).
         sp.form = SdfPart::Form::Plane;
         const Vec3d nw = t.rotation() * part->normal;
-        sp.a = static_cast<float>(nw.x());
-        sp.b = static_cast<float>(nw.y());
-        sp.c = static_cast<float>(nw.z());
-        sp.r = static_cast<float>(nw.dot(t.translate) + t.scale * part->offset);
+        sp.a = nw.x();
+        sp.b = nw.y();
+        sp.c = nw.z();
+        sp.r = nw.dot(t.translate) + t.scale * part->offset;
       } else {
         sp.program = std::make_unique<SdfProgram>(*part);
       }
@@ -832,6 +907,66 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     }
     sdf_inv_L_ = static_cast<float>(1.0 / std::max(1.0, ref::lipschitz(*w.sdf)));
   }
+}
+
+void OptimizedSimulation::set_origin(Body& b, const Vec3d& o, const std::vector<Vec3d>* x_world) {
+  for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
+    const Vec3d x = x_world ? (*x_world)[i] : world(b, i);
+    p_.x[i] = static_cast<float>(x.x() - o.x());
+    p_.y[i] = static_cast<float>(x.y() - o.y());
+    p_.z[i] = static_cast<float>(x.z() - o.z());
+  }
+  b.ox = o.x();
+  b.oy = o.y();
+  b.oz = o.z();
+  b.ground = ph_.ground_height ? static_cast<float>(*ph_.ground_height - b.oy) : 0.0f;
+}
+
+void OptimizedSimulation::float_box(const Body& b, float blo[3], float bhi[3]) const {
+  const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
+  for (int k = 0; k < 3; ++k) {
+    blo[k] = kInfF;
+    bhi[k] = -kInfF;
+  }
+    {
+      F8 lo8[3] = {F8(kInfF), F8(kInfF), F8(kInfF)}, hi8[3] = {F8(-kInfF), F8(-kInfF), F8(-kInfF)};
+      const float* c[3] = {p_.x.data(), p_.y.data(), p_.z.data()};
+      std::size_t i = lo;
+      for (; i + kLanes <= hi; i += kLanes)
+        for (int k = 0; k < 3; ++k) {
+          const F8 v = F8::load(c[k] + i);
+          lo8[k] = simd::min(v, lo8[k]);  // v < lo ? v : lo, as std::min(lo, v)
+          hi8[k] = simd::max(v, hi8[k]);
+        }
+      for (int k = 0; k < 3; ++k) {
+        alignas(32) float l8[kLanes], h8[kLanes];
+        lo8[k].store(l8);
+        hi8[k].store(h8);
+        for (int l = 0; l < kLanes; ++l) {
+          blo[k] = std::min(blo[k], l8[l]);
+          bhi[k] = std::max(bhi[k], h8[l]);
+        }
+      }
+      for (; i < hi; ++i)
+        for (int k = 0; k < 3; ++k) {
+          blo[k] = std::min(blo[k], c[k][i]);
+          bhi[k] = std::max(bhi[k], c[k][i]);
+        }
+    }
+}
+
+void OptimizedSimulation::recentre(Body& b) {
+  if (b.asleep || b.v_begin == b.v_end) return;
+  float lo[3], hi[3];
+  float_box(b, lo, hi);
+  double drift = 0, half = 0, centre[3];
+  for (int k = 0; k < 3; ++k) {
+    centre[k] = 0.5 * (static_cast<double>(lo[k]) + static_cast<double>(hi[k]));
+    drift = std::max(drift, std::abs(centre[k]));
+    half = std::max(half, 0.5 * (static_cast<double>(hi[k]) - static_cast<double>(lo[k])));
+  }
+  if (!(drift > std::max(half, kOriginGrid))) return;  // also a NaN: left as it is
+  set_origin(b, Vec3d(b.ox + on_grid(centre[0]), b.oy + on_grid(centre[1]), b.oz + on_grid(centre[2])), nullptr);
 }
 
 // Static friction, as the reference: the correction so far plus the one that cancels the
@@ -875,7 +1010,7 @@ void OptimizedSimulation::collisions(Body& b) {
   // As the reference: a contact that pushed earlier in the substep keeps its friction where the
   // particle is not inside now.
   if (ph_.ground_height) {
-    const float g = static_cast<float>(*ph_.ground_height);
+    const float g = b.ground;  // relative to the body's origin
     for (std::size_t i = lo; i < hi; ++i) {
       if (p_.w[i] == 0) continue;
       if (p_.y[i] < g) contact(b, i, 0, 1, 0, g - p_.y[i], ground_depth_[i], ground_friction_[i]);
@@ -900,59 +1035,42 @@ void OptimizedSimulation::sdf_collisions(Body& b) {
   // A culled part has f > 0 at every particle tested, so the minimum over the chosen parts equals
   // the whole union's wherever it is negative, and which part gives it (the first of the least,
   // in world order) is the same: culling changes no bit (tested with cull_sdf off).
-  std::vector<int>& part_index = b.near_parts;
+  // Positions, the parts' boxes and their closed forms are taken relative to the body's origin
+  // (near_part); a compiled program is evaluated at the world positions, rounded to float.
+  std::vector<Body::NearPart>& parts = b.near_parts;
   std::vector<int>& near = b.near_particles;
-  part_index.clear();
+  parts.clear();
   near.clear();
   if (cull_sdf_) {
     // In float, against each part's box grown by 2 mm and rounded outward, so a particle the
     // double test would keep is kept (an extra one changes nothing: no part is negative outside
     // its box). The body's box and the particles' tests 8 particles at a time: min, max and the
     // comparisons are exact, so they decide as one particle at a time would.
-    float blo[3] = {kInfF, kInfF, kInfF}, bhi[3] = {-kInfF, -kInfF, -kInfF};
-    {
-      F8 lo8[3] = {F8(kInfF), F8(kInfF), F8(kInfF)}, hi8[3] = {F8(-kInfF), F8(-kInfF), F8(-kInfF)};
-      const float* c[3] = {p_.x.data(), p_.y.data(), p_.z.data()};
-      std::size_t i = lo;
-      for (; i + kLanes <= hi; i += kLanes)
-        for (int k = 0; k < 3; ++k) {
-          const F8 v = F8::load(c[k] + i);
-          lo8[k] = simd::min(v, lo8[k]);  // v < lo ? v : lo, as std::min(lo, v)
-          hi8[k] = simd::max(v, hi8[k]);
-        }
-      for (int k = 0; k < 3; ++k) {
-        alignas(32) float l8[kLanes], h8[kLanes];
-        lo8[k].store(l8);
-        hi8[k].store(h8);
-        for (int l = 0; l < kLanes; ++l) {
-          blo[k] = std::min(blo[k], l8[l]);
-          bhi[k] = std::max(bhi[k], h8[l]);
-        }
-      }
-      for (; i < hi; ++i)
-        for (int k = 0; k < 3; ++k) {
-          blo[k] = std::min(blo[k], c[k][i]);
-          bhi[k] = std::max(bhi[k], c[k][i]);
-        }
-    }
+    float blo[3], bhi[3];
+    float_box(b, blo, bhi);
+    // The parts whose grown box meets the body's (in world coordinates, double), then relative to
+    // the origin in float as the particles are tested.
     bool all = false;  // one part's box holds the whole body: every particle is tested
+    const double o[3] = {b.ox, b.oy, b.oz};
     for (std::size_t k = 0; k < sdf_parts_.size(); ++k) {
-      const SdfPart& part = sdf_parts_[k];
-      bool meets = true, holds = true;
-      for (int j = 0; j < 3; ++j) {
-        meets = meets && part.lo[j] <= bhi[j] && blo[j] <= part.hi[j];
-        holds = holds && part.lo[j] <= blo[j] && bhi[j] <= part.hi[j];
-      }
-      if (meets) part_index.push_back(static_cast<int>(k));
+      const Aabb& g = sdf_parts_[k].box;
+      bool meets = true;
+      for (int j = 0; j < 3; ++j)
+        meets = meets && g.lo[j] - 2e-3 <= o[j] + static_cast<double>(bhi[j]) && o[j] + static_cast<double>(blo[j]) <= g.hi[j] + 2e-3;
+      if (!meets) continue;
+      const Body::NearPart part = near_part(b, static_cast<int>(k));
+      bool holds = true;
+      for (int j = 0; j < 3; ++j) holds = holds && part.lo[j] <= blo[j] && bhi[j] <= part.hi[j];
+      parts.push_back(part);
       all = all || holds;
     }
-    if (part_index.empty()) return;
+    if (parts.empty()) return;
     std::size_t i = lo;
     for (; i + kLanes <= hi; i += kLanes) {
       const F8 x = F8::load(&p_.x[i]), y = F8::load(&p_.y[i]), z = F8::load(&p_.z[i]);
       simd::M8 in = F8(all ? 1.0f : 0.0f) > F8(0.0f);
-      for (std::size_t k = 0; k < part_index.size() && simd::bits(in) != 0xff; ++k) {
-        const SdfPart& part = sdf_parts_[static_cast<std::size_t>(part_index[k])];
+      for (std::size_t k = 0; k < parts.size() && simd::bits(in) != 0xff; ++k) {
+        const Body::NearPart& part = parts[k];
         in = in || (((F8(part.lo[0]) <= x) && (x <= F8(part.hi[0]))) && ((F8(part.lo[1]) <= y) && (y <= F8(part.hi[1]))) &&
                     ((F8(part.lo[2]) <= z) && (z <= F8(part.hi[2]))));
       }
@@ -963,21 +1081,23 @@ void OptimizedSimulation::sdf_collisions(Body& b) {
       if (p_.w[i] == 0) continue;
       bool in = all;
       const float c[3] = {p_.x[i], p_.y[i], p_.z[i]};
-      for (std::size_t k = 0; k < part_index.size() && !in; ++k) {
-        const SdfPart& part = sdf_parts_[static_cast<std::size_t>(part_index[k])];
+      for (std::size_t k = 0; k < parts.size() && !in; ++k) {
+        const Body::NearPart& part = parts[k];
         in = part.lo[0] <= c[0] && c[0] <= part.hi[0] && part.lo[1] <= c[1] && c[1] <= part.hi[1] &&
              part.lo[2] <= c[2] && c[2] <= part.hi[2];
       }
       if (in) near.push_back(static_cast<int>(i));
     }
   } else {
-    for (std::size_t k = 0; k < sdf_parts_.size(); ++k) part_index.push_back(static_cast<int>(k));
+    for (std::size_t k = 0; k < sdf_parts_.size(); ++k) parts.push_back(near_part(b, static_cast<int>(k)));
     for (std::size_t i = lo; i < hi; ++i)
       if (p_.w[i] != 0) near.push_back(static_cast<int>(i));
   }
-  auto part = [&](std::size_t k) -> const SdfPart& { return sdf_parts_[static_cast<std::size_t>(part_index[k])]; };
+  auto form = [&](std::size_t k) { return sdf_parts_[static_cast<std::size_t>(parts[k].part)].form; };
+  bool programs = false;
+  for (std::size_t k = 0; k < parts.size(); ++k) programs = programs || form(k) == SdfPart::Form::Program;
 
-  alignas(32) float X[kLanes], Y[kLanes], Z[kLanes], d[kLanes], tmp[kLanes], dk[4][kLanes];
+  alignas(32) float X[kLanes], Y[kLanes], Z[kLanes], Xw[kLanes], Yw[kLanes], Zw[kLanes], d[kLanes], tmp[kLanes], dk[4][kLanes];
   int arg[kLanes];
   const float e = 1e-3f;  // tetrahedron-technique step, m
   const float K[4][3] = {{1, -1, -1}, {-1, -1, 1}, {-1, 1, -1}, {1, 1, 1}};
@@ -989,10 +1109,16 @@ void OptimizedSimulation::sdf_collisions(Body& b) {
       Y[l] = p_.y[i];
       Z[l] = p_.z[i];
     }
-    part(0).distance8(X, Y, Z, d);
+    if (programs)
+      for (int l = 0; l < kLanes; ++l) {
+        Xw[l] = static_cast<float>(b.ox + double{X[l]});
+        Yw[l] = static_cast<float>(b.oy + double{Y[l]});
+        Zw[l] = static_cast<float>(b.oz + double{Z[l]});
+      }
+    distance8(parts[0], X, Y, Z, Xw, Yw, Zw, d);
     for (int l = 0; l < kLanes; ++l) arg[l] = 0;
-    for (std::size_t k = 1; k < part_index.size(); ++k) {
-      part(k).distance8(X, Y, Z, tmp);
+    for (std::size_t k = 1; k < parts.size(); ++k) {
+      distance8(parts[k], X, Y, Z, Xw, Yw, Zw, tmp);
       for (int l = 0; l < kLanes; ++l)
         if (tmp[l] < d[l]) {
           d[l] = tmp[l];
@@ -1006,30 +1132,31 @@ void OptimizedSimulation::sdf_collisions(Body& b) {
     float gx[kLanes] = {}, gy[kLanes] = {}, gz[kLanes] = {};
     for (std::size_t l = 0; l < m; ++l) {
       if (!(d[l] < 0)) continue;
-      const SdfPart& pa = part(static_cast<std::size_t>(arg[l]));
-      if (pa.form == SdfPart::Form::Sphere) {
+      const Body::NearPart& pa = parts[static_cast<std::size_t>(arg[l])];
+      const SdfPart::Form f = form(static_cast<std::size_t>(arg[l]));
+      if (f == SdfPart::Form::Sphere) {
         gx[l] = X[l] - pa.a;
         gy[l] = Y[l] - pa.b;
         gz[l] = Z[l] - pa.c;
-      } else if (pa.form == SdfPart::Form::Plane) {
+      } else if (f == SdfPart::Form::Plane) {
         gx[l] = pa.a;
         gy[l] = pa.b;
         gz[l] = pa.c;
       }
     }
-    for (std::size_t k = 0; k < part_index.size(); ++k) {
-      if (part(k).form != SdfPart::Form::Program) continue;
+    for (std::size_t k = 0; k < parts.size(); ++k) {
+      if (form(k) != SdfPart::Form::Program) continue;
       bool used = false;
       for (std::size_t l = 0; l < m; ++l) used |= d[l] < 0 && arg[l] == static_cast<int>(k);
       if (!used) continue;
       for (int q = 0; q < 4; ++q) {
         alignas(32) float qx[kLanes], qy[kLanes], qz[kLanes];
         for (int l = 0; l < kLanes; ++l) {
-          qx[l] = X[l] + e * K[q][0];
-          qy[l] = Y[l] + e * K[q][1];
-          qz[l] = Z[l] + e * K[q][2];
+          qx[l] = Xw[l] + e * K[q][0];
+          qy[l] = Yw[l] + e * K[q][1];
+          qz[l] = Zw[l] + e * K[q][2];
         }
-        part(k).distance8(qx, qy, qz, dk[q]);
+        sdf_parts_[static_cast<std::size_t>(parts[k].part)].program->distance8(qx, qy, qz, dk[q]);
       }
       for (std::size_t l = 0; l < m; ++l) {
         if (!(d[l] < 0) || arg[l] != static_cast<int>(k)) continue;
@@ -1113,9 +1240,12 @@ void OptimizedSimulation::note_escape(const Body& b, const Aabb& box) {
   if (!inside) escaped_.store(true, std::memory_order_relaxed);
 }
 void OptimizedSimulation::note_escape(const Body& b) {
-  // Each particle against the grown box rounded inward to float: a float x is ≥ the double lo
-  // exactly when it is ≥ the least float ≥ lo (and likewise for hi), so the test is exact, and a
-  // NaN fails it. 8 particles at a time.
+  // Each particle against the grown box, relative to the body's origin, rounded inward to float: a
+  // float x is ≥ the double lo exactly when it is ≥ the least float ≥ lo (and likewise for hi),
+  // and a NaN fails it. 8 particles at a time. The box less the body's offset in the contact frame
+  // is rounded in double (1e-16 of the coordinates); that can move a bound across a float only
+  // where the double lands within that of one, and the growth (1 cm and more) is the test's
+  // margin, not its exactness.
   const Aabb& g = grown_[static_cast<std::size_t>(b.index)];
   auto up = [](double v) {
     auto f = static_cast<float>(v);
@@ -1125,7 +1255,9 @@ void OptimizedSimulation::note_escape(const Body& b) {
     auto f = static_cast<float>(v);
     return static_cast<double>(f) > v ? std::nextafter(f, -kInfF) : f;
   };
-  const float lo[3] = {up(g.lo.x()), up(g.lo.y()), up(g.lo.z())}, hi[3] = {down(g.hi.x()), down(g.hi.y()), down(g.hi.z())};
+  const Vec3d o = offset(b);
+  const float lo[3] = {up(g.lo.x() - o.x()), up(g.lo.y() - o.y()), up(g.lo.z() - o.z())},
+              hi[3] = {down(g.hi.x() - o.x()), down(g.hi.y() - o.y()), down(g.hi.z() - o.z())};
   const auto from = static_cast<std::size_t>(b.v_begin), to = static_cast<std::size_t>(b.v_end);
   const float* c[3] = {p_.x.data(), p_.y.data(), p_.z.data()};
   bool inside = true;
@@ -1334,7 +1466,7 @@ std::vector<std::vector<int>> OptimizedSimulation::islands_that_may_meet() {
     Aabb box;
     float v2 = 0;
     for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
-      box.extend(Vec3d(p_.x[i], p_.y[i], p_.z[i]));
+      box.extend(framed(b, i));
       v2 = std::max(v2, p_.vx[i] * p_.vx[i] + p_.vy[i] * p_.vy[i] + p_.vz[i] * p_.vz[i]);
     }
     boxes.push_back(box.expanded(std::sqrt(static_cast<double>(v2)) * dt + g * dt * dt + 1e-2));
@@ -1398,8 +1530,7 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
     for (int k : which) {
       const Body& b = bodies_[static_cast<std::size_t>(k)];
       Aabb box;
-      for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i)
-        box.extend(Vec3d(p_.x[i], p_.y[i], p_.z[i]));
+      for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) box.extend(framed(b, i));
       boxes[static_cast<std::size_t>(k)] = box;
       note_escape(b, box);
     }
@@ -1412,17 +1543,18 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
     if (loaded_[static_cast<std::size_t>(k)]) return;
     const Body& b = bodies_[static_cast<std::size_t>(k)];
     for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
-      xd_[i] = Vec3d(p_.x[i], p_.y[i], p_.z[i]);
-      xpd_[i] = Vec3d(p_.px[i], p_.py[i], p_.pz[i]);  // the substep's start, for friction
+      xd_[i] = framed(b, i);
+      xpd_[i] = framed(b, p_.px[i], p_.py[i], p_.pz[i]);  // the substep's start, for friction
     }
     loaded_[static_cast<std::size_t>(k)] = 1;
   };
   auto store = [&](const Body& b) {
+    const Vec3d o = offset(b);
     for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
-      p_.x[i] = static_cast<float>(xd_[i].x());
-      p_.y[i] = static_cast<float>(xd_[i].y());
-      p_.z[i] = static_cast<float>(xd_[i].z());
-      xd_[i] = Vec3d(p_.x[i], p_.y[i], p_.z[i]);
+      p_.x[i] = static_cast<float>(xd_[i].x() - o.x());
+      p_.y[i] = static_cast<float>(xd_[i].y() - o.y());
+      p_.z[i] = static_cast<float>(xd_[i].z() - o.z());
+      xd_[i] = framed(b, i);
     }
   };
   // Its previous positions were set before the push (below), so the push enters its velocity.
@@ -1444,7 +1576,7 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
     if (!region.empty())
       for (std::size_t k = 0; k < body_contacts_->boundary_vertices(a).size() && !any; ++k) {
         const auto u = static_cast<std::size_t>(body_contacts_->boundary_vertices(a)[k]);
-        any = region.contains(Vec3d(p_.x[u], p_.y[u], p_.z[u]));
+        any = region.contains(framed(A, u));
       }
     if (!any) return;
     if (!holds) held = held_[static_cast<std::size_t>(a)].try_emplace(c).first;  // only this pair's task touches held_[a]
@@ -1508,6 +1640,7 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
 
 void OptimizedSimulation::step_frame() {
   std::fill(touched_.begin(), touched_.end(), 0);
+  tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) { recentre(bodies_[k]); });
   // The bodies that cannot touch another this frame step their whole frame as one task each (a
   // body's substeps read and write only its own particles); each island of those that may touch
   // one (islands_that_may_meet) steps its frame as one task, substep by substep with the body
@@ -1608,10 +1741,10 @@ SimState OptimizedSimulation::state() const {
   const std::size_t n = p_.x.size();
   s.x.resize(n);
   s.v.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    s.x[i] = Vec3d(p_.x[i], p_.y[i], p_.z[i]);
-    s.v[i] = Vec3d(p_.vx[i], p_.vy[i], p_.vz[i]);
-  }
+  for (std::size_t i = 0; i < n; ++i) s.v[i] = Vec3d(p_.vx[i], p_.vy[i], p_.vz[i]);
+  for (std::size_t i = 0; i < n; ++i) s.x[i] = Vec3d(p_.x[i], p_.y[i], p_.z[i]);  // a particle in no body
+  for (const Body& b : bodies_)
+    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) s.x[i] = world(b, i);
   s.contacts = contacts_;
   return s;
 }
@@ -1700,3 +1833,4 @@ std::unique_ptr<Simulation> make_optimized_simulation(const SoftBodyWorld& world
 void register_simulate_backend(Registry& r) { r.add(std::make_unique<OptimizedBackend>()); }
 
 }  // namespace softmarch::opt
+

@@ -41,6 +41,23 @@ namespace {
 
 // The most rounded corrections a particle takes in a substep: iterations × (its edges + its tets,
 // twice for a Neo-Hookean tet's pair), the n_c of the rounding bounds below.
+// The size X of the coordinates the twin rounds: it holds each body's positions relative to an
+// origin, its box's centre rounded to 1/1024 m (moved at a frame's start when the body has
+// drifted from it by more than its half-extent), so X is the largest |x − c| over the bodies and
+// the given states, c a body's first box centre, plus the grid's half step.
+double local_size(const SoftBodyWorld& w, std::initializer_list<const SimState*> states) {
+  double X = 0;
+  for (const SoftBodyRange& b : body_ranges(w)) {
+    Aabb box;
+    for (int i = b.vertex_begin; i < b.vertex_end; ++i) box.extend(w.x[static_cast<std::size_t>(i)]);
+    const Vec3d c = box.center();
+    for (const SimState* s : states)
+      for (int i = b.vertex_begin; i < b.vertex_end; ++i) X = std::max(X, (s->x[static_cast<std::size_t>(i)] - c).cwiseAbs().maxCoeff());
+    for (int i = b.vertex_begin; i < b.vertex_end; ++i) X = std::max(X, (w.x[static_cast<std::size_t>(i)] - c).cwiseAbs().maxCoeff());
+  }
+  return X + 1.0 / 2048;
+}
+
 double corrections_per_substep(const SoftBodyWorld& w) {
   std::vector<int> valence(w.x.size(), 0);
   for (const auto& e : w.edges)
@@ -113,7 +130,10 @@ RC_GTEST_PROP(XpbdProperty, SchedulingChangesNoBit, ()) {
 // So is a Neo-Hookean body past the stable stiffness number (kNeoHookeanStableStiffness, for which
 // `softmarch simulate` warns): there the sweeps gain energy and amplify any difference, rounding
 // included (the shrunk counterexample below, StiffNeoHookeanPartsFromTheReferenceByMoreThanRounding).
-// Measured over 3000 cases within the stable range: every difference below a quarter of the bound.
+// X is the size of the coordinates relative to the bodies' origins (local_size). Measured over 3000
+// cases within the stable range: every difference below half of the bound (one of them above a
+// quarter: 0.27); with X the world's coordinates, before the twin held its bodies relative to
+// origins, below a quarter of that looser bound.
 RC_GTEST_PROP(XpbdProperty, FreeFallMatchesTheReferenceWithinRounding, ()) {
   test::RandomWorld c;
   const SoftBodyWorld w = test::random_world(c);
@@ -128,11 +148,9 @@ RC_GTEST_PROP(XpbdProperty, FreeFallMatchesTheReferenceWithinRounding, ()) {
     o->step_frame();
     const SimState rs = r.state(), os = o->state();
     if (diagnose(w, rs, f, f * w.physics.dt).inverted_tets > 0) RC_DISCARD("the reference inverted a tet");
-    double X = 0, d = 0;
-    for (std::size_t i = 0; i < rs.x.size(); ++i) {
-      X = std::max(X, rs.x[i].cwiseAbs().maxCoeff());
-      d = std::max(d, (rs.x[i] - os.x[i]).norm());
-    }
+    double d = 0;
+    for (std::size_t i = 0; i < rs.x.size(); ++i) d = std::max(d, (rs.x[i] - os.x[i]).norm());
+    const double X = local_size(w, {&rs});
     const double K = f * w.physics.substeps;
     const double bound = K * (K + 1) / 2 * nc * u * X;
     RC_LOG() << "frame " << f << ": |x_opt - x_ref| " << d << " m, bound " << bound << " m\n";
@@ -392,11 +410,9 @@ double free_fall_difference_over_bound(const SoftBodyWorld& w) {
   r.step_frame();
   o->step_frame();
   const SimState rs = r.state(), os = o->state();
-  double X = 0, d = 0;
-  for (std::size_t i = 0; i < rs.x.size(); ++i) {
-    X = std::max(X, rs.x[i].cwiseAbs().maxCoeff());
-    d = std::max(d, (rs.x[i] - os.x[i]).norm());
-  }
+  double d = 0;
+  for (std::size_t i = 0; i < rs.x.size(); ++i) d = std::max(d, (rs.x[i] - os.x[i]).norm());
+  const double X = local_size(w, {&rs});
   const double K = w.physics.substeps;
   return d / (K * (K + 1) / 2 * nc * std::ldexp(1.0, -24) * X);
 }
@@ -407,8 +423,10 @@ double free_fall_difference_over_bound(const SoftBodyWorld& w) {
 // precondition: one cube of 5 cm (6 tets), density 100, Neo-Hookean E = 10⁴ Pa, ν = 0.45, one
 // substep of 1/60 s, thrown at 2 m/s with its vertices' velocities perturbed by up to 0.2 m/s (the
 // draws of its seed, written out). Its stiffness number is 12, past the stable range (simulate
-// warns), and after one frame the twin stands 1.7 times the rounding bound from the reference
-// (7.2e-7 m against 4.2e-7 m). At the substeps the warning advises (7) it is back within the bound.
+// warns), and after one frame the twin stands 1.4 times the rounding bound from the reference (X
+// the size of its coordinates relative to its origin; 1.7 times the bound at the world's
+// coordinates before the twin held them so). At the substeps the warning advises (7) it is back
+// within the bound.
 TEST(XpbdProperty, StiffNeoHookeanPartsFromTheReferenceByMoreThanRounding) {
   const Vec3d perturbation[8] = {
                                  {0.88933783748064799, -0.71329342872741641, 0.2798420343178476},

@@ -212,6 +212,128 @@ TEST(XpbdTwin, HangingChainClosedFormInFloat) {
   EXPECT_NEAR(e, closed, closed * 2 * std::ldexp(1.0, -24) * 1.0 / (h * h * g));
 }
 
+// The twin holds each body's positions in float relative to an origin of its own (a multiple of
+// 1/1024 m near its box's centre), so its rounding is that of the body's size wherever the body is.
+// A world moved by a multiple of 1/1024 m (here 1000.5 m along x and −3000.25 m along z) steps with
+// the same float state relative to the origins: the velocities are the same bits and the positions
+// differ from the moved ones by the double rounding of origin + position only (|x| ≈ 3000 m:
+// 4.5e-13 m each; asserted 1e-9 m). Two bunnies, one falling onto the other (body contacts with
+// edge contacts), on the ground and an SDF sphere, 40 frames. The body pass works in double
+// relative to the first body's origin, so it too sees the same numbers. Before the origins
+// (positions held in float world coordinates) a body's rounding grew with its distance from the
+// world's origin: SoftBunnyFarFromTheOriginStepsAsAtTheOrigin.
+TEST(XpbdTwin, TranslatedWorldStepsTheSameBits) {
+  const Vec3d T(1000.5, 0, -3000.25);
+  auto world = [&](const Vec3d& t) {
+    SoftBodyWorld w = bunnies(2, false, 1, 0.5);
+    w.physics.body_contacts = true;
+    const SoftBodyRange second = body_ranges(w)[1];
+    for (int i = second.vertex_begin; i < second.vertex_end; ++i) w.x[static_cast<std::size_t>(i)] += Vec3d(-1.2, 0.9, 0.05);
+    for (auto& x : w.x) x += t;
+    w.sdf->transform.translate += t;
+    return w;
+  };
+  const SoftBodyWorld w0 = world(Vec3d::Zero()), w1 = world(T);
+  auto a = opt::make_optimized_simulation(w0), b = opt::make_optimized_simulation(w1);
+  int body_contact_frames = 0;
+  for (int f = 1; f <= 40; ++f) {
+    a->step_frame();
+    b->step_frame();
+    const SimState sa = a->state(), sb = b->state();
+    double dx = 0;
+    for (std::size_t i = 0; i < sa.x.size(); ++i) {
+      ASSERT_EQ(std::memcmp(sa.v[i].data(), sb.v[i].data(), sizeof(double) * 3), 0) << "particle " << i << ", frame " << f;
+      dx = std::max(dx, (sb.x[i] - T - sa.x[i]).norm());
+    }
+    ASSERT_LE(dx, 1e-9) << "frame " << f;
+    ASSERT_EQ(sa.contacts, sb.contacts) << "frame " << f;
+    Aabb box[2];
+    for (int k = 0; k < 2; ++k) {
+      const SoftBodyRange r = body_ranges(w0)[static_cast<std::size_t>(k)];
+      for (int i = r.vertex_begin; i < r.vertex_end; ++i) box[k].extend(sa.x[static_cast<std::size_t>(i)]);
+    }
+    body_contact_frames += !Aabb::intersect(box[0], box[1]).empty();
+  }
+  std::printf("frames with the bunnies' boxes overlapping: %d of 40\n", body_contact_frames);
+  EXPECT_GT(body_contact_frames, 10);
+}
+
+// What the origins are for: a soft Neo-Hookean bunny (E 2e4 Pa, ν 0.3) resting on the ground, 3 s
+// at 40 substeps, at the world's origin and 100 m and 1000 m from it along x and z. The reference
+// (double) gives the same outcome at each: kinetic energy 16.34–16.38 J at the end. The twin,
+// before it held positions relative to body origins, rounded them at 100 m to 7.6e-6 m, a velocity
+// error of 0.018 m/s in each substep, and ended with 668 J at 100 m and 1475 J (118 tets
+// inverted) at 1000 m, against 16.9 J at the origin. Now it ends with 15.8731 J at both (the
+// bunny's rest lengths, volumes and rest shapes come from positions placed in double at 1000 m, so
+// a few of them round to another float than at the origin, and the bits are not the same as they
+// are in TranslatedWorldStepsTheSameBits). Asserted: the two within 1% of each other, and
+// within a factor of 2 of the reference's 16.38 J (the colour order's difference).
+TEST(XpbdTwin, SoftBunnyFarFromTheOriginStepsAsAtTheOrigin) {
+  auto world = [](double d) {
+    SoftBodyWorld w;
+    w.physics.ground_height = 0;
+    w.physics.substeps = 40;
+    w.physics.damping = 0.5;
+    Body b;
+    b.mesh = kBunny;
+    b.translate = Vec3d(d, 0.52, d);
+    b.density = 1000;
+    b.young_modulus = 2e4;
+    b.poisson_ratio = 0.3;
+    b.static_friction = 0.6;
+    b.dynamic_friction = 0.4;
+    add_body(w, io::read_tetgen(kBunny), b, "/bodies/0");
+    return w;
+  };
+  constexpr int kFrames = 180;
+  std::vector<double> ke;
+  for (const double d : {0.0, 1000.0}) {
+    const SoftBodyWorld w = world(d);
+    auto o = opt::make_optimized_simulation(w);
+    for (int f = 0; f < kFrames; ++f) o->step_frame();
+    ke.push_back(diagnose(w, o->state(), kFrames, kFrames * w.physics.dt).kinetic_energy);
+  }
+  const SoftBodyWorld w = world(0);
+  ref::ReferenceSimulation r(w);
+  for (int f = 0; f < kFrames; ++f) r.step_frame();
+  const double ke_ref = diagnose(w, r.state(), kFrames, kFrames * w.physics.dt).kinetic_energy;
+  std::printf("kinetic energy after 3 s: twin %.6g J at the origin, %.6g J at 1000 m; reference %.6g J\n", ke[0], ke[1], ke_ref);
+  EXPECT_NEAR(ke[1], ke[0], 0.01 * ke[0]);
+  EXPECT_LE(ke[1], 2 * ke_ref);
+  EXPECT_GE(ke[1], 0.5 * ke_ref);
+}
+
+// A body that travels far from where it started takes a new origin at a frame's start (when its
+// box centre is farther from the origin than its largest half-extent), so its coordinates stay
+// the size of the body. A bunny thrown at 300 m/s and spinning at 2 rad/s, no gravity, 1 s: its
+// edges and volume at the end as those of the same bunny spinning in place. Without the new
+// origins its coordinates would reach 300 m, rounded to 3e-5 m.
+TEST(XpbdTwin, FastBodyKeepsItsPrecision) {
+  auto world = [](double speed) {
+    SoftBodyWorld w;
+    w.physics.gravity = Vec3d::Zero();
+    Body b;
+    b.mesh = kBunny;
+    b.edge_compliance = 1e-6;
+    b.volume_compliance = 0;
+    b.velocity = Vec3d(speed, 0, 0);
+    add_body(w, io::read_tetgen(kBunny), b, "/bodies/0");
+    for (std::size_t i = 0; i < w.x.size(); ++i) w.v[i] += Vec3d(0, 2, 0).cross(w.x[i]);
+    return w;
+  };
+  std::vector<FrameDiagnostics> d;
+  for (const double speed : {0.0, 300.0}) {
+    const SoftBodyWorld w = world(speed);
+    auto o = opt::make_optimized_simulation(w);
+    for (int f = 0; f < 60; ++f) o->step_frame();
+    d.push_back(diagnose(w, o->state(), 60, 1.0));
+  }
+  std::printf("after 1 s: edge strain %.3g / %.3g, volume error %.3g / %.3g (in place / at 300 m/s)\n", d[0].max_edge_strain,
+              d[1].max_edge_strain, d[0].max_abs_volume_error, d[1].max_abs_volume_error);
+  EXPECT_LE(d[1].max_edge_strain, 2 * d[0].max_edge_strain + 1e-6);
+  EXPECT_LE(d[1].max_abs_volume_error, 2 * d[0].max_abs_volume_error + 1e-6);
+}
+
 // The volume criterion on the optimized path (the reference's test, same settings).
 TEST(XpbdTwin, ZeroVolumeComplianceKeepsVolumeWhileFalling) {
   SoftBodyWorld w = bunnies(1, false, 0, 0);
