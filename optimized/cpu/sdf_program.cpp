@@ -30,6 +30,7 @@ bool is_leaf(const Instr& in) {
 
 SdfProgram::SdfProgram(const SdfNode& tree) {
   root_ = compile(tree, 0);
+  translate_.resize(code_.size(), Vec3d::Zero());
   for (const Instr& in : code_) leaves_ += is_leaf(in) ? 1 : 0;
 }
 
@@ -55,6 +56,8 @@ int SdfProgram::compile(const SdfNode& n, int point_reg) {
     for (int i = 0; i < 3; ++i) t.p[9 + i] = f(n.transform.translate[i]);
     t.p[12] = f(1.0 / n.transform.scale);
     code_.push_back(t);
+    translate_.resize(code_.size(), Vec3d::Zero());
+    translate_.back() = n.transform.translate;
     point_scale_.push_back(point_scale_[static_cast<std::size_t>(point_reg)] * n.transform.scale);
     pr = t.dst;
   }
@@ -308,6 +311,33 @@ void SdfProgram::distance8(const float* xs, const float* ys, const float* zs, fl
   D.resize(static_cast<std::size_t>(std::max(n_dist_, 1)));
   P[0] = {F8::load(xs), F8::load(ys), F8::load(zs)};
   interpret<F8, M8>(code_.data(), static_cast<int>(code_.size()), P.data(), D.data());
+  D[static_cast<std::size_t>(root_)].store(out);
+}
+
+std::vector<Instr> SdfProgram::relative_to(const double origin[3], bool* world) const {
+  std::vector<Instr> code = code_;
+  *world = false;
+  for (std::size_t k = 0; k < code.size(); ++k) {
+    Instr& in = code[k];
+    if (in.op == kTransform && in.a == 0) {
+      for (int i = 0; i < 3; ++i) in.p[9 + i] = f(translate_[k][i] - origin[i]);
+    } else if (is_leaf(in) && in.point == 0) {
+      in.point = n_point_;
+      *world = true;
+    }
+  }
+  return code;
+}
+
+void SdfProgram::distance8(const std::vector<Instr>& code, const float* xs, const float* ys, const float* zs, const float* xw,
+                           const float* yw, const float* zw, float* out) const {
+  thread_local std::vector<Pt<F8>> P;
+  thread_local std::vector<F8> D;
+  P.resize(static_cast<std::size_t>(n_point_) + 1);
+  D.resize(static_cast<std::size_t>(std::max(n_dist_, 1)));
+  P[0] = {F8::load(xs), F8::load(ys), F8::load(zs)};
+  P[static_cast<std::size_t>(n_point_)] = {F8::load(xw), F8::load(yw), F8::load(zw)};
+  interpret<F8, M8>(code.data(), static_cast<int>(code.size()), P.data(), D.data());
   D[static_cast<std::size_t>(root_)].store(out);
 }
 

@@ -50,6 +50,17 @@ class SdfProgram {
   void distance(std::span<const Vec3d> points, std::span<double> out) const;
   // One batch of 8 points in SoA float layout (x[8], y[8], z[8]) → d[8].
   void distance8(const float* x, const float* y, const float* z, float* d) const;
+
+  // The program for points given relative to `origin` (world = origin + point; a soft body's float
+  // positions, optimized/cpu/xpbd.cpp): each transform of the query point takes its translation
+  // less the origin, in double, rounded once to float, so the point's rounding stays that of its
+  // size. A primitive that reads the query point with no transform of its own reads the world
+  // point instead (point register point_registers(); *world set), which the caller supplies.
+  std::vector<Instr> relative_to(const double origin[3], bool* world) const;
+  // Evaluates `code` (relative_to's) at 8 points: x, y, z relative to the origin, xw, yw, zw the
+  // world points (read only where *world was set).
+  void distance8(const std::vector<Instr>& code, const float* x, const float* y, const float* z, const float* xw,
+                 const float* yw, const float* zw, float* d) const;
   std::size_t size() const { return code_.size(); }
 
   // Pruning for a region (after Keeter 2020's per-tile interval pruning, with Lipschitz bounds in
@@ -78,6 +89,7 @@ class SdfProgram {
   int n_dist_ = 0, n_point_ = 1, root_ = 0, leaves_ = 0;
   std::vector<double> point_scale_{1.0};  // per point register: the product of the scales above it
   std::vector<double> lip_, frame_;       // per distance register: world Lipschitz bound, frame scale
+  std::vector<Vec3d> translate_;          // per instruction: a transform's translation in double
 };
 
 }  // namespace softmarch::opt

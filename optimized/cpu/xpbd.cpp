@@ -4,8 +4,8 @@
 //   - float instead of double; positions, velocities and λ in separate arrays (SoA); each body's
 //     positions relative to an origin of its own (Body::ox, a multiple of kOriginGrid near its
 //     box's centre, moved when it drifts), so float's rounding is the body's size's wherever it is
-//     (the ground and SDF spheres and planes taken relative to it; a compiled SDF program at the
-//     world position; the body pass in double relative to the first body's origin);
+//     (the ground, SDF spheres and planes and the compiled parts' transforms taken relative to it;
+//     the body pass in double relative to the first body's origin);
 //   - each body's edges, then its tets, in colour order (greedy colouring over shared particles);
 //     a colour's constraints are independent, so solving them 8 lanes at a time, or split over
 //     threads, gives the same bits as one after the other (-ffp-contract=off, IEEE lane ops);
@@ -499,8 +499,17 @@ struct Body {
     int part;
     float lo[3], hi[3];  // the part's culling box, relative to the body's origin, rounded outward
     float a, b, c, r;    // sphere or plane: the closed form's constants relative to the origin
+    int code;            // a compiled program: its code relative to the origin, in `codes`
   };
   std::vector<NearPart> near_parts;
+  // The compiled parts' code relative to the origin (SdfProgram::relative_to), made when a part is
+  // first near the body and dropped when the origin moves; `world`: the code reads world points.
+  struct RelativeCode {
+    int part;
+    bool world;
+    std::vector<Instr> code;
+  };
+  std::vector<RelativeCode> codes;
   std::vector<int> near_particles;
   // The particles in contact with the ground or the SDF world in this substep (active_), in the
   // order they first touched: the contact state to clear, and kinetic friction's particles.
@@ -585,12 +594,13 @@ class OptimizedSimulation final : public Simulation {
     // offset r, so f = (a, b, c)·x − r. In double: a body takes them relative to its origin.
     double a = 0, b = 0, c = 0, r = 0;
   };
-  // Part k of the SDF world near body b: its culling box and closed form relative to b's origin.
-  Body::NearPart near_part(const Body& b, int k) const;
+  // Part k of the SDF world near body b: its culling box and closed form (or code) relative to
+  // b's origin.
+  Body::NearPart near_part(Body& b, int k) const;
   // Distances at 8 particles of b, X, Y, Z relative to its origin (Xw, Yw, Zw: the same in world
-  // coordinates, for a compiled program).
-  void distance8(const Body::NearPart& np, const float* X, const float* Y, const float* Z, const float* Xw, const float* Yw,
-                 const float* Zw, float* out) const;
+  // coordinates, for a compiled program's primitives that have no transform of their own).
+  void distance8(const Body& b, const Body::NearPart& np, const float* X, const float* Y, const float* Z, const float* Xw,
+                 const float* Yw, const float* Zw, float* out) const;
   // World positions: the body's origin plus its float ones.
   Vec3d world(const Body& b, std::size_t i) const { return Vec3d(b.ox + double{p_.x[i]}, b.oy + double{p_.y[i]}, b.oz + double{p_.z[i]}); }
   // The contact frame: world positions less O_, the first body's first origin. The body pass, its
@@ -628,10 +638,11 @@ class OptimizedSimulation final : public Simulation {
   int contacts_ = 0;
 };
 
-Body::NearPart OptimizedSimulation::near_part(const Body& b, int k) const {
+Body::NearPart OptimizedSimulation::near_part(Body& b, int k) const {
   const SdfPart& part = sdf_parts_[static_cast<std::size_t>(k)];
   Body::NearPart np{};
   np.part = k;
+  np.code = -1;
   const double o[3] = {b.ox, b.oy, b.oz};
   for (int j = 0; j < 3; ++j) {  // the box grown by the 2 mm culling slack, rounded outward
     np.lo[j] = std::nextafter(static_cast<float>(part.box.lo[j] - 2e-3 - o[j]), -kInfF);
@@ -647,14 +658,26 @@ Body::NearPart OptimizedSimulation::near_part(const Body& b, int k) const {
     np.b = static_cast<float>(part.b);
     np.c = static_cast<float>(part.c);
     np.r = static_cast<float>(part.r - (part.a * b.ox + part.b * b.oy + part.c * b.oz));
+  } else {
+    for (std::size_t c = 0; c < b.codes.size() && np.code < 0; ++c)
+      if (b.codes[c].part == k) np.code = static_cast<int>(c);
+    if (np.code < 0) {
+      Body::RelativeCode rc{k, false, {}};
+      rc.code = part.program->relative_to(o, &rc.world);
+      np.code = static_cast<int>(b.codes.size());
+      b.codes.push_back(std::move(rc));
+    }
   }
   return np;
 }
 
-void OptimizedSimulation::distance8(const Body::NearPart& np, const float* X, const float* Y, const float* Z, const float* Xw,
-                                    const float* Yw, const float* Zw, float* out) const {
+void OptimizedSimulation::distance8(const Body& b, const Body::NearPart& np, const float* X, const float* Y, const float* Z,
+                                    const float* Xw, const float* Yw, const float* Zw, float* out) const {
   switch (sdf_parts_[static_cast<std::size_t>(np.part)].form) {
-    case SdfPart::Form::Program: sdf_parts_[static_cast<std::size_t>(np.part)].program->distance8(Xw, Yw, Zw, out); return;
+    case SdfPart::Form::Program:
+      sdf_parts_[static_cast<std::size_t>(np.part)].program->distance8(b.codes[static_cast<std::size_t>(np.code)].code, X, Y, Z, Xw,
+                                                                       Yw, Zw, out);
+      return;
     case SdfPart::Form::Sphere: {  // 8 lanes of the same float operations (IEEE square root)
       const F8 dx = F8::load(X) - F8(np.a), dy = F8::load(Y) - F8(np.b), dz = F8::load(Z) - F8(np.c);
       (simd::sqrt(dx * dx + dy * dy + dz * dz) - F8(np.r)).store(out);
@@ -919,6 +942,7 @@ void OptimizedSimulation::set_origin(Body& b, const Vec3d& o, const std::vector<
   b.ox = o.x();
   b.oy = o.y();
   b.oz = o.z();
+  b.codes.clear();  // made again, relative to the new origin, where needed
   b.ground = ph_.ground_height ? static_cast<float>(*ph_.ground_height - b.oy) : 0.0f;
 }
 
@@ -1035,8 +1059,8 @@ void OptimizedSimulation::sdf_collisions(Body& b) {
   // A culled part has f > 0 at every particle tested, so the minimum over the chosen parts equals
   // the whole union's wherever it is negative, and which part gives it (the first of the least,
   // in world order) is the same: culling changes no bit (tested with cull_sdf off).
-  // Positions, the parts' boxes and their closed forms are taken relative to the body's origin
-  // (near_part); a compiled program is evaluated at the world positions, rounded to float.
+  // Positions, the parts' boxes, their closed forms and the compiled parts' transforms are taken
+  // relative to the body's origin (near_part).
   std::vector<Body::NearPart>& parts = b.near_parts;
   std::vector<int>& near = b.near_particles;
   parts.clear();
@@ -1094,8 +1118,8 @@ void OptimizedSimulation::sdf_collisions(Body& b) {
       if (p_.w[i] != 0) near.push_back(static_cast<int>(i));
   }
   auto form = [&](std::size_t k) { return sdf_parts_[static_cast<std::size_t>(parts[k].part)].form; };
-  bool programs = false;
-  for (std::size_t k = 0; k < parts.size(); ++k) programs = programs || form(k) == SdfPart::Form::Program;
+  bool world = false;  // some part's code reads world points
+  for (const Body::NearPart& np : parts) world = world || (np.code >= 0 && b.codes[static_cast<std::size_t>(np.code)].world);
 
   alignas(32) float X[kLanes], Y[kLanes], Z[kLanes], Xw[kLanes], Yw[kLanes], Zw[kLanes], d[kLanes], tmp[kLanes], dk[4][kLanes];
   int arg[kLanes];
@@ -1109,16 +1133,19 @@ void OptimizedSimulation::sdf_collisions(Body& b) {
       Y[l] = p_.y[i];
       Z[l] = p_.z[i];
     }
-    if (programs)
+    for (int l = 0; l < kLanes; ++l) {  // read only by a code's primitives without a transform
+      Xw[l] = Yw[l] = Zw[l] = 0;
+    }
+    if (world)
       for (int l = 0; l < kLanes; ++l) {
         Xw[l] = static_cast<float>(b.ox + double{X[l]});
         Yw[l] = static_cast<float>(b.oy + double{Y[l]});
         Zw[l] = static_cast<float>(b.oz + double{Z[l]});
       }
-    distance8(parts[0], X, Y, Z, Xw, Yw, Zw, d);
+    distance8(b, parts[0], X, Y, Z, Xw, Yw, Zw, d);
     for (int l = 0; l < kLanes; ++l) arg[l] = 0;
     for (std::size_t k = 1; k < parts.size(); ++k) {
-      distance8(parts[k], X, Y, Z, Xw, Yw, Zw, tmp);
+      distance8(b, parts[k], X, Y, Z, Xw, Yw, Zw, tmp);
       for (int l = 0; l < kLanes; ++l)
         if (tmp[l] < d[l]) {
           d[l] = tmp[l];
@@ -1150,13 +1177,16 @@ void OptimizedSimulation::sdf_collisions(Body& b) {
       for (std::size_t l = 0; l < m; ++l) used |= d[l] < 0 && arg[l] == static_cast<int>(k);
       if (!used) continue;
       for (int q = 0; q < 4; ++q) {
-        alignas(32) float qx[kLanes], qy[kLanes], qz[kLanes];
+        alignas(32) float qx[kLanes], qy[kLanes], qz[kLanes], qxw[kLanes], qyw[kLanes], qzw[kLanes];
         for (int l = 0; l < kLanes; ++l) {
-          qx[l] = Xw[l] + e * K[q][0];
-          qy[l] = Yw[l] + e * K[q][1];
-          qz[l] = Zw[l] + e * K[q][2];
+          qx[l] = X[l] + e * K[q][0];
+          qy[l] = Y[l] + e * K[q][1];
+          qz[l] = Z[l] + e * K[q][2];
+          qxw[l] = Xw[l] + e * K[q][0];
+          qyw[l] = Yw[l] + e * K[q][1];
+          qzw[l] = Zw[l] + e * K[q][2];
         }
-        sdf_parts_[static_cast<std::size_t>(parts[k].part)].program->distance8(qx, qy, qz, dk[q]);
+        distance8(b, parts[k], qx, qy, qz, qxw, qyw, qzw, dk[q]);
       }
       for (std::size_t l = 0; l < m; ++l) {
         if (!(d[l] < 0) || arg[l] != static_cast<int>(k)) continue;

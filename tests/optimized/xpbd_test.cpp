@@ -218,7 +218,7 @@ TEST(XpbdTwin, HangingChainClosedFormInFloat) {
 // the same float state relative to the origins: the velocities are the same bits and the positions
 // differ from the moved ones by the double rounding of origin + position only (|x| ≈ 3000 m:
 // 4.5e-13 m each; asserted 1e-9 m). Two bunnies, one falling onto the other (body contacts with
-// edge contacts), on the ground and an SDF sphere, 40 frames. The body pass works in double
+// edge contacts), on the ground, an SDF sphere and an SDF box (a compiled part), 40 frames. The body pass works in double
 // relative to the first body's origin, so it too sees the same numbers. Before the origins
 // (positions held in float world coordinates) a body's rounding grew with its distance from the
 // world's origin: SoftBunnyFarFromTheOriginStepsAsAtTheOrigin.
@@ -229,8 +229,17 @@ TEST(XpbdTwin, TranslatedWorldStepsTheSameBits) {
     w.physics.body_contacts = true;
     const SoftBodyRange second = body_ranges(w)[1];
     for (int i = second.vertex_begin; i < second.vertex_end; ++i) w.x[static_cast<std::size_t>(i)] += Vec3d(-1.2, 0.9, 0.05);
+    // The sphere (a closed form) and a box (a compiled program) under the first bunny.
+    SdfNode box;
+    box.kind = SdfKind::Box;
+    box.half_extents = Vec3d(0.15, 0.05, 0.3);
+    box.transform.translate = Vec3d(-0.3, 0.05, 0);
+    SdfNode both;
+    both.kind = SdfKind::Union;
+    both.children = {*w.sdf, box};
+    for (SdfNode& c : both.children) c.transform.translate += t;
+    w.sdf = both;
     for (auto& x : w.x) x += t;
-    w.sdf->transform.translate += t;
     return w;
   };
   const SoftBodyWorld w0 = world(Vec3d::Zero()), w1 = world(T);
