@@ -321,8 +321,8 @@ std::vector<Instr> SdfProgram::relative_to(const double origin[3], bool* world) 
     Instr& in = code[k];
     if (in.op == kTransform && in.a == 0) {
       for (int i = 0; i < 3; ++i) in.p[9 + i] = f(translate_[k][i] - origin[i]);
-    } else if (is_leaf(in) && in.point == 0) {
-      in.point = n_point_;
+    } else if (in.point == 0 && (is_leaf(in) || in.op == static_cast<int>(SdfKind::Displace) || in.op == static_cast<int>(SdfKind::Clip))) {
+      in.point = n_point_;  // reads the query point: a primitive, a displacement, a clip's plane
       *world = true;
     }
   }

@@ -54,8 +54,9 @@ class SdfProgram {
   // The program for points given relative to `origin` (world = origin + point; a soft body's float
   // positions, optimized/cpu/xpbd.cpp): each transform of the query point takes its translation
   // less the origin, in double, rounded once to float, so the point's rounding stays that of its
-  // size. A primitive that reads the query point with no transform of its own reads the world
-  // point instead (point register point_registers(); *world set), which the caller supplies.
+  // size. An instruction that reads the query point itself (a primitive with no transform of its
+  // own, a displacement or a clip outside any transform) reads the world point instead (point
+  // register point_registers(); *world set), which the caller supplies.
   std::vector<Instr> relative_to(const double origin[3], bool* world) const;
   // Evaluates `code` (relative_to's) at 8 points: x, y, z relative to the origin, xw, yw, zw the
   // world points (read only where *world was set).

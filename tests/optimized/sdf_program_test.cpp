@@ -61,6 +61,55 @@ TEST(SdfProgram, MatchesTheReferenceOnEveryNodeKind) {
   EXPECT_LT(worst, 3e-5) << "seed 11";
 }
 
+// The code relative to an origin (the soft bodies' float positions, optimized/cpu/xpbd.cpp): the
+// every-node tree moved to T = (1000, 2000, −500) m and evaluated at points given relative to T
+// agrees with the reference at the world points within the tolerance of the tree at the origin
+// (3e-5: the translation T − origin is taken in double and rounded once). The plain program at the
+// world points rounds them to float's step there (measured 6.5e-5 m off at 2000 m). The unmoved
+// tree's root plane, its capsule and its clip read the query point with no transform above them,
+// so their code reads the world point (world set) and still agrees; the first version redirected
+// primitives only, and the clip, reading the point relative to the origin, was 0.18 m off.
+TEST(SdfProgram, CodeRelativeToAnOriginKeepsTheLocalPrecision) {
+  const Vec3d T(1000, 2000, -500);
+  SdfNode moved;
+  moved.kind = SdfKind::Union;
+  moved.transform.translate = T;
+  moved.children = {every_node_tree()};
+  const auto p = points(4001, 13);
+  for (const bool far : {true, false}) {
+    const SdfNode tree = far ? moved : every_node_tree();
+    const opt::SdfProgram prog(tree);
+    const double o[3] = {far ? T.x() : 0.25, far ? T.y() : -0.5, far ? T.z() : 0.125};
+    bool world = true;
+    const std::vector<opt::Instr> code = prog.relative_to(o, &world);
+    EXPECT_EQ(world, !far);
+    double worst = 0, worst_plain = 0;
+    for (std::size_t i = 0; i + 8 <= p.size(); i += 8) {
+      alignas(32) float x[8], y[8], z[8], xw[8], yw[8], zw[8], d[8], dw[8];
+      for (int l = 0; l < 8; ++l) {
+        const Vec3d pw = p[i + static_cast<std::size_t>(l)] + Vec3d(o[0], o[1], o[2]);
+        x[l] = static_cast<float>(p[i + static_cast<std::size_t>(l)].x());
+        y[l] = static_cast<float>(p[i + static_cast<std::size_t>(l)].y());
+        z[l] = static_cast<float>(p[i + static_cast<std::size_t>(l)].z());
+        xw[l] = static_cast<float>(pw.x());
+        yw[l] = static_cast<float>(pw.y());
+        zw[l] = static_cast<float>(pw.z());
+      }
+      prog.distance8(code, x, y, z, xw, yw, zw, d);
+      prog.distance8(xw, yw, zw, dw);
+      for (int l = 0; l < 8; ++l) {
+        const Vec3d pw = Vec3d(x[l], y[l], z[l]) + Vec3d(o[0], o[1], o[2]);
+        const double truth = ref::distance(tree, pw);
+        worst = std::max(worst, std::abs(double{d[l]} - truth));
+        worst_plain = std::max(worst_plain, std::abs(double{dw[l]} - truth));
+      }
+    }
+    std::printf("%s: worst |d - d_ref| %.3g relative to the origin, %.3g at world points\n", far ? "at 2000 m" : "at the origin",
+                worst, worst_plain);
+    EXPECT_LE(worst, 3e-5);
+  }
+}
+
 TEST(SdfProgram, BitwiseIdenticalForAnyThreadCount) {
   const opt::SdfProgram prog(every_node_tree());
   const auto p = points(50000, 5);
