@@ -139,6 +139,7 @@ int cmd_simulate(const std::vector<std::string>& args) {
   std::string why;
   std::unique_ptr<Simulation> sim = backend.create(world, &why);
   if (!sim) throw UsageError("--impl " + impl + " cannot simulate this scene: " + why);
+  for (const std::string& c : backend.caveats(world)) std::fprintf(stderr, "simulate: warning: %s\n", c.c_str());
 
   namespace fs = std::filesystem;
   std::error_code ec;

@@ -584,8 +584,11 @@ Result run_simulate_case(const Case& c, const SimulateBackend& backend, const st
     const Tolerance* tol = pending.tolerance(c);
     char measured[96];
     std::snprintf(measured, sizeof measured, "measured %.3g", value);
-    if (!tol)
-      return done(Status::Skip, std::string("the case states no tolerance for this backend; ") + measured);
+    if (!tol) {
+      std::string why_not = std::string("the case states no tolerance for this backend; ") + measured;
+      for (const std::string& caveat : backend.caveats(s.world)) why_not += "; " + caveat;
+      return done(Status::Skip, why_not);
+    }
     r.tolerance = tol->value;
     r.tolerance_derivation = tol->derivation;
     const bool pass = value <= r.tolerance;

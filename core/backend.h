@@ -95,6 +95,10 @@ class SimulateBackend {
   virtual std::string unavailable_reason() const { return {}; }
   // nullptr and *why set when this backend cannot simulate the world (a feature it lacks).
   virtual std::unique_ptr<Simulation> create(const SoftBodyWorld& world, std::string* why) const = 0;
+  // What this backend knows it will get wrong on a world it takes (its precision, say), one
+  // sentence each: `softmarch simulate` prints them as warnings, the conformance suite adds them
+  // to a case's SKIP.
+  virtual std::vector<std::string> caveats(const SoftBodyWorld&) const { return {}; }
 };
 
 // The render capability (core/render.h): prepare() compiles a scene into a Renderer.

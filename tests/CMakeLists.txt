@@ -142,6 +142,13 @@ softmarch_cli(simulate_stiff_warning 0 "warning: /bodies/0: Neo-Hookean stiffnes
 # Two tets on the same side of their common face (tests/core XpbdWorld.OverlappingTetsAreRefusedOrCounted).
 softmarch_cli(simulate_overlap_warning 0 "warning: /bodies/0/mesh: 1 pairs of tets lie on the same side of a face they share, so they overlap (the first: tets 0 and 1 at face (1, 2, 3))"
               simulate ${ST}/overlap.json --frames 1 --out ${OUT}/overlap_tets)
+# 1000 substeps a frame: gravity's pull in a substep, g h^2 = 2.7e-9 m, is below the float rounding
+# of the bunny's positions (3e-8 m at 0.5 m from its origin), which the optimized backend warns of
+# (optimized/cpu/xpbd.h, float_caveats); the reference, in double, does not.
+softmarch_cli(simulate_float_caveat 0 "warning: /bodies/0: the optimized backend's float positions (0.51 m from the body's origin) round by up to 3e-08 m"
+              simulate ${ST}/fine_substeps.json --frames 1 --out ${OUT}/fine_opt --impl optimized)
+softmarch_cli_without(simulate_float_caveat_reference 0 "wrote ${OUT}/fine_ref/diagnostics.csv" "float positions"
+                      simulate ${ST}/fine_substeps.json --frames 1 --out ${OUT}/fine_ref)
 # Found by fuzzing: at young_modulus 1e300 the advised substep count, cast to int, read
 # "substeps >= -2147483648"; past the scene format's limit the warning now names the other remedies.
 softmarch_cli_without(simulate_stiff_warning_extreme 0 "substeps (the scene format takes up to 100000), so use a smaller young_modulus"

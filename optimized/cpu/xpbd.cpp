@@ -1800,9 +1800,45 @@ class OptimizedBackend final : public SimulateBackend {
       return nullptr;
     }
   }
+  std::vector<std::string> caveats(const SoftBodyWorld& world) const override { return float_caveats(world); }
 };
 
 }  // namespace
+
+std::vector<std::string> float_caveats(const SoftBodyWorld& w) {
+  const double g = w.physics.gravity.norm(), h = w.physics.dt / w.physics.substeps, pull = g * h * h;
+  if (!(pull > 0)) return {};
+  // The worst body: the largest coordinate relative to its origin (its box's half-extent, plus the
+  // grid's half step), rounded by up to u X in each substep.
+  const double u = std::ldexp(1.0, -24);
+  double worst = 0, X_worst = 0;
+  int body = -1, over = 0;
+  const std::vector<SoftBodyRange> ranges = body_ranges(w);
+  for (std::size_t b = 0; b < ranges.size(); ++b) {
+    Aabb box;
+    for (int i = ranges[b].vertex_begin; i < ranges[b].vertex_end; ++i) box.extend(w.x[static_cast<std::size_t>(i)]);
+    if (box.empty()) continue;
+    const double X = 0.5 * box.extent().maxCoeff() + 0.5 * kOriginGrid;
+    const double ratio = 2 * u * X / pull;  // the bound on a resting body's relative sag error
+    if (ratio <= 1) continue;
+    ++over;
+    if (ratio > worst) {
+      worst = ratio;
+      X_worst = X;
+      body = static_cast<int>(b);
+    }
+  }
+  if (body < 0) return {};
+  char msg[640];
+  std::snprintf(msg, sizeof msg,
+                "/bodies/%d%s: the optimized backend's float positions (%.2g m from the body's origin) round by up to %.2g m "
+                "in each substep, more than half of gravity's pull in one substep (g h^2 = %.2g m), so a resting body's sag "
+                "and slow motions can be off by up to %.3g times gravity's own effect (docs/xpbd.md, the twin's float "
+                "resolution); fewer substeps (h^2 at least 2 u X / g = %.2g s^2) or --impl reference (double) resolve it",
+                body, over > 1 ? (" and " + std::to_string(over - 1) + " more").c_str() : "", X_worst, u * X_worst, pull, worst,
+                2 * u * X_worst / g);
+  return {msg};
+}
 
 SoftBodyWorld colour_ordered(const SoftBodyWorld& world) {
   SoftBodyWorld w = world;

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "core/backend.h"
@@ -26,6 +27,13 @@ struct XpbdColouring {
   std::vector<int> edge_colour, tet_colour;
 };
 XpbdColouring colouring_summary(const SoftBodyWorld& world);
+
+// The optimized backend's caveats on a world it takes (SimulateBackend::caveats): a body whose
+// float positions, of its size relative to its origin, round by more than half of gravity's pull
+// in one substep (2 u X > g h², u = 2⁻²⁴): its resting state can be off by more than gravity's
+// own effect (tests/optimized/xpbd_test.cpp, HangingChainClosedFormInFloat, derives the bound
+// 2 u X / (g h²) on the relative error of a hanging chain's elongation). Empty when none.
+std::vector<std::string> float_caveats(const SoftBodyWorld& world);
 
 struct OptimizedXpbdOptions {
   // Cull the SDF world's objects by their boxes against each body's (on by default; off only to

@@ -343,6 +343,22 @@ TEST(XpbdTwin, FastBodyKeepsItsPrecision) {
   EXPECT_LE(d[1].max_abs_volume_error, 2 * d[0].max_abs_volume_error + 1e-6);
 }
 
+// The caveat for worlds whose gravity step is below float's resolution: the chain of
+// HangingChainClosedFormInFloat (1 m, pinned at the top) at 10 substeps a frame has 2 u X / (g h²)
+// = 0.0022 and no caveat; at 1000 substeps (the conformance case simulate.mass_ratio_chain) 22,
+// and the caveat names its body and that factor; without gravity there is nothing to resolve.
+TEST(XpbdTwin, FloatCaveatWhereGravitysStepIsBelowRounding) {
+  SoftBodyWorld w = test::chain_world(10, 0.1, 0.1, 1e-3);
+  EXPECT_TRUE(opt::float_caveats(w).empty());
+  w.physics.substeps = 1000;
+  const std::vector<std::string> c = opt::float_caveats(w);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_NE(c[0].find("/bodies/0: "), std::string::npos) << c[0];
+  EXPECT_NE(c[0].find("21.9 times gravity's own effect"), std::string::npos) << c[0];
+  w.physics.gravity = Vec3d::Zero();
+  EXPECT_TRUE(opt::float_caveats(w).empty());
+}
+
 // The volume criterion on the optimized path (the reference's test, same settings).
 TEST(XpbdTwin, ZeroVolumeComplianceKeepsVolumeWhileFalling) {
   SoftBodyWorld w = bunnies(1, false, 0, 0);
