@@ -304,14 +304,7 @@ const std::vector<Instr>& PruneTree::code_for(const float lo[3], const float hi[
 }
 
 void SdfProgram::distance8(const float* xs, const float* ys, const float* zs, float* out) const {
-  // Registers, reused per thread (no allocation per batch once grown).
-  thread_local std::vector<Pt<F8>> P;
-  thread_local std::vector<F8> D;
-  P.resize(static_cast<std::size_t>(n_point_));
-  D.resize(static_cast<std::size_t>(std::max(n_dist_, 1)));
-  P[0] = {F8::load(xs), F8::load(ys), F8::load(zs)};
-  interpret<F8, M8>(code_.data(), static_cast<int>(code_.size()), P.data(), D.data());
-  D[static_cast<std::size_t>(root_)].store(out);
+  distance8(code_, xs, ys, zs, xs, ys, zs, out);  // code_ does not read the extra point register
 }
 
 std::vector<Instr> SdfProgram::relative_to(const double origin[3], bool* world) const {
@@ -331,6 +324,7 @@ std::vector<Instr> SdfProgram::relative_to(const double origin[3], bool* world) 
 
 void SdfProgram::distance8(const std::vector<Instr>& code, const float* xs, const float* ys, const float* zs, const float* xw,
                            const float* yw, const float* zw, float* out) const {
+  // Registers, reused per thread (no allocation per batch once grown).
   thread_local std::vector<Pt<F8>> P;
   thread_local std::vector<F8> D;
   P.resize(static_cast<std::size_t>(n_point_) + 1);

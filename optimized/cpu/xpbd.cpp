@@ -502,8 +502,10 @@ struct Body {
     int code;            // a compiled program: its code relative to the origin, in `codes`
   };
   std::vector<NearPart> near_parts;
-  // The compiled parts' code relative to the origin (SdfProgram::relative_to), made when a part is
-  // first near the body and dropped when the origin moves; `world`: the code reads world points.
+  // The parts that have been near the body since its origin last moved, as near_part made them
+  // (dropped when the origin moves), and the compiled ones' code relative to the origin
+  // (SdfProgram::relative_to; `world`: the code reads world points).
+  std::vector<NearPart> local_parts;
   struct RelativeCode {
     int part;
     bool world;
@@ -639,6 +641,8 @@ class OptimizedSimulation final : public Simulation {
 };
 
 Body::NearPart OptimizedSimulation::near_part(Body& b, int k) const {
+  for (const Body::NearPart& made : b.local_parts)
+    if (made.part == k) return made;
   const SdfPart& part = sdf_parts_[static_cast<std::size_t>(k)];
   Body::NearPart np{};
   np.part = k;
@@ -659,15 +663,12 @@ Body::NearPart OptimizedSimulation::near_part(Body& b, int k) const {
     np.c = static_cast<float>(part.c);
     np.r = static_cast<float>(part.r - (part.a * b.ox + part.b * b.oy + part.c * b.oz));
   } else {
-    for (std::size_t c = 0; c < b.codes.size() && np.code < 0; ++c)
-      if (b.codes[c].part == k) np.code = static_cast<int>(c);
-    if (np.code < 0) {
-      Body::RelativeCode rc{k, false, {}};
-      rc.code = part.program->relative_to(o, &rc.world);
-      np.code = static_cast<int>(b.codes.size());
-      b.codes.push_back(std::move(rc));
-    }
+    Body::RelativeCode rc{k, false, {}};
+    rc.code = part.program->relative_to(o, &rc.world);
+    np.code = static_cast<int>(b.codes.size());
+    b.codes.push_back(std::move(rc));
   }
+  b.local_parts.push_back(np);
   return np;
 }
 
@@ -942,40 +943,37 @@ void OptimizedSimulation::set_origin(Body& b, const Vec3d& o, const std::vector<
   b.ox = o.x();
   b.oy = o.y();
   b.oz = o.z();
-  b.codes.clear();  // made again, relative to the new origin, where needed
+  b.local_parts.clear();  // made again, relative to the new origin, where needed
+  b.codes.clear();
   b.ground = ph_.ground_height ? static_cast<float>(*ph_.ground_height - b.oy) : 0.0f;
 }
 
 void OptimizedSimulation::float_box(const Body& b, float blo[3], float bhi[3]) const {
   const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
+  F8 lo8[3] = {F8(kInfF), F8(kInfF), F8(kInfF)}, hi8[3] = {F8(-kInfF), F8(-kInfF), F8(-kInfF)};
+  const float* c[3] = {p_.x.data(), p_.y.data(), p_.z.data()};
+  std::size_t i = lo;
+  for (; i + kLanes <= hi; i += kLanes)
+    for (int k = 0; k < 3; ++k) {
+      const F8 v = F8::load(c[k] + i);
+      lo8[k] = simd::min(v, lo8[k]);  // v < lo ? v : lo, as std::min(lo, v)
+      hi8[k] = simd::max(v, hi8[k]);
+    }
   for (int k = 0; k < 3; ++k) {
+    alignas(32) float l8[kLanes], h8[kLanes];
+    lo8[k].store(l8);
+    hi8[k].store(h8);
     blo[k] = kInfF;
     bhi[k] = -kInfF;
+    for (int l = 0; l < kLanes; ++l) {
+      blo[k] = std::min(blo[k], l8[l]);
+      bhi[k] = std::max(bhi[k], h8[l]);
+    }
   }
-    {
-      F8 lo8[3] = {F8(kInfF), F8(kInfF), F8(kInfF)}, hi8[3] = {F8(-kInfF), F8(-kInfF), F8(-kInfF)};
-      const float* c[3] = {p_.x.data(), p_.y.data(), p_.z.data()};
-      std::size_t i = lo;
-      for (; i + kLanes <= hi; i += kLanes)
-        for (int k = 0; k < 3; ++k) {
-          const F8 v = F8::load(c[k] + i);
-          lo8[k] = simd::min(v, lo8[k]);  // v < lo ? v : lo, as std::min(lo, v)
-          hi8[k] = simd::max(v, hi8[k]);
-        }
-      for (int k = 0; k < 3; ++k) {
-        alignas(32) float l8[kLanes], h8[kLanes];
-        lo8[k].store(l8);
-        hi8[k].store(h8);
-        for (int l = 0; l < kLanes; ++l) {
-          blo[k] = std::min(blo[k], l8[l]);
-          bhi[k] = std::max(bhi[k], h8[l]);
-        }
-      }
-      for (; i < hi; ++i)
-        for (int k = 0; k < 3; ++k) {
-          blo[k] = std::min(blo[k], c[k][i]);
-          bhi[k] = std::max(bhi[k], c[k][i]);
-        }
+  for (; i < hi; ++i)
+    for (int k = 0; k < 3; ++k) {
+      blo[k] = std::min(blo[k], c[k][i]);
+      bhi[k] = std::max(bhi[k], c[k][i]);
     }
 }
 
