@@ -1,6 +1,7 @@
 // softmarch simulate: step a scene's soft bodies, write the per-frame diagnostics and the final state.
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -227,9 +228,11 @@ int cmd_simulate(const std::vector<std::string>& args) {
   if (failed_frame < 0) io::write_tetgen((fs::path(out_dir) / "final").string(), final_mesh);
 
   const int done = failed_frame < 0 ? frames : failed_frame;
-  std::printf("simulate: %zu bodies, %zu particles, %zu edges, %zu tets; %d frames x %d substeps x %d iterations, "
+  const auto pinned = std::count(world.inv_mass.begin(), world.inv_mass.end(), 0.0);
+  const std::string pinned_note = pinned > 0 ? " (" + std::to_string(pinned) + " pinned)" : "";
+  std::printf("simulate: %zu bodies, %zu particles%s, %zu edges, %zu tets; %d frames x %d substeps x %d iterations, "
               "backend %s\n",
-              world.bodies.size(), world.x.size(), world.edges.size(), world.tets.size(), done,
+              world.bodies.size(), world.x.size(), pinned_note.c_str(), world.edges.size(), world.tets.size(), done,
               world.physics.substeps, world.physics.iterations, impl.c_str());
   std::printf("  time %.3f s (%.3f ms per frame)\n", seconds, 1e3 * seconds / done);
   std::printf("  last frame: volume ratio %.6f, kinetic energy %.6g J, contacts %d, inverted tets %d\n", d.volume_ratio,

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <map>
 #include <utility>
 
 #include "core/io/text_reader.h"
@@ -248,9 +249,60 @@ RenderSettings read_render(const Object& o) {
   return r;
 }
 
+// "pin": [i, ...] (mesh vertex indices), or {"vertices": [i, ...], "box": {"min": [..], "max": [..]}}
+// with either key or both. The indices' upper bound is the mesh's, checked by build_world.
+void read_pin(const Object& body, Body* b) {
+  const nlohmann::json& pin = body.raw("pin");
+  const nlohmann::json* list = nullptr;
+  std::string list_ptr;
+  if (pin.is_array()) {
+    list = &pin;
+    list_ptr = body.child("pin");
+  } else if (pin.is_object()) {
+    const Object p(pin, body.source(), body.child("pin"));
+    p.only({"vertices", "box"});
+    if (!p.has("vertices") && !p.has("box")) p.fail_here("give \"vertices\" (mesh vertex indices), \"box\" (a world box), or both");
+    if (p.has("vertices")) {
+      list = &p.raw("vertices");
+      list_ptr = p.child("vertices");
+      if (!list->is_array()) p.fail("vertices", "expected an array of vertex indices, got " + json::describe(*list));
+    }
+    if (p.has("box")) {
+      const Object box(p.raw("box"), body.source(), p.child("box"));
+      box.only({"min", "max"});
+      const Vec3d lo = box.vec3("min"), hi = box.vec3("max");
+      for (int k = 0; k < 3; ++k)
+        if (!(lo[k] <= hi[k])) {
+          char buf[160];
+          std::snprintf(buf, sizeof buf, "the box's max %.9g is below its min %.9g", hi[k], lo[k]);
+          throw InputError(body.source(), 0, box.child("max") + "/" + std::to_string(k), buf);
+        }
+      b->pin_box = std::make_pair(lo, hi);
+    }
+  } else {
+    body.fail("pin", "expected an array of vertex indices or an object with \"vertices\" and/or \"box\", got " + json::describe(pin));
+  }
+  if (!list) return;
+  b->pin_vertices_pointer = list_ptr;
+  std::map<long long, std::size_t> seen;  // index -> its position in the list
+  for (std::size_t k = 0; k < list->size(); ++k) {
+    const nlohmann::json& v = (*list)[k];
+    const std::string at = list_ptr + "/" + std::to_string(k);
+    if (!v.is_number_integer()) throw InputError(body.source(), 0, at, "expected a vertex index (an integer >= 0), got " + json::describe(v));
+    const long long i = v.get<long long>();
+    if (i < 0 || i > std::numeric_limits<int>::max())
+      throw InputError(body.source(), 0, at, "expected a vertex index (an integer >= 0), got " + std::to_string(i));
+    const auto [it, fresh] = seen.emplace(i, k);
+    if (!fresh)
+      throw InputError(body.source(), 0, at,
+                       "vertex " + std::to_string(i) + " is pinned twice (also at " + list_ptr + "/" + std::to_string(it->second) + ")");
+    b->pin_vertices.push_back(static_cast<int>(i));
+  }
+}
+
 Body read_body(const Object& o, const std::string& source) {
   o.only({"mesh", "translate", "rotate_deg", "scale", "velocity", "density", "edge_compliance", "volume_compliance", "friction",
-          "young_modulus", "poisson_ratio"});
+          "young_modulus", "poisson_ratio", "pin"});
   Body b;
   b.mesh = o.string("mesh");
   if (b.mesh.empty()) o.fail("mesh", "the mesh path is empty");
@@ -289,6 +341,7 @@ Body read_body(const Object& o, const std::string& source) {
     if (nu < 0 || nu >= 0.5) o.fail("poisson_ratio", "must be in [0, 0.5)");
     b.poisson_ratio = nu;
   }
+  if (o.has("pin")) read_pin(o, &b);
   if (b.young_modulus.has_value() != b.poisson_ratio.has_value())
     o.fail(b.young_modulus ? "young_modulus" : "poisson_ratio",
            "young_modulus and poisson_ratio go together: give both for a Neo-Hookean body, or neither");

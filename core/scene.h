@@ -5,6 +5,7 @@
 
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/math.h"
@@ -61,6 +62,13 @@ struct Body {
   double static_friction = 0.0, dynamic_friction = 0.0;
   std::optional<double> young_modulus;   // Pa, for the Neo-Hookean constraints
   std::optional<double> poisson_ratio;   // in [0, 0.5)
+  // Pinned vertices (inverse mass 0: held where the placement puts them, velocity 0), by mesh
+  // index (input order, 0-based) and/or every vertex the placed body has inside a world box
+  // (bounds included). build_world checks the indices against the mesh and refuses a box that
+  // holds none of its vertices.
+  std::vector<int> pin_vertices;
+  std::string pin_vertices_pointer;  // JSON pointer of the index list, for build_world's errors
+  std::optional<std::pair<Vec3d, Vec3d>> pin_box;  // min, max (m)
 };
 
 struct Physics {

@@ -289,8 +289,48 @@ SoftBodyWorld build_world(const Scene& scene) {
       throw InputError(scene.source, 0, where, std::string(e.what()));
     }
     add_body(w, mesh, body, where);
+    pin(w, body, scene.source, "/bodies/" + std::to_string(b));
   }
   return w;
+}
+
+void pin(SoftBodyWorld& w, const Body& body, const std::string& source, const std::string& body_ptr) {
+  const SoftBodyRange& r = w.bodies.back();
+  const int n = r.vertex_end - r.vertex_begin;
+  auto hold = [&](int i) {
+    w.inv_mass[static_cast<std::size_t>(i)] = 0;
+    w.v[static_cast<std::size_t>(i)] = Vec3d::Zero();
+  };
+  for (std::size_t k = 0; k < body.pin_vertices.size(); ++k) {
+    const int i = body.pin_vertices[k];
+    if (i >= n)
+      throw InputError(source, 0, body.pin_vertices_pointer + "/" + std::to_string(k),
+                       "vertex " + std::to_string(i) + " is out of range: the mesh " + body.mesh + " has " + std::to_string(n) +
+                           " vertices (0-based)");
+    hold(r.vertex_begin + i);
+  }
+  if (body.pin_box) {
+    const auto& [lo, hi] = *body.pin_box;
+    int held = 0;
+    Vec3d bmin = Vec3d::Constant(std::numeric_limits<double>::infinity()), bmax = -bmin;
+    for (int i = r.vertex_begin; i < r.vertex_end; ++i) {
+      const Vec3d& x = w.x[static_cast<std::size_t>(i)];
+      bmin = bmin.cwiseMin(x);
+      bmax = bmax.cwiseMax(x);
+      if ((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all()) {
+        hold(i);
+        ++held;
+      }
+    }
+    if (held == 0) {
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "the box [%.6g, %.6g, %.6g] to [%.6g, %.6g, %.6g] holds none of the body's %d vertices, which the placement puts "
+                    "in [%.6g, %.6g, %.6g] to [%.6g, %.6g, %.6g]",
+                    lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z(), n, bmin.x(), bmin.y(), bmin.z(), bmax.x(), bmax.y(), bmax.z());
+      throw InputError(source, 0, body_ptr + "/pin/box", buf);
+    }
+  }
 }
 
 FrameDiagnostics diagnose(const SoftBodyWorld& w, const SimState& s, int frame, double time) {

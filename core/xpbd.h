@@ -71,6 +71,12 @@ SoftBodyWorld build_world(const Scene& scene);
 // The same for one tet mesh already in memory (tests): placement taken from `body`.
 void add_body(SoftBodyWorld& world, const TetMesh& mesh, const Body& body, const std::string& where);
 
+// Pins the vertices `body` names (Body::pin_vertices, Body::pin_box) of the world's last body, the
+// one add_body added for it: inverse mass 0 and velocity 0. build_world calls it; errors (an index
+// past the mesh's vertices, a box that holds none of them) name `source` and the JSON pointer under
+// `body_ptr` ("/bodies/0").
+void pin(SoftBodyWorld& world, const Body& body, const std::string& source, const std::string& body_ptr);
+
 // The world's bodies, or for a world built by hand without any, one body of everything.
 std::vector<SoftBodyRange> body_ranges(const SoftBodyWorld& world);
 // Inversion recovery, shared by every XPBD backend (reference/xpbd/xpbd.cpp says why): in a substep

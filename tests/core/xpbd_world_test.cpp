@@ -255,6 +255,66 @@ RC_GTEST_PROP(XpbdWorld, MutatedKeyIsRefusedByNameOrGivesAFiniteWorld, ()) {
 // Found by MutatedKeyIsRefusedByNameOrGivesAFiniteWorld: a sound mesh placed where rounding
 // flattens its tets was refused as "/bodies/0/mesh: tet 0 has rest volume 0", and a density that
 // underflows the lumped masses as "vertex 0 is in no tet"; each now names the key to change.
+// The scene's "pin": vertices by mesh index, or every vertex the placed body has inside a world
+// box, get inverse mass 0 and velocity 0; the other vertices keep their lumped masses.
+TEST(XpbdWorld, PinnedVerticesByIndexAndByBox) {
+  const std::string mesh = kBunny + ".node";
+  const TetMesh m = io::read_tetgen(kBunny);
+  const std::string body = R"("mesh": ")" + mesh + R"(", "translate": [0, 1, 0], "velocity": [0, 0, 2])";
+  const SoftBodyWorld free = build_world(parse_scene(R"({"bodies": [{)" + body + "}]}", "s.json"));
+  const SoftBodyWorld listed = build_world(parse_scene(R"({"bodies": [{)" + body + R"(, "pin": [3, 0, 348]}]})", "s.json"));
+  const SoftBodyWorld boxed = build_world(
+      parse_scene(R"({"bodies": [{)" + body + R"(, "pin": {"box": {"min": [-1, 1.4, -1], "max": [1, 2, 1]}, "vertices": [3]}}]})", "s.json"));
+  ASSERT_EQ(listed.inv_mass.size(), m.vertices.size());
+  int in_box = 0;
+  for (std::size_t i = 0; i < m.vertices.size(); ++i) {
+    const bool by_index = i == 0 || i == 3 || i == 348;
+    EXPECT_EQ(listed.inv_mass[i] == 0, by_index) << i;
+    EXPECT_EQ(listed.v[i], by_index ? Vec3d::Zero() : Vec3d(0, 0, 2)) << i;
+    if (!by_index) {
+      EXPECT_EQ(listed.inv_mass[i], free.inv_mass[i]) << i;
+    }
+    // The box is in world coordinates: the mesh's y ≥ 0.4 once translated up by 1 m.
+    const bool boxed_i = m.vertices[i].y() + 1 >= 1.4 || i == 3;
+    in_box += m.vertices[i].y() + 1 >= 1.4;
+    EXPECT_EQ(boxed.inv_mass[i] == 0, boxed_i) << i;
+    EXPECT_EQ(boxed.x[i], free.x[i]) << "pinning moves nothing";
+  }
+  EXPECT_GT(in_box, 0);
+  std::printf("the box y >= 1.4 m pins %d of the bunny's %zu vertices\n", in_box, m.vertices.size());
+}
+
+TEST(XpbdWorld, PinErrorsNameTheirPointer) {
+  const std::string mesh = kBunny + ".node";
+  auto refusal = [&](const std::string& pin) -> std::pair<std::string, std::string> {
+    try {
+      build_world(parse_scene(R"({"bodies": [{"mesh": ")" + mesh + R"(", "pin": )" + pin + "}]}", "s.json"));
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.file(), "s.json") << e.what();
+      return {e.pointer(), e.what()};
+    }
+    return {"(accepted)", ""};
+  };
+  auto expect = [&](const std::string& pin, const std::string& pointer, const std::string& says) {
+    const auto [ptr, what] = refusal(pin);
+    EXPECT_EQ(ptr, pointer) << pin << ": " << what;
+    EXPECT_NE(what.find(says), std::string::npos) << pin << ": " << what;
+  };
+  expect("[0, 349]", "/bodies/0/pin/1", "vertex 349 is out of range: the mesh " + mesh + " has 349 vertices");
+  expect(R"({"vertices": [5, 7, 5]})", "/bodies/0/pin/vertices/2", "vertex 5 is pinned twice (also at /bodies/0/pin/vertices/0)");
+  expect("[-1]", "/bodies/0/pin/0", "expected a vertex index (an integer >= 0), got -1");
+  expect("[1.5]", "/bodies/0/pin/0", "got the number 1.5");
+  expect("[4294967296]", "/bodies/0/pin/0", "expected a vertex index");
+  expect(R"("ears")", "/bodies/0/pin", "expected an array of vertex indices or an object");
+  expect("{}", "/bodies/0/pin", R"(give "vertices")");
+  expect(R"({"vertices": 3})", "/bodies/0/pin/vertices", "expected an array of vertex indices");
+  expect(R"({"box": {"min": [0, 0, 0], "max": [1, -1, 1]}})", "/bodies/0/pin/box/max/1", "the box's max -1 is below its min 0");
+  expect(R"({"box": {"min": [5, 5, 5], "max": [6, 6, 6]}})", "/bodies/0/pin/box", "holds none of the body's 349 vertices");
+  expect(R"({"box": {"min": [0, 0, 0]}})", "/bodies/0/pin/box/max", "missing");
+  expect(R"({"box": {"min": [0, 0, 0], "max": [1, 1, 1], "size": 1}})", "/bodies/0/pin/box/size", "unknown key");
+  expect("[]", "(accepted)", "");  // nothing pinned
+}
+
 TEST(XpbdWorld, PlacementAndDensityErrorsNameTheirKey) {
   auto pointer_of = [](const std::string& key, const std::string& value) {
     try {

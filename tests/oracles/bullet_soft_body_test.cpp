@@ -6,6 +6,7 @@
 
 #include "conformance/conformance.h"
 #include "core/io/formats.h"
+#include "core/scene.h"
 #include "core/xpbd.h"
 #include "reference/sdf/sdf.h"
 #include "reference/xpbd/body_contact.h"
@@ -43,6 +44,7 @@ SoftBodyWorld dropped_bunny() {
 double com_height(const SoftBodyWorld& w, const SimState& s) {
   double m = 0, y = 0;
   for (std::size_t i = 0; i < s.x.size(); ++i) {
+    if (w.inv_mass[i] == 0) continue;  // pinned
     m += 1 / w.inv_mass[i];
     y += s.x[i].y() / w.inv_mass[i];
   }
@@ -256,4 +258,48 @@ RC_GTEST_PROP(BulletPeer, RandomWorldsAreRefusedWithAReasonOrStepped, ()) {
   for (std::size_t i = 0; i < s.x.size(); ++i) finite = finite && s.x[i].allFinite() && s.v[i].allFinite();
   RC_CLASSIFY(finite, "finite");
   RC_CLASSIFY(start > 0, "stressed start");
+}
+
+// The scene's "pin" (build_world: inverse mass 0) on every simulate backend: a coarse bunny hung
+// by the 11 vertices of its ears (the world box y ≥ 1.4 m, the bunny translated 1 m up; no
+// ground), edge compliance 1e-6, damping 2/s, 3 s. Each pinned vertex ends where it started: in
+// the reference bit for bit (nothing moves a particle of inverse mass 0); in the float backends
+// to the rounding of its position into float and back, ½ ulp at |x| < 2 m = 1.2e-7 m (the
+// optimized backend holds it relative to its body's origin, nearer than that; Bullet in world
+// coordinates). The rest hangs from them: its centre of mass stays within the bunny's size of where
+// it started (free fall would take it 44 m down in 3 s) and below the pins.
+TEST(SimulateBackends, PinnedVerticesHoldOnEveryBackend) {
+  conform::register_all_backends();
+  const SoftBodyWorld w = build_world(parse_scene(R"({"bodies": [{"mesh": ")" + kBunny + R"(.node", "translate": [0, 1, 0],
+      "edge_compliance": 1e-6, "volume_compliance": 0, "pin": {"box": {"min": [-1, 1.4, -1], "max": [1, 2, 1]}}}],
+      "physics": {"damping": 2}})", "s.json"));
+  std::vector<std::size_t> pinned;
+  double pin_y = kInf;
+  for (std::size_t i = 0; i < w.x.size(); ++i)
+    if (w.inv_mass[i] == 0) {
+      pinned.push_back(i);
+      pin_y = std::min(pin_y, w.x[i].y());
+    }
+  ASSERT_EQ(pinned.size(), 11u);
+  SimState start;
+  start.x = w.x;
+  const double com0 = com_height(w, start);
+  for (const auto& backend : Registry::instance().simulate()) {
+    std::string why;
+    auto sim = backend->create(w, &why);
+    ASSERT_NE(sim, nullptr) << backend->name() << ": " << why;
+    for (int f = 0; f < 180; ++f) sim->step_frame();
+    const SimState& s = sim->state();
+    const double tol = backend->name() == "reference" ? 0.0 : 1.2e-7;
+    double moved = 0;
+    for (std::size_t i : pinned) moved = std::max(moved, (s.x[i] - w.x[i]).cwiseAbs().maxCoeff());
+    EXPECT_LE(moved, tol) << backend->name();
+    const FrameDiagnostics d = diagnose(w, s, 180, 3.0);
+    EXPECT_EQ(d.non_finite, 0) << backend->name();
+    const double com = com_height(w, s);
+    EXPECT_LT(com0 - com, 0.5) << backend->name() << ": hangs, not falls";
+    EXPECT_LT(com, pin_y) << backend->name() << ": below its pins";
+    std::printf("%s: pinned vertices moved %.3g m; centre of mass %.4f m (from %.4f), KE %.3g J, edge strain %.3g, inverted %d\n",
+                backend->name().c_str(), moved, com, com0, d.kinetic_energy, d.max_edge_strain, d.inverted_tets);
+  }
 }
