@@ -23,6 +23,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <random>
 #include <string>
@@ -85,6 +86,55 @@ bool all_finite(const SimState& s) {
   for (std::size_t i = 0; i < s.x.size(); ++i)
     if (!s.x[i].allFinite() || !s.v[i].allFinite()) return false;
   return true;
+}
+
+// The same bound for the first substep of a world with a pinned particle, before any state exists:
+// one substep moves every other particle against the pinned one by up to
+// m = h max|v| + h² |g| + the ground's depth into the body (the ground projection's move), which
+// stretches a tet to ‖F‖ up to m ‖D_m⁻¹‖∞ and 6V up to (l + m)³ (l its longest edge), and the
+// sweeps form them (constraints before collisions). A world of no pinned particle moves whole
+// under gravity and one velocity, and is 0 here.
+double first_substep_product(const SoftBodyWorld& w) {
+  if (std::find(w.inv_mass.begin(), w.inv_mass.end(), 0.0) == w.inv_mass.end()) return 0;
+  const double h = w.physics.dt / w.physics.substeps;
+  double v = 0, depth = 0;
+  for (std::size_t i = 0; i < w.x.size(); ++i) {
+    v = std::max(v, w.v[i].norm());
+    if (w.physics.ground_height) depth = std::max(depth, *w.physics.ground_height - w.x[i].y());
+  }
+  const double m = h * v + h * h * w.physics.gravity.norm() + depth;
+  double most = 0;
+  for (std::size_t t = 0; t < w.tets.size(); ++t) {
+    const auto& q = w.tets[t];
+    double l = 0;
+    for (int a = 0; a < 4; ++a)
+      for (int b = a + 1; b < 4; ++b)
+        l = std::max(l, (w.x[static_cast<std::size_t>(q[static_cast<std::size_t>(a)])] - w.x[static_cast<std::size_t>(q[static_cast<std::size_t>(b)])]).norm());
+    const double f = m * w.tet_inv_rest[t].cwiseAbs().rowwise().sum().maxCoeff();
+    most = std::max({most, f * f * f, (l + m) * (l + m) * (l + m)});
+  }
+  return most;
+}
+
+// The largest magnitude the twin's constraints form from a state, in double: an edge's squared
+// length, and per tet the triple product of its edge vectors (6V, the volume constraint's) or, for
+// a Neo-Hookean tet, ‖F‖²_F and det F (F = D_s D_m⁻¹: its C_D² and C_H). Past FLT_MAX (3.4e38)
+// the state is one that float arithmetic cannot step, whatever the door let in.
+double largest_product(const SoftBodyWorld& w, const SimState& s) {
+  double most = 0;
+  for (const auto& e : w.edges) most = std::max(most, (s.x[static_cast<std::size_t>(e[1])] - s.x[static_cast<std::size_t>(e[0])]).squaredNorm());
+  for (std::size_t t = 0; t < w.tets.size(); ++t) {
+    const auto& q = w.tets[t];
+    const Mat3d D = tet_shape_matrix(s.x[static_cast<std::size_t>(q[0])], s.x[static_cast<std::size_t>(q[1])],
+                                     s.x[static_cast<std::size_t>(q[2])], s.x[static_cast<std::size_t>(q[3])]);
+    if (w.nh_mu[t] > 0) {
+      const Mat3d F = D * w.tet_inv_rest[t];
+      most = std::max({most, F.squaredNorm(), std::abs(F.determinant())});
+    } else {
+      most = std::max(most, std::abs(D.determinant()));
+    }
+  }
+  return most;
 }
 
 }  // namespace
@@ -284,7 +334,12 @@ RC_GTEST_PROP(XpbdProperty, ColoursShareNoParticle, ()) {
 // scene replaced by another type or an extreme value) that load: the optimized backend either
 // refuses the world with a reason (std::invalid_argument: a number a float cannot hold, the direct
 // solve) or steps it, and where it steps it for 3 frames its state goes non-finite only where the
-// reference's, in double, does too — float's range is checked at the door, not met in the sweeps.
+// reference's, in double, does too — float's range is checked at the door, not met in the sweeps —
+// or where the world leaves float's range in its motion: the reference's states (largest_product
+// above FLT_MAX: the counterexample PinnedBodyFlungApartLeavesFloatsRange, a pinned vertex and the
+// rest at 1e20 m/s) or, with a pinned particle, the first substep's stretch (first_substep_product:
+// gravity ±1e20 m/s², dt 1e11 s, the ground 1e20 m above the body, which tear the body from its
+// pin within a substep while the body without a pin moves whole).
 RC_GTEST_PROP(XpbdProperty, MutatedSceneIsRefusedOrSteppedLikeTheReference, ()) {
   const std::string key = *rc::gen::elementOf(test::xpbd_scene_keys());
   const std::string value = *rc::gen::elementOf(test::xpbd_scene_values());
@@ -305,13 +360,47 @@ RC_GTEST_PROP(XpbdProperty, MutatedSceneIsRefusedOrSteppedLikeTheReference, ()) 
   }
   w.physics.solver = Physics::Solver::GaussSeidel;  // the reference's sweeps, as the twin's
   ref::ReferenceSimulation r(w);
+  double product = first_substep_product(w);
   for (int f = 0; f < 3; ++f) {
     o->step_frame();
     r.step_frame();
+    product = std::max(product, largest_product(w, r.state()));
   }
-  RC_LOG() << "stepped: optimized finite " << all_finite(o->state()) << ", reference finite " << all_finite(r.state()) << "\n";
-  RC_ASSERT(all_finite(o->state()) || !all_finite(r.state()));
+  RC_LOG() << "stepped: optimized finite " << all_finite(o->state()) << ", reference finite " << all_finite(r.state())
+           << ", the largest product of the first substep and the reference's states " << product << "\n";
+  RC_ASSERT(all_finite(o->state()) || !all_finite(r.state()) || product > double{std::numeric_limits<float>::max()});
   RC_CLASSIFY(true, "stepped");
+}
+
+// Found by MutatedSceneIsRefusedOrSteppedLikeTheReference once the scene pinned a vertex: the
+// Neo-Hookean bunny with vertex 0 pinned and every other vertex at 1e20 m/s along x. Unpinned, the
+// body flies off whole and the twin keeps it finite (its positions are relative to the body's
+// origin); pinned, it is torn apart: after one frame the reference (double, finite) has edges
+// 1.7e18 m long and deformation gradients whose ‖F‖² and det F overflow a float, so the twin's
+// constraints meet inf and its state goes non-finite. That is reported (diagnose counts every
+// particle non-finite; `softmarch simulate` stops with "numerical failure", exit 1), not hidden.
+TEST(XpbdProperty, PinnedBodyFlungApartLeavesFloatsRange) {
+  SoftBodyWorld w = build_world(parse_scene(test::mutated_xpbd_scene("/bodies/0/velocity/0", "1e20"), "s.json"));
+  ASSERT_EQ(w.inv_mass[0], 0.0);
+  auto o = opt::make_optimized_simulation(w);
+  ref::ReferenceSimulation r(w);
+  o->step_frame();
+  r.step_frame();
+  const double product = largest_product(w, r.state());
+  std::printf("after one frame: reference finite %d, its largest product %.3g (FLT_MAX 3.4e38); optimized finite %d\n",
+              all_finite(r.state()), product, all_finite(o->state()));
+  EXPECT_TRUE(all_finite(r.state()));
+  EXPECT_GT(product, double{std::numeric_limits<float>::max()}) << "the state is past float's range";
+  if (!all_finite(o->state())) {
+    EXPECT_EQ(diagnose(w, o->state(), 1, w.physics.dt).non_finite, static_cast<int>(w.x.size()));
+  }
+  // Without the pin the same velocities move the body whole, and the twin stays finite.
+  SoftBodyWorld whole = w;
+  whole.inv_mass[0] = build_world(parse_scene(test::mutated_xpbd_scene("/bodies/0/pin", "[]"), "s.json")).inv_mass[0];
+  whole.v[0] = w.v[1];
+  auto o2 = opt::make_optimized_simulation(whole);
+  for (int f = 0; f < 3; ++f) o2->step_frame();
+  EXPECT_TRUE(all_finite(o2->state()));
 }
 
 // One particle on an SDF plane tilted by θ (0–60°), μ_s from 0 to 1, μ_d from 0 to μ_s, 1–20
