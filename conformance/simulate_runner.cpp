@@ -51,6 +51,9 @@
 //                         (tests/reference/xpbd_test.cpp, BlockOnAnInclineFrictionDoesNotGrowWith-
 //                         Iterations; before its fix 0.52)
 //   block_static_friction  tan θ 0.4 (below μ_s), 1 s at 10 × 4: how far it slid (m)
+// and one of the scene format's pins:
+//   pinned_hang           fixtures/scenes/bunny-hang.json (the bunny hung by the 11 vertices of its
+//                         ears, damping 2/s), 3 s: the most any pinned vertex moved in any frame (m)
 // The recovery error is max(max edge strain, |V/V0 − 1|) at the end, 1 when any tet is still
 // inverted, and infinite when a particle went non-finite or the kinetic energy passed its bound
 // (the energy gravity can supply; the mirror's elastic energy).
@@ -64,6 +67,7 @@
 
 #include "conformance/conformance.h"
 #include "core/io/formats.h"
+#include "core/scene.h"
 #include "reference/xpbd/body_contact.h"
 
 namespace softmarch::conform {
@@ -243,6 +247,10 @@ Scenario build(const std::string& name) {
   } else if (name == "block_static_friction") {
     s.world = block_on_incline_world(0.4, 4);
     s.frames = 60;
+  } else if (name == "pinned_hang") {
+    // Through the scene format: the body's "pin" box (core/xpbd.cpp, pin).
+    s.world = build_world(load_scene(std::string(SOFTMARCH_FIXTURES_DIR) + "/scenes/bunny-hang.json"));
+    s.frames = 180;
   } else if (name == "bunny_on_slab") {
     s.world = bunny_on_slab_world(bunny_path(), 0.1);
     s.frames = 180;
@@ -308,6 +316,17 @@ double measure(const std::string& name, const Scenario& s, Simulation& sim) {
     const double t = s.frames * w.physics.dt;
     const FrameDiagnostics d = diagnose(w, sim.state(), s.frames, t);
     return (d.momentum - p0 - M * w.physics.gravity * t).norm() / (scale + M * kG * t);
+  }
+  if (name == "pinned_hang") {
+    double moved = 0;
+    for (int f = 0; f < s.frames; ++f) {
+      sim.step_frame();
+      for (std::size_t i = 0; i < w.x.size(); ++i) {
+        if (!sim.state().x[i].allFinite()) return kInf;
+        if (w.inv_mass[i] == 0) moved = std::max(moved, (sim.state().x[i] - w.x[i]).cwiseAbs().maxCoeff());
+      }
+    }
+    return moved;
   }
   if (name == "block_static_friction") {
     for (int f = 0; f < s.frames; ++f) sim.step_frame();
@@ -522,7 +541,7 @@ const std::vector<std::string>& simulate_scenarios() {
                                                  "time_step_recovery_high", "mirrored_rigid_recovery",
                                                  "mass_ratio_chain_direct", "alternating_bunny_direct", "bunny_on_slab",
                                                  "stiff_neo_hookean_direct", "head_on_collision",
-                                                 "block_friction_iterations", "block_static_friction"};
+                                                 "block_friction_iterations", "block_static_friction", "pinned_hang"};
   return names;
 }
 
