@@ -49,6 +49,10 @@
 
 #include "optimized/cpu/simd.h"
 
+#if SOFTMARCH_SIMD_AVX2
+#include <immintrin.h>
+#endif
+
 namespace softmarch::opt {
 
 namespace {
@@ -151,23 +155,69 @@ void outward(const Aabb& b, double g, simd::F8 (&lo)[3], simd::F8 (&hi)[3]) {
   }
 }
 
+}  // namespace
+
+namespace detail {
+
+void cull_group_scalar(const Aabb* boxes, std::size_t n, float* g) {
+  const float inf = std::numeric_limits<float>::infinity();
+  for (std::size_t j = 0; j < kFan; ++j)
+    for (std::size_t d = 0; d < 3; ++d) {
+      const bool real = j < n;
+      g[d * kFan + j] = real ? down(boxes[j].lo[static_cast<int>(d)]) : inf;
+      g[(d + 3) * kFan + j] = real ? up(boxes[j].hi[static_cast<int>(d)]) : -inf;
+    }
+}
+
+// The same with AVX-512's conversions rounded toward −∞ / +∞ (IEEE's directed rounding: the float
+// at or below / at or above, what down / up compute), 8 boxes a bound. down and up take ±infinity
+// as ±DBL_MAX (down(+inf) is the largest float, up(−inf) its negative), so the lanes are first
+// clamped to ±DBL_MAX; x86's min and max return their second operand where either is NaN, which
+// keeps a NaN a NaN, as down and up do. The test XpbdBodyContact.CullBoundsOfBothWaysAgree checks the bits.
+#if SOFTMARCH_SIMD_AVX2 && defined(__GNUC__) && !defined(__clang__)
+bool cull_group_avx512_available() { return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl"); }
+[[gnu::target("arch=x86-64-v4")]] void cull_group_avx512(const Aabb* boxes, std::size_t n, float* g) {
+  static_assert(sizeof(Aabb) == 6 * sizeof(double), "an Aabb is lo x, y, z then hi x, y, z");
+  const auto real = static_cast<__mmask8>(n >= kFan ? 0xffu : (1u << n) - 1u);
+  const double* base = &boxes[0].lo[0];
+  const __m512i stride = _mm512_setr_epi64(0, 6, 12, 18, 24, 30, 36, 42);
+  const __m512d big = _mm512_set1_pd(std::numeric_limits<double>::max()), nbig = _mm512_set1_pd(-std::numeric_limits<double>::max());
+  const float inf = std::numeric_limits<float>::infinity();
+  for (int d = 0; d < 6; ++d) {
+    __m512d v = _mm512_mask_i64gather_pd(_mm512_setzero_pd(), real, _mm512_add_epi64(stride, _mm512_set1_epi64(d)), base, 8);
+    // (The masked forms, every lane set: the unmasked ones start from _mm512_undefined_*, which
+    // GCC 12 warns is uninitialized.)
+    v = _mm512_mask_max_pd(nbig, 0xff, nbig, _mm512_mask_min_pd(big, 0xff, big, v));
+    const __m256 pad = _mm256_set1_ps(d < 3 ? inf : -inf);
+    const __m256 f = d < 3 ? _mm512_mask_cvt_roundpd_ps(pad, real, v, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC)
+                           : _mm512_mask_cvt_roundpd_ps(pad, real, v, _MM_FROUND_TO_POS_INF | _MM_FROUND_NO_EXC);
+    _mm256_storeu_ps(g + static_cast<std::size_t>(d) * kFan, f);
+  }
+}
+#else
+bool cull_group_avx512_available() { return false; }
+void cull_group_avx512(const Aabb* boxes, std::size_t n, float* g) { cull_group_scalar(boxes, n, g); }
+#endif
+
+}  // namespace detail
+
+namespace {
+
 void make_cull(const std::vector<std::vector<Aabb>>& level, std::vector<float>& cull, std::vector<std::size_t>& cull_group) {
+  static const bool avx512 = detail::cull_group_avx512_available();
   cull_group.assign(level.size(), 0);
   std::size_t groups = 0;
   for (std::size_t l = 0; l < level.size(); ++l) {
     cull_group[l] = groups;
     groups += (level[l].size() + kFan - 1) / kFan;
   }
-  const float inf = std::numeric_limits<float>::infinity();
   cull.resize(groups * 6 * kFan);
   for (std::size_t l = 0; l < level.size(); ++l)
-    for (std::size_t j = 0; j < (level[l].size() + kFan - 1) / kFan * kFan; ++j) {
-      float* g = &cull[(cull_group[l] + j / kFan) * 6 * kFan + j % kFan];
-      for (std::size_t d = 0; d < 3; ++d) {
-        const bool real = j < level[l].size();
-        g[d * kFan] = real ? down(level[l][j].lo[static_cast<int>(d)]) : inf;
-        g[(d + 3) * kFan] = real ? up(level[l][j].hi[static_cast<int>(d)]) : -inf;
-      }
+    for (std::size_t j = 0; j < level[l].size(); j += kFan) {
+      float* g = &cull[(cull_group[l] + j / kFan) * 6 * kFan];
+      const std::size_t n = std::min(kFan, level[l].size() - j);
+      if (avx512) detail::cull_group_avx512(&level[l][j], n, g);
+      else detail::cull_group_scalar(&level[l][j], n, g);
     }
 }
 

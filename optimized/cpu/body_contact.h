@@ -90,4 +90,14 @@ class ContactSearch {
   std::atomic<long> retaken_{0};
 };
 
+namespace detail {
+// One group of ContactSearch's float boxes: the first n (≤ 8) of `boxes` as 6 × 8 floats at g (lo
+// x, y, z rounded down, then hi x, y, z rounded up, 8 lanes each; lanes from n on empty boxes),
+// one bound at a time, or 8 at a time with AVX-512 where the CPU has it (available()); the same
+// bits.
+void cull_group_scalar(const Aabb* boxes, std::size_t n, float* g);
+void cull_group_avx512(const Aabb* boxes, std::size_t n, float* g);
+bool cull_group_avx512_available();
+}  // namespace detail
+
 }  // namespace softmarch::opt

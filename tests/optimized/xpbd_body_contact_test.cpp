@@ -263,4 +263,50 @@ TEST(XpbdBodyContact, FastSearchPushesAnEdgeAtAVertexContactWhenDeep) {
       "optimized search");
 }
 
+// ContactSearch's float boxes, one bound at a time (down / up) and 8 at a time with AVX-512's
+// directed-rounding conversions: the same bits for random doubles and the cases apart (±0, floats
+// exactly, a half-ulp either way, float's subnormals and beyond its range, ±infinity, NaN, boxes
+// of fewer than 8), and each bound the float at or below (lo) / at or above (hi) the double.
+TEST(XpbdBodyContact, CullBoundsOfBothWaysAgree) {
+  if (!opt::detail::cull_group_avx512_available()) GTEST_SKIP() << "no AVX-512 here";
+  std::mt19937_64 rng(7);
+  const double fmax = std::numeric_limits<float>::max(), inf = std::numeric_limits<double>::infinity();
+  const std::vector<double> special = {0.0, -0.0, 1.0, -1.0, 1.0 + 0x1p-24, 1.0 - 0x1p-25, 0x1p-149, -0x1p-149, 0x1p-150,
+                                       -0x1p-151, 1e-300, -1e-300, fmax, -fmax, fmax * (1 + 0x1p-30), 1e300, -1e300, inf, -inf,
+                                       std::numeric_limits<double>::quiet_NaN(), 0.1, -0.1, 1234.5678, -0.70710678118654752};
+  std::uniform_real_distribution<double> mant(-1, 1);
+  std::uniform_int_distribution<int> ex(-160, 140), pick(0, static_cast<int>(special.size()) - 1), coin(0, 2);
+  int compared = 0;
+  for (int round = 0; round < 2000; ++round) {
+    Aabb boxes[8];
+    for (auto& b : boxes)
+      for (int d = 0; d < 3; ++d) {
+        b.lo[d] = coin(rng) == 0 ? special[static_cast<std::size_t>(pick(rng))] : std::ldexp(mant(rng), ex(rng));
+        b.hi[d] = coin(rng) == 0 ? special[static_cast<std::size_t>(pick(rng))] : std::ldexp(mant(rng), ex(rng));
+      }
+    const std::size_t n = 1 + static_cast<std::size_t>(round % 8);
+    float a[48], b[48];
+    opt::detail::cull_group_scalar(boxes, n, a);
+    opt::detail::cull_group_avx512(boxes, n, b);
+    ASSERT_EQ(std::memcmp(a, b, sizeof a), 0) << "round " << round << ", seed 7";
+    for (std::size_t j = 0; j < n; ++j)
+      for (int d = 0; d < 3; ++d) {
+        const double lo = boxes[j].lo[d], hi = boxes[j].hi[d];
+        const float flo = a[static_cast<std::size_t>(d) * 8 + j], fhi = a[static_cast<std::size_t>(d + 3) * 8 + j];
+        if (std::isnan(lo)) {
+          EXPECT_TRUE(std::isnan(flo));
+        } else if (std::abs(lo) <= fmax) {
+          EXPECT_LE(static_cast<double>(flo), lo);
+          EXPECT_GT(static_cast<double>(std::nextafter(flo, std::numeric_limits<float>::infinity())), lo) << lo;
+        }
+        if (!std::isnan(hi) && std::abs(hi) <= fmax) {
+          EXPECT_GE(static_cast<double>(fhi), hi);
+          EXPECT_LT(static_cast<double>(std::nextafter(fhi, -std::numeric_limits<float>::infinity())), hi) << hi;
+        }
+        ++compared;
+      }
+  }
+  std::printf("%d bounds compared\n", compared);
+}
+
 }  // namespace softmarch
