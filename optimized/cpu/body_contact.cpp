@@ -329,7 +329,60 @@ void ContactSearch::measure(int b, const Vec3d* x) {
   Vec3d lo2 = lo, hi2 = hi;
   double big = 0;
   bool finite = true;
-  for (std::size_t k = 0; k < B.tets.x_built.size(); ++k) {
+  std::size_t k = 0;
+#if SOFTMARCH_SIMD_AVX2
+  // 4 vertices (12 doubles, 3 lanes of 4) at a time: lane j of vector q holds coordinate
+  // (4q + j) mod 3. Minima and maxima are exact, so any grouping gives the same values (a tie of
+  // +0 and −0 may keep the other zero's sign: shift and slack only bound the search's boxes, which
+  // find the same contacts for any bound that holds). A NaN makes `finite` false, and then nothing
+  // else is used.
+  {
+    const std::size_t n = B.tets.x_built.size();
+    const double* now = x[v0].data();
+    const double* a = B.tets.x_built.data()->data();
+    const double* c = B.tris.x_built.data()->data();
+    __m256d mn[3], mx[3], mn2[3], mx2[3], bigv = _mm256_setzero_pd();
+    for (int q = 0; q < 3; ++q) {
+      mn[q] = mn2[q] = _mm256_set1_pd(kInf);
+      mx[q] = mx2[q] = _mm256_set1_pd(-kInf);
+    }
+    const __m256d sign = _mm256_set1_pd(-0.0), dmax = _mm256_set1_pd(std::numeric_limits<double>::max());
+    __m256d ok = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+    for (; k + 4 <= n; k += 4) {
+      for (int q = 0; q < 3; ++q) {
+        const std::size_t at = 3 * k + 4 * static_cast<std::size_t>(q);
+        const __m256d v = _mm256_loadu_pd(now + at), va = _mm256_loadu_pd(a + at), vc = _mm256_loadu_pd(c + at);
+        const __m256d av = _mm256_andnot_pd(sign, v);
+        ok = _mm256_and_pd(ok, _mm256_cmp_pd(av, dmax, _CMP_LE_OQ));
+        const __m256d d = _mm256_sub_pd(v, va), d2 = _mm256_sub_pd(v, vc);
+        mn[q] = _mm256_min_pd(d, mn[q]);
+        mx[q] = _mm256_max_pd(d, mx[q]);
+        mn2[q] = _mm256_min_pd(d2, mn2[q]);
+        mx2[q] = _mm256_max_pd(d2, mx2[q]);
+        bigv = _mm256_max_pd(bigv, _mm256_max_pd(av, _mm256_max_pd(_mm256_andnot_pd(sign, va), _mm256_andnot_pd(sign, vc))));
+      }
+    }
+    finite = _mm256_movemask_pd(ok) == 0xf;
+    alignas(32) double l[3][4], h[3][4], l2[3][4], h2[3][4], bg[4];
+    for (int q = 0; q < 3; ++q) {
+      _mm256_store_pd(l[q], mn[q]);
+      _mm256_store_pd(h[q], mx[q]);
+      _mm256_store_pd(l2[q], mn2[q]);
+      _mm256_store_pd(h2[q], mx2[q]);
+    }
+    _mm256_store_pd(bg, bigv);
+    for (int q = 0; q < 3; ++q)
+      for (int j = 0; j < 4; ++j) {
+        const int axis = (4 * q + j) % 3;
+        lo[axis] = std::min(lo[axis], l[q][j]);
+        hi[axis] = std::max(hi[axis], h[q][j]);
+        lo2[axis] = std::min(lo2[axis], l2[q][j]);
+        hi2[axis] = std::max(hi2[axis], h2[q][j]);
+      }
+    for (double v : bg) big = std::max(big, v);
+  }
+#endif
+  for (; k < B.tets.x_built.size(); ++k) {
     const Vec3d& now = x[v0 + static_cast<int>(k)];
     finite = finite && all_finite(now);
     const Vec3d delta = now - B.tets.x_built[k], delta2 = now - B.tris.x_built[k];
