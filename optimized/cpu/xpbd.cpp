@@ -1119,7 +1119,8 @@ void OptimizedSimulation::sdf_collisions(Body& b) {
   bool world = false;  // some part's code reads world points
   for (const Body::NearPart& np : parts) world = world || (np.code >= 0 && b.codes[static_cast<std::size_t>(np.code)].world);
 
-  alignas(32) float X[kLanes], Y[kLanes], Z[kLanes], Xw[kLanes], Yw[kLanes], Zw[kLanes], d[kLanes], tmp[kLanes], dk[4][kLanes];
+  alignas(32) float X[kLanes], Y[kLanes], Z[kLanes], d[kLanes], tmp[kLanes], dk[4][kLanes];
+  alignas(32) float Xw[kLanes] = {}, Yw[kLanes] = {}, Zw[kLanes] = {};  // read only by a code's primitives without a transform
   int arg[kLanes];
   const float e = 1e-3f;  // tetrahedron-technique step, m
   const float K[4][3] = {{1, -1, -1}, {-1, -1, 1}, {-1, 1, -1}, {1, 1, 1}};
@@ -1130,9 +1131,6 @@ void OptimizedSimulation::sdf_collisions(Body& b) {
       X[l] = p_.x[i];
       Y[l] = p_.y[i];
       Z[l] = p_.z[i];
-    }
-    for (int l = 0; l < kLanes; ++l) {  // read only by a code's primitives without a transform
-      Xw[l] = Yw[l] = Zw[l] = 0;
     }
     if (world)
       for (int l = 0; l < kLanes; ++l) {
