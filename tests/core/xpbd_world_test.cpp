@@ -252,9 +252,6 @@ RC_GTEST_PROP(XpbdWorld, MutatedKeyIsRefusedByNameOrGivesAFiniteWorld, ()) {
   }
 }
 
-// Found by MutatedKeyIsRefusedByNameOrGivesAFiniteWorld: a sound mesh placed where rounding
-// flattens its tets was refused as "/bodies/0/mesh: tet 0 has rest volume 0", and a density that
-// underflows the lumped masses as "vertex 0 is in no tet"; each now names the key to change.
 // The scene's "pin": vertices by mesh index, or every vertex the placed body has inside a world
 // box, get inverse mass 0 and velocity 0; the other vertices keep their lumped masses.
 TEST(XpbdWorld, PinnedVerticesByIndexAndByBox) {
@@ -315,6 +312,9 @@ TEST(XpbdWorld, PinErrorsNameTheirPointer) {
   expect("[]", "(accepted)", "");  // nothing pinned
 }
 
+// Found by MutatedKeyIsRefusedByNameOrGivesAFiniteWorld: a sound mesh placed where rounding
+// flattens its tets was refused as "/bodies/0/mesh: tet 0 has rest volume 0", and a density that
+// underflows the lumped masses as "vertex 0 is in no tet"; each now names the key to change.
 TEST(XpbdWorld, PlacementAndDensityErrorsNameTheirKey) {
   auto pointer_of = [](const std::string& key, const std::string& value) {
     try {

@@ -88,6 +88,27 @@ bool all_finite(const SimState& s) {
   return true;
 }
 
+// The largest magnitude the twin's constraints form from a state, in double: an edge's squared
+// length, and per tet the triple product of its edge vectors (6V, the volume constraint's) or, for
+// a Neo-Hookean tet, ‖F‖²_F and det F (F = D_s D_m⁻¹: its C_D² and C_H). Past FLT_MAX (3.4e38)
+// the state is one that float arithmetic cannot step, whatever the door let in.
+double largest_product(const SoftBodyWorld& w, const SimState& s) {
+  double most = 0;
+  for (const auto& e : w.edges) most = std::max(most, (s.x[static_cast<std::size_t>(e[1])] - s.x[static_cast<std::size_t>(e[0])]).squaredNorm());
+  for (std::size_t t = 0; t < w.tets.size(); ++t) {
+    const auto& q = w.tets[t];
+    const Mat3d D = tet_shape_matrix(s.x[static_cast<std::size_t>(q[0])], s.x[static_cast<std::size_t>(q[1])],
+                                     s.x[static_cast<std::size_t>(q[2])], s.x[static_cast<std::size_t>(q[3])]);
+    if (w.nh_mu[t] > 0) {
+      const Mat3d F = D * w.tet_inv_rest[t];
+      most = std::max({most, F.squaredNorm(), std::abs(F.determinant())});
+    } else {
+      most = std::max(most, std::abs(D.determinant()));
+    }
+  }
+  return most;
+}
+
 // The same bound for the first substep of a world with a pinned particle, before any state exists:
 // one substep moves every other particle against the pinned one by up to
 // m = h max|v| + h² |g| + the ground's depth into the body (the ground projection's move), which
@@ -112,27 +133,6 @@ double first_substep_product(const SoftBodyWorld& w) {
         l = std::max(l, (w.x[static_cast<std::size_t>(q[static_cast<std::size_t>(a)])] - w.x[static_cast<std::size_t>(q[static_cast<std::size_t>(b)])]).norm());
     const double f = m * w.tet_inv_rest[t].cwiseAbs().rowwise().sum().maxCoeff();
     most = std::max({most, f * f * f, (l + m) * (l + m) * (l + m)});
-  }
-  return most;
-}
-
-// The largest magnitude the twin's constraints form from a state, in double: an edge's squared
-// length, and per tet the triple product of its edge vectors (6V, the volume constraint's) or, for
-// a Neo-Hookean tet, ‖F‖²_F and det F (F = D_s D_m⁻¹: its C_D² and C_H). Past FLT_MAX (3.4e38)
-// the state is one that float arithmetic cannot step, whatever the door let in.
-double largest_product(const SoftBodyWorld& w, const SimState& s) {
-  double most = 0;
-  for (const auto& e : w.edges) most = std::max(most, (s.x[static_cast<std::size_t>(e[1])] - s.x[static_cast<std::size_t>(e[0])]).squaredNorm());
-  for (std::size_t t = 0; t < w.tets.size(); ++t) {
-    const auto& q = w.tets[t];
-    const Mat3d D = tet_shape_matrix(s.x[static_cast<std::size_t>(q[0])], s.x[static_cast<std::size_t>(q[1])],
-                                     s.x[static_cast<std::size_t>(q[2])], s.x[static_cast<std::size_t>(q[3])]);
-    if (w.nh_mu[t] > 0) {
-      const Mat3d F = D * w.tet_inv_rest[t];
-      most = std::max({most, F.squaredNorm(), std::abs(F.determinant())});
-    } else {
-      most = std::max(most, std::abs(D.determinant()));
-    }
   }
   return most;
 }
