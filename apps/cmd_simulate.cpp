@@ -229,7 +229,10 @@ int cmd_simulate(const std::vector<std::string>& args) {
 
   const int done = failed_frame < 0 ? frames : failed_frame;
   const auto pinned = std::count(world.inv_mass.begin(), world.inv_mass.end(), 0.0);
-  const std::string pinned_note = pinned > 0 ? " (" + std::to_string(pinned) + " pinned)" : "";
+  std::size_t moving = 0;
+  for (const PinMotion& m : world.pin_motions) moving += m.particles.size();
+  const std::string pinned_note =
+      pinned > 0 ? " (" + std::to_string(pinned) + " pinned" + (moving > 0 ? ", " + std::to_string(moving) + " of them moving" : "") + ")" : "";
   std::printf("simulate: %zu bodies, %zu particles%s, %zu edges, %zu tets; %d frames x %d substeps x %d iterations, "
               "backend %s\n",
               world.bodies.size(), world.x.size(), pinned_note.c_str(), world.edges.size(), world.tets.size(), done,

@@ -54,6 +54,9 @@
 // and one of the scene format's pins:
 //   pinned_hang           fixtures/scenes/bunny-hang.json (the bunny hung by the 11 vertices of its
 //                         ears, damping 2/s), 3 s: the most any pinned vertex moved in any frame (m)
+//   spinning_pins         fixtures/scenes/bunny-spin.json (the same ears turned about the vertical at
+//                         2 rad/s: a moving pin group), 3 s: the most any pinned vertex was off its
+//                         path (core/xpbd.h pin_path at t = n h after n substeps) in any frame (m)
 // The recovery error is max(max edge strain, |V/V0 − 1|) at the end, 1 when any tet is still
 // inverted, and infinite when a particle went non-finite or the kinetic energy passed its bound
 // (the energy gravity can supply; the mirror's elastic energy).
@@ -251,6 +254,9 @@ Scenario build(const std::string& name) {
     // Through the scene format: the body's "pin" box (core/xpbd.cpp, pin).
     s.world = build_world(load_scene(std::string(SOFTMARCH_FIXTURES_DIR) + "/scenes/bunny-hang.json"));
     s.frames = 180;
+  } else if (name == "spinning_pins") {
+    s.world = build_world(load_scene(std::string(SOFTMARCH_FIXTURES_DIR) + "/scenes/bunny-spin.json"));
+    s.frames = 180;
   } else if (name == "bunny_on_slab") {
     s.world = bunny_on_slab_world(bunny_path(), 0.1);
     s.frames = 180;
@@ -327,6 +333,22 @@ double measure(const std::string& name, const Scenario& s, Simulation& sim) {
       }
     }
     return moved;
+  }
+  if (name == "spinning_pins") {
+    double off = 0;
+    const double sub = w.physics.dt / w.physics.substeps;
+    for (int f = 1; f <= s.frames; ++f) {
+      sim.step_frame();
+      const double t = static_cast<double>(static_cast<long long>(f) * w.physics.substeps) * sub;
+      const SimState st = sim.state();
+      for (const PinMotion& m : w.pin_motions)
+        for (int i : m.particles) {
+          const auto k = static_cast<std::size_t>(i);
+          if (!st.x[k].allFinite()) return kInf;
+          off = std::max(off, (st.x[k] - pin_path(m, w.x[k], t)).cwiseAbs().maxCoeff());
+        }
+    }
+    return w.pin_motions.empty() ? kInf : off;
   }
   if (name == "block_static_friction") {
     for (int f = 0; f < s.frames; ++f) sim.step_frame();
@@ -541,7 +563,8 @@ const std::vector<std::string>& simulate_scenarios() {
                                                  "time_step_recovery_high", "mirrored_rigid_recovery",
                                                  "mass_ratio_chain_direct", "alternating_bunny_direct", "bunny_on_slab",
                                                  "stiff_neo_hookean_direct", "head_on_collision",
-                                                 "block_friction_iterations", "block_static_friction", "pinned_hang"};
+                                                 "block_friction_iterations", "block_static_friction", "pinned_hang",
+                                                 "spinning_pins"};
   return names;
 }
 

@@ -251,52 +251,78 @@ RenderSettings read_render(const Object& o) {
 
 // "pin": [i, ...] (mesh vertex indices), or {"vertices": [i, ...], "box": {"min": [..], "max": [..]}}
 // with either key or both. The indices' upper bound is the mesh's, checked by build_world.
-void read_pin(const Object& body, Body* b) {
-  const nlohmann::json& pin = body.raw("pin");
-  const nlohmann::json* list = nullptr;
-  std::string list_ptr;
-  if (pin.is_array()) {
-    list = &pin;
-    list_ptr = body.child("pin");
-  } else if (pin.is_object()) {
-    const Object p(pin, body.source(), body.child("pin"));
-    p.only({"vertices", "box"});
-    if (!p.has("vertices") && !p.has("box")) p.fail_here("give \"vertices\" (mesh vertex indices), \"box\" (a world box), or both");
-    if (p.has("vertices")) {
-      list = &p.raw("vertices");
-      list_ptr = p.child("vertices");
-      if (!list->is_array()) p.fail("vertices", "expected an array of vertex indices, got " + json::describe(*list));
-    }
-    if (p.has("box")) {
-      const Object box(p.raw("box"), body.source(), p.child("box"));
-      box.only({"min", "max"});
-      const Vec3d lo = box.vec3("min"), hi = box.vec3("max");
-      for (int k = 0; k < 3; ++k)
-        if (!(lo[k] <= hi[k])) {
-          char buf[160];
-          std::snprintf(buf, sizeof buf, "the box's max %.9g is below its min %.9g", hi[k], lo[k]);
-          throw InputError(body.source(), 0, box.child("max") + "/" + std::to_string(k), buf);
-        }
-      b->pin_box = std::make_pair(lo, hi);
-    }
-  } else {
-    body.fail("pin", "expected an array of vertex indices or an object with \"vertices\" and/or \"box\", got " + json::describe(pin));
-  }
-  if (!list) return;
-  b->pin_vertices_pointer = list_ptr;
+// A vertex index list of a pin group (its indices checked against the mesh by build_world).
+void read_pin_list(const nlohmann::json& list, const std::string& list_ptr, const std::string& source, Body::PinGroup* g) {
+  g->vertices_pointer = list_ptr;
   std::map<long long, std::size_t> seen;  // index -> its position in the list
-  for (std::size_t k = 0; k < list->size(); ++k) {
-    const nlohmann::json& v = (*list)[k];
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const nlohmann::json& v = list[k];
     const std::string at = list_ptr + "/" + std::to_string(k);
-    if (!v.is_number_integer()) throw InputError(body.source(), 0, at, "expected a vertex index (an integer >= 0), got " + json::describe(v));
+    if (!v.is_number_integer()) throw InputError(source, 0, at, "expected a vertex index (an integer >= 0), got " + json::describe(v));
     const long long i = v.get<long long>();
     if (i < 0 || i > std::numeric_limits<int>::max())
-      throw InputError(body.source(), 0, at, "expected a vertex index (an integer >= 0), got " + std::to_string(i));
+      throw InputError(source, 0, at, "expected a vertex index (an integer >= 0), got " + std::to_string(i));
     const auto [it, fresh] = seen.emplace(i, k);
     if (!fresh)
-      throw InputError(body.source(), 0, at,
+      throw InputError(source, 0, at,
                        "vertex " + std::to_string(i) + " is pinned twice (also at " + list_ptr + "/" + std::to_string(it->second) + ")");
-    b->pin_vertices.push_back(static_cast<int>(i));
+    g->vertices.push_back(static_cast<int>(i));
+  }
+}
+
+// One pin group given as an object: "vertices" and/or "box", and its motion.
+Body::PinGroup read_pin_group(const Object& p) {
+  Body::PinGroup g;
+  g.pointer = p.pointer();
+  p.only({"vertices", "box", "velocity", "angular_velocity", "centre"});
+  if (!p.has("vertices") && !p.has("box")) p.fail_here("give \"vertices\" (mesh vertex indices), \"box\" (a world box), or both");
+  if (p.has("vertices")) {
+    const nlohmann::json& list = p.raw("vertices");
+    if (!list.is_array()) p.fail("vertices", "expected an array of vertex indices, got " + json::describe(list));
+    read_pin_list(list, p.child("vertices"), p.source(), &g);
+  }
+  if (p.has("box")) {
+    const Object box(p.raw("box"), p.source(), p.child("box"));
+    box.only({"min", "max"});
+    const Vec3d lo = box.vec3("min"), hi = box.vec3("max");
+    for (int k = 0; k < 3; ++k)
+      if (!(lo[k] <= hi[k])) {
+        char buf[160];
+        std::snprintf(buf, sizeof buf, "the box's max %.9g is below its min %.9g", hi[k], lo[k]);
+        throw InputError(p.source(), 0, box.child("max") + "/" + std::to_string(k), buf);
+      }
+    g.box = std::make_pair(lo, hi);
+  }
+  g.velocity = p.vec3("velocity", Vec3d::Zero());
+  g.angular_velocity = p.vec3("angular_velocity", Vec3d::Zero());
+  if (p.has("centre")) g.centre = p.vec3("centre");
+  return g;
+}
+
+// "pin": an array of vertex indices (one group, held in place), one group as an object, or an
+// array of group objects.
+void read_pin(const Object& body, Body* b) {
+  const nlohmann::json& pin = body.raw("pin");
+  const std::string ptr = body.child("pin");
+  const char* forms =
+      "an array of vertex indices, an object with \"vertices\" and/or \"box\" (and \"velocity\", \"angular_velocity\", "
+      "\"centre\"), or an array of such objects";
+  if (pin.is_object()) {
+    b->pins.push_back(read_pin_group(Object(pin, body.source(), ptr)));
+  } else if (pin.is_array() && !pin.empty() && pin[0].is_object()) {
+    for (std::size_t k = 0; k < pin.size(); ++k) {
+      const std::string at = ptr + "/" + std::to_string(k);
+      if (!pin[k].is_object())
+        throw InputError(body.source(), 0, at, std::string("expected a pin group object like the first, got ") + json::describe(pin[k]));
+      b->pins.push_back(read_pin_group(Object(pin[k], body.source(), at)));
+    }
+  } else if (pin.is_array()) {
+    Body::PinGroup g;
+    g.pointer = ptr;
+    read_pin_list(pin, ptr, body.source(), &g);
+    b->pins.push_back(std::move(g));
+  } else {
+    body.fail("pin", std::string("expected ") + forms + ", got " + json::describe(pin));
   }
 }
 

@@ -62,13 +62,22 @@ struct Body {
   double static_friction = 0.0, dynamic_friction = 0.0;
   std::optional<double> young_modulus;   // Pa, for the Neo-Hookean constraints
   std::optional<double> poisson_ratio;   // in [0, 0.5)
-  // Pinned vertices (inverse mass 0: held where the placement puts them, velocity 0), by mesh
-  // index (input order, 0-based) and/or every vertex the placed body has inside a world box
-  // (bounds included). build_world checks the indices against the mesh and refuses a box that
-  // holds none of its vertices.
-  std::vector<int> pin_vertices;
-  std::string pin_vertices_pointer;  // JSON pointer of the index list, for build_world's errors
-  std::optional<std::pair<Vec3d, Vec3d>> pin_box;  // min, max (m)
+  // Pinned vertices (inverse mass 0), in groups: each group's vertices by mesh index (input order,
+  // 0-based) and/or every vertex the placed body has inside a world box (bounds included). A
+  // group is held where the placement puts it, or, given a velocity or an angular velocity, moved
+  // on the rigid path x(t) = c + v t + R(ω t)(x(0) − c) (core/xpbd.h, PinMotion). build_world
+  // checks the indices against the mesh, refuses a box that holds none of its vertices and a
+  // vertex in two groups.
+  struct PinGroup {
+    std::vector<int> vertices;
+    std::string vertices_pointer;  // JSON pointer of the index list, for build_world's errors
+    std::optional<std::pair<Vec3d, Vec3d>> box;  // min, max (m)
+    std::string pointer;           // the group's JSON pointer ("/bodies/0/pin", "/bodies/0/pin/1")
+    Vec3d velocity = Vec3d::Zero();           // m/s
+    Vec3d angular_velocity = Vec3d::Zero();   // rad/s, about the centre
+    std::optional<Vec3d> centre;              // m, world, at t = 0 (absent: the group's centroid)
+  };
+  std::vector<PinGroup> pins;
 };
 
 struct Physics {

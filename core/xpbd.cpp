@@ -289,47 +289,89 @@ SoftBodyWorld build_world(const Scene& scene) {
       throw InputError(scene.source, 0, where, std::string(e.what()));
     }
     add_body(w, mesh, body, where);
-    pin(w, body, scene.source, "/bodies/" + std::to_string(b));
+    pin(w, body, scene.source);
   }
   return w;
 }
 
-void pin(SoftBodyWorld& w, const Body& body, const std::string& source, const std::string& body_ptr) {
+Vec3d pin_path(const PinMotion& m, const Vec3d& x0, double t) {
+  const Vec3d r = x0 - m.centre, th = m.angular_velocity * t;
+  const double a = th.norm();
+  Vec3d turned = r;
+  if (a > 0) {  // Rodrigues: r cos a + (k × r) sin a + k (k·r)(1 − cos a)
+    const Vec3d k = th / a;
+    turned = r * std::cos(a) + k.cross(r) * std::sin(a) + k * (k.dot(r) * (1 - std::cos(a)));
+  }
+  return m.centre + m.velocity * t + turned;
+}
+
+Vec3d pin_path_velocity(const PinMotion& m, const Vec3d& x0, double t) {
+  return m.velocity + m.angular_velocity.cross(pin_path(m, x0, t) - m.centre - m.velocity * t);
+}
+
+void pin(SoftBodyWorld& w, const Body& body, const std::string& source) {
   const SoftBodyRange& r = w.bodies.back();
   const int n = r.vertex_end - r.vertex_begin;
-  auto hold = [&](int i) {
-    w.inv_mass[static_cast<std::size_t>(i)] = 0;
-    w.v[static_cast<std::size_t>(i)] = Vec3d::Zero();
-  };
-  for (std::size_t k = 0; k < body.pin_vertices.size(); ++k) {
-    const int i = body.pin_vertices[k];
-    if (i >= n)
-      throw InputError(source, 0, body.pin_vertices_pointer + "/" + std::to_string(k),
-                       "vertex " + std::to_string(i) + " is out of range: the mesh " + body.mesh + " has " + std::to_string(n) +
-                           " vertices (0-based)");
-    hold(r.vertex_begin + i);
-  }
-  if (body.pin_box) {
-    const auto& [lo, hi] = *body.pin_box;
-    int held = 0;
-    Vec3d bmin = Vec3d::Constant(std::numeric_limits<double>::infinity()), bmax = -bmin;
-    for (int i = r.vertex_begin; i < r.vertex_end; ++i) {
-      const Vec3d& x = w.x[static_cast<std::size_t>(i)];
-      bmin = bmin.cwiseMin(x);
-      bmax = bmax.cwiseMax(x);
-      if ((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all()) {
-        hold(i);
-        ++held;
+  std::map<int, std::string> group_of;  // a pinned vertex (mesh index) -> its group's pointer
+  for (const Body::PinGroup& g : body.pins) {
+    std::vector<int> held;  // mesh indices, in the order the group names them
+    for (std::size_t k = 0; k < g.vertices.size(); ++k) {
+      const int i = g.vertices[k];
+      if (i >= n)
+        throw InputError(source, 0, g.vertices_pointer + "/" + std::to_string(k),
+                         "vertex " + std::to_string(i) + " is out of range: the mesh " + body.mesh + " has " + std::to_string(n) +
+                             " vertices (0-based)");
+      held.push_back(i);
+    }
+    if (g.box) {
+      const auto& [lo, hi] = *g.box;
+      std::vector<char> listed(static_cast<std::size_t>(n), 0);
+      for (int i : held) listed[static_cast<std::size_t>(i)] = 1;
+      int inside = 0;
+      Vec3d bmin = Vec3d::Constant(std::numeric_limits<double>::infinity()), bmax = -bmin;
+      for (int i = 0; i < n; ++i) {
+        const Vec3d& x = w.x[static_cast<std::size_t>(r.vertex_begin + i)];
+        bmin = bmin.cwiseMin(x);
+        bmax = bmax.cwiseMax(x);
+        if ((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all()) {
+          ++inside;
+          if (!listed[static_cast<std::size_t>(i)]) held.push_back(i);
+        }
+      }
+      if (inside == 0) {
+        char buf[320];
+        std::snprintf(buf, sizeof buf,
+                      "the box [%.6g, %.6g, %.6g] to [%.6g, %.6g, %.6g] holds none of the body's %d vertices, which the placement puts "
+                      "in [%.6g, %.6g, %.6g] to [%.6g, %.6g, %.6g]",
+                      lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z(), n, bmin.x(), bmin.y(), bmin.z(), bmax.x(), bmax.y(), bmax.z());
+        throw InputError(source, 0, g.pointer + "/box", buf);
       }
     }
-    if (held == 0) {
-      char buf[320];
-      std::snprintf(buf, sizeof buf,
-                    "the box [%.6g, %.6g, %.6g] to [%.6g, %.6g, %.6g] holds none of the body's %d vertices, which the placement puts "
-                    "in [%.6g, %.6g, %.6g] to [%.6g, %.6g, %.6g]",
-                    lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z(), n, bmin.x(), bmin.y(), bmin.z(), bmax.x(), bmax.y(), bmax.z());
-      throw InputError(source, 0, body_ptr + "/pin/box", buf);
+    for (int i : held) {
+      const auto [it, fresh] = group_of.emplace(i, g.pointer);
+      if (!fresh)
+        throw InputError(source, 0, g.pointer,
+                         "vertex " + std::to_string(i) + " is in two pin groups (also in " + it->second + "); a vertex follows one path");
     }
+    const bool moves = g.velocity != Vec3d::Zero() || g.angular_velocity != Vec3d::Zero();
+    PinMotion m;
+    if (moves) {
+      m.velocity = g.velocity;
+      m.angular_velocity = g.angular_velocity;
+      if (g.centre) {
+        m.centre = *g.centre;
+      } else {
+        for (int i : held) m.centre += w.x[static_cast<std::size_t>(r.vertex_begin + i)];
+        m.centre /= static_cast<double>(held.size());
+      }
+    }
+    for (int i : held) {
+      const auto k = static_cast<std::size_t>(r.vertex_begin + i);
+      w.inv_mass[k] = 0;
+      w.v[k] = moves ? pin_path_velocity(m, w.x[k], 0.0) : Vec3d::Zero();
+      if (moves) m.particles.push_back(r.vertex_begin + i);
+    }
+    if (moves) w.pin_motions.push_back(std::move(m));
   }
 }
 

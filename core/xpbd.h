@@ -41,6 +41,16 @@ struct SoftBodyRange {
   std::array<int, 3> first_overlap_face{-1, -1, -1};
 };
 
+// A rigid path for pinned particles: x(t) = c + v t + R(ω t)(x(0) − c), R(θ) the turn by |θ| about
+// θ/|θ| (right-handed), c the centre at t = 0 (world, m), v in m/s, ω in rad/s.
+struct PinMotion {
+  std::vector<int> particles;
+  Vec3d centre = Vec3d::Zero(), velocity = Vec3d::Zero(), angular_velocity = Vec3d::Zero();
+};
+// Where a particle that starts at x0 is at time t (s) on the motion's path, and its velocity there.
+Vec3d pin_path(const PinMotion& m, const Vec3d& x0, double t);
+Vec3d pin_path_velocity(const PinMotion& m, const Vec3d& x0, double t);
+
 // Everything a backend needs to step a world. Built from a scene by build_world(), or by hand in
 // tests (a chain of particles and edges needs no tets).
 struct SoftBodyWorld {
@@ -59,6 +69,10 @@ struct SoftBodyWorld {
   std::vector<Mat3d> tet_inv_rest;        // D_m⁻¹, D_m = [x1−x0, x2−x0, x3−x0] at rest
   std::vector<double> nh_mu, nh_lambda;   // Pa (μ and λ' = λ + μ); 0: no Neo-Hookean pair
   std::vector<SoftBodyRange> bodies;
+  // Pinned particles that move (scene "pin" groups with a velocity or an angular velocity): each
+  // listed particle (inverse mass 0) is at pin_path(motion, x[i], t) at time t, x[i] above being
+  // its position at t = 0. Every backend sets them at the end of each substep's predict.
+  std::vector<PinMotion> pin_motions;
   Physics physics;
   std::optional<SdfNode> sdf;  // the SDF world particles collide with (absent: none)
 };
@@ -71,11 +85,12 @@ SoftBodyWorld build_world(const Scene& scene);
 // The same for one tet mesh already in memory (tests): placement taken from `body`.
 void add_body(SoftBodyWorld& world, const TetMesh& mesh, const Body& body, const std::string& where);
 
-// Pins the vertices `body` names (Body::pin_vertices, Body::pin_box) of the world's last body, the
-// one add_body added for it: inverse mass 0 and velocity 0. build_world calls it; errors (an index
-// past the mesh's vertices, a box that holds none of them) name `source` and the JSON pointer under
-// `body_ptr` ("/bodies/0").
-void pin(SoftBodyWorld& world, const Body& body, const std::string& source, const std::string& body_ptr);
+// Pins the vertices `body` names (Body::pins) of the world's last body, the one add_body added for
+// it: inverse mass 0, and velocity 0, or for a group that moves its path's velocity at t = 0 (the
+// group then becomes a PinMotion of world.pin_motions). build_world calls it; errors (an index past
+// the mesh's vertices, a box that holds none of them, a vertex in two groups) name `source` and the
+// group's JSON pointer.
+void pin(SoftBodyWorld& world, const Body& body, const std::string& source);
 
 // The world's bodies, or for a world built by hand without any, one body of everything.
 std::vector<SoftBodyRange> body_ranges(const SoftBodyWorld& world);

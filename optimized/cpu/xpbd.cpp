@@ -491,6 +491,13 @@ struct Body {
   int calm_frames = 0;   // frames in a row with every particle slower than physics.sleep_speed
   bool asleep = false;
   float mu_s = 0, mu_d = 0;
+  // The body's particles on a moving pin's path (world.pin_motions): set at each predict's end to
+  // the path's point, in double, rounded relative to the origin. A body with any never sleeps.
+  struct Driven {
+    int particle, motion;
+    Vec3d x0;  // its position at t = 0
+  };
+  std::vector<Driven> driven;
   EdgeSoA edges;
   TetSoA tets;
   // sdf_collisions' scratch, kept so that a sweep allocates nothing: the SDF parts near the
@@ -530,8 +537,8 @@ class OptimizedSimulation final : public Simulation {
   // then velocities, the contact velocity pass and damping. The positions: begin_substep (predict,
   // λ and contacts cleared), `iterations` sweeps, end_sweeps (kinetic friction); an island runs
   // the body pass after each sweep (step_island).
-  void substep_positions(Body& b);
-  void begin_substep(Body& b);
+  void substep_positions(Body& b, int s);
+  void begin_substep(Body& b, int s);  // s: the substep's index in the frame
   void sweep(Body& b, bool first);
   void end_sweeps(Body& b);
   void substep_velocities(Body& b);
@@ -638,6 +645,8 @@ class OptimizedSimulation final : public Simulation {
   bool has_sdf_ = false;
   float sdf_inv_L_ = 1;
   int contacts_ = 0;
+  std::vector<PinMotion> pin_motions_;
+  long long frames_done_ = 0;  // the moving pins' time: (frames_done_ · substeps + s + 1) · h
 };
 
 Body::NearPart OptimizedSimulation::near_part(Body& b, int k) const {
@@ -877,6 +886,9 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     if (b.tets.any_nh && b.tets.any_volume)
       throw std::invalid_argument("optimized xpbd: a body mixes Neo-Hookean and volume tets");
     b.index = static_cast<int>(bodies_.size());
+    for (std::size_t m = 0; m < w.pin_motions.size(); ++m)
+      for (int i : w.pin_motions[m].particles)
+        if (i >= b.v_begin && i < b.v_end) b.driven.push_back({i, static_cast<int>(m), w.x[static_cast<std::size_t>(i)]});
     bodies_.push_back(std::move(b));
   }
   // Each body's origin: its box's centre rounded to kOriginGrid (a body of no particle keeps 0).
@@ -887,6 +899,7 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
                &w.x);
   }
   if (!bodies_.empty()) O_ = Vec3d(bodies_[0].ox, bodies_[0].oy, bodies_[0].oz);
+  pin_motions_ = w.pin_motions;
   if (w.physics.body_contacts && bodies_.size() >= 2) {
     body_contacts_.emplace(w);
     if (body_contacts_->bodies() != static_cast<int>(bodies_.size()))
@@ -1211,7 +1224,7 @@ void OptimizedSimulation::sdf_collisions(Body& b) {
 void OptimizedSimulation::step_body(Body& b) {
   for (int s = 0; s < ph_.substeps; ++s) {
     if (watch_escape_ && escaped_.load(std::memory_order_relaxed)) return;  // the frame is stepped again
-    substep_positions(b);
+    substep_positions(b, s);
     substep_velocities(b);
   }
 }
@@ -1241,8 +1254,8 @@ void OptimizedSimulation::soften_inverted(Body& b) {
 
 // A body stepping alone: where a body pass would take its box (after each sweep, and after the
 // kinetic friction before the last pass), the box must lie in its grown box (note_escape).
-void OptimizedSimulation::substep_positions(Body& b) {
-  begin_substep(b);
+void OptimizedSimulation::substep_positions(Body& b, int s) {
+  begin_substep(b, s);
   for (int it = 0; it < ph_.iterations; ++it) {
     sweep(b, it == 0);
     if (watch_escape_ && it + 1 < ph_.iterations) note_escape(b);
@@ -1301,7 +1314,7 @@ void OptimizedSimulation::note_escape(const Body& b) {
   if (!inside) escaped_.store(true, std::memory_order_relaxed);
 }
 
-void OptimizedSimulation::begin_substep(Body& b) {
+void OptimizedSimulation::begin_substep(Body& b, int s) {
   const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
   const float h = h_;
   const float gx = static_cast<float>(ph_.gravity.x()), gy = static_cast<float>(ph_.gravity.y()),
@@ -1339,6 +1352,17 @@ void OptimizedSimulation::begin_substep(Body& b) {
       p_.x[i] += h * p_.vx[i];
       p_.y[i] += h * p_.vy[i];
       p_.z[i] += h * p_.vz[i];
+    }
+    // the moving pins' particles to their path's point at the substep's end (the reference's t)
+    if (!b.driven.empty()) {
+      const double t = static_cast<double>(frames_done_ * ph_.substeps + s + 1) * (ph_.dt / ph_.substeps);
+      for (const Body::Driven& d : b.driven) {
+        const Vec3d x = pin_path(pin_motions_[static_cast<std::size_t>(d.motion)], d.x0, t);
+        const auto k = static_cast<std::size_t>(d.particle);
+        p_.x[k] = static_cast<float>(x.x() - b.ox);
+        p_.y[k] = static_cast<float>(x.y() - b.oy);
+        p_.z[k] = static_cast<float>(x.z() - b.oz);
+      }
     }
     // 2. contacts cleared (λ = 0: the first sweep takes it so, solve_edges)
     // 2b. inversion recovery: soften the edges of the tets that were inverted
@@ -1528,7 +1552,7 @@ void OptimizedSimulation::step_island(const std::vector<int>& island) {
   for (int s = 0; s < ph_.substeps; ++s) {
     if (watch_escape_ && escaped_.load(std::memory_order_relaxed)) return;  // the frame is stepped again
     for (int k : island) held_[static_cast<std::size_t>(k)].clear();  // the substep's contacts
-    each([&](Body& b) { begin_substep(b); });
+    each([&](Body& b) { begin_substep(b, s); });
     for (int it = 0; it < ph_.iterations; ++it) {
       const bool last = it + 1 == ph_.iterations;
       each([&](Body& b) {
@@ -1744,7 +1768,7 @@ void OptimizedSimulation::step_frame() {
   if (ph_.sleep_speed > 0)
     tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) {
       Body& b = bodies_[k];
-      if (b.asleep) return;
+      if (b.asleep || !b.driven.empty()) return;
       // Sleep: every particle of the body slower than sleep_speed for sleep_frames frames.
       const float v2 = static_cast<float>(ph_.sleep_speed * ph_.sleep_speed);
       bool calm = true;
@@ -1760,6 +1784,7 @@ void OptimizedSimulation::step_frame() {
   int c = 0;
   for (char t : touched_) c += t;
   contacts_ = c;
+  ++frames_done_;
 }
 
 SimState OptimizedSimulation::state() const {

@@ -21,6 +21,9 @@
 //     generateClusters(8 / 32 / 128)): the bunny lands and rests, then slides across the slab
 //     (its centre 0.2 m in 1.3 s and 0.67 m in 2.3 s at 32 clusters) and falls off it, at 8
 //     clusters by frame 110;
+//   - moving pins (world.pin_motions): their nodes have mass 0, and before each substep (Bullet's
+//     pre-tick callback) their velocity is set to take them to their path's point at the substep's
+//     end, (pin_path(t + h) − x) / h, which btSoftBody::predictMotion moves a massless node by;
 //   - the SDF world: each of its objects (core union_objects: the nodes below plain unions) becomes
 //     a static rigid body with the primitive's Bullet shape (shapes.h; a plane is a thick box), so
 //     a world of spheres, boxes, capsules, capped cylinders and planes collides as the XPBD solvers'
@@ -144,6 +147,11 @@ class BulletSimulation final : public Simulation {
       bodies_.push_back(sb);
       begins_.push_back(r.vertex_begin);
     }
+    for (std::size_t m = 0; m < w.pin_motions.size(); ++m)
+      for (int i : w.pin_motions[m].particles)
+        for (std::size_t b = 0; b < bodies_.size(); ++b)
+          if (i >= begins_[b] && i - begins_[b] < bodies_[b]->m_nodes.size()) driven_.push_back({static_cast<int>(b), i - begins_[b], i, static_cast<int>(m)});
+    if (!driven_.empty()) world_->setInternalTickCallback(&BulletSimulation::pre_tick, this, /*isPreTick=*/true);
   }
 
   ~BulletSimulation() override {
@@ -178,6 +186,23 @@ class BulletSimulation final : public Simulation {
   }
 
  private:
+  // Before each substep: the moving pins' nodes' velocities, to their path's point at its end.
+  static void pre_tick(btDynamicsWorld* world, btScalar step) {
+    auto* self = static_cast<BulletSimulation*>(world->getWorldUserInfo());
+    ++self->ticks_;
+    const double t = static_cast<double>(self->ticks_) * (self->w_.physics.dt / self->w_.physics.substeps);
+    for (const Driven& d : self->driven_) {
+      btSoftBody::Node& nd = self->bodies_[static_cast<std::size_t>(d.body)]->m_nodes[d.node];
+      const Vec3d x = pin_path(self->w_.pin_motions[static_cast<std::size_t>(d.motion)], self->w_.x[static_cast<std::size_t>(d.particle)], t);
+      nd.m_v = bt((x - Vec3d(nd.m_x.x(), nd.m_x.y(), nd.m_x.z())) / static_cast<double>(step));
+    }
+  }
+  struct Driven {
+    int body, node, particle, motion;
+  };
+  std::vector<Driven> driven_;
+  long long ticks_ = 0;  // substeps stepped
+
   SoftBodyWorld w_;
   std::unique_ptr<btSoftBodyRigidBodyCollisionConfiguration> config_;
   std::unique_ptr<btCollisionDispatcher> dispatcher_;

@@ -15,7 +15,9 @@
 // The loop, per frame of length dt, with h = dt / substeps (Algorithm 2 of [M20] without rigid
 // bodies):
 //   for each substep:
-//     1. predict:     v += h g;  x_prev = x;  x += h v          (pinned particles, w = 0, stay)
+//     1. predict:     v += h g;  x_prev = x;  x += h v          (pinned particles, w = 0, stay;
+//                     a moving pin's particles go to their path's point at the substep's end,
+//                     pin_path(t + h), core/xpbd.h)
 //     2. λ = 0 for every constraint                              ([M16] Alg. 1 line 5, per substep)
 //     2b. inversion recovery: the edges of every tet whose volume constraint saw V ≤ 0 in the last
 //        sweep before (or, for the first substep, in the initial state) are softened for this
@@ -364,6 +366,10 @@ void ReferenceSimulation::substep(double h) {
     v_[i] += h * ph.gravity;
     x_[i] += h * v_[i];
   }
+  ++substeps_done_;
+  const double t_end = static_cast<double>(substeps_done_) * h;
+  for (const PinMotion& m : w_.pin_motions)
+    for (int i : m.particles) x_[static_cast<std::size_t>(i)] = pin_path(m, w_.x[static_cast<std::size_t>(i)], t_end);
   // 2. λ = 0, contacts cleared (the direct solve keeps the Neo-Hookean pair's last ones, direct.cpp)
   if (ph.solver == Physics::Solver::Direct) {
     lambda_dev_prev_ = lambda_dev_;

@@ -94,6 +94,7 @@ class ReferenceSimulation final : public Simulation {
   void body_pass(bool last);
   void direct_edge_pass();
   int contacts_ = 0;
+  long long substeps_done_ = 0;  // since the start: the moving pins' time is substeps_done_ · h
   // The direct solve's solves in this frame, and those whose active set did not settle within its
   // cap of passes (the last pass's solution is used).
   int direct_solves_ = 0, direct_capped_ = 0;

@@ -302,7 +302,7 @@ TEST(XpbdWorld, PinErrorsNameTheirPointer) {
   expect("[-1]", "/bodies/0/pin/0", "expected a vertex index (an integer >= 0), got -1");
   expect("[1.5]", "/bodies/0/pin/0", "got the number 1.5");
   expect("[4294967296]", "/bodies/0/pin/0", "expected a vertex index");
-  expect(R"("ears")", "/bodies/0/pin", "expected an array of vertex indices or an object");
+  expect(R"("ears")", "/bodies/0/pin", "expected an array of vertex indices, an object with");
   expect("{}", "/bodies/0/pin", R"(give "vertices")");
   expect(R"({"vertices": 3})", "/bodies/0/pin/vertices", "expected an array of vertex indices");
   expect(R"({"box": {"min": [0, 0, 0], "max": [1, -1, 1]}})", "/bodies/0/pin/box/max/1", "the box's max -1 is below its min 0");
@@ -310,7 +310,90 @@ TEST(XpbdWorld, PinErrorsNameTheirPointer) {
   expect(R"({"box": {"min": [0, 0, 0]}})", "/bodies/0/pin/box/max", "missing");
   expect(R"({"box": {"min": [0, 0, 0], "max": [1, 1, 1], "size": 1}})", "/bodies/0/pin/box/size", "unknown key");
   expect("[]", "(accepted)", "");  // nothing pinned
+  // Groups (an array of objects) and their motion.
+  expect(R"([{"vertices": [1]}, 2])", "/bodies/0/pin/1", "expected a pin group object like the first, got the number 2");
+  expect(R"([{"vertices": [1]}, {"vertices": [2, 1]}])", "/bodies/0/pin/1",
+         "vertex 1 is in two pin groups (also in /bodies/0/pin/0)");
+  expect(R"([{"vertices": [1]}, {"box": {"min": [5, 5, 5], "max": [6, 6, 6]}}])", "/bodies/0/pin/1/box", "holds none");
+  expect(R"([{"vertices": [1]}, {"vertices": [400]}])", "/bodies/0/pin/1/vertices/0", "vertex 400 is out of range");
+  expect(R"({"vertices": [1], "velocity": [1, 0]})", "/bodies/0/pin/velocity", "");
+  expect(R"({"vertices": [1], "spin": [1, 0, 0]})", "/bodies/0/pin/spin", "unknown key");
+  expect(R"({"vertices": [1], "angular_velocity": "fast"})", "/bodies/0/pin/angular_velocity", "");
+  expect(R"({"vertices": [1], "velocity": [0, 1, 0], "centre": [0, 0, 0]})", "(accepted)", "");
 }
+
+// The rigid path of a moving pin group: x(t) = c + v t + R(ω t)(x(0) − c), against the closed
+// form of a turn about z and a turn about a tilted axis taken as a matrix (Eigen's AngleAxis), to
+// 1e-15 and 1e-14 m (a few roundings of coordinates of size 1 to 3).
+TEST(XpbdWorld, PinPathIsTheRigidMotion) {
+  PinMotion m;
+  m.centre = Vec3d(1, 2, 3);
+  m.velocity = Vec3d(0.5, 0, -0.25);
+  m.angular_velocity = Vec3d(0, 0, 2.0);  // rad/s about z
+  const Vec3d x0 = m.centre + Vec3d(0.3, 0, 0.1);
+  for (double t : {0.0, 0.1, 0.75, 3.0}) {
+    const Vec3d want = m.centre + m.velocity * t + Vec3d(0.3 * std::cos(2 * t), 0.3 * std::sin(2 * t), 0.1);
+    EXPECT_LT((pin_path(m, x0, t) - want).norm(), 1e-14) << t;
+    const Vec3d want_v = m.velocity + Vec3d(-0.6 * std::sin(2 * t), 0.6 * std::cos(2 * t), 0);
+    EXPECT_LT((pin_path_velocity(m, x0, t) - want_v).norm(), 1e-14) << t;
+  }
+  m.angular_velocity = Vec3d(0.3, -1.1, 0.7);
+  const Vec3d y0(-0.4, 0.9, 2.2);
+  for (double t : {0.2, 1.3}) {
+    const Eigen::AngleAxisd turn(m.angular_velocity.norm() * t, m.angular_velocity.normalized());
+    const Vec3d want = m.centre + m.velocity * t + turn.toRotationMatrix() * (y0 - m.centre);
+    EXPECT_LT((pin_path(m, y0, t) - want).norm(), 1e-14) << t;
+    // The velocity is the path's derivative: against a central difference, whose error is the
+    // third derivative's |ω|³ r times δ²/6 = 2.8 · 1.6 · 1e-8 / 6 ≈ 7.5e-9 m/s, plus rounding
+    // 1e-16 / δ = 1e-12.
+    const double d = 1e-4;
+    const Vec3d fd = (pin_path(m, y0, t + d) - pin_path(m, y0, t - d)) / (2 * d);
+    EXPECT_LT((pin_path_velocity(m, y0, t) - fd).norm(), 2e-8) << t;
+  }
+}
+
+// Pin groups: each group's vertices pinned; a group with a velocity or an angular velocity becomes
+// a PinMotion about its centroid (or the centre given), its vertices starting at its path's
+// velocity; a static group none.
+TEST(XpbdWorld, MovingPinGroupsBecomePinMotions) {
+  const std::string mesh = kBunny + ".node";
+  const SoftBodyWorld w = build_world(parse_scene(R"({"bodies": [{"mesh": ")" + mesh + R"(", "velocity": [0, 0, 2], "pin": [
+      {"vertices": [0, 1]},
+      {"vertices": [2, 3], "velocity": [1, 0, 0]},
+      {"vertices": [4], "box": {"min": [-1, 0.4, -1], "max": [1, 1, 1]}, "angular_velocity": [0, 3, 0]},
+      {"vertices": [5], "angular_velocity": [0, 0, 1], "centre": [0, 0, 0]}]}]})",
+                                                  "s.json"));
+  ASSERT_EQ(w.pin_motions.size(), 3u);
+  for (std::size_t i : {0u, 1u}) {
+    EXPECT_EQ(w.inv_mass[i], 0);
+    EXPECT_EQ(w.v[i], Vec3d::Zero());
+  }
+  EXPECT_EQ(w.pin_motions[0].particles, (std::vector<int>{2, 3}));
+  EXPECT_EQ(w.pin_motions[0].centre, (w.x[2] + w.x[3]) / 2);
+  EXPECT_EQ(w.v[2], Vec3d(1, 0, 0));
+  const PinMotion& spin = w.pin_motions[1];
+  ASSERT_FALSE(spin.particles.empty());
+  EXPECT_EQ(spin.particles.front(), 4);
+  EXPECT_GT(spin.particles.size(), 1u) << "the box adds the vertices above y = 0.4";
+  Vec3d c = Vec3d::Zero();
+  for (int i : spin.particles) {
+    const auto k = static_cast<std::size_t>(i);
+    c += w.x[k];
+    EXPECT_EQ(w.inv_mass[k], 0);
+    EXPECT_LT((w.v[k] - Vec3d(0, 3, 0).cross(w.x[k] - spin.centre)).norm(), 1e-14);
+  }
+  EXPECT_LT((c / static_cast<double>(spin.particles.size()) - spin.centre).norm(), 1e-15);
+  EXPECT_EQ(w.pin_motions[2].centre, Vec3d::Zero());
+  EXPECT_LT((w.v[5] - Vec3d(-w.x[5].y(), w.x[5].x(), 0)).norm(), 1e-15);
+  int held = 0;
+  for (double wi : w.inv_mass) held += wi == 0;
+  EXPECT_EQ(static_cast<std::size_t>(held), 5 + spin.particles.size());  // 0-3, the spinning group, 5
+  for (std::size_t i = 6; i < w.x.size(); ++i)
+    if (w.inv_mass[i] > 0) {
+      EXPECT_EQ(w.v[i], Vec3d(0, 0, 2)) << i;
+    }
+}
+
 
 // Found by MutatedKeyIsRefusedByNameOrGivesAFiniteWorld: a sound mesh placed where rounding
 // flattens its tets was refused as "/bodies/0/mesh: tet 0 has rest volume 0", and a density that

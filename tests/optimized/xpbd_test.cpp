@@ -821,6 +821,34 @@ TEST(XpbdTwin, RestingBodyFallsAsleep) {
   EXPECT_LT(max_difference(b, awake->state()), 1e-3 * 5.0 + 1e-6);
 }
 
+// A body on a moving pin never sleeps: the bunny resting on the ground, one vertex pinned and
+// moving at 0.01 mm/s, 1% of the sleep speed of 1 mm/s. Were it put to sleep (every particle below
+// the sleep speed for 30 frames, as in RestingBodyFallsAsleep), its pin would stop on its path;
+// awake, the pinned vertex is on the path after 300 frames (5 s: 0.05 mm along x) within the float
+// rounding of its coordinates relative to the body's origin, ½ ulp of 1 m a coordinate.
+TEST(XpbdTwin, BodyOnAMovingPinNeverSleeps) {
+  SoftBodyWorld w = bunnies(1, false, 0, 0.8);
+  double ymin = kInf;
+  for (const auto& p : w.x) ymin = std::min(ymin, p.y());
+  for (auto& p : w.x) p.y() -= ymin;  // on the ground
+  w.physics.damping = 5;
+  w.physics.sleep_speed = 1e-3;
+  w.physics.sleep_frames = 30;
+  PinMotion slow;
+  slow.particles = {0};
+  slow.centre = w.x[0];
+  slow.velocity = Vec3d(1e-5, 0, 0);
+  w.pin_motions = {slow};
+  w.inv_mass[0] = 0;
+  w.v[0] = slow.velocity;
+  auto sim = opt::make_optimized_simulation(w);
+  for (int f = 0; f < 300; ++f) sim->step_frame();
+  const SimState s = sim->state();
+  const double t = 300 * w.physics.substeps * (w.physics.dt / w.physics.substeps);
+  EXPECT_LT((s.x[0] - pin_path(slow, w.x[0], t)).norm(), 6e-8 * std::sqrt(3.0));
+  EXPECT_GT(s.x[0].x() - w.x[0].x(), 4.9e-5) << "the pin went on moving";
+}
+
 // Body against body in the optimized solver: the reference's routine between the substep's two
 // halves. A bunny dropped onto a slab lying on the ground (conform::bunny_on_slab_world).
 namespace {

@@ -303,3 +303,63 @@ TEST(SimulateBackends, PinnedVerticesHoldOnEveryBackend) {
                 backend->name().c_str(), moved, com, com0, d.kinetic_energy, d.max_edge_strain, d.inverted_tets);
   }
 }
+
+// Moving pins on every backend: the coarse bunny hung by its ears (the box above y = 1.4 m), which
+// turn about the vertical through their centroid at 2 rad/s while moving at 0.2 m/s along x, for
+// 1 s (60 frames of 10 substeps, t = 600 h). The pinned vertices must be on their path: the
+// reference sets them there in double (0); the optimized backend rounds them relative to its
+// body's origin into float, ½ ulp of 1 m = 6e-8 m, and back (1.2e-7 m as above); Bullet (float)
+// moves a massless node by v h with v = (target − x) / h, each a float rounding of coordinates
+// below 2 m (1.2e-7 m), 3 of them: 3.6e-7 m. The body turns with its ears: the horizontal offset of
+// its free vertices' centre from the ears' centroid turns the same way, by more than half the
+// ears' 2 rad and less than 1.5 times it. Not by exactly 2 rad: the body starts upright with its
+// centre off the ears' vertical, so it also swings toward hanging below them, which turns that
+// offset too (the three backends: 1.51 to 1.54 rad). A backend that dropped the turn would give
+// about 0, one that turned the wrong way a negative angle (below, 2π less).
+TEST(SimulateBackends, MovingPinsFollowTheirPathOnEveryBackend) {
+  conform::register_all_backends();
+  const SoftBodyWorld w = build_world(parse_scene(R"({"bodies": [{"mesh": ")" + kBunny + R"(.node", "translate": [0, 1, 0],
+      "edge_compliance": 1e-6, "volume_compliance": 0, "pin": {"box": {"min": [-1, 1.4, -1], "max": [1, 2, 1]},
+      "velocity": [0.2, 0, 0], "angular_velocity": [0, 2, 0]}}],
+      "physics": {"damping": 2}})", "s.json"));
+  ASSERT_EQ(w.pin_motions.size(), 1u);
+  const PinMotion& m = w.pin_motions[0];
+  ASSERT_EQ(m.particles.size(), 11u);
+  const double t = 600 * (w.physics.dt / w.physics.substeps);
+  auto free_centre = [&](const std::vector<Vec3d>& x) {
+    Vec3d c = Vec3d::Zero();
+    int free = 0;
+    for (std::size_t i = 0; i < w.x.size(); ++i)
+      if (w.inv_mass[i] > 0) {
+        c += x[i];
+        ++free;
+      }
+    return Vec3d(c / free);
+  };
+  const Vec3d pins_end = m.centre + m.velocity * t;  // the ears' centroid moves with the path's centre
+  const Vec3d r0 = free_centre(w.x) - m.centre;
+  for (const auto& backend : Registry::instance().simulate()) {
+    std::string why;
+    auto sim = backend->create(w, &why);
+    ASSERT_NE(sim, nullptr) << backend->name() << ": " << why;
+    for (int f = 0; f < 60; ++f) sim->step_frame();
+    const SimState& s = sim->state();
+    const double tol = backend->name() == "reference" ? 0.0 : backend->name() == "optimized" ? 1.2e-7 : 3.6e-7;
+    double off = 0;
+    for (int i : m.particles) {
+      const auto k = static_cast<std::size_t>(i);
+      off = std::max(off, (s.x[k] - pin_path(m, w.x[k], t)).cwiseAbs().maxCoeff());
+    }
+    EXPECT_LE(off, tol) << backend->name();
+    const Vec3d r = free_centre(s.x) - pins_end;
+    // the turn about +y from r0 to r, of their horizontal parts, in [0, 2π)
+    double turned = std::atan2(r0.z() * r.x() - r0.x() * r.z(), r0.x() * r.x() + r0.z() * r.z());
+    if (turned < 0) turned += 2 * kPi;
+    const FrameDiagnostics d = diagnose(w, s, 60, t);
+    EXPECT_EQ(d.non_finite, 0) << backend->name();
+    EXPECT_GT(turned, 1.0) << backend->name();
+    EXPECT_LT(turned, 3.0) << backend->name();
+    std::printf("%s: pinned vertices %.3g m off their path; the body turned %.3f rad (the ears 2); edge strain %.3g, inverted %d\n",
+                backend->name().c_str(), off, turned, d.max_edge_strain, d.inverted_tets);
+  }
+}

@@ -144,6 +144,92 @@ TEST(XpbdPhysics, SpringPeriodAndDecay) {
   EXPECT_NEAR(energy / energy0, std::pow(1 + z * z, -600.0), 2 * z);
 }
 
+// Moving pins (scene "pin" groups with a velocity: PinMotion). XPBD's predict, projections and
+// velocity update use differences of positions only, so it is Galilean invariant: a chain whose
+// top pin moves at a constant u, every particle starting at u, is the static chain's motion plus
+// u t. No damping (the drag v *= 1 − damping h is toward the world's rest, not the chain's). The
+// chain starts unstretched and swings about its sag for 2 s (1200 substeps). In exact arithmetic
+// the difference is 0; in double each substep rounds ~40 operations on coordinates below 2.5 m
+// (half an ulp: 2.2e-16 m), and the chain's modes do not grow (implicit Euler damps them), so the
+// difference stays below 1200 · 40 · 2.2e-16 = 1.1e-11 m; asserted 1e-10 m.
+TEST(XpbdPhysics, MovingPinIsGalileanInvariant) {
+  const int n = 10;
+  const SoftBodyWorld still = chain(n, 0.1, 0.1, 1e-3);
+  SoftBodyWorld moving = still;
+  const Vec3d u(0.7, 0.3, -0.4);
+  for (Vec3d& v : moving.v) v = u;
+  PinMotion top;
+  top.particles = {0};
+  top.centre = moving.x[0];
+  top.velocity = u;
+  moving.pin_motions = {top};
+  ref::ReferenceSimulation a(still), b(moving);
+  double worst = 0, worst_v = 0;
+  for (int f = 1; f <= 120; ++f) {
+    a.step_frame();
+    b.step_frame();
+    const double t = f * still.physics.dt;
+    const SimState sa = a.state(), sb = b.state();
+    for (std::size_t i = 0; i <= static_cast<std::size_t>(n); ++i) {
+      worst = std::max(worst, (sb.x[i] - (sa.x[i] + u * t)).norm());
+      worst_v = std::max(worst_v, (sb.v[i] - (sa.v[i] + u)).norm());
+    }
+  }
+  const SimState sa = a.state();
+  std::printf("moving top pin: worst |x - (x_still + u t)| %.3g m, |v - (v_still + u)| %.3g m/s; the still chain's end at %.4f m\n",
+              worst, worst_v, sa.x.back().y());
+  EXPECT_LT(worst, 1e-10);
+  // Velocities are differences over h = 1/600 s: the same rounding divided by h.
+  EXPECT_LT(worst_v, 1e-10 * 600);
+  EXPECT_LT(sa.x.back().y(), -1.0) << "the still chain sagged below its rest length";
+}
+
+// A mass on a spring whose pinned end starts to move away at a constant speed u (no gravity):
+// relative to the pin the extension obeys e'' = −ω² e with e(0) = 0, e'(0) = u, so the spring
+// stretches at most by u/ω = u √(m α), a quarter period after the start. One XPBD iteration per
+// substep on this linear constraint is exactly implicit Euler on (e, e'), in the pin's frame (the
+// pin's motion is exact and the constraint sees only the difference; see SpringPeriodAndDecay):
+//   e_{k+1} = (e_k + h w_k) / (1 + z²),  w_{k+1} = (e_{k+1} − e_k) / h,  e_0 = 0, w_0 = u, z = ω h,
+// which the simulation must reproduce to rounding (1e-12 m over the 150 substeps). Against the
+// continuum: implicit Euler's amplitude falls by (1 + z²)^(−1/2) a step, so at the first peak,
+// k ≈ π/(2z) steps in, by exp(−π z / 4) to first order in z; the peak's sampling between substeps
+// and the phase error add O(z²) (z = 1/60: 2.8e-4), so 1e-3 relative after dividing out the decay.
+TEST(XpbdPhysics, SpringPulledByAMovingPinStretchesByUOverOmega) {
+  const double m = 1, alpha = 0.01, u = 0.3;  // ω = 10 rad/s: the peak 0.03 m at t ≈ 0.157 s
+  SoftBodyWorld w;
+  w.x = {Vec3d(0, 0, 0), Vec3d(1, 0, 0)};
+  w.v = {Vec3d(-u, 0, 0), Vec3d::Zero()};
+  w.inv_mass = {0, 1 / m};
+  w.edges = {{0, 1}};
+  w.edge_rest = {1.0};
+  w.edge_compliance = {alpha};
+  w.physics.gravity = Vec3d::Zero();
+  w.physics.substeps = 10;
+  PinMotion away;
+  away.particles = {0};
+  away.velocity = Vec3d(-u, 0, 0);
+  w.pin_motions = {away};
+  const double h = w.physics.dt / w.physics.substeps, omega = 1 / std::sqrt(m * alpha), z = omega * h;
+  ref::ReferenceSimulation sim(w);
+  double e = 0, wv = u, peak = 0, peak_recurrence = 0, worst = 0;
+  for (int k = 1; k <= 150; ++k) {  // 0.25 s, past the first peak
+    sim.substep(h);
+    const double e_next = (e + h * wv) / (1 + z * z);
+    wv = (e_next - e) / h;
+    e = e_next;
+    const SimState s = sim.state();
+    const double ext = s.x[1].x() - s.x[0].x() - 1.0;
+    EXPECT_LT((s.x[0] - Vec3d(-u * k * h, 0, 0)).norm(), 1e-15) << "the pin on its path, substep " << k;
+    worst = std::max(worst, std::abs(ext - e));
+    peak = std::max(peak, ext);
+    peak_recurrence = std::max(peak_recurrence, e);
+  }
+  std::printf("spring pulled at %.2f m/s: peak stretch %.6g m, u/omega %.6g m, implicit Euler's %.6g m (decay exp(-pi z/4) = %.6f)\n", u,
+              peak, u / omega, peak_recurrence, std::exp(-kPi * z / 4));
+  EXPECT_LT(worst, 1e-12);
+  EXPECT_NEAR(peak / (u / omega) / std::exp(-kPi * z / 4), 1.0, 1e-3);
+}
+
 // A pendulum on a rigid rod (α = 0): T(θ) = 2π √(L/g) (1 + θ²/16 + 11θ⁴/3072 + O(θ⁶ ≈ 1e-8)).
 // XPBD damps the swing (the amplitude falls from 0.050 to 0.046 rad over five periods at 10
 // substeps, a first-order effect), and a smaller swing is faster, so the period is compared with
