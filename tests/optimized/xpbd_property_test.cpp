@@ -90,8 +90,11 @@ bool all_finite(const SimState& s) {
 
 // The largest magnitude the twin's constraints form from a state, in double: an edge's squared
 // length, and per tet the triple product of its edge vectors (6V, the volume constraint's) or, for
-// a Neo-Hookean tet, ‖F‖²_F and det F (F = D_s D_m⁻¹: its C_D² and C_H). Past FLT_MAX (3.4e38)
-// the state is one that float arithmetic cannot step, whatever the door let in.
+// a Neo-Hookean tet, ‖F‖²_F and det F (F = D_s D_m⁻¹: its C_D² and C_H) and the terms of its 2×2
+// solve: each corner's |∇C_H|² and w |∇C_H|², and A·D (A = Σ w |∇C_D|², D = Σ w |∇C_H|², the
+// system's diagonal less the α̃'s; ∇C_H = cof F D_m⁻ᵀ grows as F², so it passes FLT_MAX first:
+// the counterexample below, a pin turned about a centre 1e11 m away). Past FLT_MAX (3.4e38) the
+// state is one that float arithmetic cannot step, whatever the door let in.
 double largest_product(const SoftBodyWorld& w, const SimState& s) {
   double most = 0;
   for (const auto& e : w.edges) most = std::max(most, (s.x[static_cast<std::size_t>(e[1])] - s.x[static_cast<std::size_t>(e[0])]).squaredNorm());
@@ -102,6 +105,19 @@ double largest_product(const SoftBodyWorld& w, const SimState& s) {
     if (w.nh_mu[t] > 0) {
       const Mat3d F = D * w.tet_inv_rest[t];
       most = std::max({most, F.squaredNorm(), std::abs(F.determinant())});
+      Mat3d cof;
+      cof << F.col(1).cross(F.col(2)), F.col(2).cross(F.col(0)), F.col(0).cross(F.col(1));
+      const Mat3d GH = cof * w.tet_inv_rest[t].transpose(), GD = F * w.tet_inv_rest[t].transpose() / std::max(F.norm(), 1e-300);
+      double A = 0, Dh = 0;
+      for (int c = 0; c < 4; ++c) {
+        const Vec3d gh = c == 0 ? Vec3d(-(GH.col(0) + GH.col(1) + GH.col(2))) : Vec3d(GH.col(c - 1));
+        const Vec3d gd = c == 0 ? Vec3d(-(GD.col(0) + GD.col(1) + GD.col(2))) : Vec3d(GD.col(c - 1));
+        const double wc = w.inv_mass[static_cast<std::size_t>(q[static_cast<std::size_t>(c)])];
+        most = std::max({most, gh.squaredNorm(), wc * gh.squaredNorm()});
+        A += wc * gd.squaredNorm();
+        Dh += wc * gh.squaredNorm();
+      }
+      most = std::max(most, A * Dh);
     } else {
       most = std::max(most, std::abs(D.determinant()));
     }
@@ -112,9 +128,10 @@ double largest_product(const SoftBodyWorld& w, const SimState& s) {
 // The same bound for the first substep of a world with a pinned particle, before any state exists:
 // one substep moves every other particle against the pinned one by up to
 // m = h max|v| + h² |g| + the ground's depth into the body (the ground projection's move), which
-// stretches a tet to ‖F‖ up to m ‖D_m⁻¹‖∞ and 6V up to (l + m)³ (l its longest edge), and the
-// sweeps form them (constraints before collisions). A world of no pinned particle moves whole
-// under gravity and one velocity, and is 0 here.
+// stretches a tet to ‖F‖ up to f = m ‖D_m⁻¹‖∞ and 6V up to (l + m)³ (l its longest edge), and the
+// sweeps form them (constraints before collisions); for a Neo-Hookean tet also |∇C_H|² up to
+// (2 f² ‖D_m⁻¹‖∞)² (cof F of entries up to 2 f²) and A·D up to that times (w_max ‖D_m⁻¹‖∞)² · 16.
+// A world of no pinned particle moves whole under gravity and one velocity, and is 0 here.
 double first_substep_product(const SoftBodyWorld& w) {
   if (std::find(w.inv_mass.begin(), w.inv_mass.end(), 0.0) == w.inv_mass.end()) return 0;
   const double h = w.physics.dt / w.physics.substeps;
@@ -131,8 +148,14 @@ double first_substep_product(const SoftBodyWorld& w) {
     for (int a = 0; a < 4; ++a)
       for (int b = a + 1; b < 4; ++b)
         l = std::max(l, (w.x[static_cast<std::size_t>(q[static_cast<std::size_t>(a)])] - w.x[static_cast<std::size_t>(q[static_cast<std::size_t>(b)])]).norm());
-    const double f = m * w.tet_inv_rest[t].cwiseAbs().rowwise().sum().maxCoeff();
+    const double dm = w.tet_inv_rest[t].cwiseAbs().rowwise().sum().maxCoeff(), f = m * dm;
     most = std::max({most, f * f * f, (l + m) * (l + m) * (l + m)});
+    if (w.nh_mu[t] > 0) {
+      double wmax = 0;
+      for (int c = 0; c < 4; ++c) wmax = std::max(wmax, w.inv_mass[static_cast<std::size_t>(q[static_cast<std::size_t>(c)])]);
+      const double g2 = (2 * f * f * dm) * (2 * f * f * dm);
+      most = std::max({most, g2, wmax * g2, g2 * wmax * wmax * dm * dm * 16});
+    }
   }
   return most;
 }
@@ -398,9 +421,35 @@ TEST(XpbdProperty, PinnedBodyFlungApartLeavesFloatsRange) {
   SoftBodyWorld whole = w;
   whole.inv_mass[0] = build_world(parse_scene(test::mutated_xpbd_scene("/bodies/0/pin", "[]"), "s.json")).inv_mass[0];
   whole.v[0] = w.v[1];
+  whole.pin_motions.clear();  // the scene's pin also moves (test::mutated_xpbd_scene)
   auto o2 = opt::make_optimized_simulation(whole);
   for (int f = 0; f < 3; ++f) o2->step_frame();
   EXPECT_TRUE(all_finite(o2->state()));
+}
+
+// Found by MutatedSceneIsRefusedOrSteppedLikeTheReference once the scene's pin moved: the pin turned
+// at 0.5 rad/s about a centre 1e11 m away along x (/bodies/0/pin/centre/0 = 1e11), so its vertex
+// runs on a circle of radius 1e11 m at 5e10 m/s and tears the Neo-Hookean bunny apart in the first
+// substep. The reference (double) stays finite; the twin's state goes non-finite, since its
+// hydrostatic gradient cof F D_m⁻ᵀ grows as F² and its square passes FLT_MAX while ‖F‖² and det F
+// (the bounds before) do not: the bounds now take the 2×2 solve's terms (largest_product,
+// first_substep_product). Reported, not hidden, as in PinnedBodyFlungApartLeavesFloatsRange.
+TEST(XpbdProperty, PinTurnedAboutAFarCentreLeavesFloatsRange) {
+  SoftBodyWorld w = build_world(parse_scene(test::mutated_xpbd_scene("/bodies/0/pin/centre/0", "100000000000"), "s.json"));
+  ASSERT_EQ(w.pin_motions.size(), 1u);
+  auto o = opt::make_optimized_simulation(w);
+  ref::ReferenceSimulation r(w);
+  o->step_frame();
+  r.step_frame();
+  const double product = std::max(first_substep_product(w), largest_product(w, r.state()));
+  std::printf("after one frame: reference finite %d, the first substep's and its state's largest product %.3g (FLT_MAX 3.4e38); "
+              "optimized finite %d\n",
+              all_finite(r.state()), product, all_finite(o->state()));
+  EXPECT_TRUE(all_finite(r.state()));
+  EXPECT_GT(product, double{std::numeric_limits<float>::max()});
+  if (!all_finite(o->state())) {
+    EXPECT_GT(diagnose(w, o->state(), 1, w.physics.dt).non_finite, 0);
+  }
 }
 
 // One particle on an SDF plane tilted by θ (0–60°), μ_s from 0 to 1, μ_d from 0 to μ_s, 1–20
