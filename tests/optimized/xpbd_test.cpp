@@ -849,6 +849,50 @@ TEST(XpbdTwin, BodyOnAMovingPinNeverSleeps) {
   EXPECT_GT(s.x[0].x() - w.x[0].x(), 4.9e-5) << "the pin went on moving";
 }
 
+// A moving pin in contact: the slab of XpbdBodies.BunnyDroppedOnASlabRestsOnIt (tests/reference), every vertex pinned and moving
+// up at 0.5 m/s (a lift), with the bunny resting 1 mm above it, no ground, damping 2/s. The lift
+// carries the bunny: the body contacts push the bunny's vertices out of the slab and never move the
+// slab's (inverse mass 0), so the bunny must end the 2 s riding on it. Its lowest point within
+// 1 cm of the slab's top (0.2 + 1.0 m at the end), as the resting case's bound (the sag of the bunny
+// on its contacts and the h² g re-entry; here the lift's h v = 0.83 mm a substep too), and its
+// centre of mass moving at the lift's speed within 5% (the impact's ringing, damped at 2/s,
+// e^-4 of it left after 2 s). A lift that passed through the bunny (contacts ignoring a
+// moving w = 0 body) would leave it falling: velocity about −17 m/s after 2 s.
+TEST(XpbdBodies, MovingSlabCarriesTheBunny) {
+  SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 0.001);
+  w.physics.ground_height.reset();
+  PinMotion lift;
+  lift.velocity = Vec3d(0, 0.5, 0);
+  for (int i = w.bodies[0].vertex_begin; i < w.bodies[0].vertex_end; ++i) {
+    lift.particles.push_back(i);
+    w.inv_mass[static_cast<std::size_t>(i)] = 0;
+    w.v[static_cast<std::size_t>(i)] = lift.velocity;
+  }
+  w.pin_motions = {lift};
+  for (const bool twin : {false, true}) {
+    std::unique_ptr<Simulation> sim;
+    if (twin) sim = opt::make_optimized_simulation(w);
+    else sim = std::make_unique<ref::ReferenceSimulation>(w);
+    for (int f = 0; f < 120; ++f) sim->step_frame();
+    const SimState s = sim->state();
+    const FrameDiagnostics d = diagnose(w, s, 120, 2.0);
+    const double lowest = test::lowest_y(w, s, 1);
+    double m = 0, vy = 0;
+    for (int i = w.bodies[1].vertex_begin; i < w.bodies[1].vertex_end; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      m += 1 / w.inv_mass[k];
+      vy += s.v[k].y() / w.inv_mass[k];
+    }
+    vy /= m;
+    std::printf("%s: the bunny's lowest point %.4f m (the slab's top 1.2 m), its velocity %.4f m/s (the lift's 0.5), %d inside, "
+                "inverted %d\n",
+                twin ? "optimized" : "reference", lowest, vy, test::penetrating_vertices(w, s), d.inverted_tets);
+    EXPECT_EQ(d.non_finite, 0);
+    EXPECT_NEAR(lowest, 1.2, 0.01) << (twin ? "optimized" : "reference");
+    EXPECT_NEAR(vy, 0.5, 0.025) << (twin ? "optimized" : "reference");
+  }
+}
+
 // Body against body in the optimized solver: the reference's routine between the substep's two
 // halves. A bunny dropped onto a slab lying on the ground (conform::bunny_on_slab_world).
 namespace {

@@ -363,3 +363,44 @@ TEST(SimulateBackends, MovingPinsFollowTheirPathOnEveryBackend) {
                 backend->name().c_str(), off, turned, d.max_edge_strain, d.inverted_tets);
   }
 }
+
+// The lift of XpbdBodies.MovingSlabCarriesTheBunny (tests/optimized) on the Bullet peer: Bullet's
+// vertex–face soft–soft contacts (VF_SS) take a face of massless nodes (its contact weight is then
+// the node's alone), but the bunny rides the slab only for a while and then passes through it, as
+// VF_SS lets a node through a face layer it crosses in one substep (oracles/bullet/soft_body.cpp).
+// Kept as a measured limitation: the bunny ends below the slab's top (1.2 m); were Bullet to carry
+// it, this test fails and the docs' statement is stale. Measured: lowest point −2.84 m, centre of
+// mass velocity −4.15 m/s after 2 s (free fall from the start would be −19.6 m/s).
+TEST(SimulateBackends, BulletLetsTheBunnyThroughAMovingSlab) {
+  conform::register_all_backends();
+  SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 0.001);
+  w.physics.ground_height.reset();
+  PinMotion lift;
+  lift.velocity = Vec3d(0, 0.5, 0);
+  for (int i = w.bodies[0].vertex_begin; i < w.bodies[0].vertex_end; ++i) {
+    lift.particles.push_back(i);
+    w.inv_mass[static_cast<std::size_t>(i)] = 0;
+    w.v[static_cast<std::size_t>(i)] = lift.velocity;
+  }
+  w.pin_motions = {lift};
+  const SimulateBackend* bullet = Registry::instance().find_simulate("bullet");
+  ASSERT_NE(bullet, nullptr);
+  std::string why;
+  auto sim = bullet->create(w, &why);
+  ASSERT_NE(sim, nullptr) << why;
+  for (int f = 0; f < 120; ++f) sim->step_frame();
+  const SimState s = sim->state();
+  double m = 0, vy = 0, lowest = kInf;
+  for (int i = w.bodies[1].vertex_begin; i < w.bodies[1].vertex_end; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    m += 1 / w.inv_mass[k];
+    vy += s.v[k].y() / w.inv_mass[k];
+    lowest = std::min(lowest, s.x[k].y());
+  }
+  std::printf("bullet: the bunny's lowest point %.4f m (the slab's top 1.2 m), its velocity %.4f m/s (the lift's 0.5); the slab's "
+              "vertex 0 at %.6f m (its path 0.2 + 1.0)\n",
+              lowest, vy / m, s.x[0].y());
+  EXPECT_EQ(diagnose(w, s, 120, 2.0).non_finite, 0);
+  EXPECT_NEAR(s.x[0].y(), 1.2, 3.6e-7) << "the slab on its path";
+  EXPECT_LT(lowest, 1.19) << "Bullet now carries the bunny: update docs/xpbd.md";
+}
