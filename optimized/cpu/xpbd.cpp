@@ -12,6 +12,11 @@
 //   - a sweep reads each constraint's particles (gather3) and stores their corrected positions
 //     (scatter3: x + Δx, the same addition as adding Δx in place); λ is not cleared at a substep's
 //     start: the first sweep takes it as 0 and stores its Δλ;
+//   - a distance constraint's |∇C|² = |n|² is taken as 1, which it is (the reference computes it,
+//     1 to rounding), so its denominator w_a + w_b + α̃ is a constant of the substep whose
+//     reciprocal is stored (EdgeSoA::inv_denom), and n = d · (1/l): one division and no |n|² on the
+//     sweep's chain instead of four divisions and a dot product (the one-bunny frame 0.107 → 0.094
+//     ms, docs/xpbd.md);
 //   - two groups of 8 are solved as one (F16) so that their dependency chains overlap; the
 //     sweeps have an AVX-512 build (x86-64-v4: 32 vector registers) taken where the CPU has it,
 //     with the same operations (solve_colours);
@@ -298,6 +303,16 @@ struct EdgeSoA {
   // and whether `alpha` now holds softened values for the edges of inverted tets.
   std::vector<float> alpha_base;
   bool any_softened = false;
+  // 1 / (w_a + w_b + α̃) (0 where that is 0): the constraint's denominator, |∇C|² being 1, taken
+  // once a substep's α̃ is known (set_denominators) instead of in every sweep.
+  std::vector<float> inv_denom;
+  void set_denominators() {
+    inv_denom.resize(alpha.size());
+    for (std::size_t k = 0; k < alpha.size(); ++k) {
+      const float d = wa[k] + wb[k] + alpha[k];
+      inv_denom[k] = d > 0.0f ? 1.0f / d : 0.0f;
+    }
+  }
 };
 struct TetSoA {
   std::vector<int> i0, i1, i2, i3;
@@ -326,14 +341,12 @@ template <class T>
   const T l = vsqrt_(dot(d, d));
   const auto has_direction = l > T(1e-12f) * l0;  // coincident particles: skipped
   const T safe_l = vsel(has_direction, l, T(1.0f));
-  const V3<T> n{d.x / safe_l, d.y / safe_l, d.z / safe_l};
+  const T inv_l = T(1.0f) / safe_l;
+  const V3<T> n{d.x * inv_l, d.y * inv_l, d.z * inv_l};
   const T C = l - l0;
   const T alpha_tilde = Lanes<T>::load(&e.alpha[k]);  // α / h², precomputed
-  const T nn = dot(n, n);
-  const T denom = wa * nn + wb * nn + alpha_tilde;
-  const auto active = vand(has_direction, denom > T(0.0f));
   const T lambda = first ? T(0.0f) : Lanes<T>::load(&e.lambda[k]);
-  const T dl = vsel(active, (-C - alpha_tilde * lambda) / vsel(active, denom, T(1.0f)), T(0.0f));
+  const T dl = vsel(has_direction, (-C - alpha_tilde * lambda) * Lanes<T>::load(&e.inv_denom[k]), T(0.0f));
   Lanes<T>::store(lambda + dl, &e.lambda[k]);
   Lanes<T>::set(p, ia, xa + (wa * dl) * n);
   Lanes<T>::set(p, ib, xb + (T(0.0f) - wb * dl) * n);
@@ -354,14 +367,14 @@ template <class T>
   g[3] = sixth * cross(x1 - x0, x2 - x0);
   g[0] = V3<T>{T(0.0f) - (g[1].x + g[2].x + g[3].x), T(0.0f) - (g[1].y + g[2].y + g[3].y),
                T(0.0f) - (g[1].z + g[2].z + g[3].z)};
-  const T V = dot(cross(x1 - x0, x2 - x0), x3 - x0) * sixth;
-  T w[4], denom = T(0.0f);
+  const T V = dot(g[3], x3 - x0);  // (1/6) (x1 − x0) × (x2 − x0) · (x3 − x0)
+  T w[4], wg[4];
   for (int c = 0; c < 4; ++c) {
     w[c] = Lanes<T>::load(&t.w[c][k]);
-    denom = denom + w[c] * dot(g[c], g[c]);
+    wg[c] = w[c] * dot(g[c], g[c]);
   }
   const T alpha_tilde = Lanes<T>::load(&t.alpha[k]);
-  denom = denom + alpha_tilde;
+  const T denom = ((wg[0] + wg[1]) + (wg[2] + wg[3])) + alpha_tilde;  // summed as a tree: a shorter chain
   const auto active = denom > T(0.0f);
   const T lambda = first ? T(0.0f) : Lanes<T>::load(&t.lambda[k]);
   const T C = V - Lanes<T>::load(&t.rest[k]);
@@ -835,6 +848,7 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     }
     b.edges.lambda.assign(b.edges.a.size(), 0.0f);
     b.edges.alpha_base = b.edges.alpha;
+    b.edges.set_denominators();
     b.tets.starts.assign(1, 0);
     for (std::size_t c = 0; c + 1 < o.tet_starts.size(); ++c) {
       const auto cb = static_cast<std::size_t>(o.tet_starts[c]), ce = static_cast<std::size_t>(o.tet_starts[c + 1]);
@@ -1250,6 +1264,7 @@ void OptimizedSimulation::soften_inverted(Body& b) {
           b.edges.alpha[u] = b.edges.alpha_base[u] + r * (b.edges.wa[u] + b.edges.wb[u]);
         }
   b.edges.any_softened = any;
+  b.edges.set_denominators();
 }
 
 // A body stepping alone: where a body pass would take its box (after each sweep, and after the
