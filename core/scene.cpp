@@ -274,7 +274,7 @@ void read_pin_list(const nlohmann::json& list, const std::string& list_ptr, cons
 Body::PinGroup read_pin_group(const Object& p) {
   Body::PinGroup g;
   g.pointer = p.pointer();
-  p.only({"vertices", "box", "velocity", "angular_velocity", "centre"});
+  p.only({"vertices", "box", "velocity", "angular_velocity", "centre", "oscillation"});
   if (!p.has("vertices") && !p.has("box")) p.fail_here("give \"vertices\" (mesh vertex indices), \"box\" (a world box), or both");
   if (p.has("vertices")) {
     const nlohmann::json& list = p.raw("vertices");
@@ -296,6 +296,13 @@ Body::PinGroup read_pin_group(const Object& p) {
   g.velocity = p.vec3("velocity", Vec3d::Zero());
   g.angular_velocity = p.vec3("angular_velocity", Vec3d::Zero());
   if (p.has("centre")) g.centre = p.vec3("centre");
+  if (p.has("oscillation")) {
+    const Object o(p.raw("oscillation"), p.source(), p.child("oscillation"));
+    o.only({"amplitude", "frequency", "phase_deg"});
+    g.amplitude = o.vec3("amplitude");
+    g.frequency = o.positive("frequency");  // Hz
+    g.phase = o.number("phase_deg", 0.0) * kPi / 180;
+  }
   return g;
 }
 
@@ -306,7 +313,7 @@ void read_pin(const Object& body, Body* b) {
   const std::string ptr = body.child("pin");
   const char* forms =
       "an array of vertex indices, an object with \"vertices\" and/or \"box\" (and \"velocity\", \"angular_velocity\", "
-      "\"centre\"), or an array of such objects";
+      "\"centre\", \"oscillation\"), or an array of such objects";
   if (pin.is_object()) {
     b->pins.push_back(read_pin_group(Object(pin, body.source(), ptr)));
   } else if (pin.is_array() && !pin.empty() && pin[0].is_object()) {

@@ -76,6 +76,10 @@ struct Body {
     Vec3d velocity = Vec3d::Zero();           // m/s
     Vec3d angular_velocity = Vec3d::Zero();   // rad/s, about the centre
     std::optional<Vec3d> centre;              // m, world, at t = 0 (absent: the group's centroid)
+    // An oscillation added to the path, A (sin(2π f t + φ) − sin φ): amplitude A (m, 0: none),
+    // frequency f (Hz), phase φ (rad; the scene gives degrees).
+    Vec3d amplitude = Vec3d::Zero();
+    double frequency = 0, phase = 0;
   };
   std::vector<PinGroup> pins;
 };

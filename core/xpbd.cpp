@@ -302,11 +302,17 @@ Vec3d pin_path(const PinMotion& m, const Vec3d& x0, double t) {
     const Vec3d k = th / a;
     turned = r * std::cos(a) + k.cross(r) * std::sin(a) + k * (k.dot(r) * (1 - std::cos(a)));
   }
-  return m.centre + m.velocity * t + turned;
+  Vec3d x = m.centre + m.velocity * t + turned;
+  if (m.frequency > 0) x += m.amplitude * (std::sin(2 * kPi * m.frequency * t + m.phase) - std::sin(m.phase));
+  return x;
 }
 
 Vec3d pin_path_velocity(const PinMotion& m, const Vec3d& x0, double t) {
-  return m.velocity + m.angular_velocity.cross(pin_path(m, x0, t) - m.centre - m.velocity * t);
+  PinMotion rigid = m;
+  rigid.frequency = 0;  // the turn about the centre, without the oscillation
+  Vec3d v = m.velocity + m.angular_velocity.cross(pin_path(rigid, x0, t) - m.centre - m.velocity * t);
+  if (m.frequency > 0) v += m.amplitude * (2 * kPi * m.frequency * std::cos(2 * kPi * m.frequency * t + m.phase));
+  return v;
 }
 
 void pin(SoftBodyWorld& w, const Body& body, const std::string& source) {
@@ -353,11 +359,36 @@ void pin(SoftBodyWorld& w, const Body& body, const std::string& source) {
         throw InputError(source, 0, g.pointer,
                          "vertex " + std::to_string(i) + " is in two pin groups (also in " + it->second + "); a vertex follows one path");
     }
-    const bool moves = g.velocity != Vec3d::Zero() || g.angular_velocity != Vec3d::Zero();
+    // A path the substeps cannot follow is refused: a turn of more than half a revolution per
+    // substep, or an oscillation above half the substep rate (Nyquist's limit), would be sampled
+    // as another motion (aliased). This also keeps ω t and f t finite for any time stepped.
+    const double h = w.physics.dt / w.physics.substeps;
+    if (g.angular_velocity.norm() * h > kPi) {
+      char buf[240];
+      std::snprintf(buf, sizeof buf,
+                    "the pins turn by %.3g rad in a substep of %.3g s (physics.dt / physics.substeps), more than half a turn "
+                    "(pi), which the substeps would sample as another motion; at most %.6g rad/s, or more substeps",
+                    g.angular_velocity.norm() * h, h, kPi / h);
+      throw InputError(source, 0, g.pointer + "/angular_velocity", buf);
+    }
+    if (g.amplitude != Vec3d::Zero() && g.frequency * 2 * h > 1) {
+      char buf[240];
+      std::snprintf(buf, sizeof buf,
+                    "the oscillation's %.6g Hz is above half the substep rate (%.6g Hz at %.3g s a substep, physics.dt / "
+                    "physics.substeps), where the substeps would sample it as a slower one; at most %.6g Hz, or more substeps",
+                    g.frequency, 1 / h, h, 1 / (2 * h));
+      throw InputError(source, 0, g.pointer + "/oscillation/frequency", buf);
+    }
+    const bool moves = g.velocity != Vec3d::Zero() || g.angular_velocity != Vec3d::Zero() || g.amplitude != Vec3d::Zero();
     PinMotion m;
     if (moves) {
       m.velocity = g.velocity;
       m.angular_velocity = g.angular_velocity;
+      if (g.amplitude != Vec3d::Zero()) {
+        m.amplitude = g.amplitude;
+        m.frequency = g.frequency;
+        m.phase = g.phase;
+      }
       if (g.centre) {
         m.centre = *g.centre;
       } else {
@@ -365,10 +396,16 @@ void pin(SoftBodyWorld& w, const Body& body, const std::string& source) {
         m.centre /= static_cast<double>(held.size());
       }
     }
+    if (moves && !(std::isfinite(2 * m.amplitude.norm()) && std::isfinite(2 * kPi * m.frequency * m.amplitude.norm())))
+      throw InputError(source, 0, g.pointer + "/oscillation/amplitude",
+                       "the oscillation's reach 2|A| or peak speed 2 pi f |A| overflows a double");
     for (int i : held) {
       const auto k = static_cast<std::size_t>(r.vertex_begin + i);
       w.inv_mass[k] = 0;
       w.v[k] = moves ? pin_path_velocity(m, w.x[k], 0.0) : Vec3d::Zero();
+      if (!w.v[k].allFinite())
+        throw InputError(source, 0, g.pointer,
+                         "vertex " + std::to_string(i) + "'s speed on the pins' path at t = 0 overflows a double (the centre too far from it?)");
       if (moves) m.particles.push_back(r.vertex_begin + i);
     }
     if (moves) w.pin_motions.push_back(std::move(m));

@@ -41,11 +41,15 @@ struct SoftBodyRange {
   std::array<int, 3> first_overlap_face{-1, -1, -1};
 };
 
-// A rigid path for pinned particles: x(t) = c + v t + R(ω t)(x(0) − c), R(θ) the turn by |θ| about
-// θ/|θ| (right-handed), c the centre at t = 0 (world, m), v in m/s, ω in rad/s.
+// A rigid path for pinned particles: x(t) = c + v t + R(ω t)(x(0) − c) + A (sin(2π f t + φ) − sin φ),
+// R(θ) the turn by |θ| about θ/|θ| (right-handed), c the centre at t = 0 (world, m), v in m/s, ω in
+// rad/s, and an oscillation of amplitude A (m), frequency f (Hz) and phase φ (rad; the path starts
+// at x(0) whatever φ is).
 struct PinMotion {
   std::vector<int> particles;
   Vec3d centre = Vec3d::Zero(), velocity = Vec3d::Zero(), angular_velocity = Vec3d::Zero();
+  Vec3d amplitude = Vec3d::Zero();
+  double frequency = 0, phase = 0;
 };
 // Where a particle that starts at x0 is at time t (s) on the motion's path, and its velocity there.
 Vec3d pin_path(const PinMotion& m, const Vec3d& x0, double t);

@@ -127,9 +127,13 @@ softmarch_cli(simulate_drop_optimized 0 "backend optimized" simulate ${PROJECT_S
 # A body hung by the 11 vertices of its ears (the scene's "pin" box), on the reference and the optimized backend.
 softmarch_cli(simulate_pinned 0 "349 particles (11 pinned), 1949 edges, 1348 tets; 10 frames x 10 substeps x 1 iterations, backend reference" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-hang.json --frames 10 --out ${OUT}/hang)
 softmarch_cli(simulate_pinned_optimized 0 "349 particles (11 pinned), 1949 edges, 1348 tets; 10 frames x 10 substeps x 1 iterations, backend optimized" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-hang.json --frames 10 --out ${OUT}/hang-opt --impl optimized)
-# The same bunny turned by its ears about the vertical at 2 rad/s (a moving pin group), on every backend.
+# The same bunny turned by its ears about the vertical at 2 rad/s (a moving pin group), and a bunny
+# shaken by its feet (an oscillating one), on every backend.
 foreach(impl reference optimized bullet)
   softmarch_cli(simulate_spin_${impl} 0 "349 particles (11 pinned, 11 of them moving), 1949 edges, 1348 tets; 10 frames x 10 substeps x 1 iterations, backend ${impl}" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-spin.json --frames 10 --out ${OUT}/spin-${impl} --impl ${impl})
+endforeach()
+foreach(impl reference optimized bullet)
+  softmarch_cli(simulate_shake_${impl} 0 "349 particles (35 pinned, 35 of them moving), 1949 edges, 1348 tets; 10 frames x 10 substeps x 1 iterations, backend ${impl}" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-shake.json --frames 10 --out ${OUT}/shake-${impl} --impl ${impl})
 endforeach()
 softmarch_cli(simulate_pin_two_groups 2 "/bodies/0/pin/1: vertex 1 is in two pin groups (also in /bodies/0/pin/0)" simulate ${ST}/pin_two_groups.json --frames 1 --out ${OUT}/x)
 softmarch_cli(simulate_no_frames 2 "--frames N is required" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-drop.json --out ${OUT}/x)

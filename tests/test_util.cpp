@@ -253,7 +253,8 @@ std::string mutated_xpbd_scene(const std::string& key, const std::string& value)
     "bodies": [{"mesh": "", "translate": [0, 1, 0], "rotate_deg": [0, 30, 0], "scale": 1, "velocity": [0, 0, 0],
                 "density": 1000, "edge_compliance": 1e-6, "volume_compliance": 0,
                 "friction": {"static": 0.5, "dynamic": 0.3}, "young_modulus": 1e5, "poisson_ratio": 0.3,
-                "pin": {"vertices": [0], "velocity": [0, 0, 0.1], "angular_velocity": [0, 0.5, 0], "centre": [0, 1, 0]}}],
+                "pin": {"vertices": [0], "velocity": [0, 0, 0.1], "angular_velocity": [0, 0.5, 0], "centre": [0, 1, 0],
+                        "oscillation": {"amplitude": [0.01, 0, 0], "frequency": 1, "phase_deg": 0}}}],
     "physics": {"dt": 0.016666666666666666, "substeps": 10, "iterations": 1, "gravity": [0, -9.81, 0],
                 "ground": {"height": 0}, "damping": 0.1, "sleep": {"speed": 0.01, "frames": 30},
                 "body_contacts": false, "edge_contacts": true, "solver": "gauss_seidel"}})");
@@ -272,7 +273,9 @@ const std::vector<std::string>& xpbd_scene_keys() {
       "/physics/damping",          "/physics/sleep/speed",        "/physics/sleep/frames",   "/physics/body_contacts",
       "/physics/edge_contacts",    "/physics/solver",             "/bodies/0/pin",           "/bodies/0/pin/vertices",
       "/bodies/0/pin/vertices/0",  "/bodies/0/pin/velocity",      "/bodies/0/pin/velocity/0", "/bodies/0/pin/angular_velocity",
-      "/bodies/0/pin/angular_velocity/1", "/bodies/0/pin/centre",  "/bodies/0/pin/centre/0"};
+      "/bodies/0/pin/angular_velocity/1", "/bodies/0/pin/centre",  "/bodies/0/pin/centre/0",
+      "/bodies/0/pin/oscillation", "/bodies/0/pin/oscillation/amplitude", "/bodies/0/pin/oscillation/amplitude/0",
+      "/bodies/0/pin/oscillation/frequency", "/bodies/0/pin/oscillation/phase_deg"};
   return keys;
 }
 

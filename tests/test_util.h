@@ -131,7 +131,7 @@ void stress_start(SoftBodyWorld& w, int start);
 
 // The scene-mutation properties (XpbdWorld.MutatedKeyIsRefusedByNameOrGivesAFiniteWorld, XpbdProperty.
 // MutatedSceneIsRefusedOrStepped): a valid scene of one coarse bunny with every body and physics key
-// given, its vertex 0 on a moving pin (JSON text), with the value at JSON pointer `key` replaced by the JSON text `value`; and the
+// given, its vertex 0 on a moving, turning and oscillating pin (JSON text), with the value at JSON pointer `key` replaced by the JSON text `value`; and the
 // keys and the values (other types, extremes: JSON has no NaN or infinity, but 1e308 overflows once
 // scaled or squared) they draw from.
 std::string mutated_xpbd_scene(const std::string& key, const std::string& value);

@@ -247,7 +247,11 @@ RC_GTEST_PROP(XpbdWorld, MutatedKeyIsRefusedByNameOrGivesAFiniteWorld, ()) {
     RC_ASSERT(key.rfind(ptr, 0) == 0 || ptr.rfind(key, 0) == 0 ||
               (key.find("/friction/") != std::string::npos && ptr.rfind("/bodies/0/friction", 0) == 0) ||
               ((key == "/bodies/0/young_modulus" || key == "/bodies/0/poisson_ratio") &&
-               (ptr == "/bodies/0/young_modulus" || ptr == "/bodies/0/poisson_ratio")));
+               (ptr == "/bodies/0/young_modulus" || ptr == "/bodies/0/poisson_ratio")) ||
+              // a substep too long for the moving pin's path: refused at the path, the message
+              // naming physics.dt and physics.substeps
+              ((key == "/physics/dt" || key == "/physics/substeps") && ptr.rfind("/bodies/0/pin", 0) == 0 &&
+               std::string(e.what()).find("physics.dt / physics.substeps") != std::string::npos));
     RC_CLASSIFY(true, "refused");
   }
 }
@@ -320,6 +324,18 @@ TEST(XpbdWorld, PinErrorsNameTheirPointer) {
   expect(R"({"vertices": [1], "spin": [1, 0, 0]})", "/bodies/0/pin/spin", "unknown key");
   expect(R"({"vertices": [1], "angular_velocity": "fast"})", "/bodies/0/pin/angular_velocity", "");
   expect(R"({"vertices": [1], "velocity": [0, 1, 0], "centre": [0, 0, 0]})", "(accepted)", "");
+  // Oscillations, and the paths the substeps (h = 1/600 s) cannot sample.
+  expect(R"({"vertices": [1], "oscillation": {"amplitude": [0.1, 0, 0], "frequency": 2, "phase_deg": 90}})", "(accepted)", "");
+  expect(R"({"vertices": [1], "oscillation": {"amplitude": [0.1, 0, 0]}})", "/bodies/0/pin/oscillation/frequency", "missing");
+  expect(R"({"vertices": [1], "oscillation": {"amplitude": [0.1, 0, 0], "frequency": 0}})", "/bodies/0/pin/oscillation/frequency",
+         "expected a positive number");
+  expect(R"({"vertices": [1], "oscillation": {"amplitude": [0.1, 0, 0], "frequency": 2, "period": 1}})",
+         "/bodies/0/pin/oscillation/period", "unknown key");
+  expect(R"({"vertices": [1], "oscillation": {"amplitude": [0.1, 0, 0], "frequency": 301}})", "/bodies/0/pin/oscillation/frequency",
+         "above half the substep rate (600 Hz");
+  expect(R"({"vertices": [1], "oscillation": {"amplitude": [0.1, 0, 0], "frequency": 300}})", "(accepted)", "");
+  expect(R"({"vertices": [1], "angular_velocity": [0, 1885, 0]})", "/bodies/0/pin/angular_velocity", "more than half a turn");
+  expect(R"({"vertices": [1], "angular_velocity": [0, 1884, 0]})", "(accepted)", "");
 }
 
 // The rigid path of a moving pin group: x(t) = c + v t + R(ω t)(x(0) − c), against the closed
@@ -349,6 +365,33 @@ TEST(XpbdWorld, PinPathIsTheRigidMotion) {
     const double d = 1e-4;
     const Vec3d fd = (pin_path(m, y0, t + d) - pin_path(m, y0, t - d)) / (2 * d);
     EXPECT_LT((pin_path_velocity(m, y0, t) - fd).norm(), 2e-8) << t;
+  }
+}
+
+// The oscillation added to a path: A (sin(2π f t + φ) − sin φ), so the path starts at x(0), and its
+// derivative 2π f A cos(2π f t + φ), on top of a moving, turning path (to 1e-15 m; and against a
+// central difference, whose error is the third derivative's (2π f)³ |A| = 2e2 m/s³ times δ²/6,
+// 3.3e-7 m/s, plus the turn's 7.5e-9 m/s).
+TEST(XpbdWorld, PinPathOscillates) {
+  PinMotion m;
+  m.centre = Vec3d(1, 2, 3);
+  m.velocity = Vec3d(0.5, 0, -0.25);
+  m.angular_velocity = Vec3d(0.3, -1.1, 0.7);
+  const Vec3d x0(-0.4, 0.9, 2.2);
+  PinMotion shaken = m;
+  shaken.amplitude = Vec3d(0.1, -0.05, 0.02);
+  shaken.frequency = 2;
+  shaken.phase = 0.7;
+  EXPECT_LT((pin_path(shaken, x0, 0) - x0).norm(), 1e-15);
+  for (double t : {0.1, 0.37, 1.3}) {
+    const double a = 2 * kPi * 2 * t + 0.7;
+    EXPECT_LT((pin_path(shaken, x0, t) - pin_path(m, x0, t) - shaken.amplitude * (std::sin(a) - std::sin(0.7))).norm(), 1e-15) << t;
+    EXPECT_LT((pin_path_velocity(shaken, x0, t) - pin_path_velocity(m, x0, t) - shaken.amplitude * (4 * kPi * std::cos(a))).norm(),
+              1e-14)
+        << t;
+    const double d = 1e-4;
+    const Vec3d fd = (pin_path(shaken, x0, t + d) - pin_path(shaken, x0, t - d)) / (2 * d);
+    EXPECT_LT((pin_path_velocity(shaken, x0, t) - fd).norm(), 1e-6) << t;
   }
 }
 

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <complex>
 #include <random>
 
 #include <filesystem>
@@ -228,6 +229,55 @@ TEST(XpbdPhysics, SpringPulledByAMovingPinStretchesByUOverOmega) {
               peak, u / omega, peak_recurrence, std::exp(-kPi * z / 4));
   EXPECT_LT(worst, 1e-12);
   EXPECT_NEAR(peak / (u / omega) / std::exp(-kPi * z / 4), 1.0, 1e-3);
+}
+
+// A mass on a spring whose pinned end oscillates, x_pin(t) = A sin(Ω t) along the spring (no
+// gravity): the driven oscillator. In the continuum the extension's steady amplitude is
+// A Ω² / |ω² − Ω²|. One XPBD iteration a substep is, in the pin's frame (SpringPulledByAMovingPin…),
+// e_{k+1} (1 + z²) = 2 e_k − e_{k−1} − Δ² x_pin,k with z = ω h, Δ² the second difference of the
+// pin's path; for x_pin,k = A sin(θ k), θ = Ω h, its steady response is E / A = s / |z² e^{iθ} − s|,
+// s = 4 sin²(θ/2) (the closed form of the scheme; → Ω² / (ω² − Ω²) as h → 0). The simulation's
+// amplitude over the last two drive periods after 120 s matches it to 1e-4: the free mode started
+// by the drive (of amplitude about A Ω / ω + E) decays as implicit Euler's, by (1 + z²)^(−1/2) a
+// substep, to e^(−z² k / 2) = 4.5e-5 of it by then, and the sampled peak is within (θ/2)² = 2e-5
+// of the true one (measured 9.4e-6). The scheme's amplitude differs from the continuum's by
+// second-order terms: the real part of z² e^{iθ} − s is (z² − θ²)(1 + O(z² θ² / (z² − θ²))), 5e-5,
+// and its imaginary part z² sin θ adds half its square over (z² − θ²)², 6e-5; asserted to 3e-4
+// (measured 1.4e-5).
+TEST(XpbdPhysics, SpringDrivenByAnOscillatingPinHasTheDrivenResponse) {
+  const double m = 1, alpha = 0.01, A = 0.02, Omega = 5;  // ω = 10 rad/s, driven below resonance
+  SoftBodyWorld w;
+  w.x = {Vec3d(0, 0, 0), Vec3d(1, 0, 0)};
+  w.inv_mass = {0, 1 / m};
+  w.edges = {{0, 1}};
+  w.edge_rest = {1.0};
+  w.edge_compliance = {alpha};
+  w.physics.gravity = Vec3d::Zero();
+  w.physics.substeps = 10;
+  PinMotion shake;
+  shake.particles = {0};
+  shake.amplitude = Vec3d(A, 0, 0);
+  shake.frequency = Omega / (2 * kPi);
+  w.pin_motions = {shake};
+  w.v = {pin_path_velocity(shake, w.x[0], 0), Vec3d::Zero()};
+  const double h = w.physics.dt / w.physics.substeps, omega = 1 / std::sqrt(m * alpha), z = omega * h, theta = Omega * h;
+  const double s = 4 * std::sin(theta / 2) * std::sin(theta / 2);
+  const double scheme = A * s / std::abs(std::complex<double>(z * z * std::cos(theta) - s, z * z * std::sin(theta)));
+  const double continuum = A * Omega * Omega / (omega * omega - Omega * Omega);
+  ref::ReferenceSimulation sim(w);
+  const int frames = 7200;                                          // 120 s
+  const int window = static_cast<int>(std::ceil(2 * 2 * kPi / Omega / h));  // two drive periods, in substeps
+  double peak = 0;
+  for (int k = 1; k <= frames * w.physics.substeps; ++k) {
+    sim.substep(h);
+    if (k > frames * w.physics.substeps - window) {
+      const SimState st = sim.state();
+      peak = std::max(peak, std::abs(st.x[1].x() - st.x[0].x() - 1.0));
+    }
+  }
+  std::printf("driven spring: amplitude %.7g m, the scheme's closed form %.7g m, the continuum's %.7g m\n", peak, scheme, continuum);
+  EXPECT_NEAR(peak / scheme, 1.0, 1e-4);
+  EXPECT_NEAR(scheme / continuum, 1.0, 3e-4);
 }
 
 // A pendulum on a rigid rod (α = 0): T(θ) = 2π √(L/g) (1 + θ²/16 + 11θ⁴/3072 + O(θ⁶ ≈ 1e-8)).
