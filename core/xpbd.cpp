@@ -294,23 +294,25 @@ SoftBodyWorld build_world(const Scene& scene) {
   return w;
 }
 
-Vec3d pin_path(const PinMotion& m, const Vec3d& x0, double t) {
+namespace {
+// R(ω t)(x0 − c): the turn of a path's point about its centre.
+Vec3d turned(const PinMotion& m, const Vec3d& x0, double t) {
   const Vec3d r = x0 - m.centre, th = m.angular_velocity * t;
   const double a = th.norm();
-  Vec3d turned = r;
-  if (a > 0) {  // Rodrigues: r cos a + (k × r) sin a + k (k·r)(1 − cos a)
-    const Vec3d k = th / a;
-    turned = r * std::cos(a) + k.cross(r) * std::sin(a) + k * (k.dot(r) * (1 - std::cos(a)));
-  }
-  Vec3d x = m.centre + m.velocity * t + turned;
+  if (!(a > 0)) return r;
+  const Vec3d k = th / a;  // Rodrigues: r cos a + (k × r) sin a + k (k·r)(1 − cos a)
+  return r * std::cos(a) + k.cross(r) * std::sin(a) + k * (k.dot(r) * (1 - std::cos(a)));
+}
+}  // namespace
+
+Vec3d pin_path(const PinMotion& m, const Vec3d& x0, double t) {
+  Vec3d x = m.centre + m.velocity * t + turned(m, x0, t);
   if (m.frequency > 0) x += m.amplitude * (std::sin(2 * kPi * m.frequency * t + m.phase) - std::sin(m.phase));
   return x;
 }
 
 Vec3d pin_path_velocity(const PinMotion& m, const Vec3d& x0, double t) {
-  PinMotion rigid = m;
-  rigid.frequency = 0;  // the turn about the centre, without the oscillation
-  Vec3d v = m.velocity + m.angular_velocity.cross(pin_path(rigid, x0, t) - m.centre - m.velocity * t);
+  Vec3d v = m.velocity + m.angular_velocity.cross(turned(m, x0, t));
   if (m.frequency > 0) v += m.amplitude * (2 * kPi * m.frequency * std::cos(2 * kPi * m.frequency * t + m.phase));
   return v;
 }
