@@ -158,6 +158,9 @@ const std::vector<std::string>& simulate_scenarios();
 // the bunny above the slab's centre with its lowest point `gap` above the slab's top (body 1);
 // edges 1e-6 m/N, volume compliance 0, damping 2/s, physics.body_contacts on. The tests' too.
 SoftBodyWorld bunny_on_slab_world(const std::string& bunny, double gap);
+// The same with the bunny 1 mm above the slab, no ground, and the slab pinned whole and lifted at
+// 0.5 m/s (a PinMotion): the moving-pin contact tests (XpbdBodies.MovingSlabCarriesTheBunny).
+SoftBodyWorld lifted_slab_world(const std::string& bunny);
 // The head-on collision (simulate.head_on_collision and XpbdBodies.HeadOnCollisionConservesMomentum):
 // two copies of the tet mesh `bunny` (edges 1e-6 m/N, volumes 0) at x = ∓0.7 m (the second 2 cm
 // off in z), thrown at each other at ±1 m/s along x and ±0.5 m/s along y, zero gravity, body

@@ -480,6 +480,20 @@ SoftBodyWorld bunny_on_slab_world(const std::string& bunny, double gap) {
   return w;
 }
 
+SoftBodyWorld lifted_slab_world(const std::string& bunny) {
+  SoftBodyWorld w = conform::bunny_on_slab_world(bunny, 0.001);
+  w.physics.ground_height.reset();
+  PinMotion lift;
+  lift.velocity = Vec3d(0, 0.5, 0);
+  for (int i = w.bodies[0].vertex_begin; i < w.bodies[0].vertex_end; ++i) {
+    lift.particles.push_back(i);
+    w.inv_mass[static_cast<std::size_t>(i)] = 0;
+    w.v[static_cast<std::size_t>(i)] = lift.velocity;
+  }
+  w.pin_motions = {lift};
+  return w;
+}
+
 SoftBodyWorld block_on_incline_world(double tan_theta, int iterations) {
   const double theta = std::atan(tan_theta);
   SoftBodyWorld w;

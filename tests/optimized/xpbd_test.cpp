@@ -791,9 +791,9 @@ TEST(XpbdTwin, SameBitsWithOrWithoutAvx512) {
     }
 }
 
-// Sleeping: a bunny at rest on the ground falls asleep (no more stepping, velocities exactly 0) and
-// stays where it was; without a sleep speed it never does. Scene key physics.sleep.
-TEST(XpbdTwin, RestingBodyFallsAsleep) {
+namespace {
+// A bunny resting on the ground, damping 5/s, sleeping below 1 mm/s for 30 frames.
+SoftBodyWorld sleepy_bunny_on_the_ground() {
   SoftBodyWorld w = bunnies(1, false, 0, 0.8);
   double ymin = kInf;
   for (const auto& p : w.x) ymin = std::min(ymin, p.y());
@@ -801,6 +801,14 @@ TEST(XpbdTwin, RestingBodyFallsAsleep) {
   w.physics.damping = 5;
   w.physics.sleep_speed = 1e-3;
   w.physics.sleep_frames = 30;
+  return w;
+}
+}  // namespace
+
+// Sleeping: a bunny at rest on the ground falls asleep (no more stepping, velocities exactly 0) and
+// stays where it was; without a sleep speed it never does. Scene key physics.sleep.
+TEST(XpbdTwin, RestingBodyFallsAsleep) {
+  SoftBodyWorld w = sleepy_bunny_on_the_ground();
   auto sim = opt::make_optimized_simulation(w);
   for (int f = 0; f < 300; ++f) sim->step_frame();
   const SimState a = sim->state();
@@ -827,13 +835,7 @@ TEST(XpbdTwin, RestingBodyFallsAsleep) {
 // awake, the pinned vertex is on the path after 300 frames (5 s: 0.05 mm along x) within the float
 // rounding of its coordinates relative to the body's origin, ½ ulp of 1 m a coordinate.
 TEST(XpbdTwin, BodyOnAMovingPinNeverSleeps) {
-  SoftBodyWorld w = bunnies(1, false, 0, 0.8);
-  double ymin = kInf;
-  for (const auto& p : w.x) ymin = std::min(ymin, p.y());
-  for (auto& p : w.x) p.y() -= ymin;  // on the ground
-  w.physics.damping = 5;
-  w.physics.sleep_speed = 1e-3;
-  w.physics.sleep_frames = 30;
+  SoftBodyWorld w = sleepy_bunny_on_the_ground();
   PinMotion slow;
   slow.particles = {0};
   slow.centre = w.x[0];
@@ -859,16 +861,7 @@ TEST(XpbdTwin, BodyOnAMovingPinNeverSleeps) {
 // e^-4 of it left after 2 s). A lift that passed through the bunny (contacts ignoring a
 // moving w = 0 body) would leave it falling: velocity about −17 m/s after 2 s.
 TEST(XpbdBodies, MovingSlabCarriesTheBunny) {
-  SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 0.001);
-  w.physics.ground_height.reset();
-  PinMotion lift;
-  lift.velocity = Vec3d(0, 0.5, 0);
-  for (int i = w.bodies[0].vertex_begin; i < w.bodies[0].vertex_end; ++i) {
-    lift.particles.push_back(i);
-    w.inv_mass[static_cast<std::size_t>(i)] = 0;
-    w.v[static_cast<std::size_t>(i)] = lift.velocity;
-  }
-  w.pin_motions = {lift};
+  const SoftBodyWorld w = conform::lifted_slab_world(kBunny);
   for (const bool twin : {false, true}) {
     std::unique_ptr<Simulation> sim;
     if (twin) sim = opt::make_optimized_simulation(w);

@@ -373,16 +373,7 @@ TEST(SimulateBackends, MovingPinsFollowTheirPathOnEveryBackend) {
 // mass velocity −4.15 m/s after 2 s (free fall from the start would be −19.6 m/s).
 TEST(SimulateBackends, BulletLetsTheBunnyThroughAMovingSlab) {
   conform::register_all_backends();
-  SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 0.001);
-  w.physics.ground_height.reset();
-  PinMotion lift;
-  lift.velocity = Vec3d(0, 0.5, 0);
-  for (int i = w.bodies[0].vertex_begin; i < w.bodies[0].vertex_end; ++i) {
-    lift.particles.push_back(i);
-    w.inv_mass[static_cast<std::size_t>(i)] = 0;
-    w.v[static_cast<std::size_t>(i)] = lift.velocity;
-  }
-  w.pin_motions = {lift};
+  const SoftBodyWorld w = conform::lifted_slab_world(kBunny);
   const SimulateBackend* bullet = Registry::instance().find_simulate("bullet");
   ASSERT_NE(bullet, nullptr);
   std::string why;

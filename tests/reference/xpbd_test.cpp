@@ -75,6 +75,23 @@ double period_from_crossings(ref::ReferenceSimulation& sim, double h, int count,
   return 2 * (crossings.back() - crossings.front()) / static_cast<double>(crossings.size() - 1);
 }
 
+// A mass m at x = 1 on a spring of rest length 1 and compliance α along x, its other end (particle 0)
+// on the pin `motion` (no gravity, 10 substeps): the driven-spring tests.
+SoftBodyWorld spring_on_pin(double m, double alpha, PinMotion motion) {
+  SoftBodyWorld w;
+  w.x = {Vec3d(0, 0, 0), Vec3d(1, 0, 0)};
+  w.inv_mass = {0, 1 / m};
+  w.edges = {{0, 1}};
+  w.edge_rest = {1.0};
+  w.edge_compliance = {alpha};
+  w.physics.gravity = Vec3d::Zero();
+  w.physics.substeps = 10;
+  motion.particles = {0};
+  w.v = {pin_path_velocity(motion, w.x[0], 0), Vec3d::Zero()};
+  w.pin_motions = {motion};
+  return w;
+}
+
 double mass_of(const SoftBodyWorld& w) {
   double m = 0;
   for (double wi : w.inv_mass) m += wi > 0 ? 1 / wi : 0;
@@ -120,15 +137,9 @@ TEST(XpbdPhysics, HangingChainStaticElongation) {
 // the last crossing's neighbourhood to 1e-6 relative.
 TEST(XpbdPhysics, SpringPeriodAndDecay) {
   const double m = 1, alpha = 0.01;  // k = 100 N/m, ω = 10 rad/s
-  SoftBodyWorld w;
-  w.x = {Vec3d(0, 0, 0), Vec3d(1.01, 0, 0)};
-  w.v = {Vec3d::Zero(), Vec3d::Zero()};
-  w.inv_mass = {0, 1 / m};
-  w.edges = {{0, 1}};
-  w.edge_rest = {1.0};
-  w.edge_compliance = {alpha};
-  w.physics.gravity = Vec3d::Zero();
-  w.physics.substeps = 10;
+  SoftBodyWorld w = spring_on_pin(m, alpha, PinMotion{});
+  w.pin_motions.clear();  // the end held still
+  w.x[1] = Vec3d(1.01, 0, 0);
   const double h = w.physics.dt / w.physics.substeps, omega = 1 / std::sqrt(m * alpha), z = omega * h;
   ref::ReferenceSimulation sim(w);
   const double period = period_from_crossings(sim, h, 21, [](const SimState& s) { return s.x[1].x() - 1.0; });
@@ -197,19 +208,9 @@ TEST(XpbdPhysics, MovingPinIsGalileanInvariant) {
 // and the phase error add O(z²) (z = 1/60: 2.8e-4), so 1e-3 relative after dividing out the decay.
 TEST(XpbdPhysics, SpringPulledByAMovingPinStretchesByUOverOmega) {
   const double m = 1, alpha = 0.01, u = 0.3;  // ω = 10 rad/s: the peak 0.03 m at t ≈ 0.157 s
-  SoftBodyWorld w;
-  w.x = {Vec3d(0, 0, 0), Vec3d(1, 0, 0)};
-  w.v = {Vec3d(-u, 0, 0), Vec3d::Zero()};
-  w.inv_mass = {0, 1 / m};
-  w.edges = {{0, 1}};
-  w.edge_rest = {1.0};
-  w.edge_compliance = {alpha};
-  w.physics.gravity = Vec3d::Zero();
-  w.physics.substeps = 10;
   PinMotion away;
-  away.particles = {0};
   away.velocity = Vec3d(-u, 0, 0);
-  w.pin_motions = {away};
+  const SoftBodyWorld w = spring_on_pin(m, alpha, away);
   const double h = w.physics.dt / w.physics.substeps, omega = 1 / std::sqrt(m * alpha), z = omega * h;
   ref::ReferenceSimulation sim(w);
   double e = 0, wv = u, peak = 0, peak_recurrence = 0, worst = 0;
@@ -246,20 +247,10 @@ TEST(XpbdPhysics, SpringPulledByAMovingPinStretchesByUOverOmega) {
 // (measured 1.4e-5).
 TEST(XpbdPhysics, SpringDrivenByAnOscillatingPinHasTheDrivenResponse) {
   const double m = 1, alpha = 0.01, A = 0.02, Omega = 5;  // ω = 10 rad/s, driven below resonance
-  SoftBodyWorld w;
-  w.x = {Vec3d(0, 0, 0), Vec3d(1, 0, 0)};
-  w.inv_mass = {0, 1 / m};
-  w.edges = {{0, 1}};
-  w.edge_rest = {1.0};
-  w.edge_compliance = {alpha};
-  w.physics.gravity = Vec3d::Zero();
-  w.physics.substeps = 10;
   PinMotion shake;
-  shake.particles = {0};
   shake.amplitude = Vec3d(A, 0, 0);
   shake.frequency = Omega / (2 * kPi);
-  w.pin_motions = {shake};
-  w.v = {pin_path_velocity(shake, w.x[0], 0), Vec3d::Zero()};
+  const SoftBodyWorld w = spring_on_pin(m, alpha, shake);
   const double h = w.physics.dt / w.physics.substeps, omega = 1 / std::sqrt(m * alpha), z = omega * h, theta = Omega * h;
   const double s = 4 * std::sin(theta / 2) * std::sin(theta / 2);
   const double scheme = A * s / std::abs(std::complex<double>(z * z * std::cos(theta) - s, z * z * std::sin(theta)));
