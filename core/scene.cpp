@@ -249,9 +249,8 @@ RenderSettings read_render(const Object& o) {
   return r;
 }
 
-// "pin": [i, ...] (mesh vertex indices), or {"vertices": [i, ...], "box": {"min": [..], "max": [..]}}
-// with either key or both. The indices' upper bound is the mesh's, checked by build_world.
-// A vertex index list of a pin group (its indices checked against the mesh by build_world).
+// A vertex index list of a pin group (the indices' upper bound is the mesh's, checked by
+// build_world).
 void read_pin_list(const nlohmann::json& list, const std::string& list_ptr, const std::string& source, Body::PinGroup* g) {
   g->vertices_pointer = list_ptr;
   std::map<long long, std::size_t> seen;  // index -> its position in the list

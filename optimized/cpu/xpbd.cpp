@@ -374,7 +374,7 @@ template <class T>
     wg[c] = w[c] * dot(g[c], g[c]);
   }
   const T alpha_tilde = Lanes<T>::load(&t.alpha[k]);
-  const T denom = ((wg[0] + wg[1]) + (wg[2] + wg[3])) + alpha_tilde;  // summed as a tree: a shorter chain
+  const T denom = ((wg[0] + wg[1]) + (wg[2] + wg[3])) + alpha_tilde;  // as a tree (measured no faster than in a row)
   const auto active = denom > T(0.0f);
   const T lambda = first ? T(0.0f) : Lanes<T>::load(&t.lambda[k]);
   const T C = V - Lanes<T>::load(&t.rest[k]);
