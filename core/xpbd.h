@@ -41,7 +41,8 @@ struct SoftBodyRange {
   std::array<int, 3> first_overlap_face{-1, -1, -1};
 };
 
-// A rigid path for pinned particles: x(t) = c + v t + R(ω t)(x(0) − c) + A (sin(2π f t + φ) − sin φ),
+// A path for pinned particles, a rigid motion and an oscillation:
+//   x(t) = c + v t + R(ω t)(x(0) − c) + A (sin(2π f t + φ) − sin φ),
 // R(θ) the turn by |θ| about θ/|θ| (right-handed), c the centre at t = 0 (world, m), v in m/s, ω in
 // rad/s, and an oscillation of amplitude A (m), frequency f (Hz) and phase φ (rad; the path starts
 // at x(0) whatever φ is).
@@ -73,9 +74,10 @@ struct SoftBodyWorld {
   std::vector<Mat3d> tet_inv_rest;        // D_m⁻¹, D_m = [x1−x0, x2−x0, x3−x0] at rest
   std::vector<double> nh_mu, nh_lambda;   // Pa (μ and λ' = λ + μ); 0: no Neo-Hookean pair
   std::vector<SoftBodyRange> bodies;
-  // Pinned particles that move (scene "pin" groups with a velocity or an angular velocity): each
-  // listed particle (inverse mass 0) is at pin_path(motion, x[i], t) at time t, x[i] above being
-  // its position at t = 0. Every backend sets them at the end of each substep's predict.
+  // Pinned particles that move (scene "pin" groups with a velocity, an angular velocity or an
+  // oscillation): each listed particle (inverse mass 0) is at pin_path(motion, x[i], t) at time t,
+  // x[i] above being its position at t = 0. Every backend sets them at the end of each substep's
+  // predict.
   std::vector<PinMotion> pin_motions;
   Physics physics;
   std::optional<SdfNode> sdf;  // the SDF world particles collide with (absent: none)
