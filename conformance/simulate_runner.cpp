@@ -59,6 +59,8 @@
 //                         path (core/xpbd.h pin_path at t = n h after n substeps) in any frame (m)
 //   shaken_pins           fixtures/scenes/bunny-shake.json (the bunny's feet shaken along x at 2 Hz,
 //                         5 cm: an oscillating pin group), 3 s: the same measure
+//   keyframed_pins        fixtures/scenes/bunny-carry.json (the ears lifted and turned a quarter turn
+//                         in 1 s, carried 0.4 m in the next, then held: keyframes), 3 s: the same measure
 // The recovery error is max(max edge strain, |V/V0 − 1|) at the end, 1 when any tet is still
 // inverted, and infinite when a particle went non-finite or the kinetic energy passed its bound
 // (the energy gravity can supply; the mirror's elastic energy).
@@ -256,9 +258,11 @@ Scenario build(const std::string& name) {
     // Through the scene format: the body's "pin" box (core/xpbd.cpp, pin).
     s.world = build_world(load_scene(std::string(SOFTMARCH_FIXTURES_DIR) + "/scenes/bunny-hang.json"));
     s.frames = 180;
-  } else if (name == "spinning_pins" || name == "shaken_pins") {
-    s.world = build_world(
-        load_scene(std::string(SOFTMARCH_FIXTURES_DIR) + (name == "spinning_pins" ? "/scenes/bunny-spin.json" : "/scenes/bunny-shake.json")));
+  } else if (name == "spinning_pins" || name == "shaken_pins" || name == "keyframed_pins") {
+    const char* scene = name == "spinning_pins" ? "/scenes/bunny-spin.json"
+                        : name == "shaken_pins" ? "/scenes/bunny-shake.json"
+                                                : "/scenes/bunny-carry.json";
+    s.world = build_world(load_scene(std::string(SOFTMARCH_FIXTURES_DIR) + scene));
     s.frames = 180;
   } else if (name == "bunny_on_slab") {
     s.world = bunny_on_slab_world(bunny_path(), 0.1);
@@ -337,7 +341,7 @@ double measure(const std::string& name, const Scenario& s, Simulation& sim) {
     }
     return moved;
   }
-  if (name == "spinning_pins" || name == "shaken_pins") {
+  if (name == "spinning_pins" || name == "shaken_pins" || name == "keyframed_pins") {
     double off = 0;
     const double sub = w.physics.dt / w.physics.substeps;
     for (int f = 1; f <= s.frames; ++f) {
@@ -581,7 +585,7 @@ const std::vector<std::string>& simulate_scenarios() {
                                                  "mass_ratio_chain_direct", "alternating_bunny_direct", "bunny_on_slab",
                                                  "stiff_neo_hookean_direct", "head_on_collision",
                                                  "block_friction_iterations", "block_static_friction", "pinned_hang",
-                                                 "spinning_pins",        "shaken_pins"};
+                                                 "spinning_pins",        "shaken_pins",  "keyframed_pins"};
   return names;
 }
 

@@ -273,7 +273,7 @@ void read_pin_list(const nlohmann::json& list, const std::string& list_ptr, cons
 Body::PinGroup read_pin_group(const Object& p) {
   Body::PinGroup g;
   g.pointer = p.pointer();
-  p.only({"vertices", "box", "velocity", "angular_velocity", "centre", "oscillation"});
+  p.only({"vertices", "box", "velocity", "angular_velocity", "centre", "oscillation", "keyframes"});
   if (!p.has("vertices") && !p.has("box")) p.fail_here("give \"vertices\" (mesh vertex indices), \"box\" (a world box), or both");
   if (p.has("vertices")) {
     const nlohmann::json& list = p.raw("vertices");
@@ -302,6 +302,31 @@ Body::PinGroup read_pin_group(const Object& p) {
     g.frequency = o.positive("frequency");  // Hz
     g.phase = o.number("phase_deg", 0.0) * kPi / 180;
   }
+  if (p.has("keyframes")) {
+    if (p.has("velocity") || p.has("angular_velocity"))
+      p.fail(p.has("velocity") ? "velocity" : "angular_velocity",
+             "a group moves by \"velocity\" and \"angular_velocity\" or by \"keyframes\", not both");
+    const nlohmann::json& list = p.raw("keyframes");
+    if (!list.is_array() || list.empty())
+      p.fail("keyframes", "expected a non-empty array of keyframes {\"time\", \"translate\", \"rotate_deg\"}, got " + json::describe(list));
+    for (std::size_t k = 0; k < list.size(); ++k) {
+      const std::string at = p.child("keyframes") + "/" + std::to_string(k);
+      if (!list[k].is_object()) throw InputError(p.source(), 0, at, "expected a keyframe object, got " + json::describe(list[k]));
+      const Object f(list[k], p.source(), at);
+      f.only({"time", "translate", "rotate_deg"});
+      PinKeyframe kf;
+      kf.time = f.positive("time");  // s
+      if (k > 0 && !(kf.time > g.keyframes.back().time)) {
+        char buf[200];
+        std::snprintf(buf, sizeof buf, "keyframe times must increase: %.9g s after %.9g s at %s/%zu", kf.time, g.keyframes.back().time,
+                      p.child("keyframes").c_str(), k - 1);
+        f.fail("time", buf);
+      }
+      kf.translate = f.vec3("translate", Vec3d::Zero());
+      kf.rotation = f.vec3("rotate_deg", Vec3d::Zero()) * (kPi / 180);
+      g.keyframes.push_back(kf);
+    }
+  }
   return g;
 }
 
@@ -312,7 +337,7 @@ void read_pin(const Object& body, Body* b) {
   const std::string ptr = body.child("pin");
   const char* forms =
       "an array of vertex indices, an object with \"vertices\" and/or \"box\" (and \"velocity\", \"angular_velocity\", "
-      "\"centre\", \"oscillation\"), or an array of such objects";
+      "\"centre\", \"oscillation\", \"keyframes\"), or an array of such objects";
   if (pin.is_object()) {
     b->pins.push_back(read_pin_group(Object(pin, body.source(), ptr)));
   } else if (pin.is_array() && !pin.empty() && pin[0].is_object()) {

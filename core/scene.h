@@ -49,6 +49,15 @@ struct RenderSettings {
   double relaxation = 1.6;     // ω in [1, 2)
 };
 
+// A keyframe of a pin group's path (scene "keyframes"): at `time` (s, > 0) the group is moved by
+// `translate` (m) and turned by the rotation vector `rotation` (rad: |θ| about θ/|θ|,
+// right-handed; the scene gives degrees) about its centre, both from where it starts at t = 0.
+// core/xpbd.h pin_path says how the keyframes are joined.
+struct PinKeyframe {
+  double time = 0;
+  Vec3d translate = Vec3d::Zero(), rotation = Vec3d::Zero();
+};
+
 struct Body {
   std::string mesh;           // as written in the scene
   std::string mesh_path;      // resolved against the scene file's folder
@@ -65,9 +74,9 @@ struct Body {
   // Pinned vertices (inverse mass 0), in groups: each group's vertices by mesh index (input order,
   // 0-based) and/or every vertex the placed body has inside a world box (bounds included). A
   // group is held where the placement puts it, or, given a velocity or an angular velocity, moved
-  // on the rigid path x(t) = c + v t + R(ω t)(x(0) − c) (core/xpbd.h, PinMotion). build_world
-  // checks the indices against the mesh, refuses a box that holds none of its vertices and a
-  // vertex in two groups.
+  // on the rigid path x(t) = c + v t + R(ω t)(x(0) − c), or through keyframes (core/xpbd.h,
+  // PinMotion). build_world checks the indices against the mesh, refuses a box that holds none of
+  // its vertices, a vertex in two groups and a path the substeps cannot follow.
   struct PinGroup {
     std::vector<int> vertices;
     std::string vertices_pointer;  // JSON pointer of the index list, for build_world's errors
@@ -80,6 +89,9 @@ struct Body {
     // frequency f (Hz), phase φ (rad; the scene gives degrees).
     Vec3d amplitude = Vec3d::Zero();
     double frequency = 0, phase = 0;
+    // Keyframes, times increasing (empty: none; the scene refuses them beside a velocity or an
+    // angular velocity).
+    std::vector<PinKeyframe> keyframes;
   };
   std::vector<PinGroup> pins;
 };

@@ -295,24 +295,70 @@ SoftBodyWorld build_world(const Scene& scene) {
 }
 
 namespace {
-// R(ω t)(x0 − c): the turn of a path's point about its centre.
-Vec3d turned(const PinMotion& m, const Vec3d& x0, double t) {
-  const Vec3d r = x0 - m.centre, th = m.angular_velocity * t;
+// R(θ) r: r turned by |θ| about θ/|θ| (Rodrigues: r cos a + (k × r) sin a + k (k·r)(1 − cos a)).
+Vec3d turn(const Vec3d& th, const Vec3d& r) {
   const double a = th.norm();
   if (!(a > 0)) return r;
-  const Vec3d k = th / a;  // Rodrigues: r cos a + (k × r) sin a + k (k·r)(1 − cos a)
+  const Vec3d k = th / a;
   return r * std::cos(a) + k.cross(r) * std::sin(a) + k * (k.dot(r) * (1 - std::cos(a)));
+}
+
+// The keyframes' translation T and rotation vector θ at time t, and their rates (constant on a
+// segment; at a keyframe's time, the next segment's; 0 after the last keyframe).
+struct KeyPose {
+  Vec3d T = Vec3d::Zero(), th = Vec3d::Zero(), dT = Vec3d::Zero(), dth = Vec3d::Zero();
+};
+KeyPose keyframe_pose(const PinMotion& m, double t) {
+  KeyPose p;
+  const std::vector<PinKeyframe>& k = m.keyframes;
+  if (k.empty()) return p;
+  // b: the first keyframe after t; the segment runs from the one before it (or t = 0, pose 0).
+  const auto b = static_cast<std::size_t>(
+      std::upper_bound(k.begin(), k.end(), t, [](double u, const PinKeyframe& f) { return u < f.time; }) - k.begin());
+  if (b == k.size()) {
+    p.T = k.back().translate;
+    p.th = k.back().rotation;
+    return p;
+  }
+  const double ta = b == 0 ? 0.0 : k[b - 1].time, tb = k[b].time;
+  const Vec3d Ta = b == 0 ? Vec3d::Zero() : k[b - 1].translate, tha = b == 0 ? Vec3d::Zero() : k[b - 1].rotation;
+  p.dT = (k[b].translate - Ta) / (tb - ta);
+  p.dth = (k[b].rotation - tha) / (tb - ta);
+  const double s = (t - ta) / (tb - ta);  // 0 at ta exactly, so the path passes each keyframe's pose
+  p.T = Ta + (k[b].translate - Ta) * s;
+  p.th = tha + (k[b].rotation - tha) * s;
+  return p;
+}
+
+// The angular velocity (world) of R(θ(t)) for a rotation vector θ moving at θ': J(θ) θ', J the
+// left Jacobian of the rotations, I + (1 − cos a)/a² [θ]× + (a − sin a)/a³ [θ]×², a = |θ|.
+Vec3d angular_velocity_of(const Vec3d& th, const Vec3d& dth) {
+  const double a = th.norm();
+  double c1, c2;
+  if (a < 1e-4) {  // the series: the closed forms lose digits to cancellation there
+    c1 = 0.5 - a * a / 24;
+    c2 = 1.0 / 6 - a * a / 120;
+  } else {
+    c1 = (1 - std::cos(a)) / (a * a);
+    c2 = (a - std::sin(a)) / (a * a * a);
+  }
+  const Vec3d u = th.cross(dth);
+  return dth + c1 * u + c2 * th.cross(u);
 }
 }  // namespace
 
 Vec3d pin_path(const PinMotion& m, const Vec3d& x0, double t) {
-  Vec3d x = m.centre + m.velocity * t + turned(m, x0, t);
+  const KeyPose k = keyframe_pose(m, t);
+  Vec3d x = m.centre + m.velocity * t + k.T + turn(m.angular_velocity * t + k.th, x0 - m.centre);
   if (m.frequency > 0) x += m.amplitude * (std::sin(2 * kPi * m.frequency * t + m.phase) - std::sin(m.phase));
   return x;
 }
 
 Vec3d pin_path_velocity(const PinMotion& m, const Vec3d& x0, double t) {
-  Vec3d v = m.velocity + m.angular_velocity.cross(turned(m, x0, t));
+  const KeyPose k = keyframe_pose(m, t);
+  const Vec3d th = m.angular_velocity * t + k.th;
+  const Vec3d omega = m.keyframes.empty() ? m.angular_velocity : angular_velocity_of(th, m.angular_velocity + k.dth);
+  Vec3d v = m.velocity + k.dT + omega.cross(turn(th, x0 - m.centre));
   if (m.frequency > 0) v += m.amplitude * (2 * kPi * m.frequency * std::cos(2 * kPi * m.frequency * t + m.phase));
   return v;
 }
@@ -381,11 +427,43 @@ void pin(SoftBodyWorld& w, const Body& body, const std::string& source) {
                     g.frequency, 1 / h, h, 1 / (2 * h));
       throw InputError(source, 0, g.pointer + "/oscillation/frequency", buf);
     }
-    const bool moves = g.velocity != Vec3d::Zero() || g.angular_velocity != Vec3d::Zero() || g.amplitude != Vec3d::Zero();
+    // The keyframes: each segment's turn rate as the angular velocity's, and rates a double holds
+    // (two keyframes 1e-300 s apart would not).
+    for (std::size_t k = 0; k < g.keyframes.size(); ++k) {
+      const PinKeyframe& f = g.keyframes[k];
+      const double dt = f.time - (k == 0 ? 0.0 : g.keyframes[k - 1].time);
+      const Vec3d dT = f.translate - (k == 0 ? Vec3d::Zero() : g.keyframes[k - 1].translate);
+      const Vec3d dth = f.rotation - (k == 0 ? Vec3d::Zero() : g.keyframes[k - 1].rotation);
+      const std::string at = g.pointer + "/keyframes/" + std::to_string(k);
+      // (stableNorm: |v| without overflowing in the squares of its coordinates)
+      if (!std::isfinite(dT.stableNorm()))
+        throw InputError(source, 0, at + "/translate", "the move from the keyframe before to this one overflows a double");
+      if (!std::isfinite(dth.stableNorm()))
+        throw InputError(source, 0, at + "/rotate_deg", "the turn from the keyframe before to this one overflows a double");
+      if (!(std::isfinite(dT.stableNorm() / dt) && std::isfinite(dth.stableNorm() / dt))) {
+        char buf[240];
+        std::snprintf(buf, sizeof buf,
+                      "the pins' speed on the way to this keyframe overflows a double: %.3g m and %.3g rad in %.3g s", dT.stableNorm(),
+                      dth.stableNorm(), dt);
+        throw InputError(source, 0, at, buf);
+      }
+      if (dth.stableNorm() / dt * h > kPi) {
+        char buf[320];
+        std::snprintf(buf, sizeof buf,
+                      "the pins turn by %.3g rad in a substep of %.3g s (physics.dt / physics.substeps) on the way to this "
+                      "keyframe (%.6g rad in %.6g s), more than half a turn (pi), which the substeps would sample as another "
+                      "motion; at most %.6g rad/s, or more substeps, or the keyframe later",
+                      dth.stableNorm() / dt * h, h, dth.stableNorm(), dt, kPi / h);
+        throw InputError(source, 0, at + "/rotate_deg", buf);
+      }
+    }
+    const bool moves = g.velocity != Vec3d::Zero() || g.angular_velocity != Vec3d::Zero() || g.amplitude != Vec3d::Zero() ||
+                       !g.keyframes.empty();
     PinMotion m;
     if (moves) {
       m.velocity = g.velocity;
       m.angular_velocity = g.angular_velocity;
+      m.keyframes = g.keyframes;
       if (g.amplitude != Vec3d::Zero()) {
         m.amplitude = g.amplitude;
         m.frequency = g.frequency;
@@ -401,6 +479,22 @@ void pin(SoftBodyWorld& w, const Body& body, const std::string& source) {
     if (moves && !(std::isfinite(2 * m.amplitude.norm()) && std::isfinite(2 * kPi * m.frequency * m.amplitude.norm())))
       throw InputError(source, 0, g.pointer + "/oscillation/amplitude",
                        "the oscillation's reach 2|A| or peak speed 2 pi f |A| overflows a double");
+    // The path's points must be doubles: c + T + R r with |R r| = |r| (its sum's terms below 4|r|
+    // in turn()), for every keyframe's T, with room to spare.
+    const std::string centre_ptr = g.centre ? g.pointer + "/centre" : g.pointer;
+    if (moves && !std::isfinite(8 * m.centre.stableNorm()))
+      throw InputError(source, 0, centre_ptr, "the pins' centre is too far out for their path to be a double");
+    for (std::size_t k = 0; moves && k < m.keyframes.size(); ++k)
+      if (!std::isfinite(8 * (m.centre.stableNorm() + m.keyframes[k].translate.stableNorm())))
+        throw InputError(source, 0, g.pointer + "/keyframes/" + std::to_string(k) + "/translate",
+                         "the pins' path overflows a double there (the centre plus this translation)");
+    for (int i : held)
+      if (moves && !std::isfinite(8 * ((w.x[static_cast<std::size_t>(r.vertex_begin + i)] - m.centre).stableNorm() + m.centre.stableNorm()))) {
+        char buf[200];
+        std::snprintf(buf, sizeof buf, "vertex %d is %.3g m from the pins' centre: its turn about it overflows a double", i,
+                      (w.x[static_cast<std::size_t>(r.vertex_begin + i)] - m.centre).stableNorm());
+        throw InputError(source, 0, centre_ptr, buf);
+      }
     for (int i : held) {
       const auto k = static_cast<std::size_t>(r.vertex_begin + i);
       w.inv_mass[k] = 0;

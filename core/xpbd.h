@@ -42,15 +42,20 @@ struct SoftBodyRange {
 };
 
 // A path for pinned particles, a rigid motion and an oscillation:
-//   x(t) = c + v t + R(ω t)(x(0) − c) + A (sin(2π f t + φ) − sin φ),
+//   x(t) = c + v t + T(t) + R(ω t + θ(t))(x(0) − c) + A (sin(2π f t + φ) − sin φ),
 // R(θ) the turn by |θ| about θ/|θ| (right-handed), c the centre at t = 0 (world, m), v in m/s, ω in
 // rad/s, and an oscillation of amplitude A (m), frequency f (Hz) and phase φ (rad; the path starts
-// at x(0) whatever φ is).
+// at x(0) whatever φ is). T(t) and θ(t) are the keyframes' translation and rotation vector, each
+// linear in t between consecutive keyframes (an implicit first one, 0 and 0, at t = 0) and held at
+// the last one's after its time; none: 0. The rotation vector is what is interpolated, so a turn
+// about a fixed axis goes at a constant rate, and by more than half a revolution if the keyframes
+// say so. (The scene gives either v and ω or keyframes; here both would add as written.)
 struct PinMotion {
   std::vector<int> particles;
   Vec3d centre = Vec3d::Zero(), velocity = Vec3d::Zero(), angular_velocity = Vec3d::Zero();
   Vec3d amplitude = Vec3d::Zero();
   double frequency = 0, phase = 0;
+  std::vector<PinKeyframe> keyframes;  // times > 0, increasing
 };
 // Where a particle that starts at x0 is at time t (s) on the motion's path, and its velocity there.
 Vec3d pin_path(const PinMotion& m, const Vec3d& x0, double t);

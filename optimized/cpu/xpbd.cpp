@@ -769,6 +769,13 @@ void check_float_range(const SoftBodyWorld& w) {
       if (!normal(a_hyd)) refuse("the hydrostatic compliance over h^2 of " + who, a_hyd);
     }
   }
+  // A keyframed pin goes where its keyframes put it: those points must be floats too.
+  for (std::size_t m = 0; m < w.pin_motions.size(); ++m)
+    for (std::size_t k = 0; k < w.pin_motions[m].keyframes.size(); ++k)
+      for (int c = 0; c < 3; ++c) {
+        const double v = w.pin_motions[m].centre[c] + w.pin_motions[m].keyframes[k].translate[c];
+        if (!finite(v)) refuse("the centre + translation of keyframe " + std::to_string(k) + " of pin motion " + std::to_string(m), v);
+      }
   for (int k = 0; k < 3; ++k)
     if (!finite(w.physics.gravity[k])) refuse("gravity", w.physics.gravity[k]);
   if (w.physics.ground_height && !finite(*w.physics.ground_height)) refuse("the ground height", *w.physics.ground_height);

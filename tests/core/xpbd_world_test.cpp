@@ -256,6 +256,39 @@ RC_GTEST_PROP(XpbdWorld, MutatedKeyIsRefusedByNameOrGivesAFiniteWorld, ()) {
   }
 }
 
+// The same for a keyframed pin (test::mutated_keyframe_scene): a refusal names the key, or another
+// keyframe (times must increase, and a segment's speed and turn rate depend on the keyframe before
+// it), or the pin for a substep too long for its turn rate (naming physics.dt and physics.substeps).
+// Accepted, the world is finite, and its keyframed path a double can follow: finite at every
+// keyframe and after the last.
+RC_GTEST_PROP(XpbdWorld, MutatedKeyframeIsRefusedByNameOrGivesAFiniteWorld, ()) {
+  const std::string key = *rc::gen::elementOf(test::keyframe_scene_keys());
+  const std::string value = *rc::gen::elementOf(test::xpbd_scene_values());
+  RC_LOG() << key << " = " << value << "\n";
+  try {
+    const SoftBodyWorld w = build_world(parse_scene(test::mutated_keyframe_scene(key, value), "s.json"));
+    const std::string what = first_non_finite(w);
+    RC_LOG() << "accepted" << (what.empty() ? "" : ", with a non-finite " + what) << "\n";
+    RC_ASSERT(what.empty());
+    for (const PinMotion& m : w.pin_motions)
+      for (int i : m.particles)
+        for (const PinKeyframe& k : m.keyframes) {
+          RC_ASSERT(pin_path(m, w.x[static_cast<std::size_t>(i)], k.time).allFinite());
+          RC_ASSERT(pin_path_velocity(m, w.x[static_cast<std::size_t>(i)], k.time / 2).allFinite());
+        }
+    RC_CLASSIFY(true, "accepted");
+  } catch (const InputError& e) {
+    RC_LOG() << "refused: " << e.what() << "\n";
+    const std::string ptr = e.pointer();
+    RC_ASSERT(!ptr.empty());
+    RC_ASSERT(key.rfind(ptr, 0) == 0 || ptr.rfind(key, 0) == 0 ||
+              (key.rfind("/bodies/0/pin/keyframes", 0) == 0 && ptr.rfind("/bodies/0/pin/keyframes", 0) == 0) ||
+              ((key == "/physics/dt" || key == "/physics/substeps") && ptr.rfind("/bodies/0/pin", 0) == 0 &&
+               std::string(e.what()).find("physics.dt / physics.substeps") != std::string::npos));
+    RC_CLASSIFY(true, "refused");
+  }
+}
+
 // The scene's "pin": vertices by mesh index, or every vertex the placed body has inside a world
 // box, get inverse mass 0 and velocity 0; the other vertices keep their lumped masses.
 TEST(XpbdWorld, PinnedVerticesByIndexAndByBox) {
@@ -336,6 +369,110 @@ TEST(XpbdWorld, PinErrorsNameTheirPointer) {
   expect(R"({"vertices": [1], "oscillation": {"amplitude": [0.1, 0, 0], "frequency": 300}})", "(accepted)", "");
   expect(R"({"vertices": [1], "angular_velocity": [0, 1885, 0]})", "/bodies/0/pin/angular_velocity", "more than half a turn");
   expect(R"({"vertices": [1], "angular_velocity": [0, 1884, 0]})", "(accepted)", "");
+  // Keyframes.
+  expect(R"({"vertices": [1], "keyframes": [{"time": 0.5, "translate": [0, 1, 0], "rotate_deg": [0, 90, 0]}, {"time": 1}]})",
+         "(accepted)", "");
+  expect(R"({"vertices": [1], "velocity": [1, 0, 0], "keyframes": [{"time": 1}]})", "/bodies/0/pin/velocity",
+         "or by \"keyframes\", not both");
+  expect(R"({"vertices": [1], "angular_velocity": [0, 1, 0], "keyframes": [{"time": 1}]})", "/bodies/0/pin/angular_velocity",
+         "not both");
+  expect(R"({"vertices": [1], "keyframes": []})", "/bodies/0/pin/keyframes", "expected a non-empty array of keyframes");
+  expect(R"({"vertices": [1], "keyframes": {"time": 1}})", "/bodies/0/pin/keyframes", "expected a non-empty array");
+  expect(R"({"vertices": [1], "keyframes": [3]})", "/bodies/0/pin/keyframes/0", "expected a keyframe object, got the number 3");
+  expect(R"({"vertices": [1], "keyframes": [{"translate": [1, 0, 0]}]})", "/bodies/0/pin/keyframes/0/time", "missing");
+  expect(R"({"vertices": [1], "keyframes": [{"time": 0}]})", "/bodies/0/pin/keyframes/0/time", "expected a positive number");
+  expect(R"({"vertices": [1], "keyframes": [{"time": 1}, {"time": 1}]})", "/bodies/0/pin/keyframes/1/time",
+         "keyframe times must increase: 1 s after 1 s at /bodies/0/pin/keyframes/0");
+  expect(R"({"vertices": [1], "keyframes": [{"time": 1, "scale": 2}]})", "/bodies/0/pin/keyframes/0/scale", "unknown key");
+  expect(R"({"vertices": [1], "keyframes": [{"time": 1, "rotate_deg": [0, 1e308, 0]}]})", "/bodies/0/pin/keyframes/0/rotate_deg",
+         "more than half a turn");
+  expect(R"({"vertices": [1], "angular_velocity": [0, 1, 0], "centre": [1e308, 0, 0]})", "/bodies/0/pin/centre",
+         "the pins' centre is too far out");
+  expect(R"({"vertices": [1], "angular_velocity": [0, 1, 0], "centre": [2e307, 0, 0]})", "/bodies/0/pin/centre",
+         "vertex 1 is 2e+307 m from the pins' centre: its turn about it overflows a double");
+  expect(R"({"vertices": [1], "keyframes": [{"time": 1, "translate": [1.7e308, 0, 0]}]})", "/bodies/0/pin/keyframes/0/translate",
+         "the pins' path overflows a double");
+  expect(R"({"vertices": [1], "keyframes": [{"time": 1e-300, "translate": [1e10, 0, 0]}]})", "/bodies/0/pin/keyframes/0",
+         "speed on the way to this keyframe overflows a double: 1e+10 m and 0 rad in 1e-300 s");
+  expect(R"({"vertices": [1], "keyframes": [{"time": 1, "translate": [1e308, 0, 0]}, {"time": 2, "translate": [-1e308, 0, 0]}]})",
+         "/bodies/0/pin/keyframes/1/translate", "the move from the keyframe before to this one overflows");
+  // Half a turn a substep (h = 1/600 s): 0.01 s to the second keyframe is 6 substeps, so a turn
+  // of 6π there is π a substep (accepted), a little more is refused at that keyframe.
+  expect(R"({"vertices": [1], "keyframes": [{"time": 1}, {"time": 1.01, "rotate_deg": [0, 1079.9, 0]}]})", "(accepted)", "");
+  expect(R"({"vertices": [1], "keyframes": [{"time": 1}, {"time": 1.01, "rotate_deg": [0, 1080.5, 0]}]})",
+         "/bodies/0/pin/keyframes/1/rotate_deg", "more than half a turn");
+}
+
+// The keyframed path: the pose T(t), θ(t) linear between keyframes from the implicit (0, 0) at
+// t = 0, held after the last. Against Eigen's AngleAxis at the keyframes and at a midpoint of a
+// turn about a fixed axis (to 1e-15 m: a few roundings of coordinates of size 1), the turn by more
+// than half a revolution the keyframes ask for, and the velocity against a central difference
+// inside segments (the difference's error: the path's third derivative, at most |ω|³ r = 6³ · 0.37
+// = 81 m/s³ on the fastest segment, 3 rad in 0.5 s, times δ²/6 = 1.7e-11 s², 1.4e-9 m/s, plus the
+// rounding of coordinates below 4 m, 2 · 4.4e-16 / (2δ) = 4.4e-11 m/s: 5e-9).
+TEST(XpbdWorld, PinPathFollowsTheKeyframes) {
+  PinMotion m;
+  m.centre = Vec3d(1, 2, 3);
+  const Vec3d x0 = m.centre + Vec3d(0.3, -0.2, 0.1);
+  m.keyframes = {{0.5, Vec3d(0.2, 0, 0), Vec3d(0, kPi / 2, 0)},
+                 {1.5, Vec3d(0.2, 0.4, -0.1), Vec3d(0.6, kPi / 2, -0.3)},
+                 {2.0, Vec3d(0.2, 0.4, -0.1), Vec3d(0.6, kPi / 2 + 3, -0.3)}};
+  auto pose = [&](const Vec3d& T, const Vec3d& th) {
+    const double a = th.norm();
+    const Vec3d r = x0 - m.centre;
+    return Vec3d(m.centre + T + (a > 0 ? Eigen::AngleAxisd(a, th / a).toRotationMatrix() * r : r));
+  };
+  EXPECT_EQ(pin_path(m, x0, 0), pose(Vec3d::Zero(), Vec3d::Zero()));
+  for (const PinKeyframe& k : m.keyframes) EXPECT_LT((pin_path(m, x0, k.time) - pose(k.translate, k.rotation)).norm(), 1e-15) << k.time;
+  // halfway to the first: half the translation, a quarter turn's half about y
+  EXPECT_LT((pin_path(m, x0, 0.25) - pose(Vec3d(0.1, 0, 0), Vec3d(0, kPi / 4, 0))).norm(), 1e-15);
+  // the last segment turns by 3 rad about y... from a tilted rotation vector: its midpoint is the
+  // rotation vector's midpoint, not the shorter way round
+  EXPECT_LT((pin_path(m, x0, 1.75) - pose(Vec3d(0.2, 0.4, -0.1), Vec3d(0.6, kPi / 2 + 1.5, -0.3))).norm(), 1e-15);
+  // held after the last keyframe, at rest
+  for (double t : {2.0, 2.5, 1e6}) {
+    EXPECT_EQ(pin_path(m, x0, t), pin_path(m, x0, 2.0)) << t;
+    if (t > 2.0) {
+      EXPECT_EQ(pin_path_velocity(m, x0, t), Vec3d::Zero()) << t;
+    }
+  }
+  // the velocity: at t = 0 the first segment's, (T1 + θ1 × (x0 − c)) / t1; inside segments the
+  // derivative (the left Jacobian's angular velocity where the axis changes)
+  EXPECT_LT((pin_path_velocity(m, x0, 0) - (Vec3d(0.2, 0, 0) + Vec3d(0, kPi / 2, 0).cross(x0 - m.centre)) / 0.5).norm(), 1e-15);
+  for (double t : {0.1, 0.4, 0.6, 1.0, 1.45, 1.6, 1.9}) {
+    const double d = 1e-5;
+    const Vec3d fd = (pin_path(m, x0, t + d) - pin_path(m, x0, t - d)) / (2 * d);
+    EXPECT_LT((pin_path_velocity(m, x0, t) - fd).norm(), 5e-9) << t;
+  }
+  // the oscillation adds on top, as on the rigid path
+  PinMotion shaken = m;
+  shaken.amplitude = Vec3d(0.1, 0, 0);
+  shaken.frequency = 2;
+  EXPECT_LT((pin_path(shaken, x0, 0.8) - pin_path(m, x0, 0.8) - Vec3d(0.1 * std::sin(2 * kPi * 2 * 0.8), 0, 0)).norm(), 1e-15);
+}
+
+// A keyframed group becomes a PinMotion with its keyframes (degrees to radians), its vertices
+// starting at the first segment's velocity.
+TEST(XpbdWorld, KeyframedPinGroupBecomesAPinMotion) {
+  const std::string mesh = kBunny + ".node";
+  const SoftBodyWorld w = build_world(parse_scene(R"({"bodies": [{"mesh": ")" + mesh + R"(", "pin": [
+      {"vertices": [0]},
+      {"vertices": [2, 3], "keyframes": [{"time": 0.5, "translate": [0.1, 0, 0], "rotate_deg": [0, 90, 0]}, {"time": 2}]}]}]})",
+                                                  "s.json"));
+  ASSERT_EQ(w.pin_motions.size(), 1u);
+  const PinMotion& m = w.pin_motions[0];
+  EXPECT_EQ(m.particles, (std::vector<int>{2, 3}));
+  ASSERT_EQ(m.keyframes.size(), 2u);
+  EXPECT_EQ(m.keyframes[0].time, 0.5);
+  EXPECT_EQ(m.keyframes[0].translate, Vec3d(0.1, 0, 0));
+  EXPECT_DOUBLE_EQ(m.keyframes[0].rotation.y(), kPi / 2);
+  EXPECT_EQ(m.keyframes[1].translate, Vec3d::Zero());  // not given: 0, so the group goes back
+  EXPECT_EQ(m.centre, (w.x[2] + w.x[3]) / 2);
+  for (int i : {2, 3}) {
+    EXPECT_EQ(w.inv_mass[static_cast<std::size_t>(i)], 0);
+    EXPECT_EQ(w.v[static_cast<std::size_t>(i)], pin_path_velocity(m, w.x[static_cast<std::size_t>(i)], 0));
+    EXPECT_GT(w.v[static_cast<std::size_t>(i)].norm(), 0.2);  // 0.1 m in 0.5 s, and the turn
+  }
 }
 
 // The rigid path of a moving pin group: x(t) = c + v t + R(ω t)(x(0) − c), against the closed

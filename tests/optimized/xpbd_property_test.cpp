@@ -727,6 +727,15 @@ TEST(XpbdProperty, FloatRangeIsCheckedAtTheDoor) {
       EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
     }
   }
+  // A keyframe the double world takes (1e39 m in a second) but the float twin's positions cannot.
+  const SoftBodyWorld w = build_world(parse_scene(test::mutated_keyframe_scene("/bodies/0/pin/keyframes/1/translate/0", "1e39"), "s.json"));
+  try {
+    opt::make_optimized_simulation(w);
+    ADD_FAILURE() << "a keyframe at 1e39 m was taken";
+  } catch (const std::invalid_argument& e) {
+    std::printf("keyframe at 1e39 m: %s\n", e.what());
+    EXPECT_NE(std::string(e.what()).find("the centre + translation of keyframe 1 of pin motion 0 is 1e+39"), std::string::npos) << e.what();
+  }
 }
 
 // The shrunk counterexample of ParticleOnAnInclineFollowsTheFrictionLaw before its tie clause:

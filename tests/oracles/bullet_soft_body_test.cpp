@@ -364,6 +364,64 @@ TEST(SimulateBackends, MovingPinsFollowTheirPathOnEveryBackend) {
   }
 }
 
+// Keyframed pins on every backend: the bunny hung by its ears, which keyframes lift by 0.2 m, move
+// 0.3 m along x and turn a quarter turn about the vertical in 0.5 s, then hold; 1 s (600 substeps).
+// The pinned vertices on their path to the tolerances of MovingPinsFollowTheirPathOnEveryBackend
+// (the same rounding); the body carried along: its free vertices' centre moved along x by more
+// than half the ears' 0.3 m (measured 0.467 to 0.482 m: the body hangs off the ears' vertical, so
+// the quarter turn about it swings the body round too), and the horizontal offset from the ears'
+// centroid turned the ears' way, by more than a third of their π/2 and less than π (measured
+// 1.477 to 1.505 rad). A backend that dropped the keyframes would not move; one that turned the
+// wrong way, near 2π.
+TEST(SimulateBackends, KeyframedPinsCarryTheBunnyOnEveryBackend) {
+  conform::register_all_backends();
+  const SoftBodyWorld w = build_world(parse_scene(R"({"bodies": [{"mesh": ")" + kBunny + R"(.node", "translate": [0, 1, 0],
+      "edge_compliance": 1e-6, "volume_compliance": 0, "pin": {"box": {"min": [-1, 1.4, -1], "max": [1, 2, 1]},
+      "keyframes": [{"time": 0.5, "translate": [0.3, 0.2, 0], "rotate_deg": [0, 90, 0]}]}}],
+      "physics": {"damping": 2}})", "s.json"));
+  ASSERT_EQ(w.pin_motions.size(), 1u);
+  const PinMotion& m = w.pin_motions[0];
+  ASSERT_EQ(m.particles.size(), 11u);
+  const double t = 600 * (w.physics.dt / w.physics.substeps);
+  auto free_centre = [&](const std::vector<Vec3d>& x) {
+    Vec3d c = Vec3d::Zero();
+    int free = 0;
+    for (std::size_t i = 0; i < w.x.size(); ++i)
+      if (w.inv_mass[i] > 0) {
+        c += x[i];
+        ++free;
+      }
+    return Vec3d(c / free);
+  };
+  const Vec3d pins_end = m.centre + Vec3d(0.3, 0.2, 0);
+  const Vec3d c0 = free_centre(w.x), r0 = c0 - m.centre;
+  for (const auto& backend : Registry::instance().simulate()) {
+    std::string why;
+    auto sim = backend->create(w, &why);
+    ASSERT_NE(sim, nullptr) << backend->name() << ": " << why;
+    for (int f = 0; f < 60; ++f) sim->step_frame();
+    const SimState& s = sim->state();
+    const double tol = backend->name() == "reference" ? 0.0 : backend->name() == "optimized" ? 1.2e-7 : 3.6e-7;
+    double off = 0;
+    for (int i : m.particles) {
+      const auto k = static_cast<std::size_t>(i);
+      off = std::max(off, (s.x[k] - pin_path(m, w.x[k], t)).cwiseAbs().maxCoeff());
+    }
+    EXPECT_LE(off, tol) << backend->name();
+    const Vec3d c = free_centre(s.x), r = c - pins_end;
+    double turned = std::atan2(r0.z() * r.x() - r0.x() * r.z(), r0.x() * r.x() + r0.z() * r.z());
+    if (turned < 0) turned += 2 * kPi;
+    const FrameDiagnostics d = diagnose(w, s, 60, t);
+    EXPECT_EQ(d.non_finite, 0) << backend->name();
+    EXPECT_GT(c.x() - c0.x(), 0.15) << backend->name();
+    EXPECT_GT(turned, kPi / 6) << backend->name();
+    EXPECT_LT(turned, kPi) << backend->name();
+    std::printf("%s: pinned vertices %.3g m off their path; the body moved %.3f m along x (the ears 0.3) and turned %.3f rad (the "
+                "ears %.3f); edge strain %.3g, inverted %d\n",
+                backend->name().c_str(), off, c.x() - c0.x(), turned, kPi / 2, d.max_edge_strain, d.inverted_tets);
+  }
+}
+
 // The lift of XpbdBodies.MovingSlabCarriesTheBunny (tests/optimized) on the Bullet peer: Bullet's
 // vertex–face soft–soft contacts (VF_SS) take a face of massless nodes (its contact weight is then
 // the node's alone), but the bunny rides the slab only for a while and then passes through it, as

@@ -50,7 +50,7 @@ SimState settled_chain(int n, double m, double l0, double alpha, int substeps, i
   SoftBodyWorld w = chain(n, m, l0, alpha);
   w.physics.substeps = substeps;
   w.physics.iterations = iterations;
-  w.physics.damping = 4.0;  // 1/s: e^(−4·10) after the 10 s below
+  w.physics.damping = 4.0;  // 1/s: the modes' amplitudes fall as e^(−4 t / 2), e^(−20) after the 10 s below
   ref::ReferenceSimulation sim(w, opts);
   for (int f = 0; f < 600; ++f) sim.step_frame();
   return sim.state();
@@ -106,8 +106,10 @@ double mass_of(const SoftBodyWorld& w) {
 // N = 2 (predict ỹ = y + g h², solve edge 0 then edge 1, ask for y unchanged) gives
 // s0 = 2αmg + g h² and s1 = αmg; in general spring j over-stretches by (N − 1 − j) g h², in all
 // g h² N(N−1)/2, the O(h²) error that halving h divides by 4. The test checks that closed form per
-// spring, to 1e-9 m (the residual motion after 10 s of damping at rate 4/s is e^-40 of the initial
-// 0.05 m; rounding over 6·10^4 substeps of ~1e-17 m each is ~1e-12 m).
+// spring, to 1e-9 m (the residual motion after 10 s of damping at rate 4/s is at most e^-20 of the
+// initial 0.05 m, 1e-10 m: the drag v *= 1 − d h damps an oscillating mode's amplitude as
+// e^(−d t / 2), and implicit Euler the springs' fast modes further; rounding over 6·10^4 substeps
+// of ~1e-17 m each is ~1e-12 m).
 TEST(XpbdPhysics, HangingChainStaticElongation) {
   const int n = 10;
   const double m = 0.1, l0 = 0.1, alpha = 1e-3;
@@ -194,6 +196,43 @@ TEST(XpbdPhysics, MovingPinIsGalileanInvariant) {
   // Velocities are differences over h = 1/600 s: the same rounding divided by h.
   EXPECT_LT(worst_v, 1e-10 * 600);
   EXPECT_LT(sa.x.back().y(), -1.0) << "the still chain sagged below its rest length";
+}
+
+// A chain carried by keyframes: its top pin moves by T in 0.5 s (one keyframe), then holds. Once
+// held the chain settles under damping d = 4/s, so after 20 s it hangs as the chain that never
+// moved (the same 20 s from the same start), shifted by T. The drag v *= 1 − d h damps each mode's
+// amplitude as e^(−d t / 2) (a damped oscillator's rate, not e^(−d t): measured at 10 s, 1.24e-9 m
+// left of the carry's swing, whose e^(−2 · 9.5) = 5.6e-9 of about 0.3 m is 1.7e-9 m), so after
+// 19.5 s e^(−39) of at most |T| = 0.37 m, 4e-18 m, and rounding over 1.2·10^5 substeps of ~1e-17 m
+// each adds ~1e-12 m; asserted 1e-9 m. Halfway through the carry the pin is at T/2.
+TEST(XpbdPhysics, ChainCarriedByKeyframesSettlesWhereTheyLeaveIt) {
+  const int n = 10;
+  const double m = 0.1, l0 = 0.1, alpha = 1e-3;
+  SoftBodyWorld w = chain(n, m, l0, alpha);
+  w.physics.damping = 4.0;
+  const Vec3d T(0.3, 0.2, -0.1);
+  PinMotion carry;
+  carry.particles = {0};
+  carry.centre = w.x[0];
+  carry.keyframes = {{0.5, T, Vec3d::Zero()}};
+  w.v[0] = pin_path_velocity(carry, w.x[0], 0);
+  w.pin_motions = {carry};
+  ref::ReferenceSimulation sim(w);
+  for (int f = 0; f < 15; ++f) sim.step_frame();  // t = 0.25 s
+  EXPECT_LT((sim.state().x[0] - (w.x[0] + T / 2)).norm(), 1e-15);
+  const double swing = (sim.state().x[static_cast<std::size_t>(n)] - w.x[static_cast<std::size_t>(n)]).norm();
+  SoftBodyWorld still_world = chain(n, m, l0, alpha);
+  still_world.physics.damping = w.physics.damping;
+  ref::ReferenceSimulation still_sim(still_world);
+  for (int f = 0; f < 1200; ++f) still_sim.step_frame();
+  for (int f = 15; f < 1200; ++f) sim.step_frame();
+  const SimState carried = sim.state(), still = still_sim.state();
+  double worst = 0;
+  for (std::size_t i = 0; i <= static_cast<std::size_t>(n); ++i) worst = std::max(worst, (carried.x[i] - (still.x[i] + T)).norm());
+  std::printf("chain carried by %.2f m in 0.5 s: its end had moved %.3g m at 0.25 s; after 20 s %.3g m from the still chain + T\n",
+              T.norm(), swing, worst);
+  EXPECT_EQ(carried.x[0], w.x[0] + T);
+  EXPECT_LT(worst, 1e-9);
 }
 
 // A mass on a spring whose pinned end starts to move away at a constant speed u (no gravity):
