@@ -395,6 +395,39 @@ RC_GTEST_PROP(XpbdProperty, MutatedSceneIsRefusedOrSteppedLikeTheReference, ()) 
   RC_CLASSIFY(true, "stepped");
 }
 
+// The same for the keyframed pin's scene (test::mutated_keyframe_scene): a keyframe far out or
+// fast, a far centre, a long substep.
+RC_GTEST_PROP(XpbdProperty, MutatedKeyframeSceneIsRefusedOrSteppedLikeTheReference, ()) {
+  const std::string key = *rc::gen::elementOf(test::keyframe_scene_keys());
+  const std::string value = *rc::gen::elementOf(test::xpbd_scene_values());
+  RC_LOG() << key << " = " << value << "\n";
+  SoftBodyWorld w;
+  try {
+    w = build_world(parse_scene(test::mutated_keyframe_scene(key, value), "s.json"));
+  } catch (const InputError&) {
+    RC_SUCCEED("refused at load (XpbdWorld's property checks how)");
+  }
+  std::unique_ptr<Simulation> o;
+  try {
+    o = opt::make_optimized_simulation(w);
+  } catch (const std::invalid_argument& e) {
+    RC_LOG() << "refused by the optimized backend: " << e.what() << "\n";
+    RC_CLASSIFY(true, "refused by the optimized backend");
+    return;
+  }
+  ref::ReferenceSimulation r(w);
+  double product = first_substep_product(w);
+  for (int f = 0; f < 3; ++f) {
+    o->step_frame();
+    r.step_frame();
+    product = std::max(product, largest_product(w, r.state()));
+  }
+  RC_LOG() << "stepped: optimized finite " << all_finite(o->state()) << ", reference finite " << all_finite(r.state())
+           << ", the largest product " << product << "\n";
+  RC_ASSERT(all_finite(o->state()) || !all_finite(r.state()) || product > double{std::numeric_limits<float>::max()});
+  RC_CLASSIFY(true, "stepped");
+}
+
 // Found by MutatedSceneIsRefusedOrSteppedLikeTheReference once the scene pinned a vertex: the
 // Neo-Hookean bunny with vertex 0 pinned and every other vertex at 1e20 m/s along x. Unpinned, the
 // body flies off whole and the twin keeps it finite (its positions are relative to the body's
