@@ -273,7 +273,7 @@ void read_pin_list(const nlohmann::json& list, const std::string& list_ptr, cons
 Body::PinGroup read_pin_group(const Object& p) {
   Body::PinGroup g;
   g.pointer = p.pointer();
-  p.only({"vertices", "box", "velocity", "angular_velocity", "centre", "oscillation", "keyframes"});
+  p.only({"vertices", "box", "velocity", "angular_velocity", "centre", "oscillation", "keyframes", "interpolation"});
   if (!p.has("vertices") && !p.has("box")) p.fail_here("give \"vertices\" (mesh vertex indices), \"box\" (a world box), or both");
   if (p.has("vertices")) {
     const nlohmann::json& list = p.raw("vertices");
@@ -326,6 +326,12 @@ Body::PinGroup read_pin_group(const Object& p) {
       kf.rotation = f.vec3("rotate_deg", Vec3d::Zero()) * (kPi / 180);
       g.keyframes.push_back(kf);
     }
+  }
+  if (p.has("interpolation")) {
+    if (!p.has("keyframes")) p.fail("interpolation", "\"interpolation\" says how \"keyframes\" are joined, and the group has none");
+    const std::string how = p.string("interpolation");
+    if (how == "smooth") g.smooth = true;
+    else if (how != "linear") p.fail("interpolation", "unknown interpolation \"" + how + "\" (expected linear or smooth)");
   }
   return g;
 }

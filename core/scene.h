@@ -92,6 +92,7 @@ struct Body {
     // Keyframes, times increasing (empty: none; the scene refuses them beside a velocity or an
     // angular velocity).
     std::vector<PinKeyframe> keyframes;
+    bool smooth = false;  // "interpolation": "smooth" (a cubic through the keyframes) or "linear"
   };
   std::vector<PinGroup> pins;
 };

@@ -303,8 +303,22 @@ Vec3d turn(const Vec3d& th, const Vec3d& r) {
   return r * std::cos(a) + k.cross(r) * std::sin(a) + k * (k.dot(r) * (1 - std::cos(a)));
 }
 
-// The keyframes' translation T and rotation vector θ at time t, and their rates (constant on a
-// segment; at a keyframe's time, the next segment's; 0 after the last keyframe).
+}  // namespace
+
+KeyframeTangents keyframe_tangents(const PinMotion& m, std::size_t j) {
+  const std::vector<PinKeyframe>& k = m.keyframes;
+  KeyframeTangents g;
+  if (j == 0 || j >= k.size()) return g;  // at rest at the start and at the last keyframe
+  const double t0 = j == 1 ? 0.0 : k[j - 2].time;
+  const Vec3d T0 = j == 1 ? Vec3d::Zero() : k[j - 2].translate, th0 = j == 1 ? Vec3d::Zero() : k[j - 2].rotation;
+  g.T = (k[j].translate - T0) / (k[j].time - t0);
+  g.th = (k[j].rotation - th0) / (k[j].time - t0);
+  return g;
+}
+
+namespace {
+// The keyframes' translation T and rotation vector θ at time t, and their rates (linear: constant
+// on a segment, at a keyframe's time the next segment's; 0 after the last keyframe).
 struct KeyPose {
   Vec3d T = Vec3d::Zero(), th = Vec3d::Zero(), dT = Vec3d::Zero(), dth = Vec3d::Zero();
 };
@@ -322,6 +336,19 @@ KeyPose keyframe_pose(const PinMotion& m, double t) {
   }
   const double ta = b == 0 ? 0.0 : k[b - 1].time, tb = k[b].time;
   const Vec3d Ta = b == 0 ? Vec3d::Zero() : k[b - 1].translate, tha = b == 0 ? Vec3d::Zero() : k[b - 1].rotation;
+  if (m.smooth) {
+    // Cubic Hermite from keyframe b (of the list with the start pose first) to b + 1, with the
+    // tangents of keyframe_tangents.
+    const double d = tb - ta, u = (t - ta) / d;
+    const double h00 = (2 * u - 3) * u * u + 1, h10 = ((u - 2) * u + 1) * u, h01 = (3 - 2 * u) * u * u, h11 = (u - 1) * u * u;
+    const double d00 = 6 * u * (u - 1), d10 = (3 * u - 4) * u + 1, d01 = 6 * u * (1 - u), d11 = (3 * u - 2) * u;
+    const KeyframeTangents ma = keyframe_tangents(m, b), mb = keyframe_tangents(m, b + 1);
+    p.T = h00 * Ta + h10 * d * ma.T + h01 * k[b].translate + h11 * d * mb.T;
+    p.th = h00 * tha + h10 * d * ma.th + h01 * k[b].rotation + h11 * d * mb.th;
+    p.dT = (d00 * Ta + d01 * k[b].translate) / d + d10 * ma.T + d11 * mb.T;
+    p.dth = (d00 * tha + d01 * k[b].rotation) / d + d10 * ma.th + d11 * mb.th;
+    return p;
+  }
   p.dT = (k[b].translate - Ta) / (tb - ta);
   p.dth = (k[b].rotation - tha) / (tb - ta);
   const double s = (t - ta) / (tb - ta);  // 0 at ta exactly, so the path passes each keyframe's pose
@@ -447,13 +474,25 @@ void pin(SoftBodyWorld& w, const Body& body, const std::string& source) {
                       dth.stableNorm(), dt);
         throw InputError(source, 0, at, buf);
       }
-      if (dth.stableNorm() / dt * h > kPi) {
-        char buf[320];
+      // The turn rate on the way: linear, |Δθ|/Δt; smooth, at most 1.5 |Δθ|/Δt + |θ'_a| + |θ'_b|
+      // (the Hermite basis' derivatives: |h01'| ≤ 3/2, |h10'|, |h11'| ≤ 1 on the segment).
+      double rate = dth.stableNorm() / dt;
+      if (g.smooth) {
+        PinMotion path;
+        path.keyframes = g.keyframes;
+        const KeyframeTangents a = keyframe_tangents(path, k), b = keyframe_tangents(path, k + 1);
+        if (!(a.T.allFinite() && a.th.allFinite() && b.T.allFinite() && b.th.allFinite()))
+          throw InputError(source, 0, at, "the smooth path's rate at this keyframe or the one before overflows a double");
+        rate = 1.5 * rate + a.th.stableNorm() + b.th.stableNorm();
+      }
+      if (rate * h > kPi) {
+        char buf[400];
         std::snprintf(buf, sizeof buf,
-                      "the pins turn by %.3g rad in a substep of %.3g s (physics.dt / physics.substeps) on the way to this "
-                      "keyframe (%.6g rad in %.6g s), more than half a turn (pi), which the substeps would sample as another "
+                      "the pins turn by %s%.3g rad in a substep of %.3g s (physics.dt / physics.substeps) on the way to this "
+                      "keyframe (%.6g rad in %.6g s%s), more than half a turn (pi), which the substeps would sample as another "
                       "motion; at most %.6g rad/s, or more substeps, or the keyframe later",
-                      dth.stableNorm() / dt * h, h, dth.stableNorm(), dt, kPi / h);
+                      g.smooth ? "up to " : "", rate * h, h, dth.stableNorm(), dt,
+                      g.smooth ? "; the smooth path's bound 1.5 |d theta| / dt plus the keyframes' rates" : "", kPi / h);
         throw InputError(source, 0, at + "/rotate_deg", buf);
       }
     }
@@ -464,6 +503,7 @@ void pin(SoftBodyWorld& w, const Body& body, const std::string& source) {
       m.velocity = g.velocity;
       m.angular_velocity = g.angular_velocity;
       m.keyframes = g.keyframes;
+      m.smooth = g.smooth;
       if (g.amplitude != Vec3d::Zero()) {
         m.amplitude = g.amplitude;
         m.frequency = g.frequency;

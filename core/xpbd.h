@@ -56,7 +56,18 @@ struct PinMotion {
   Vec3d amplitude = Vec3d::Zero();
   double frequency = 0, phase = 0;
   std::vector<PinKeyframe> keyframes;  // times > 0, increasing
+  // Between keyframes: false, T and θ linear in t; true, a cubic Hermite through them (the scene's
+  // "interpolation": "smooth"), whose rate at an inner keyframe is the one from the keyframe before
+  // to the one after (Catmull–Rom's, for uneven times) and 0 at the start and at the last keyframe:
+  // the velocity has no jump at any keyframe (and none at t = 0: the group starts at rest).
+  bool smooth = false;
 };
+// The smooth path's rates (dT/dt, dθ/dt) at keyframe j of the list that starts with the start pose
+// (j = 0: t = 0; j = i + 1: keyframes[i]): 0 at j = 0 and at the last, else Catmull–Rom's.
+struct KeyframeTangents {
+  Vec3d T = Vec3d::Zero(), th = Vec3d::Zero();
+};
+KeyframeTangents keyframe_tangents(const PinMotion& m, std::size_t j);
 // Where a particle that starts at x0 is at time t (s) on the motion's path, and its velocity there.
 Vec3d pin_path(const PinMotion& m, const Vec3d& x0, double t);
 Vec3d pin_path_velocity(const PinMotion& m, const Vec3d& x0, double t);

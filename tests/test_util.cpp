@@ -282,7 +282,7 @@ const std::vector<std::string>& xpbd_scene_keys() {
 std::string mutated_keyframe_scene(const std::string& key, const std::string& value) {
   nlohmann::json scene = nlohmann::json::parse(R"({
     "bodies": [{"mesh": "", "translate": [0, 1, 0], "edge_compliance": 1e-6, "volume_compliance": 0,
-                "pin": {"vertices": [0], "centre": [0, 1, 0],
+                "pin": {"vertices": [0], "centre": [0, 1, 0], "interpolation": "smooth",
                         "keyframes": [{"time": 0.5, "translate": [0, 0.1, 0], "rotate_deg": [0, 30, 0]},
                                       {"time": 1.5, "translate": [0.2, 0.1, 0], "rotate_deg": [10, 90, 0]}]}}],
     "physics": {"dt": 0.016666666666666666, "substeps": 10, "ground": {"height": 0}}})");
@@ -297,7 +297,8 @@ const std::vector<std::string>& keyframe_scene_keys() {
       "/bodies/0/pin/keyframes/0/time",   "/bodies/0/pin/keyframes/1/time",      "/bodies/0/pin/keyframes/0/translate",
       "/bodies/0/pin/keyframes/0/translate/1", "/bodies/0/pin/keyframes/1/translate/0", "/bodies/0/pin/keyframes/0/rotate_deg",
       "/bodies/0/pin/keyframes/1/rotate_deg/1", "/bodies/0/pin/centre",         "/bodies/0/pin/centre/1",
-      "/bodies/0/pin/velocity",           "/physics/dt",                          "/physics/substeps"};
+      "/bodies/0/pin/velocity",           "/bodies/0/pin/interpolation",          "/physics/dt",
+      "/physics/substeps"};
   return keys;
 }
 

@@ -138,7 +138,8 @@ std::string mutated_xpbd_scene(const std::string& key, const std::string& value)
 const std::vector<std::string>& xpbd_scene_keys();
 const std::vector<std::string>& xpbd_scene_values();
 // The same bunny (fewer keys) with its vertex 0 on a keyframed pin: two keyframes, each with a
-// translation and a turn, the second held; and the keys of its pin to mutate (the values as above).
+// translation and a turn, joined smoothly, the second held; and the keys of its pin to mutate (the
+// values as above).
 std::string mutated_keyframe_scene(const std::string& key, const std::string& value);
 const std::vector<std::string>& keyframe_scene_keys();
 

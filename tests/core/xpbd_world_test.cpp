@@ -401,6 +401,15 @@ TEST(XpbdWorld, PinErrorsNameTheirPointer) {
   expect(R"({"vertices": [1], "keyframes": [{"time": 1}, {"time": 1.01, "rotate_deg": [0, 1079.9, 0]}]})", "(accepted)", "");
   expect(R"({"vertices": [1], "keyframes": [{"time": 1}, {"time": 1.01, "rotate_deg": [0, 1080.5, 0]}]})",
          "/bodies/0/pin/keyframes/1/rotate_deg", "more than half a turn");
+  // Smooth keyframes: the bound 1.5 |Δθ|/Δt + the keyframes' rates (here 0 at both ends: the last
+  // keyframe and the start), so 4π in 6 substeps is refused where 6π was taken linear.
+  expect(R"({"vertices": [1], "interpolation": "smooth", "keyframes": [{"time": 0.01, "rotate_deg": [0, 719, 0]}]})", "(accepted)", "");
+  expect(R"({"vertices": [1], "interpolation": "smooth", "keyframes": [{"time": 0.01, "rotate_deg": [0, 721, 0]}]})",
+         "/bodies/0/pin/keyframes/0/rotate_deg", "the smooth path's bound");
+  expect(R"({"vertices": [1], "interpolation": "linear", "keyframes": [{"time": 1}]})", "(accepted)", "");
+  expect(R"({"vertices": [1], "interpolation": "cubic", "keyframes": [{"time": 1}]})", "/bodies/0/pin/interpolation",
+         "unknown interpolation \"cubic\" (expected linear or smooth)");
+  expect(R"({"vertices": [1], "interpolation": "smooth"})", "/bodies/0/pin/interpolation", "the group has none");
 }
 
 // The keyframed path: the pose T(t), θ(t) linear between keyframes from the implicit (0, 0) at
@@ -449,6 +458,49 @@ TEST(XpbdWorld, PinPathFollowsTheKeyframes) {
   shaken.amplitude = Vec3d(0.1, 0, 0);
   shaken.frequency = 2;
   EXPECT_LT((pin_path(shaken, x0, 0.8) - pin_path(m, x0, 0.8) - Vec3d(0.1 * std::sin(2 * kPi * 2 * 0.8), 0, 0)).norm(), 1e-15);
+}
+
+// The smooth path (PinMotion::smooth): through every keyframe's pose (to 1e-15 m), at rest at t = 0
+// and after the last keyframe, its velocity continuous at the inner keyframes and there the rate
+// from the keyframe before to the one after (Catmull–Rom's: the translation's part exactly, the
+// whole velocity against one-sided differences on either side, whose error is the acceleration
+// times δ/2: below 50 m/s² here (the Hermite's 6 |ΔP| / Δt² and the turn's ω² r), 2.5e-5 m/s,
+// plus rounding 4 · 4.4e-16 / δ = 1.8e-9; asserted 1e-4), and a single segment's midpoint halfway
+// (the cubic's h01(½) = ½) at 1.5 |ΔT| / Δt.
+TEST(XpbdWorld, PinPathThroughSmoothKeyframes) {
+  PinMotion m;
+  m.centre = Vec3d(1, 2, 3);
+  m.smooth = true;
+  const Vec3d x0 = m.centre + Vec3d(0.3, -0.2, 0.1);
+  m.keyframes = {{0.5, Vec3d(0.2, 0, 0), Vec3d(0, kPi / 2, 0)},
+                 {1.5, Vec3d(0.2, 0.4, -0.1), Vec3d(0.6, kPi / 2, -0.3)},
+                 {2.0, Vec3d(0.5, 0.4, -0.1), Vec3d(0.6, kPi / 2 + 1, -0.3)}};
+  auto pose = [&](const Vec3d& T, const Vec3d& th) {
+    const double a = th.norm();
+    const Vec3d r = x0 - m.centre;
+    return Vec3d(m.centre + T + (a > 0 ? Eigen::AngleAxisd(a, th / a).toRotationMatrix() * r : r));
+  };
+  EXPECT_EQ(pin_path(m, x0, 0), x0);
+  EXPECT_EQ(pin_path_velocity(m, x0, 0), Vec3d::Zero()) << "the smooth path starts at rest";
+  for (const PinKeyframe& k : m.keyframes) EXPECT_LT((pin_path(m, x0, k.time) - pose(k.translate, k.rotation)).norm(), 1e-15) << k.time;
+  EXPECT_EQ(pin_path_velocity(m, x0, 2.5), Vec3d::Zero());
+  EXPECT_EQ(pin_path(m, x0, 2.5), pin_path(m, x0, 2.0));
+  const double d = 1e-6;
+  for (std::size_t j = 1; j < m.keyframes.size(); ++j) {
+    const double t = m.keyframes[j - 1].time;
+    const Vec3d before = (pin_path(m, x0, t) - pin_path(m, x0, t - d)) / d, after = (pin_path(m, x0, t + d) - pin_path(m, x0, t)) / d;
+    EXPECT_LT((before - after).norm(), 1e-4) << "a velocity jump at " << t;
+    EXPECT_LT((pin_path_velocity(m, x0, t) - after).norm(), 1e-4) << t;
+    const KeyframeTangents g = keyframe_tangents(m, j);
+    const Vec3d Tprev = j == 1 ? Vec3d::Zero() : m.keyframes[j - 2].translate;
+    const double tprev = j == 1 ? 0.0 : m.keyframes[j - 2].time;
+    EXPECT_LT((g.T - (m.keyframes[j].translate - Tprev) / (m.keyframes[j].time - tprev)).norm(), 1e-15);
+  }
+  PinMotion one;
+  one.smooth = true;
+  one.keyframes = {{2.0, Vec3d(1, 0, 0), Vec3d::Zero()}};
+  EXPECT_EQ(pin_path(one, Vec3d::Zero(), 1.0), Vec3d(0.5, 0, 0));
+  EXPECT_LT((pin_path_velocity(one, Vec3d::Zero(), 1.0) - Vec3d(0.75, 0, 0)).norm(), 1e-15);  // 1.5 |ΔT| / Δt at the middle
 }
 
 // A keyframed group becomes a PinMotion with its keyframes (degrees to radians), its vertices

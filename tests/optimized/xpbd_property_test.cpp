@@ -93,8 +93,13 @@ bool all_finite(const SimState& s) {
 // a Neo-Hookean tet, ‖F‖²_F and det F (F = D_s D_m⁻¹: its C_D² and C_H) and the terms of its 2×2
 // solve: each corner's |∇C_H|² and w |∇C_H|², and A·D (A = Σ w |∇C_D|², D = Σ w |∇C_H|², the
 // system's diagonal less the α̃'s; ∇C_H = cof F D_m⁻ᵀ grows as F², so it passes FLT_MAX first:
-// the counterexample below, a pin turned about a centre 1e11 m away). Past FLT_MAX (3.4e38) the
-// state is one that float arithmetic cannot step, whatever the door let in.
+// the counterexample below, a pin turned about a centre 1e11 m away); for a volume tet, the terms
+// its float arithmetic forms, not only the triple product's value: the cross products' terms
+// |e_a| |e_b| of its edge vectors from x0, their squares (w |∇C|², ∇C = e_a × e_b / 6, in the
+// denominator) and the triple product's |e_1| |e_2| |e_3| (the counterexample
+// KeyframedPinFarFromItsCentreLeavesFloatsRange: nearly parallel edges 2.4e16 m long, whose 6V is
+// 6.7e35 but whose |e_a × e_b|² passes FLT_MAX as the float twin computes it). Past FLT_MAX
+// (3.4e38) the state is one that float arithmetic cannot step, whatever the door let in.
 double largest_product(const SoftBodyWorld& w, const SimState& s) {
   double most = 0;
   for (const auto& e : w.edges) most = std::max(most, (s.x[static_cast<std::size_t>(e[1])] - s.x[static_cast<std::size_t>(e[0])]).squaredNorm());
@@ -119,7 +124,11 @@ double largest_product(const SoftBodyWorld& w, const SimState& s) {
       }
       most = std::max(most, A * Dh);
     } else {
-      most = std::max(most, std::abs(D.determinant()));
+      const double a = D.col(0).norm(), b = D.col(1).norm(), c = D.col(2).norm();
+      double wmax = 0;
+      for (int k = 0; k < 4; ++k) wmax = std::max(wmax, w.inv_mass[static_cast<std::size_t>(q[static_cast<std::size_t>(k)])]);
+      const double cross_terms = std::max({a * b, b * c, c * a});
+      most = std::max({most, std::abs(D.determinant()), a * b * c, cross_terms * cross_terms, wmax * cross_terms * cross_terms});
     }
   }
   return most;
@@ -127,10 +136,13 @@ double largest_product(const SoftBodyWorld& w, const SimState& s) {
 
 // The same bound for the first substep of a world with a pinned particle, before any state exists:
 // one substep moves every other particle against the pinned one by up to
-// m = h max|v| + h² |g| + the ground's depth into the body (the ground projection's move), which
-// stretches a tet to ‖F‖ up to f = m ‖D_m⁻¹‖∞ and 6V up to (l + m)³ (l its longest edge), and the
-// sweeps form them (constraints before collisions); for a Neo-Hookean tet also |∇C_H|² up to
-// (2 f² ‖D_m⁻¹‖∞)² (cof F of entries up to 2 f²) and A·D up to that times (w_max ‖D_m⁻¹‖∞)² · 16.
+// m = h max|v| + h² |g| + the ground's depth into the body (the ground projection's move) + the
+// farthest a moving pin's path takes its particle in the substep (a smooth keyframed path starts
+// at rest and speeds up within it), which stretches a tet to ‖F‖ up to f = m ‖D_m⁻¹‖∞ and 6V up
+// to (l + m)³ (l its longest edge), its cross products' terms to (l + m)² and their squares (with
+// w: w |∇C|²) to (l + m)⁴, and the sweeps form them (constraints before collisions); for a
+// Neo-Hookean tet also |∇C_H|² up to (2 f² ‖D_m⁻¹‖∞)² (cof F of entries up to 2 f²) and A·D up to
+// that times (w_max ‖D_m⁻¹‖∞)² · 16.
 // A world of no pinned particle moves whole under gravity and one velocity, and is 0 here.
 double first_substep_product(const SoftBodyWorld& w) {
   if (std::find(w.inv_mass.begin(), w.inv_mass.end(), 0.0) == w.inv_mass.end()) return 0;
@@ -140,7 +152,13 @@ double first_substep_product(const SoftBodyWorld& w) {
     v = std::max(v, w.v[i].norm());
     if (w.physics.ground_height) depth = std::max(depth, *w.physics.ground_height - w.x[i].y());
   }
-  const double m = h * v + h * h * w.physics.gravity.norm() + depth;
+  double pin_move = 0;
+  for (const PinMotion& pm : w.pin_motions)
+    for (int i : pm.particles) {
+      const Vec3d& x0 = w.x[static_cast<std::size_t>(i)];
+      pin_move = std::max(pin_move, (pin_path(pm, x0, h) - x0).norm());
+    }
+  const double m = h * v + h * h * w.physics.gravity.norm() + depth + pin_move;
   double most = 0;
   for (std::size_t t = 0; t < w.tets.size(); ++t) {
     const auto& q = w.tets[t];
@@ -149,10 +167,11 @@ double first_substep_product(const SoftBodyWorld& w) {
       for (int b = a + 1; b < 4; ++b)
         l = std::max(l, (w.x[static_cast<std::size_t>(q[static_cast<std::size_t>(a)])] - w.x[static_cast<std::size_t>(q[static_cast<std::size_t>(b)])]).norm());
     const double dm = w.tet_inv_rest[t].cwiseAbs().rowwise().sum().maxCoeff(), f = m * dm;
-    most = std::max({most, f * f * f, (l + m) * (l + m) * (l + m)});
+    double wmax = 0;
+    for (int c = 0; c < 4; ++c) wmax = std::max(wmax, w.inv_mass[static_cast<std::size_t>(q[static_cast<std::size_t>(c)])]);
+    const double sq = (l + m) * (l + m);
+    most = std::max({most, f * f * f, sq * (l + m), sq * sq, wmax * sq * sq});
     if (w.nh_mu[t] > 0) {
-      double wmax = 0;
-      for (int c = 0; c < 4; ++c) wmax = std::max(wmax, w.inv_mass[static_cast<std::size_t>(q[static_cast<std::size_t>(c)])]);
       const double g2 = (2 * f * f * dm) * (2 * f * f * dm);
       most = std::max({most, g2, wmax * g2, g2 * wmax * wmax * dm * dm * 16});
     }
@@ -485,6 +504,42 @@ TEST(XpbdProperty, PinTurnedAboutAFarCentreLeavesFloatsRange) {
   }
 }
 
+// Found by MutatedKeyframeSceneIsRefusedOrSteppedLikeTheReference: the smooth keyframed pin of
+// test::mutated_keyframe_scene turning about a centre 1e20 m away (/bodies/0/pin/centre/1): its
+// vertex starts at rest and is at 2.4e16 m, moving at 1.4e18 m/s, after two frames, tearing the
+// bunny. The reference (double) stays finite and the triple products 6V of its tets stay below
+// FLT_MAX (6.7e35), but the twin's state goes non-finite: a tet whose x0 is the pin has three
+// edges of 2.4e16 m from it, whose cross products' terms square to 1.4e65 in the volume
+// constraint's denominator. The bound now takes those terms (largest_product); reported (every
+// particle non-finite, `softmarch simulate` exits 1 with "numerical failure"), not hidden.
+TEST(XpbdProperty, KeyframedPinFarFromItsCentreLeavesFloatsRange) {
+  SoftBodyWorld w = build_world(parse_scene(test::mutated_keyframe_scene("/bodies/0/pin/centre/1", "1e20"), "s.json"));
+  ASSERT_EQ(w.pin_motions.size(), 1u);
+  ASSERT_TRUE(w.pin_motions[0].smooth);
+  auto o = opt::make_optimized_simulation(w);
+  ref::ReferenceSimulation r(w);
+  double product = first_substep_product(w), six_v = 0;
+  for (int f = 0; f < 2; ++f) {
+    o->step_frame();
+    r.step_frame();
+    product = std::max(product, largest_product(w, r.state()));
+  }
+  for (const auto& q : w.tets) {
+    const SimState& s = r.state();
+    six_v = std::max(six_v, std::abs(tet_shape_matrix(s.x[static_cast<std::size_t>(q[0])], s.x[static_cast<std::size_t>(q[1])],
+                                                      s.x[static_cast<std::size_t>(q[2])], s.x[static_cast<std::size_t>(q[3])])
+                                         .determinant()));
+  }
+  std::printf("after two frames: reference finite %d, its largest 6V %.3g and largest product %.3g (FLT_MAX 3.4e38); optimized finite %d\n",
+              all_finite(r.state()), six_v, product, all_finite(o->state()));
+  EXPECT_TRUE(all_finite(r.state()));
+  EXPECT_LT(six_v, double{std::numeric_limits<float>::max()}) << "the triple products alone do not show it";
+  EXPECT_GT(product, double{std::numeric_limits<float>::max()});
+  if (!all_finite(o->state())) {
+    EXPECT_GT(diagnose(w, o->state(), 2, 2 * w.physics.dt).non_finite, 0);
+  }
+}
+
 // One particle on an SDF plane tilted by θ (0–60°), μ_s from 0 to 1, μ_d from 0 to μ_s, 1–20
 // substeps, 1–3 iterations, 30 frames: the distance slid is the friction law's recurrence (core
 // incline_slide_of_sweeps) in the reference to double rounding (1e-12 m per metre slid and per
@@ -790,5 +845,6 @@ TEST(XpbdProperty, StaticAngleTieIsDecidedByRounding) {
   std::printf("tan 45 deg = %.17g: the reference moved %.3g m, the float twin %.3g m\n", std::tan(M_PI / 4), r.state().x[0].norm(),
               o->state().x[0].norm());
 }
+
 
 }  // namespace softmarch
