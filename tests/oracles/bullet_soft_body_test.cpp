@@ -19,6 +19,32 @@ namespace {
 
 const std::string kBunny = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/bodies/bunny-coarse";
 
+// The moving-pin tests' measures: the centre of a state's free particles (inverse mass > 0); the
+// most a particle of motion m is off its path at time t (per coordinate, m); and the turn about +y
+// from r0 to r of their horizontal parts, in [0, 2π).
+Vec3d free_centre(const SoftBodyWorld& w, const std::vector<Vec3d>& x) {
+  Vec3d c = Vec3d::Zero();
+  int free = 0;
+  for (std::size_t i = 0; i < w.x.size(); ++i)
+    if (w.inv_mass[i] > 0) {
+      c += x[i];
+      ++free;
+    }
+  return Vec3d(c / free);
+}
+double off_path(const SoftBodyWorld& w, const PinMotion& m, const SimState& s, double t) {
+  double off = 0;
+  for (int i : m.particles) {
+    const auto k = static_cast<std::size_t>(i);
+    off = std::max(off, (s.x[k] - pin_path(m, w.x[k], t)).cwiseAbs().maxCoeff());
+  }
+  return off;
+}
+double turn_about_y(const Vec3d& r0, const Vec3d& r) {
+  const double turned = std::atan2(r0.z() * r.x() - r0.x() * r.z(), r0.x() * r.x() + r0.z() * r.z());
+  return turned < 0 ? turned + 2 * kPi : turned;
+}
+
 const SimulateBackend& bullet_backend() {
   conform::register_all_backends();
   const SimulateBackend* b = Registry::instance().find_simulate("bullet");
@@ -326,18 +352,8 @@ TEST(SimulateBackends, MovingPinsFollowTheirPathOnEveryBackend) {
   const PinMotion& m = w.pin_motions[0];
   ASSERT_EQ(m.particles.size(), 11u);
   const double t = 600 * (w.physics.dt / w.physics.substeps);
-  auto free_centre = [&](const std::vector<Vec3d>& x) {
-    Vec3d c = Vec3d::Zero();
-    int free = 0;
-    for (std::size_t i = 0; i < w.x.size(); ++i)
-      if (w.inv_mass[i] > 0) {
-        c += x[i];
-        ++free;
-      }
-    return Vec3d(c / free);
-  };
   const Vec3d pins_end = m.centre + m.velocity * t;  // the ears' centroid moves with the path's centre
-  const Vec3d r0 = free_centre(w.x) - m.centre;
+  const Vec3d r0 = free_centre(w, w.x) - m.centre;
   for (const auto& backend : Registry::instance().simulate()) {
     std::string why;
     auto sim = backend->create(w, &why);
@@ -345,16 +361,10 @@ TEST(SimulateBackends, MovingPinsFollowTheirPathOnEveryBackend) {
     for (int f = 0; f < 60; ++f) sim->step_frame();
     const SimState& s = sim->state();
     const double tol = backend->name() == "reference" ? 0.0 : backend->name() == "optimized" ? 1.2e-7 : 3.6e-7;
-    double off = 0;
-    for (int i : m.particles) {
-      const auto k = static_cast<std::size_t>(i);
-      off = std::max(off, (s.x[k] - pin_path(m, w.x[k], t)).cwiseAbs().maxCoeff());
-    }
+    const double off = off_path(w, m, s, t);
     EXPECT_LE(off, tol) << backend->name();
-    const Vec3d r = free_centre(s.x) - pins_end;
-    // the turn about +y from r0 to r, of their horizontal parts, in [0, 2π)
-    double turned = std::atan2(r0.z() * r.x() - r0.x() * r.z(), r0.x() * r.x() + r0.z() * r.z());
-    if (turned < 0) turned += 2 * kPi;
+    const Vec3d r = free_centre(w, s.x) - pins_end;
+    const double turned = turn_about_y(r0, r);
     const FrameDiagnostics d = diagnose(w, s, 60, t);
     EXPECT_EQ(d.non_finite, 0) << backend->name();
     EXPECT_GT(turned, 1.0) << backend->name();
@@ -383,18 +393,8 @@ TEST(SimulateBackends, KeyframedPinsCarryTheBunnyOnEveryBackend) {
   const PinMotion& m = w.pin_motions[0];
   ASSERT_EQ(m.particles.size(), 11u);
   const double t = 600 * (w.physics.dt / w.physics.substeps);
-  auto free_centre = [&](const std::vector<Vec3d>& x) {
-    Vec3d c = Vec3d::Zero();
-    int free = 0;
-    for (std::size_t i = 0; i < w.x.size(); ++i)
-      if (w.inv_mass[i] > 0) {
-        c += x[i];
-        ++free;
-      }
-    return Vec3d(c / free);
-  };
   const Vec3d pins_end = m.centre + Vec3d(0.3, 0.2, 0);
-  const Vec3d c0 = free_centre(w.x), r0 = c0 - m.centre;
+  const Vec3d c0 = free_centre(w, w.x), r0 = c0 - m.centre;
   for (const auto& backend : Registry::instance().simulate()) {
     std::string why;
     auto sim = backend->create(w, &why);
@@ -402,15 +402,10 @@ TEST(SimulateBackends, KeyframedPinsCarryTheBunnyOnEveryBackend) {
     for (int f = 0; f < 60; ++f) sim->step_frame();
     const SimState& s = sim->state();
     const double tol = backend->name() == "reference" ? 0.0 : backend->name() == "optimized" ? 1.2e-7 : 3.6e-7;
-    double off = 0;
-    for (int i : m.particles) {
-      const auto k = static_cast<std::size_t>(i);
-      off = std::max(off, (s.x[k] - pin_path(m, w.x[k], t)).cwiseAbs().maxCoeff());
-    }
+    const double off = off_path(w, m, s, t);
     EXPECT_LE(off, tol) << backend->name();
-    const Vec3d c = free_centre(s.x), r = c - pins_end;
-    double turned = std::atan2(r0.z() * r.x() - r0.x() * r.z(), r0.x() * r.x() + r0.z() * r.z());
-    if (turned < 0) turned += 2 * kPi;
+    const Vec3d c = free_centre(w, s.x), r = c - pins_end;
+    const double turned = turn_about_y(r0, r);
     const FrameDiagnostics d = diagnose(w, s, 60, t);
     EXPECT_EQ(d.non_finite, 0) << backend->name();
     EXPECT_GT(c.x() - c0.x(), 0.15) << backend->name();
