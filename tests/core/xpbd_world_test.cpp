@@ -227,66 +227,68 @@ std::string first_non_finite(const SoftBodyWorld& w) {
 // a value of another type or an extreme one (test::mutated_xpbd_scene). Loading and building the world must either throw InputError naming that
 // key (its JSON pointer) or give a world whose every number is finite — never another exception,
 // and never an infinity or NaN left for the solvers to meet.
-RC_GTEST_PROP(XpbdWorld, MutatedKeyIsRefusedByNameOrGivesAFiniteWorld, ()) {
-  const std::string key = *rc::gen::elementOf(test::xpbd_scene_keys());
-  const std::string value = *rc::gen::elementOf(test::xpbd_scene_values());
-  const std::string scene = test::mutated_xpbd_scene(key, value);
-  RC_LOG() << key << " = " << value << "\n";
-  std::string what;
+namespace {
+// The mutated-scene properties' check: `scene` (key `key` mutated) refused with a pointer that names
+// the key, or the part of it that is wrong (an element of a vector), or `also_named(ptr)`, or, for
+// a substep too long for the moving pin's path, the pin with a message naming physics.dt and
+// physics.substeps; or accepted with every number finite and `accepted(w)` holding.
+template <class Named, class Accepted>
+void refused_by_name_or_finite(const std::string& scene, const std::string& key, Named also_named, Accepted accepted) {
   try {
     const SoftBodyWorld w = build_world(parse_scene(scene, "s.json"));
-    what = first_non_finite(w);
+    const std::string what = first_non_finite(w);
     RC_LOG() << "accepted" << (what.empty() ? "" : ", with a non-finite " + what) << "\n";
     RC_ASSERT(what.empty());
+    accepted(w);
     RC_CLASSIFY(true, "accepted");
   } catch (const InputError& e) {
     RC_LOG() << "refused: " << e.what() << "\n";
-    // The pointer names the key, or the part of it that is wrong (an element of a vector).
     const std::string ptr = e.pointer();
     RC_ASSERT(!ptr.empty());
-    RC_ASSERT(key.rfind(ptr, 0) == 0 || ptr.rfind(key, 0) == 0 ||
-              (key.find("/friction/") != std::string::npos && ptr.rfind("/bodies/0/friction", 0) == 0) ||
-              ((key == "/bodies/0/young_modulus" || key == "/bodies/0/poisson_ratio") &&
-               (ptr == "/bodies/0/young_modulus" || ptr == "/bodies/0/poisson_ratio")) ||
-              // a substep too long for the moving pin's path: refused at the path, the message
-              // naming physics.dt and physics.substeps
+    RC_ASSERT(key.rfind(ptr, 0) == 0 || ptr.rfind(key, 0) == 0 || also_named(ptr) ||
               ((key == "/physics/dt" || key == "/physics/substeps") && ptr.rfind("/bodies/0/pin", 0) == 0 &&
                std::string(e.what()).find("physics.dt / physics.substeps") != std::string::npos));
     RC_CLASSIFY(true, "refused");
   }
+}
+}  // namespace
+
+RC_GTEST_PROP(XpbdWorld, MutatedKeyIsRefusedByNameOrGivesAFiniteWorld, ()) {
+  const std::string key = *rc::gen::elementOf(test::xpbd_scene_keys());
+  const std::string value = *rc::gen::elementOf(test::xpbd_scene_values());
+  RC_LOG() << key << " = " << value << "\n";
+  refused_by_name_or_finite(
+      test::mutated_xpbd_scene(key, value), key,
+      [&](const std::string& ptr) {
+        return (key.find("/friction/") != std::string::npos && ptr.rfind("/bodies/0/friction", 0) == 0) ||
+               ((key == "/bodies/0/young_modulus" || key == "/bodies/0/poisson_ratio") &&
+                (ptr == "/bodies/0/young_modulus" || ptr == "/bodies/0/poisson_ratio"));
+      },
+      [](const SoftBodyWorld&) {});
 }
 
 // The same for a keyframed pin (test::mutated_keyframe_scene): a refusal names the key, or another
 // keyframe (times must increase, and a segment's speed and turn rate depend on the keyframe before
 // it), or the pin for a substep too long for its turn rate (naming physics.dt and physics.substeps).
 // Accepted, the world is finite, and its keyframed path a double can follow: finite at every
-// keyframe and after the last.
+// keyframe and halfway to it.
 RC_GTEST_PROP(XpbdWorld, MutatedKeyframeIsRefusedByNameOrGivesAFiniteWorld, ()) {
   const std::string key = *rc::gen::elementOf(test::keyframe_scene_keys());
   const std::string value = *rc::gen::elementOf(test::xpbd_scene_values());
   RC_LOG() << key << " = " << value << "\n";
-  try {
-    const SoftBodyWorld w = build_world(parse_scene(test::mutated_keyframe_scene(key, value), "s.json"));
-    const std::string what = first_non_finite(w);
-    RC_LOG() << "accepted" << (what.empty() ? "" : ", with a non-finite " + what) << "\n";
-    RC_ASSERT(what.empty());
-    for (const PinMotion& m : w.pin_motions)
-      for (int i : m.particles)
-        for (const PinKeyframe& k : m.keyframes) {
-          RC_ASSERT(pin_path(m, w.x[static_cast<std::size_t>(i)], k.time).allFinite());
-          RC_ASSERT(pin_path_velocity(m, w.x[static_cast<std::size_t>(i)], k.time / 2).allFinite());
-        }
-    RC_CLASSIFY(true, "accepted");
-  } catch (const InputError& e) {
-    RC_LOG() << "refused: " << e.what() << "\n";
-    const std::string ptr = e.pointer();
-    RC_ASSERT(!ptr.empty());
-    RC_ASSERT(key.rfind(ptr, 0) == 0 || ptr.rfind(key, 0) == 0 ||
-              (key.rfind("/bodies/0/pin/keyframes", 0) == 0 && ptr.rfind("/bodies/0/pin/keyframes", 0) == 0) ||
-              ((key == "/physics/dt" || key == "/physics/substeps") && ptr.rfind("/bodies/0/pin", 0) == 0 &&
-               std::string(e.what()).find("physics.dt / physics.substeps") != std::string::npos));
-    RC_CLASSIFY(true, "refused");
-  }
+  refused_by_name_or_finite(
+      test::mutated_keyframe_scene(key, value), key,
+      [&](const std::string& ptr) {
+        return key.rfind("/bodies/0/pin/keyframes", 0) == 0 && ptr.rfind("/bodies/0/pin/keyframes", 0) == 0;
+      },
+      [](const SoftBodyWorld& w) {
+        for (const PinMotion& m : w.pin_motions)
+          for (int i : m.particles)
+            for (const PinKeyframe& k : m.keyframes) {
+              RC_ASSERT(pin_path(m, w.x[static_cast<std::size_t>(i)], k.time).allFinite());
+              RC_ASSERT(pin_path_velocity(m, w.x[static_cast<std::size_t>(i)], k.time / 2).allFinite());
+            }
+      });
 }
 
 // The scene's "pin": vertices by mesh index, or every vertex the placed body has inside a world
@@ -412,6 +414,16 @@ TEST(XpbdWorld, PinErrorsNameTheirPointer) {
   expect(R"({"vertices": [1], "interpolation": "smooth"})", "/bodies/0/pin/interpolation", "the group has none");
 }
 
+namespace {
+// x0 moved by T and turned by the rotation vector θ about c, by Eigen's AngleAxis: the keyframes'
+// poses, independently of core/xpbd.cpp's Rodrigues.
+Vec3d moved_and_turned(const Vec3d& c, const Vec3d& x0, const Vec3d& T, const Vec3d& th) {
+  const double a = th.norm();
+  const Vec3d r = x0 - c;
+  return Vec3d(c + T + (a > 0 ? Eigen::AngleAxisd(a, th / a).toRotationMatrix() * r : r));
+}
+}  // namespace
+
 // The keyframed path: the pose T(t), θ(t) linear between keyframes from the implicit (0, 0) at
 // t = 0, held after the last. Against Eigen's AngleAxis at the keyframes and at a midpoint of a
 // turn about a fixed axis (to 1e-15 m: a few roundings of coordinates of size 1), the turn by more
@@ -426,11 +438,7 @@ TEST(XpbdWorld, PinPathFollowsTheKeyframes) {
   m.keyframes = {{0.5, Vec3d(0.2, 0, 0), Vec3d(0, kPi / 2, 0)},
                  {1.5, Vec3d(0.2, 0.4, -0.1), Vec3d(0.6, kPi / 2, -0.3)},
                  {2.0, Vec3d(0.2, 0.4, -0.1), Vec3d(0.6, kPi / 2 + 3, -0.3)}};
-  auto pose = [&](const Vec3d& T, const Vec3d& th) {
-    const double a = th.norm();
-    const Vec3d r = x0 - m.centre;
-    return Vec3d(m.centre + T + (a > 0 ? Eigen::AngleAxisd(a, th / a).toRotationMatrix() * r : r));
-  };
+  auto pose = [&](const Vec3d& T, const Vec3d& th) { return moved_and_turned(m.centre, x0, T, th); };
   EXPECT_EQ(pin_path(m, x0, 0), pose(Vec3d::Zero(), Vec3d::Zero()));
   for (const PinKeyframe& k : m.keyframes) EXPECT_LT((pin_path(m, x0, k.time) - pose(k.translate, k.rotation)).norm(), 1e-15) << k.time;
   // halfway to the first: half the translation, a quarter turn's half about y
@@ -475,11 +483,7 @@ TEST(XpbdWorld, PinPathThroughSmoothKeyframes) {
   m.keyframes = {{0.5, Vec3d(0.2, 0, 0), Vec3d(0, kPi / 2, 0)},
                  {1.5, Vec3d(0.2, 0.4, -0.1), Vec3d(0.6, kPi / 2, -0.3)},
                  {2.0, Vec3d(0.5, 0.4, -0.1), Vec3d(0.6, kPi / 2 + 1, -0.3)}};
-  auto pose = [&](const Vec3d& T, const Vec3d& th) {
-    const double a = th.norm();
-    const Vec3d r = x0 - m.centre;
-    return Vec3d(m.centre + T + (a > 0 ? Eigen::AngleAxisd(a, th / a).toRotationMatrix() * r : r));
-  };
+  auto pose = [&](const Vec3d& T, const Vec3d& th) { return moved_and_turned(m.centre, x0, T, th); };
   EXPECT_EQ(pin_path(m, x0, 0), x0);
   EXPECT_EQ(pin_path_velocity(m, x0, 0), Vec3d::Zero()) << "the smooth path starts at rest";
   for (const PinKeyframe& k : m.keyframes) EXPECT_LT((pin_path(m, x0, k.time) - pose(k.translate, k.rotation)).norm(), 1e-15) << k.time;

@@ -179,6 +179,38 @@ double first_substep_product(const SoftBodyWorld& w) {
   return most;
 }
 
+// The mutated-scene properties' check (below): `scene` refused at load (XpbdWorld's property
+// checks how) or by the twin at its door, or stepped 3 frames by both, the twin finite unless the
+// reference is not or the world left float's range (largest_product, first_substep_product).
+void refused_or_stepped_like_the_reference(const std::string& scene) {
+  SoftBodyWorld w;
+  try {
+    w = build_world(parse_scene(scene, "s.json"));
+  } catch (const InputError&) {
+    RC_SUCCEED("refused at load (XpbdWorld's property checks how)");
+  }
+  std::unique_ptr<Simulation> o;
+  try {
+    o = opt::make_optimized_simulation(w);
+  } catch (const std::invalid_argument& e) {
+    RC_LOG() << "refused by the optimized backend: " << e.what() << "\n";
+    RC_CLASSIFY(true, "refused by the optimized backend");
+    return;
+  }
+  w.physics.solver = Physics::Solver::GaussSeidel;  // the reference's sweeps, as the twin's
+  ref::ReferenceSimulation r(w);
+  double product = first_substep_product(w);
+  for (int f = 0; f < 3; ++f) {
+    o->step_frame();
+    r.step_frame();
+    product = std::max(product, largest_product(w, r.state()));
+  }
+  RC_LOG() << "stepped: optimized finite " << all_finite(o->state()) << ", reference finite " << all_finite(r.state())
+           << ", the largest product of the first substep and the reference's states " << product << "\n";
+  RC_ASSERT(all_finite(o->state()) || !all_finite(r.state()) || product > double{std::numeric_limits<float>::max()});
+  RC_CLASSIFY(true, "stepped");
+}
+
 }  // namespace
 
 // Thread count (1, 2 and 3 workers), SDF culling off, the AVX2 sweeps instead of the AVX-512 build,
@@ -386,32 +418,7 @@ RC_GTEST_PROP(XpbdProperty, MutatedSceneIsRefusedOrSteppedLikeTheReference, ()) 
   const std::string key = *rc::gen::elementOf(test::xpbd_scene_keys());
   const std::string value = *rc::gen::elementOf(test::xpbd_scene_values());
   RC_LOG() << key << " = " << value << "\n";
-  SoftBodyWorld w;
-  try {
-    w = build_world(parse_scene(test::mutated_xpbd_scene(key, value), "s.json"));
-  } catch (const InputError&) {
-    RC_SUCCEED("refused at load (XpbdWorld's property checks how)");
-  }
-  std::unique_ptr<Simulation> o;
-  try {
-    o = opt::make_optimized_simulation(w);
-  } catch (const std::invalid_argument& e) {
-    RC_LOG() << "refused by the optimized backend: " << e.what() << "\n";
-    RC_CLASSIFY(true, "refused by the optimized backend");
-    return;
-  }
-  w.physics.solver = Physics::Solver::GaussSeidel;  // the reference's sweeps, as the twin's
-  ref::ReferenceSimulation r(w);
-  double product = first_substep_product(w);
-  for (int f = 0; f < 3; ++f) {
-    o->step_frame();
-    r.step_frame();
-    product = std::max(product, largest_product(w, r.state()));
-  }
-  RC_LOG() << "stepped: optimized finite " << all_finite(o->state()) << ", reference finite " << all_finite(r.state())
-           << ", the largest product of the first substep and the reference's states " << product << "\n";
-  RC_ASSERT(all_finite(o->state()) || !all_finite(r.state()) || product > double{std::numeric_limits<float>::max()});
-  RC_CLASSIFY(true, "stepped");
+  refused_or_stepped_like_the_reference(test::mutated_xpbd_scene(key, value));
 }
 
 // The same for the keyframed pin's scene (test::mutated_keyframe_scene): a keyframe far out or
@@ -420,31 +427,7 @@ RC_GTEST_PROP(XpbdProperty, MutatedKeyframeSceneIsRefusedOrSteppedLikeTheReferen
   const std::string key = *rc::gen::elementOf(test::keyframe_scene_keys());
   const std::string value = *rc::gen::elementOf(test::xpbd_scene_values());
   RC_LOG() << key << " = " << value << "\n";
-  SoftBodyWorld w;
-  try {
-    w = build_world(parse_scene(test::mutated_keyframe_scene(key, value), "s.json"));
-  } catch (const InputError&) {
-    RC_SUCCEED("refused at load (XpbdWorld's property checks how)");
-  }
-  std::unique_ptr<Simulation> o;
-  try {
-    o = opt::make_optimized_simulation(w);
-  } catch (const std::invalid_argument& e) {
-    RC_LOG() << "refused by the optimized backend: " << e.what() << "\n";
-    RC_CLASSIFY(true, "refused by the optimized backend");
-    return;
-  }
-  ref::ReferenceSimulation r(w);
-  double product = first_substep_product(w);
-  for (int f = 0; f < 3; ++f) {
-    o->step_frame();
-    r.step_frame();
-    product = std::max(product, largest_product(w, r.state()));
-  }
-  RC_LOG() << "stepped: optimized finite " << all_finite(o->state()) << ", reference finite " << all_finite(r.state())
-           << ", the largest product " << product << "\n";
-  RC_ASSERT(all_finite(o->state()) || !all_finite(r.state()) || product > double{std::numeric_limits<float>::max()});
-  RC_CLASSIFY(true, "stepped");
+  refused_or_stepped_like_the_reference(test::mutated_keyframe_scene(key, value));
 }
 
 // Found by MutatedSceneIsRefusedOrSteppedLikeTheReference once the scene pinned a vertex: the

@@ -40,6 +40,24 @@ double off_path(const SoftBodyWorld& w, const PinMotion& m, const SimState& s, d
   }
   return off;
 }
+// The most a moving pin's vertex may be off its path after 1 s, per backend: 0 in double; the
+// twin rounds the path's point relative to its body's origin into float, ½ ulp of 1 m = 6e-8 m,
+// and back (1.2e-7 m); Bullet (float) moves a massless node by v h with v = (target − x) / h,
+// each a float rounding of coordinates below 2 m (1.2e-7 m), 3 of them: 3.6e-7 m.
+double pin_tolerance(const std::string& backend) { return backend == "reference" ? 0.0 : backend == "optimized" ? 1.2e-7 : 3.6e-7; }
+// The backend's simulation of w after `frames` frames (null, with a test failure, if it refused),
+// its motion m's vertices checked on their path (off: how far off, m; pin_tolerance).
+std::unique_ptr<Simulation> stepped_on_path(const SimulateBackend& backend, const SoftBodyWorld& w, const PinMotion& m, int frames,
+                                            double* off) {
+  std::string why;
+  std::unique_ptr<Simulation> sim = backend.create(w, &why);
+  EXPECT_NE(sim, nullptr) << backend.name() << ": " << why;
+  if (!sim) return sim;
+  for (int f = 0; f < frames; ++f) sim->step_frame();
+  *off = off_path(w, m, sim->state(), static_cast<double>(frames * w.physics.substeps) * (w.physics.dt / w.physics.substeps));
+  EXPECT_LE(*off, pin_tolerance(backend.name())) << backend.name();
+  return sim;
+}
 double turn_about_y(const Vec3d& r0, const Vec3d& r) {
   const double turned = std::atan2(r0.z() * r.x() - r0.x() * r.z(), r0.x() * r.x() + r0.z() * r.z());
   return turned < 0 ? turned + 2 * kPi : turned;
@@ -355,14 +373,10 @@ TEST(SimulateBackends, MovingPinsFollowTheirPathOnEveryBackend) {
   const Vec3d pins_end = m.centre + m.velocity * t;  // the ears' centroid moves with the path's centre
   const Vec3d r0 = free_centre(w, w.x) - m.centre;
   for (const auto& backend : Registry::instance().simulate()) {
-    std::string why;
-    auto sim = backend->create(w, &why);
-    ASSERT_NE(sim, nullptr) << backend->name() << ": " << why;
-    for (int f = 0; f < 60; ++f) sim->step_frame();
+    double off = 0;
+    std::unique_ptr<Simulation> sim = stepped_on_path(*backend, w, m, 60, &off);
+    ASSERT_NE(sim, nullptr);
     const SimState& s = sim->state();
-    const double tol = backend->name() == "reference" ? 0.0 : backend->name() == "optimized" ? 1.2e-7 : 3.6e-7;
-    const double off = off_path(w, m, s, t);
-    EXPECT_LE(off, tol) << backend->name();
     const Vec3d r = free_centre(w, s.x) - pins_end;
     const double turned = turn_about_y(r0, r);
     const FrameDiagnostics d = diagnose(w, s, 60, t);
@@ -396,14 +410,10 @@ TEST(SimulateBackends, KeyframedPinsCarryTheBunnyOnEveryBackend) {
   const Vec3d pins_end = m.centre + Vec3d(0.3, 0.2, 0);
   const Vec3d c0 = free_centre(w, w.x), r0 = c0 - m.centre;
   for (const auto& backend : Registry::instance().simulate()) {
-    std::string why;
-    auto sim = backend->create(w, &why);
-    ASSERT_NE(sim, nullptr) << backend->name() << ": " << why;
-    for (int f = 0; f < 60; ++f) sim->step_frame();
+    double off = 0;
+    std::unique_ptr<Simulation> sim = stepped_on_path(*backend, w, m, 60, &off);
+    ASSERT_NE(sim, nullptr);
     const SimState& s = sim->state();
-    const double tol = backend->name() == "reference" ? 0.0 : backend->name() == "optimized" ? 1.2e-7 : 3.6e-7;
-    const double off = off_path(w, m, s, t);
-    EXPECT_LE(off, tol) << backend->name();
     const Vec3d c = free_centre(w, s.x), r = c - pins_end;
     const double turned = turn_about_y(r0, r);
     const FrameDiagnostics d = diagnose(w, s, 60, t);
