@@ -303,20 +303,6 @@ Vec3d turn(const Vec3d& th, const Vec3d& r) {
   return r * std::cos(a) + k.cross(r) * std::sin(a) + k * (k.dot(r) * (1 - std::cos(a)));
 }
 
-}  // namespace
-
-KeyframeTangents keyframe_tangents(const PinMotion& m, std::size_t j) {
-  const std::vector<PinKeyframe>& k = m.keyframes;
-  KeyframeTangents g;
-  if (j == 0 || j >= k.size()) return g;  // at rest at the start and at the last keyframe
-  const double t0 = j == 1 ? 0.0 : k[j - 2].time;
-  const Vec3d T0 = j == 1 ? Vec3d::Zero() : k[j - 2].translate, th0 = j == 1 ? Vec3d::Zero() : k[j - 2].rotation;
-  g.T = (k[j].translate - T0) / (k[j].time - t0);
-  g.th = (k[j].rotation - th0) / (k[j].time - t0);
-  return g;
-}
-
-namespace {
 // The keyframes' translation T and rotation vector θ at time t, and their rates (linear: constant
 // on a segment, at a keyframe's time the next segment's; 0 after the last keyframe).
 struct KeyPose {
@@ -373,6 +359,17 @@ Vec3d angular_velocity_of(const Vec3d& th, const Vec3d& dth) {
   return dth + c1 * u + c2 * th.cross(u);
 }
 }  // namespace
+
+KeyframeTangents keyframe_tangents(const PinMotion& m, std::size_t j) {
+  const std::vector<PinKeyframe>& k = m.keyframes;
+  KeyframeTangents g;
+  if (j == 0 || j >= k.size()) return g;  // at rest at the start and at the last keyframe
+  const double t0 = j == 1 ? 0.0 : k[j - 2].time;
+  const Vec3d T0 = j == 1 ? Vec3d::Zero() : k[j - 2].translate, th0 = j == 1 ? Vec3d::Zero() : k[j - 2].rotation;
+  g.T = (k[j].translate - T0) / (k[j].time - t0);
+  g.th = (k[j].rotation - th0) / (k[j].time - t0);
+  return g;
+}
 
 Vec3d pin_path(const PinMotion& m, const Vec3d& x0, double t) {
   const KeyPose k = keyframe_pose(m, t);
@@ -456,6 +453,8 @@ void pin(SoftBodyWorld& w, const Body& body, const std::string& source) {
     }
     // The keyframes: each segment's turn rate as the angular velocity's, and rates a double holds
     // (two keyframes 1e-300 s apart would not).
+    PinMotion path;  // the keyframes alone, for the smooth path's rates
+    path.keyframes = g.keyframes;
     for (std::size_t k = 0; k < g.keyframes.size(); ++k) {
       const PinKeyframe& f = g.keyframes[k];
       const double dt = f.time - (k == 0 ? 0.0 : g.keyframes[k - 1].time);
@@ -478,8 +477,6 @@ void pin(SoftBodyWorld& w, const Body& body, const std::string& source) {
       // (the Hermite basis' derivatives: |h01'| ≤ 3/2, |h10'|, |h11'| ≤ 1 on the segment).
       double rate = dth.stableNorm() / dt;
       if (g.smooth) {
-        PinMotion path;
-        path.keyframes = g.keyframes;
         const KeyframeTangents a = keyframe_tangents(path, k), b = keyframe_tangents(path, k + 1);
         if (!(a.T.allFinite() && a.th.allFinite() && b.T.allFinite() && b.th.allFinite()))
           throw InputError(source, 0, at, "the smooth path's rate at this keyframe or the one before overflows a double");

@@ -46,8 +46,8 @@ struct SoftBodyRange {
 // R(θ) the turn by |θ| about θ/|θ| (right-handed), c the centre at t = 0 (world, m), v in m/s, ω in
 // rad/s, and an oscillation of amplitude A (m), frequency f (Hz) and phase φ (rad; the path starts
 // at x(0) whatever φ is). T(t) and θ(t) are the keyframes' translation and rotation vector, each
-// linear in t between consecutive keyframes (an implicit first one, 0 and 0, at t = 0) and held at
-// the last one's after its time; none: 0. The rotation vector is what is interpolated, so a turn
+// linear in t (or, `smooth`, a cubic) between consecutive keyframes (an implicit first one, 0 and
+// 0, at t = 0) and held at the last one's after its time; none: 0. The rotation vector is what is interpolated, so a turn
 // about a fixed axis goes at a constant rate, and by more than half a revolution if the keyframes
 // say so. (The scene gives either v and ω or keyframes; here both would add as written.)
 struct PinMotion {
