@@ -207,6 +207,7 @@ int cmd_simulate(const std::vector<std::string>& args) {
     worst.max_edge_strain = std::max(worst.max_edge_strain, d.max_edge_strain);
     worst.inverted_tets = std::max(worst.inverted_tets, d.inverted_tets);
     worst.contacts = std::max(worst.contacts, d.contacts);
+    worst.max_attachment_gap = std::max(worst.max_attachment_gap, d.max_attachment_gap);
     if (vtk && f % vtk_every == 0) write_frame_vtk(f, s);
     if (progress && (f % 10 == 0 || f == frames)) std::fprintf(stderr, "\rframe %d/%d", f, frames);
     if (d.non_finite > 0) {
@@ -242,6 +243,8 @@ int cmd_simulate(const std::vector<std::string>& args) {
               d.kinetic_energy, d.contacts, d.inverted_tets);
   std::printf("  worst over the run: |V-V0|/V0 %.3g, edge strain %.3g, inverted tets %d\n", worst.max_abs_volume_error,
               worst.max_edge_strain, worst.inverted_tets);
+  if (!world.attachments.empty())
+    std::printf("  attachments: %zu, the widest gap over the run %.3g m\n", world.attachments.size(), worst.max_attachment_gap);
   if (body_contacts) {
     if (deepest > 0)
       std::printf("  deepest body penetration %.3g m, at frame %d (a vertex of /bodies/%d inside /bodies/%d)\n", deepest,

@@ -178,6 +178,13 @@ SoftBodyWorld bunnies_on_landscape(const std::string& bunny, int n, int substeps
 // z (so it pulls along +x), 10 substeps × `iterations` (the scenarios block_friction_iterations and
 // block_static_friction, and the friction tests).
 SoftBodyWorld block_on_incline_world(double tan_theta, int iterations);
+// Attachments: body 0, one tet (corners at 0 and 0.1 m along each axis, density 1000 kg/m³) pinned
+// whole; body 1 the same tet at the same place, each corner attached to body 0's (weight 1 at its
+// corner) with compliance `alpha` (m/N). Each corner has the mass m = ρ V / 4
+// (attached_tet_corner_mass), so all four sag alike and body 1's edges and volume stay at rest: at
+// rest each attachment carries m g alone (tests/reference/xpbd_test.cpp, AttachedTetHangsByAlphaMG).
+SoftBodyWorld attached_tet_world(double alpha);
+double attached_tet_corner_mass();
 
 // One render case on every selected render backend (the truth is rendered once per case).
 std::vector<Result> run_render_case(const Case& c, const std::vector<const RenderBackend*>& backends,

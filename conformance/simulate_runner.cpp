@@ -61,6 +61,12 @@
 //                         5 cm: an oscillating pin group), 3 s: the same measure
 //   keyframed_pins        fixtures/scenes/bunny-carry.json (the ears lifted and turned a quarter turn
 //                         in 1 s, carried 0.4 m in the next, then held: keyframes), 3 s: the same measure
+// and one of attachments between bodies:
+//   attached_tet          a tet hung by its four corners from a pinned copy of itself, each
+//                         attachment of compliance 1e-4 m/N, damping 5/s, 10 s: the largest
+//                         |(x_hung − x_pinned) − (0, −α m g, 0)| over the corners relative to α m g
+//                         (the fixed point of the substep map: tests/reference/xpbd_test.cpp,
+//                         AttachedTetHangsByAlphaMG)
 // The recovery error is max(max edge strain, |V/V0 − 1|) at the end, 1 when any tet is still
 // inverted, and infinite when a particle went non-finite or the kinetic energy passed its bound
 // (the energy gravity can supply; the mirror's elastic energy).
@@ -264,6 +270,10 @@ Scenario build(const std::string& name) {
                                                 : "/scenes/bunny-carry.json";
     s.world = build_world(load_scene(std::string(SOFTMARCH_FIXTURES_DIR) + scene));
     s.frames = 180;
+  } else if (name == "attached_tet") {
+    s.world = attached_tet_world(1e-4);
+    s.world.physics.damping = 5;
+    s.frames = 600;
   } else if (name == "bunny_on_slab") {
     s.world = bunny_on_slab_world(bunny_path(), 0.1);
     s.frames = 180;
@@ -356,6 +366,17 @@ double measure(const std::string& name, const Scenario& s, Simulation& sim) {
         }
     }
     return w.pin_motions.empty() ? kInf : off;
+  }
+  if (name == "attached_tet") {
+    for (int f = 0; f < s.frames; ++f) sim.step_frame();
+    const double sag = w.attachments[0].compliance * attached_tet_corner_mass() * kG;
+    double worst = 0;
+    for (std::size_t k = 0; k < 4; ++k) {
+      const Vec3d d = sim.state().x[4 + k] - sim.state().x[k];
+      if (!d.allFinite()) return kInf;
+      worst = std::max(worst, (d - Vec3d(0, -sag, 0)).norm() / sag);
+    }
+    return worst;
   }
   if (name == "block_static_friction") {
     for (int f = 0; f < s.frames; ++f) sim.step_frame();
@@ -498,6 +519,36 @@ SoftBodyWorld lifted_slab_world(const std::string& bunny) {
   return w;
 }
 
+SoftBodyWorld attached_tet_world(double alpha) {
+  TetMesh tet;
+  tet.vertices = {Vec3d(0, 0, 0), Vec3d(0.1, 0, 0), Vec3d(0, 0.1, 0), Vec3d(0, 0, 0.1)};
+  tet.tets = {{0, 1, 2, 3}};
+  if (tet.tet_volume(0) < 0) std::swap(tet.tets[0][1], tet.tets[0][2]);
+  SoftBodyWorld w;
+  Body fixed;
+  fixed.mesh = "tet";
+  Body::PinGroup all;
+  all.vertices = {0, 1, 2, 3};
+  all.pointer = "/bodies/0/pin";
+  fixed.pins.push_back(all);
+  add_body(w, tet, fixed, "/bodies/0");
+  pin(w, fixed, "attached_tet");
+  Body hung;
+  hung.mesh = "tet";
+  Body::AttachGroup g;
+  g.vertices = {0, 1, 2, 3};
+  g.pointer = "/bodies/1/attach";
+  g.to = 0;
+  g.compliance = alpha;
+  hung.attach.push_back(g);
+  add_body(w, tet, hung, "/bodies/1");
+  attach(w, fixed, 0, "attached_tet");
+  attach(w, hung, 1, "attached_tet");
+  return w;
+}
+
+double attached_tet_corner_mass() { return 1000 * (0.1 * 0.1 * 0.1 / 6) / 4; }
+
 SoftBodyWorld block_on_incline_world(double tan_theta, int iterations) {
   const double theta = std::atan(tan_theta);
   SoftBodyWorld w;
@@ -585,7 +636,8 @@ const std::vector<std::string>& simulate_scenarios() {
                                                  "mass_ratio_chain_direct", "alternating_bunny_direct", "bunny_on_slab",
                                                  "stiff_neo_hookean_direct", "head_on_collision",
                                                  "block_friction_iterations", "block_static_friction", "pinned_hang",
-                                                 "spinning_pins",        "shaken_pins",  "keyframed_pins"};
+                                                 "spinning_pins",        "shaken_pins",  "keyframed_pins",
+                                                 "attached_tet"};
   return names;
 }
 

@@ -249,9 +249,11 @@ RenderSettings read_render(const Object& o) {
   return r;
 }
 
-// A vertex index list of a pin group (the indices' upper bound is the mesh's, checked by
-// build_world).
-void read_pin_list(const nlohmann::json& list, const std::string& list_ptr, const std::string& source, Body::PinGroup* g) {
+// A vertex index list of a pin or attach group (the indices' upper bound is the mesh's, checked
+// by build_world).
+template <class Group>
+void read_pin_list(const nlohmann::json& list, const std::string& list_ptr, const std::string& source, Group* g,
+                   const char* what = "pinned") {
   g->vertices_pointer = list_ptr;
   std::map<long long, std::size_t> seen;  // index -> its position in the list
   for (std::size_t k = 0; k < list.size(); ++k) {
@@ -264,9 +266,23 @@ void read_pin_list(const nlohmann::json& list, const std::string& list_ptr, cons
     const auto [it, fresh] = seen.emplace(i, k);
     if (!fresh)
       throw InputError(source, 0, at,
-                       "vertex " + std::to_string(i) + " is pinned twice (also at " + list_ptr + "/" + std::to_string(it->second) + ")");
+                       "vertex " + std::to_string(i) + " is " + what + " twice (also at " + list_ptr + "/" + std::to_string(it->second) + ")");
     g->vertices.push_back(static_cast<int>(i));
   }
+}
+
+// A group's world box {"min", "max"}, min ≤ max on every axis.
+std::pair<Vec3d, Vec3d> read_box(const Object& p) {
+  const Object box(p.raw("box"), p.source(), p.child("box"));
+  box.only({"min", "max"});
+  const Vec3d lo = box.vec3("min"), hi = box.vec3("max");
+  for (int k = 0; k < 3; ++k)
+    if (!(lo[k] <= hi[k])) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "the box's max %.9g is below its min %.9g", hi[k], lo[k]);
+      throw InputError(p.source(), 0, box.child("max") + "/" + std::to_string(k), buf);
+    }
+  return {lo, hi};
 }
 
 // One pin group given as an object: "vertices" and/or "box", and its motion.
@@ -280,18 +296,7 @@ Body::PinGroup read_pin_group(const Object& p) {
     if (!list.is_array()) p.fail("vertices", "expected an array of vertex indices, got " + json::describe(list));
     read_pin_list(list, p.child("vertices"), p.source(), &g);
   }
-  if (p.has("box")) {
-    const Object box(p.raw("box"), p.source(), p.child("box"));
-    box.only({"min", "max"});
-    const Vec3d lo = box.vec3("min"), hi = box.vec3("max");
-    for (int k = 0; k < 3; ++k)
-      if (!(lo[k] <= hi[k])) {
-        char buf[160];
-        std::snprintf(buf, sizeof buf, "the box's max %.9g is below its min %.9g", hi[k], lo[k]);
-        throw InputError(p.source(), 0, box.child("max") + "/" + std::to_string(k), buf);
-      }
-    g.box = std::make_pair(lo, hi);
-  }
+  if (p.has("box")) g.box = read_box(p);
   g.velocity = p.vec3("velocity", Vec3d::Zero());
   g.angular_velocity = p.vec3("angular_velocity", Vec3d::Zero());
   if (p.has("centre")) g.centre = p.vec3("centre");
@@ -363,9 +368,43 @@ void read_pin(const Object& body, Body* b) {
   }
 }
 
+// "attach": one group object {"to", "vertices" and/or "box", "compliance"} or an array of them.
+void read_attach(const Object& body, Body* b) {
+  const nlohmann::json& a = body.raw("attach");
+  const std::string ptr = body.child("attach");
+  auto group = [&](const nlohmann::json& j, const std::string& at) {
+    if (!j.is_object())
+      throw InputError(body.source(), 0, at, "expected an attach group {\"to\", \"vertices\" and/or \"box\"}, got " + json::describe(j));
+    const Object p(j, body.source(), at);
+    p.only({"to", "vertices", "box", "compliance"});
+    Body::AttachGroup g;
+    g.pointer = at;
+    if (!p.has("to")) p.fail_here("give \"to\": the index of the body the vertices are attached to");
+    g.to = p.integer("to", 0, 0, std::numeric_limits<int>::max());
+    if (!p.has("vertices") && !p.has("box")) p.fail_here("give \"vertices\" (mesh vertex indices), \"box\" (a world box), or both");
+    if (p.has("vertices")) {
+      const nlohmann::json& list = p.raw("vertices");
+      if (!list.is_array()) p.fail("vertices", "expected an array of vertex indices, got " + json::describe(list));
+      read_pin_list(list, p.child("vertices"), p.source(), &g, "attached");
+    }
+    if (p.has("box")) g.box = read_box(p);
+    g.compliance = p.non_negative("compliance", 0.0);
+    if (g.compliance > 0 && !std::isfinite(1.0 / g.compliance))
+      p.fail("compliance", "positive but so small that its stiffness 1 / compliance overflows a double; give 0 for a rigid attachment");
+    b->attach.push_back(std::move(g));
+  };
+  if (a.is_object()) {
+    group(a, ptr);
+  } else if (a.is_array() && !a.empty()) {
+    for (std::size_t k = 0; k < a.size(); ++k) group(a[k], ptr + "/" + std::to_string(k));
+  } else {
+    body.fail("attach", "expected an attach group object or a non-empty array of them, got " + json::describe(a));
+  }
+}
+
 Body read_body(const Object& o, const std::string& source) {
   o.only({"mesh", "translate", "rotate_deg", "scale", "velocity", "density", "edge_compliance", "volume_compliance", "friction",
-          "young_modulus", "poisson_ratio", "pin"});
+          "young_modulus", "poisson_ratio", "pin", "attach"});
   Body b;
   b.mesh = o.string("mesh");
   if (b.mesh.empty()) o.fail("mesh", "the mesh path is empty");
@@ -405,6 +444,7 @@ Body read_body(const Object& o, const std::string& source) {
     b.poisson_ratio = nu;
   }
   if (o.has("pin")) read_pin(o, &b);
+  if (o.has("attach")) read_attach(o, &b);
   if (b.young_modulus.has_value() != b.poisson_ratio.has_value())
     o.fail(b.young_modulus ? "young_modulus" : "poisson_ratio",
            "young_modulus and poisson_ratio go together: give both for a Neo-Hookean body, or neither");

@@ -95,6 +95,19 @@ struct Body {
     bool smooth = false;  // "interpolation": "smooth" (a cubic through the keyframes) or "linear"
   };
   std::vector<PinGroup> pins;
+  // Attachments ("attach"): each group's vertices (mesh indices, which must lie inside body `to`,
+  // and/or those inside a world box that also lie inside it) are tied to body `to`, each at the
+  // point of `to` where the placement puts it (by barycentric weights in its tet): a constraint of compliance
+  // α (m/N) between the vertex and that point, solved in every sweep (core/xpbd.h, Attachment).
+  struct AttachGroup {
+    std::vector<int> vertices;
+    std::string vertices_pointer;
+    std::optional<std::pair<Vec3d, Vec3d>> box;
+    std::string pointer;  // "/bodies/1/attach" or "/bodies/1/attach/0"
+    int to = -1;          // the body attached to (index into the scene's bodies)
+    double compliance = 0;
+  };
+  std::vector<AttachGroup> attach;
 };
 
 struct Physics {

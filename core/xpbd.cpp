@@ -291,6 +291,7 @@ SoftBodyWorld build_world(const Scene& scene) {
     add_body(w, mesh, body, where);
     pin(w, body, scene.source);
   }
+  for (std::size_t b = 0; b < scene.bodies.size(); ++b) attach(w, scene.bodies[b], static_cast<int>(b), scene.source);
   return w;
 }
 
@@ -545,6 +546,98 @@ void pin(SoftBodyWorld& w, const Body& body, const std::string& source) {
   }
 }
 
+Vec3d attachment_point(const Attachment& a, const std::vector<Vec3d>& x) {
+  Vec3d q = Vec3d::Zero();
+  for (std::size_t k = 0; k < 4; ++k) q += a.weight[k] * x[static_cast<std::size_t>(a.corner[k])];
+  return q;
+}
+
+void attach(SoftBodyWorld& w, const Body& body, int index, const std::string& source) {
+  if (body.attach.empty()) return;
+  const SoftBodyRange& r = w.bodies[static_cast<std::size_t>(index)];
+  const int n = r.vertex_end - r.vertex_begin;
+  std::map<int, std::string> group_of;  // an attached vertex (mesh index) -> its group's pointer
+  for (const Body::AttachGroup& g : body.attach) {
+    if (w.physics.solver == Physics::Solver::Direct)
+      throw InputError(source, 0, g.pointer,
+                       "attachments are solved by the Gauss-Seidel sweeps; physics.solver \"direct\" has no rows for them");
+    if (g.to >= static_cast<int>(w.bodies.size()) || g.to == index)
+      throw InputError(source, 0, g.pointer + "/to",
+                       g.to == index ? "a body cannot be attached to itself"
+                                     : "body " + std::to_string(g.to) + " does not exist: the scene has " + std::to_string(w.bodies.size()) +
+                                           " bodies (0-based)");
+    std::vector<int> tied;  // mesh indices, in the order the group names them
+    std::vector<char> from_box;  // per entry of tied: found by the box, not listed
+    for (std::size_t k = 0; k < g.vertices.size(); ++k) {
+      if (g.vertices[k] >= n)
+        throw InputError(source, 0, g.vertices_pointer + "/" + std::to_string(k),
+                         "vertex " + std::to_string(g.vertices[k]) + " is out of range: the mesh " + body.mesh + " has " +
+                             std::to_string(n) + " vertices (0-based)");
+      tied.push_back(g.vertices[k]);
+      from_box.push_back(0);
+    }
+    if (g.box) {
+      const auto& [lo, hi] = *g.box;
+      std::vector<char> listed(static_cast<std::size_t>(n), 0);
+      for (int i : tied) listed[static_cast<std::size_t>(i)] = 1;
+      int inside = 0;
+      for (int i = 0; i < n; ++i) {
+        const Vec3d& x = w.x[static_cast<std::size_t>(r.vertex_begin + i)];
+        if ((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all()) {
+          ++inside;
+          if (!listed[static_cast<std::size_t>(i)]) {
+            tied.push_back(i);
+            from_box.push_back(1);
+          }
+        }
+      }
+      if (inside == 0) throw InputError(source, 0, g.pointer + "/box", "the box holds none of the body's " + std::to_string(n) + " vertices");
+    }
+    std::size_t made = 0;
+    const SoftBodyRange& to = w.bodies[static_cast<std::size_t>(g.to)];
+    for (std::size_t e = 0; e < tied.size(); ++e) {
+      const int i = tied[e];
+      const auto [it, fresh] = group_of.emplace(i, g.pointer);
+      if (!fresh)
+        throw InputError(source, 0, g.pointer,
+                         "vertex " + std::to_string(i) + " is in two attach groups (also in " + it->second + ")");
+      const auto p = static_cast<std::size_t>(r.vertex_begin + i);
+      // The tet of `to` that holds x_p best: barycentric weights from its rest shape's D_m⁻¹ (the
+      // placed positions are the rest shape), the largest least weight; inside to rounding.
+      Attachment a;
+      a.particle = static_cast<int>(p);
+      a.compliance = g.compliance;
+      double best = -std::numeric_limits<double>::infinity();
+      for (int t = to.tet_begin; t < to.tet_end; ++t) {
+        const auto& q = w.tets[static_cast<std::size_t>(t)];
+        const Vec3d l = w.tet_inv_rest[static_cast<std::size_t>(t)] * (w.x[p] - w.x[static_cast<std::size_t>(q[0])]);
+        const std::array<double, 4> b{1 - l.sum(), l.x(), l.y(), l.z()};
+        const double least = *std::min_element(b.begin(), b.end());
+        if (least > best) {
+          best = least;
+          a.corner = q;
+          a.weight = b;
+        }
+      }
+      if (!(best >= -1e-9) && from_box[e]) continue;  // the box's vertices outside body `to` stay free
+      if (!(best >= -1e-9)) {
+        char buf[320];
+        std::snprintf(buf, sizeof buf,
+                      "vertex %d, at (%.6g, %.6g, %.6g), lies in no tet of body %d (/bodies/%d): an attached vertex must start "
+                      "inside the body it is attached to",
+                      i, w.x[p].x(), w.x[p].y(), w.x[p].z(), g.to, g.to);
+        throw InputError(source, 0, g.pointer, buf);
+      }
+      w.attachments.push_back(a);
+      ++made;
+    }
+    if (made == 0)
+      throw InputError(source, 0, g.pointer + "/box",
+                       "none of the " + std::to_string(tied.size()) + " vertices in the box lies inside body " + std::to_string(g.to) +
+                           " (/bodies/" + std::to_string(g.to) + "), where they would be attached");
+  }
+}
+
 FrameDiagnostics diagnose(const SoftBodyWorld& w, const SimState& s, int frame, double time) {
   FrameDiagnostics d;
   d.frame = frame;
@@ -593,23 +686,25 @@ FrameDiagnostics diagnose(const SoftBodyWorld& w, const SimState& s, int frame, 
     }
   }
   if (vol0 > 0) d.volume_ratio = vol / vol0;
+  for (const Attachment& a : w.attachments)
+    d.max_attachment_gap = std::max(d.max_attachment_gap, (s.x[static_cast<std::size_t>(a.particle)] - attachment_point(a, s.x)).norm());
   return d;
 }
 
 std::string diagnostics_csv_header() {
   return "frame,time,kinetic_energy,potential_energy,elastic_energy,total_energy,volume_ratio,max_abs_volume_error,"
          "max_edge_strain,inverted_tets,contacts,max_ground_penetration,body_penetrations,max_body_penetration,"
-         "edge_penetrations,max_edge_penetration,non_finite,momentum_x,momentum_y,momentum_z,solver_trouble\n";
+         "edge_penetrations,max_edge_penetration,non_finite,momentum_x,momentum_y,momentum_z,solver_trouble,max_attachment_gap\n";
 }
 
 std::string diagnostics_csv_row(const FrameDiagnostics& d) {
   char buf[512];
-  std::snprintf(buf, sizeof buf, "%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.12g,%.9g,%.9g,%d,%d,%.9g,%d,%.9g,%d,%.9g,%d,%.9g,%.9g,%.9g,%d\n", d.frame, d.time,
+  std::snprintf(buf, sizeof buf, "%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.12g,%.9g,%.9g,%d,%d,%.9g,%d,%.9g,%d,%.9g,%d,%.9g,%.9g,%.9g,%d,%.9g\n", d.frame, d.time,
                 d.kinetic_energy, d.potential_energy, d.elastic_energy,
                 d.kinetic_energy + d.potential_energy + d.elastic_energy, d.volume_ratio, d.max_abs_volume_error,
                 d.max_edge_strain, d.inverted_tets, d.contacts, d.max_ground_penetration, d.body_penetrations,
                 d.max_body_penetration, d.edge_penetrations, d.max_edge_penetration, d.non_finite, d.momentum.x(), d.momentum.y(),
-                d.momentum.z(), d.solver_trouble);
+                d.momentum.z(), d.solver_trouble, d.max_attachment_gap);
   return buf;
 }
 

@@ -72,6 +72,20 @@ KeyframeTangents keyframe_tangents(const PinMotion& m, std::size_t j);
 Vec3d pin_path(const PinMotion& m, const Vec3d& x0, double t);
 Vec3d pin_path_velocity(const PinMotion& m, const Vec3d& x0, double t);
 
+// A particle tied to a point of another body (the scene's "attach"): the point Σ_k b_k x_{q_k}
+// inside the tet q of that body where the placement put the particle (b its barycentric weights
+// there, Σ b = 1, each ≥ 0 to rounding). The constraint is the vector C = x_p − Σ_k b_k x_{q_k},
+// ∇_p C = I, ∇_{q_k} C = −b_k I, with compliance α (m/N) and a vector λ accumulated over a substep:
+// Δλ = (−C − α̃ λ) / (w_p + Σ_k b_k² w_{q_k} + α̃), x_p += w_p Δλ, x_{q_k} −= b_k w_{q_k} Δλ. Its
+// impulses sum to zero (m_p w_p − Σ m_k b_k w_k = 1 − Σ b = 0), so it conserves momentum. Every
+// backend solves the world's attachments in this order after each sweep's collisions (reference/xpbd).
+struct Attachment {
+  int particle = 0;
+  std::array<int, 4> corner{};  // the tet's particles
+  std::array<double, 4> weight{};
+  double compliance = 0;
+};
+
 // Everything a backend needs to step a world. Built from a scene by build_world(), or by hand in
 // tests (a chain of particles and edges needs no tets).
 struct SoftBodyWorld {
@@ -95,6 +109,7 @@ struct SoftBodyWorld {
   // x[i] above being its position at t = 0. Every backend sets them at the end of each substep's
   // predict.
   std::vector<PinMotion> pin_motions;
+  std::vector<Attachment> attachments;  // in body order, then group order, then vertex order
   Physics physics;
   std::optional<SdfNode> sdf;  // the SDF world particles collide with (absent: none)
 };
@@ -113,6 +128,18 @@ void add_body(SoftBodyWorld& world, const TetMesh& mesh, const Body& body, const
 // the mesh's vertices, a box that holds none of them, a vertex in two groups) name `source` and the
 // group's JSON pointer.
 void pin(SoftBodyWorld& world, const Body& body, const std::string& source);
+
+// Ties the vertices `body` (the scene's body `index`, already added with every other body) names
+// in its attach groups to the bodies they name (Body::attach, Attachment): each at the tet of that
+// body that holds its position, where its least barycentric weight is largest. build_world calls
+// it after adding every body. A listed vertex must lie in a tet of the other body; of a box's, those
+// that do are attached and the others left free. Errors (a `to` out of range or the body itself,
+// an index past the mesh, a box that holds none of its vertices or none inside the other body, a
+// vertex in two groups, a listed vertex in no tet of the other body, physics.solver direct) name
+// `source` and the group's JSON pointer.
+void attach(SoftBodyWorld& world, const Body& body, int index, const std::string& source);
+// Where attachment a's point of the other body is now, and its gap |C| (m).
+Vec3d attachment_point(const Attachment& a, const std::vector<Vec3d>& x);
 
 // The world's bodies, or for a world built by hand without any, one body of everything.
 std::vector<SoftBodyRange> body_ranges(const SoftBodyWorld& world);
@@ -189,6 +216,7 @@ struct FrameDiagnostics {
   // under the direct solve, a Gauss–Newton step that raised its rows' residual, or the active set
   // at its pass cap); diagnose() cannot see it, the caller sets it.
   int solver_trouble = 0;
+  double max_attachment_gap = 0;  // m: max over the attachments of |x_p − Σ b_k x_{q_k}|
 };
 
 FrameDiagnostics diagnose(const SoftBodyWorld& world, const SimState& state, int frame, double time);

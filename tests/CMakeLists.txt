@@ -139,6 +139,13 @@ endforeach()
 foreach(impl reference optimized bullet)
   softmarch_cli(simulate_carry_${impl} 0 "349 particles (11 pinned, 11 of them moving), 1949 edges, 1348 tets; 10 frames x 10 substeps x 1 iterations, backend ${impl}" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-carry.json --frames 10 --out ${OUT}/carry-${impl} --impl ${impl})
 endforeach()
+# A half-size bunny attached by its head to a bunny hung by its ears ("attach"); the Bullet peer
+# refuses attachments with its reason; a listed vertex outside the other body is refused.
+foreach(impl reference optimized)
+  softmarch_cli(simulate_glued_${impl} 0 "attachments: " simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-glued.json --frames 10 --out ${OUT}/glued-${impl} --impl ${impl})
+endforeach()
+softmarch_cli(simulate_glued_bullet 2 "--impl bullet cannot simulate this scene: the bullet peer has no attachments between bodies" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-glued.json --frames 1 --out ${OUT}/x --impl bullet)
+softmarch_cli(simulate_attach_outside 2 "/bodies/1/attach: vertex 7, at (" simulate ${ST}/attach_outside.json --frames 1 --out ${OUT}/x)
 softmarch_cli(simulate_pin_keyframes_smooth 0 "349 particles (2 pinned, 2 of them moving)" simulate ${ST}/pin_keyframes_smooth.json --frames 15 --out ${OUT}/smooth --impl optimized)
 softmarch_cli(simulate_pin_keyframes_backwards 2 "/bodies/0/pin/keyframes/1/time: keyframe times must increase: 0.5 s after 1 s at /bodies/0/pin/keyframes/0" simulate ${ST}/pin_keyframes_backwards.json --frames 1 --out ${OUT}/x)
 softmarch_cli(simulate_pin_two_groups 2 "/bodies/0/pin/1: vertex 1 is in two pin groups (also in /bodies/0/pin/0)" simulate ${ST}/pin_two_groups.json --frames 1 --out ${OUT}/x)

@@ -511,6 +511,7 @@ struct Body {
     Vec3d x0;  // its position at t = 0
   };
   std::vector<Driven> driven;
+  bool attached = false;  // in an attachment (world.attachments), either side: it never sleeps
   EdgeSoA edges;
   TetSoA tets;
   // sdf_collisions' scratch, kept so that a sweep allocates nothing: the SDF parts near the
@@ -587,6 +588,20 @@ class OptimizedSimulation final : public Simulation {
   void note_escape(const Body& b);
   // One frame of an island, substep by substep with the body pass after each sweep.
   void step_island(const std::vector<int>& island);
+  // The islands with the bodies that attachments tie together joined (and any such bodies that are
+  // in none joined into one), in the order of their first body.
+  void join_attached(std::vector<std::vector<int>>& islands) const;
+  // The reference's step 3c on the island's attachments, in the world's order, in double in the
+  // contact frame (each attachment's five particles converted from float and rounded back).
+  void attachment_pass(const std::vector<int>& island, bool first_sweep);
+  struct Tie {  // an attachment (core/xpbd.h), with its particles' bodies and inverse masses
+    int p, body_p, body_q;
+    std::array<int, 4> corner;
+    std::array<double, 4> weight, w_corner;
+    double w_p, compliance;
+  };
+  std::vector<Tie> ties_;
+  std::vector<Vec3d> lambda_tie_;
   // The reference's body pass over the listed bodies (ascending), once; `last_pass` after the
   // substep's last sweep (kinetic friction).
   void body_contact_pass(const std::vector<int>& which, bool last_pass);
@@ -921,6 +936,23 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
   }
   if (!bodies_.empty()) O_ = Vec3d(bodies_[0].ox, bodies_[0].oy, bodies_[0].oz);
   pin_motions_ = w.pin_motions;
+  for (const Attachment& a : w.attachments) {
+    auto body_of = [&](int i) {
+      for (const Body& b : bodies_)
+        if (i >= b.v_begin && i < b.v_end) return b.index;
+      throw std::invalid_argument("optimized xpbd: an attachment's particle is in no body");
+    };
+    Tie t{a.particle, body_of(a.particle), body_of(a.corner[0]), a.corner, a.weight, {}, w.inv_mass[static_cast<std::size_t>(a.particle)],
+          a.compliance};
+    for (std::size_t k = 0; k < 4; ++k) {
+      if (body_of(a.corner[k]) != t.body_q) throw std::invalid_argument("optimized xpbd: an attachment's tet spans two bodies");
+      t.w_corner[k] = w.inv_mass[static_cast<std::size_t>(a.corner[k])];
+    }
+    if (t.body_p == t.body_q) throw std::invalid_argument("optimized xpbd: an attachment ties a body to itself");
+    bodies_[static_cast<std::size_t>(t.body_p)].attached = bodies_[static_cast<std::size_t>(t.body_q)].attached = true;
+    ties_.push_back(t);
+  }
+  lambda_tie_.assign(ties_.size(), Vec3d::Zero());
   if (w.physics.body_contacts && bodies_.size() >= 2) {
     body_contacts_.emplace(w);
     if (body_contacts_->bodies() != static_cast<int>(bodies_.size()))
@@ -1564,6 +1596,61 @@ std::vector<std::vector<int>> OptimizedSimulation::islands_that_may_meet() {
   return islands;
 }
 
+void OptimizedSimulation::join_attached(std::vector<std::vector<int>>& islands) const {
+  if (ties_.empty()) return;
+  std::vector<std::size_t> parent(bodies_.size());
+  std::iota(parent.begin(), parent.end(), std::size_t{0});
+  auto root = [&](std::size_t a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  };
+  auto join = [&](std::size_t a, std::size_t c) {
+    const std::size_t ra = root(a), rc = root(c);
+    parent[std::max(ra, rc)] = std::min(ra, rc);
+  };
+  for (const auto& island : islands)
+    for (int k : island) join(static_cast<std::size_t>(island[0]), static_cast<std::size_t>(k));
+  for (const Tie& t : ties_) join(static_cast<std::size_t>(t.body_p), static_cast<std::size_t>(t.body_q));
+  std::vector<std::vector<int>> components(bodies_.size());
+  for (std::size_t a = 0; a < bodies_.size(); ++a) components[root(a)].push_back(static_cast<int>(a));
+  islands.clear();
+  for (auto& c : components)
+    if (c.size() >= 2) islands.push_back(std::move(c));
+}
+
+// In double, in the contact frame, so that a body's rounding is its own size's (as the body pass).
+void OptimizedSimulation::attachment_pass(const std::vector<int>& island, bool first_sweep) {
+  const double h = ph_.dt / ph_.substeps;
+  for (std::size_t j = 0; j < ties_.size(); ++j) {
+    const Tie& t = ties_[j];
+    if (!std::binary_search(island.begin(), island.end(), t.body_p)) continue;  // another island's
+    if (first_sweep) lambda_tie_[j] = Vec3d::Zero();
+    const Body &P = bodies_[static_cast<std::size_t>(t.body_p)], &Q = bodies_[static_cast<std::size_t>(t.body_q)];
+    double denom = t.w_p;
+    for (std::size_t k = 0; k < 4; ++k) denom += t.weight[k] * t.weight[k] * t.w_corner[k];
+    const double alpha = t.compliance / (h * h);
+    if (denom + alpha <= 0) continue;
+    const auto ip = static_cast<std::size_t>(t.p);
+    Vec3d xp = framed(P, ip), q = Vec3d::Zero();
+    std::array<Vec3d, 4> xc;
+    for (std::size_t k = 0; k < 4; ++k) {
+      xc[k] = framed(Q, static_cast<std::size_t>(t.corner[k]));
+      q += t.weight[k] * xc[k];
+    }
+    const Vec3d dl = (-(xp - q) - alpha * lambda_tie_[j]) / (denom + alpha);
+    lambda_tie_[j] += dl;
+    auto put = [&](const Body& b, std::size_t i, const Vec3d& x) {
+      const Vec3d o = offset(b);
+      p_.x[i] = static_cast<float>(x.x() - o.x());
+      p_.y[i] = static_cast<float>(x.y() - o.y());
+      p_.z[i] = static_cast<float>(x.z() - o.z());
+    };
+    if (t.w_p > 0) put(P, ip, xp + t.w_p * dl);
+    for (std::size_t k = 0; k < 4; ++k)
+      if (t.w_corner[k] > 0) put(Q, static_cast<std::size_t>(t.corner[k]), xc[k] - t.weight[k] * t.w_corner[k] * dl);
+  }
+}
+
 void OptimizedSimulation::step_island(const std::vector<int>& island) {
   auto each = [&](auto&& f) {
     tbb::parallel_for(std::size_t{0}, island.size(), [&](std::size_t j) {
@@ -1571,17 +1658,23 @@ void OptimizedSimulation::step_island(const std::vector<int>& island) {
       if (!b.asleep) f(b);
     });
   };
+  const bool ties = std::any_of(island.begin(), island.end(), [&](int k) { return bodies_[static_cast<std::size_t>(k)].attached; });
   for (int s = 0; s < ph_.substeps; ++s) {
     if (watch_escape_ && escaped_.load(std::memory_order_relaxed)) return;  // the frame is stepped again
-    for (int k : island) held_[static_cast<std::size_t>(k)].clear();  // the substep's contacts
+    if (body_contacts_)
+      for (int k : island) held_[static_cast<std::size_t>(k)].clear();  // the substep's contacts
     each([&](Body& b) { begin_substep(b, s); });
     for (int it = 0; it < ph_.iterations; ++it) {
       const bool last = it + 1 == ph_.iterations;
       each([&](Body& b) {
         sweep(b, it == 0);
-        if (last) end_sweeps(b);  // before the last pass, as the reference
+        if (last && !ties) end_sweeps(b);  // before the last pass, as the reference
       });
-      body_contact_pass(island, last);
+      if (ties) {  // the reference's 3c, between the sweeps' collisions and 3a
+        attachment_pass(island, it == 0);
+        if (last) each([&](Body& b) { end_sweeps(b); });
+      }
+      if (body_contacts_) body_contact_pass(island, last);
     }
     tbb::parallel_for(std::size_t{0}, island.size(), [&](std::size_t j) {
       Body& b = bodies_[static_cast<std::size_t>(island[j])];
@@ -1722,6 +1815,7 @@ void OptimizedSimulation::step_frame() {
   // lockstep, bit for bit (test BodiesThatCannotMeetStepAloneWithTheSameBits). An island's bodies
   // stay close in the caches over its frame, as a lone body's do.
   std::vector<std::vector<int>> islands = islands_that_may_meet();
+  join_attached(islands);
   auto everything = [&] {
     islands.assign(1, std::vector<int>(bodies_.size()));
     for (std::size_t k = 0; k < bodies_.size(); ++k) islands[0][k] = static_cast<int>(k);
@@ -1790,7 +1884,7 @@ void OptimizedSimulation::step_frame() {
   if (ph_.sleep_speed > 0)
     tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) {
       Body& b = bodies_[k];
-      if (b.asleep || !b.driven.empty()) return;
+      if (b.asleep || !b.driven.empty() || b.attached) return;
       // Sleep: every particle of the body slower than sleep_speed for sleep_frames frames.
       const float v2 = static_cast<float>(ph_.sleep_speed * ph_.sleep_speed);
       bool calm = true;

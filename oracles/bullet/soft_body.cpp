@@ -232,6 +232,10 @@ class BulletBackend final : public SimulateBackend {
     };
     if (world.physics.solver != Physics::Solver::GaussSeidel)
       return refuse("physics.solver \"direct\" has no Bullet counterpart (btSoftBody's solvers are iterative)");
+    if (!world.attachments.empty())
+      return refuse(
+          "the bullet peer has no attachments between bodies (btSoftBody anchors tie a node to a rigid body, and its links "
+          "join nodes of one soft body only)");
     std::vector<const SdfNode*> objects;
     if (const std::string no = sdf_objects(world, &objects); !no.empty()) {
       if (why) *why = no;

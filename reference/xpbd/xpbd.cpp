@@ -51,6 +51,10 @@
 //        the pairs again; after the last sweep their kinetic friction (under physics.solver direct
 //        the vertex contacts are rows of its system instead, direct.cpp, and after it the edges
 //        deeper than 2 |g| h² are pushed, without friction: direct_edge_pass)
+//        3c. after each sweep's collisions (before 3a and 3b), the attachments between bodies
+//        (the scene's "attach", core/xpbd.h Attachment) in the world's order: the vector constraint
+//        C = x_p − Σ b_k x_{q_k}, its λ accumulated over the substep's sweeps (physics.solver
+//        direct does not take them: build_world refuses)
 //     4. velocities:  v = (x − x_prev) / h
 //     5. velocity pass for the particles in contact: restitution 0 (and dynamic friction under the
 //        direct solve, [M20] §3.6)
@@ -126,6 +130,9 @@ ReferenceSimulation::ReferenceSimulation(const SoftBodyWorld& world, XpbdOptions
   lambda_ground_.assign(x_.size(), 0.0);
   lambda_sdf_.assign(x_.size(), 0.0);
   lambda_stick_.assign(x_.size(), {0.0, 0.0, 0.0, 0.0});
+  lambda_attach_.assign(w_.attachments.size(), Vec3d::Zero());
+  if (!w_.attachments.empty() && w_.physics.solver == Physics::Solver::Direct)
+    throw std::invalid_argument("attachments are solved by the Gauss-Seidel sweeps; physics.solver direct has no rows for them");
   if (opts_.pbd && w_.physics.solver == Physics::Solver::Direct)
     throw std::invalid_argument("the PBD comparison option applies to Gauss-Seidel sweeps, not to physics.solver direct");
   contact_.assign(x_.size(), Contact{});
@@ -322,6 +329,27 @@ void ReferenceSimulation::solve_collisions(std::size_t i, bool friction) {
   }
 }
 
+// Δλ = (−C − α̃ λ) / (w_p + Σ b_k² w_k + α̃) for the vector C = x_p − Σ b_k x_k (each coordinate
+// is a constraint with the same gradient norm, so one denominator serves the three).
+void ReferenceSimulation::solve_attachment(std::size_t j, double h) {
+  const Attachment& a = w_.attachments[j];
+  const auto p = static_cast<std::size_t>(a.particle);
+  double denom = w_.inv_mass[p];
+  for (std::size_t k = 0; k < 4; ++k) denom += a.weight[k] * a.weight[k] * w_.inv_mass[static_cast<std::size_t>(a.corner[k])];
+  const double alpha = a.compliance / (h * h);
+  if (denom + alpha <= 0) return;  // every particle pinned and α = 0: nothing can move
+  Vec3d q = Vec3d::Zero();
+  for (std::size_t k = 0; k < 4; ++k) q += a.weight[k] * x_[static_cast<std::size_t>(a.corner[k])];
+  const Vec3d C = x_[p] - q;
+  const Vec3d dl = (-C - alpha * lambda_attach_[j]) / (denom + alpha);
+  lambda_attach_[j] += dl;
+  x_[p] += w_.inv_mass[p] * dl;
+  for (std::size_t k = 0; k < 4; ++k) {
+    const auto c = static_cast<std::size_t>(a.corner[k]);
+    x_[c] -= a.weight[k] * w_.inv_mass[c] * dl;
+  }
+}
+
 void ReferenceSimulation::solve_kinetic_friction(std::size_t i) {
   const Contact& c = contact_[i];
   if (!c.active || !c.friction_at_position) return;
@@ -428,6 +456,7 @@ void ReferenceSimulation::clear_multipliers_and_contacts() {
   std::fill(lambda_ground_.begin(), lambda_ground_.end(), 0.0);
   std::fill(lambda_sdf_.begin(), lambda_sdf_.end(), 0.0);
   std::fill(lambda_stick_.begin(), lambda_stick_.end(), std::array<double, 4>{0.0, 0.0, 0.0, 0.0});
+  std::fill(lambda_attach_.begin(), lambda_attach_.end(), Vec3d::Zero());
   lambda_body_.clear();
   lambda_body_stick_.clear();
   body_held_.clear();
@@ -445,6 +474,9 @@ void ReferenceSimulation::sweeps(double h) {
       else if (w_.volume_compliance[t] >= 0) solve_volume(t, h);
     }
     for (std::size_t i = 0; i < n; ++i) solve_collisions(i);
+    // 3c. attachments between bodies, in the world's order (after the collisions, as the body
+    // pass: they tie one body to another, as the pass keeps one out of another)
+    for (std::size_t j = 0; j < w_.attachments.size(); ++j) solve_attachment(j, h);
     const bool last = it + 1 == w_.physics.iterations;
     // 3a. after the last sweep, kinetic friction against the ground and the SDF world
     if (last)

@@ -44,6 +44,7 @@ class ReferenceSimulation final : public Simulation {
   double volume_gradients(std::size_t t, Vec3d* grad) const;
   bool neo_hookean_gradients(std::size_t t, double& CD, double& CH, Vec3d* gD, Vec3d* gH) const;
   void solve_kinetic_friction(std::size_t i);
+  void solve_attachment(std::size_t j, double h);
   void solve_velocities(double h);
   // physics.solver = direct: one iteration of every constraint and contact together (direct.cpp).
   // first, last: the substep's first iteration (geometric stiffness), its last (body friction).
@@ -66,6 +67,7 @@ class ReferenceSimulation final : public Simulation {
   // friction (ground t1, t2, then SDF world t1, t2).
   std::vector<double> lambda_ground_, lambda_sdf_;
   std::vector<std::array<double, 4>> lambda_stick_;
+  std::vector<Vec3d> lambda_attach_;  // per attachment, reset every substep
   // … and between bodies: per (vertex, the body it is inside), reset every substep.
   std::map<std::pair<int, int>, double> lambda_body_;
   std::map<std::pair<int, int>, std::array<double, 2>> lambda_body_stick_;  // their static friction (t1, t2)

@@ -127,14 +127,15 @@ TEST(XpbdWorld, DiagnosticsOfTheRestStateAndCsv) {
   EXPECT_EQ(count(header), count(row));
   for (const char* col : {"frame", "time", "kinetic_energy", "potential_energy", "volume_ratio", "max_abs_volume_error",
                           "max_edge_strain", "inverted_tets", "contacts", "body_penetrations", "max_body_penetration",
-                          "edge_penetrations", "max_edge_penetration", "solver_trouble"})
+                          "edge_penetrations", "max_edge_penetration", "solver_trouble", "max_attachment_gap"})
     EXPECT_NE(header.find(col), std::string::npos) << col;
-  // solver_trouble is the last column, as the caller set it.
-  EXPECT_EQ(header.substr(header.rfind(',') + 1), "solver_trouble\n");
+  // solver_trouble, as the caller set it, then max_attachment_gap (0: this world has none) last.
+  EXPECT_EQ(header.substr(header.rfind(',') + 1), "max_attachment_gap\n");
   EXPECT_EQ(row.substr(row.rfind(',') + 1), "0\n");
   d.solver_trouble = 1;
   const std::string flagged = diagnostics_csv_row(d);
-  EXPECT_EQ(flagged.substr(flagged.rfind(',') + 1), "1\n");
+  const std::string upto = flagged.substr(0, flagged.rfind(','));
+  EXPECT_EQ(upto.substr(upto.rfind(',') + 1), "1");
   // The body penetration pair, as the caller set it (apps/cmd_simulate.cpp, BodyContacts::overlap),
   // under its two column names.
   d.body_penetrations = 7;
@@ -825,4 +826,89 @@ RC_GTEST_PROP(XpbdWorld, MutatedMeshIsRefusedOrGivesASoundWorld, ()) {
     }
   }
   RC_CLASSIFY(true, "taken");
+}
+
+// The scene's "attach": fixtures/scenes/bunny-glued.json ties the half-size bunny's vertices in a
+// box over its head to the big bunny, each to the tet of the big bunny that holds it, the box's
+// vertices outside the big bunny left free. Each attachment starts closed (its point is where its
+// vertex is, to rounding), its weights sum to 1 and none is below −1e-9 (the vertex inside the
+// tet, faces included); its tet is the big bunny's and its particle the small one's.
+TEST(XpbdWorld, AttachGroupTiesTheBoxsVerticesInsideTheOtherBody) {
+  const SoftBodyWorld w = build_world(load_scene(std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/scenes/bunny-glued.json"));
+  ASSERT_EQ(w.bodies.size(), 2u);
+  const SoftBodyRange &big = w.bodies[0], &small = w.bodies[1];
+  int in_box = 0;
+  for (int i = small.vertex_begin; i < small.vertex_end; ++i) in_box += w.x[static_cast<std::size_t>(i)].y() >= 0.72;
+  EXPECT_GT(w.attachments.size(), 10u);
+  EXPECT_LE(static_cast<int>(w.attachments.size()), in_box);
+  for (const Attachment& a : w.attachments) {
+    EXPECT_GE(a.particle, small.vertex_begin);
+    EXPECT_LT(a.particle, small.vertex_end);
+    double sum = 0;
+    for (std::size_t k = 0; k < 4; ++k) {
+      EXPECT_GE(a.corner[k], big.vertex_begin);
+      EXPECT_LT(a.corner[k], big.vertex_end);
+      EXPECT_GE(a.weight[k], -1e-9);
+      sum += a.weight[k];
+    }
+    EXPECT_NEAR(sum, 1, 1e-12);
+    EXPECT_LT((attachment_point(a, w.x) - w.x[static_cast<std::size_t>(a.particle)]).norm(), 1e-12);
+  }
+  std::printf("bunny-glued: %zu of the %d vertices in the box attached\n", w.attachments.size(), in_box);
+}
+
+TEST(XpbdWorld, AttachErrorsNameTheirPointer) {
+  const std::string mesh = kBunny + ".node";
+  // Two bunnies: body 1 half size inside body 0's belly, so that its vertices lie in body 0.
+  auto refusal = [&](const std::string& attach, const std::string& physics = "{}") -> std::pair<std::string, std::string> {
+    try {
+      build_world(parse_scene(R"({"bodies": [{"mesh": ")" + mesh + R"("}, {"mesh": ")" + mesh +
+                                  R"(", "scale": 0.3, "attach": )" + attach + R"(}], "physics": )" + physics + "}",
+                              "s.json"));
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.file(), "s.json") << e.what();
+      return {e.pointer(), e.what()};
+    }
+    return {"(accepted)", ""};
+  };
+  auto expect = [&](const std::string& attach, const std::string& pointer, const std::string& says, const std::string& physics = "{}") {
+    const auto [ptr, what] = refusal(attach, physics);
+    EXPECT_EQ(ptr, pointer) << attach << ": " << what;
+    EXPECT_NE(what.find(says), std::string::npos) << attach << ": " << what;
+  };
+  expect(R"({"to": 0, "vertices": [0, 1]})", "(accepted)", "");
+  expect(R"({"to": 0, "box": {"min": [-1, -1, -1], "max": [1, 1, 1]}})", "(accepted)", "");
+  expect(R"([{"to": 0, "vertices": [0]}, {"to": 0, "vertices": [1], "compliance": 1e-6}])", "(accepted)", "");
+  expect(R"({"vertices": [0]})", "/bodies/1/attach", R"(give "to")");
+  expect(R"({"to": 2, "vertices": [0]})", "/bodies/1/attach/to", "body 2 does not exist: the scene has 2 bodies");
+  expect(R"({"to": 1, "vertices": [0]})", "/bodies/1/attach/to", "a body cannot be attached to itself");
+  expect(R"({"to": -1, "vertices": [0]})", "/bodies/1/attach/to", "expected an integer in [0,");
+  expect(R"({"to": 0})", "/bodies/1/attach", R"(give "vertices")");
+  expect(R"({"to": 0, "vertices": [349]})", "/bodies/1/attach/vertices/0", "vertex 349 is out of range");
+  expect(R"({"to": 0, "vertices": [3, 3]})", "/bodies/1/attach/vertices/1", "vertex 3 is attached twice");
+  expect(R"([{"to": 0, "vertices": [3]}, {"to": 0, "vertices": [3]}])", "/bodies/1/attach/1", "vertex 3 is in two attach groups");
+  expect(R"({"to": 0, "vertices": [0], "compliance": -1})", "/bodies/1/attach/compliance", "");
+  expect(R"({"to": 0, "vertices": [0], "compliance": 1e-320})", "/bodies/1/attach/compliance", "overflows a double");
+  expect(R"({"to": 0, "vertices": [0], "glue": 1})", "/bodies/1/attach/glue", "unknown key");
+  expect(R"({"to": 0, "box": {"min": [5, 5, 5], "max": [6, 6, 6]}})", "/bodies/1/attach/box", "holds none of the body's 349 vertices");
+  expect(R"([])", "/bodies/1/attach", "expected an attach group object or a non-empty array");
+  expect(R"([{"to": 0, "vertices": [0]}, 3])", "/bodies/1/attach/1", "expected an attach group");
+  expect(R"({"to": 0, "vertices": [0]})", "/bodies/1/attach", "physics.solver \"direct\" has no rows", R"({"solver": "direct"})");
+  // Body 1 moved out of body 0: a listed vertex outside is refused, a box with none inside too.
+  const std::string apart = R"(", "scale": 0.3, "translate": [3, 0, 0], "attach": )";
+  auto apart_refusal = [&](const std::string& attach) -> std::pair<std::string, std::string> {
+    try {
+      build_world(parse_scene(R"({"bodies": [{"mesh": ")" + mesh + R"("}, {"mesh": ")" + mesh + apart + attach + "}]}", "s.json"));
+    } catch (const InputError& e) {
+      return {e.pointer(), e.what()};
+    }
+    return {"(accepted)", ""};
+  };
+  auto [p1, w1] = apart_refusal(R"({"to": 0, "vertices": [7]})");
+  EXPECT_EQ(p1, "/bodies/1/attach") << w1;
+  EXPECT_NE(w1.find("vertex 7, at (2.99902, 0.14922, -0.0415659)"), std::string::npos) << w1;
+  EXPECT_NE(w1.find("lies in no tet of body 0"), std::string::npos) << w1;
+  auto [p2, w2] = apart_refusal(R"({"to": 0, "box": {"min": [2, -1, -1], "max": [4, 1, 1]}})");
+  EXPECT_EQ(p2, "/bodies/1/attach/box") << w2;
+  EXPECT_NE(w2.find("none of the 349 vertices in the box lies inside body 0"), std::string::npos) << w2;
 }

@@ -12,6 +12,7 @@
 
 #include "conformance/conformance.h"
 #include "core/io/formats.h"
+#include "core/scene.h"
 #include "core/xpbd.h"
 #include "optimized/cpu/xpbd.h"
 #include "reference/sdf/sdf.h"
@@ -1072,4 +1073,68 @@ TEST(XpbdBodies, SleepingBodyIsWokenByAContact) {
   EXPECT_NEAR(lift, lift_awake, 0.01);
   std::printf("sleep: asleep at frame %d, woken at frame %d; lift %.4f m (never sleeping: %.4f m)\n", asleep_at, woken_at,
               lift, lift_awake);
+}
+
+// The attached tet of XpbdPhysics.AttachedTetHangsByAlphaMG in float: its sag α m g is carried by
+// gravity's step g h² = 2.7e-5 m a substep, which float rounds at the body's size X = 0.1 m (its
+// positions relative to its origin) by up to u X, in x and again in v = Δx/h: within 2 u X/(g h²)
+// of the sag, relatively (as HangingChainClosedFormInFloat), 4.4e-4 of 4.1e-5 m.
+TEST(XpbdTwin, AttachedTetHangsByAlphaMGInFloat) {
+  const double alpha = 1e-4, g = 9.81, h = 1.0 / 600;
+  SoftBodyWorld w = conform::attached_tet_world(alpha);
+  w.physics.damping = 5;
+  auto sim = opt::make_optimized_simulation(w);
+  for (int f = 0; f < 600; ++f) sim->step_frame();
+  const double sag = alpha * conform::attached_tet_corner_mass() * g;
+  const double tol = sag * 2 * std::ldexp(1.0, -24) * 0.1 / (g * h * h);
+  for (int k = 0; k < 4; ++k) {
+    const Vec3d d = sim->state().x[static_cast<std::size_t>(4 + k)] - sim->state().x[static_cast<std::size_t>(k)];
+    EXPECT_NEAR(d.y(), -sag, tol) << "corner " << k;
+  }
+  std::printf("attached tet in float: sag %.9g m against %.9g m (tolerance %.3g)\n",
+              -(sim->state().x[4] - sim->state().x[0]).y(), sag, tol);
+}
+
+// fixtures/scenes/bunny-glued.json: a half-size bunny attached by its head to a bunny hung by its
+// ears. Before the first frame's end both solve the same equations in the same order (the
+// reference on the colour-ordered world; the attachments in the world's order on both), so they
+// differ by rounding only: MatchesTheReferenceInFreeFall's bound with each particle's valence
+// counting its attachments. And the attached bodies step as one island: the same bits on 1, 2 and
+// 8 threads.
+TEST(XpbdTwin, AttachedBodiesMatchTheReferenceWithTheSameBitsOnAnyThreadCount) {
+  const SoftBodyWorld w = build_world(load_scene(std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/scenes/bunny-glued.json"));
+  ASSERT_GT(w.attachments.size(), 10u);
+  std::vector<int> n(w.x.size(), 0);
+  for (const auto& e : w.edges)
+    for (int i : e) ++n[static_cast<std::size_t>(i)];
+  for (const auto& t : w.tets)
+    for (int i : t) ++n[static_cast<std::size_t>(i)];
+  for (const Attachment& a : w.attachments) {
+    ++n[static_cast<std::size_t>(a.particle)];
+    for (int i : a.corner) ++n[static_cast<std::size_t>(i)];
+  }
+  const double nc = *std::max_element(n.begin(), n.end()), u = std::ldexp(1.0, -24);
+  ref::ReferenceSimulation ref_sim(opt::colour_ordered(w));
+  auto opt_sim = opt::make_optimized_simulation(w);
+  for (int f = 1; f <= 5; ++f) {
+    ref_sim.step_frame();
+    opt_sim->step_frame();
+    const double K = f * w.physics.substeps;
+    EXPECT_LE(max_difference(opt_sim->state(), ref_sim.state()), K * (K + 1) / 2 * nc * u * max_coordinate(ref_sim.state()))
+        << "frame " << f;
+  }
+  std::printf("glued bunnies after 5 frames: optimized vs reference %.3g m, gap %.3g / %.3g m\n",
+              max_difference(opt_sim->state(), ref_sim.state()), diagnose(w, opt_sim->state(), 5, 0).max_attachment_gap,
+              diagnose(w, ref_sim.state(), 5, 0).max_attachment_gap);
+  std::vector<SimState> results;
+  for (int threads : {1, 2, 8}) {
+    tbb::task_arena arena(threads);
+    auto sim = opt::make_optimized_simulation(w);
+    arena.execute([&] {
+      for (int f = 0; f < 20; ++f) sim->step_frame();
+    });
+    results.push_back(sim->state());
+  }
+  EXPECT_TRUE(bitwise_equal(results[0], results[1])) << "1 vs 2 threads";
+  EXPECT_TRUE(bitwise_equal(results[0], results[2])) << "1 vs 8 threads";
 }

@@ -159,6 +159,14 @@ TEST(BulletPeer, RefusesWhatItCannotMap) {
   w.nh_mu[0] = 1e5;
   EXPECT_EQ(bullet_backend().create(w, &why), nullptr);
   EXPECT_NE(why.find("Neo-Hookean"), std::string::npos) << why;
+  w.nh_mu[0] = 0;
+  Attachment a;
+  a.particle = 0;
+  a.corner = w.tets[1];
+  a.weight = {0.25, 0.25, 0.25, 0.25};
+  w.attachments.push_back(a);
+  EXPECT_EQ(bullet_backend().create(w, &why), nullptr);
+  EXPECT_NE(why.find("no attachments between bodies"), std::string::npos) << why;
 }
 
 // The SDF world as Bullet rigid shapes: a bunny dropped onto a box (turned 30° about y, so the

@@ -1143,3 +1143,66 @@ TEST(XpbdBodies, OverlapCountsTheVerticesInsideAndTheDeepest) {
   EXPECT_EQ(none.max_depth, 0.0);
   EXPECT_EQ(none.body, -1);
 }
+
+// Attachments (core/xpbd.h Attachment). A tet hung from a pinned copy of itself by its four
+// corners, each attachment of compliance α: at rest every substep's predict moves a corner by
+// g h² (v = 0), and the attachment's solve (λ = 0 at the substep's start, w the corner's inverse
+// mass, α̃ = α/h², the target's w 0) closes C = s + g h² to C α̃/(w + α̃). The sag s is a fixed
+// point of that map when s (w + α̃) = (s + g h²) α̃, s = g h² α̃ / w = α m g, with no h² term (the
+// chain's lag needs a particle between two constraints). The corners sag alike, so the tet's edges
+// and volume stay at rest. The map contracts by α̃/(w + α̃) = 0.6 a substep, so rounding (1.4e-17 m
+// at 0.1 m) leaves 2.5 times that; the start's swing, damped at d = 5/s as e^(−d t/2), is e^(−25)
+// of 4e-5 m after 10 s: asserted 1e-14 m.
+TEST(XpbdPhysics, AttachedTetHangsByAlphaMG) {
+  const double alpha = 1e-4, g = 9.81;
+  SoftBodyWorld w = conform::attached_tet_world(alpha);
+  w.physics.damping = 5;
+  ASSERT_EQ(w.attachments.size(), 4u);
+  ref::ReferenceSimulation sim(w);
+  for (int f = 0; f < 600; ++f) sim.step_frame();
+  const double sag = alpha * conform::attached_tet_corner_mass() * g;
+  const SimState s = sim.state();
+  for (int k = 0; k < 4; ++k) {
+    const Vec3d d = s.x[static_cast<std::size_t>(4 + k)] - s.x[static_cast<std::size_t>(k)];
+    EXPECT_NEAR(d.y(), -sag, 1e-14) << "corner " << k;
+    EXPECT_NEAR(Vec3d(d.x(), 0, d.z()).norm(), 0, 1e-14) << "corner " << k;
+  }
+  EXPECT_NEAR(diagnose(w, s, 600, 10).max_attachment_gap, sag, 1e-14);
+  std::printf("attached tet: sag %.9g m against alpha m g = %.9g m\n", -(s.x[4] - s.x[0]).y(), sag);
+}
+
+// An attachment's impulses sum to zero (m_p w_p − Σ m_k b_k w_k = 1 − Σ b = 0), so two attached
+// bodies in free flight keep their momentum: the same tet pair, neither pinned, thrown apart along
+// x and y without gravity, 1 s. The corrections cancel exactly but for rounding: each of a
+// particle's n_r = 6 rounded moves a substep (the predict, 3 edges, its tet, its attachment) changes
+// Σ m x by up to m √3 ε X at positions |x| ≤ X (ε = 2⁻⁵³), and P = Σ m (x − x_prev)/h carries each
+// substep's into the next, so after K substeps |ΔP| ≤ K · 8 m n_r √3 ε X / h (worst case, every
+// rounding the same way; 1e-10 kg m/s at 1 s; measured 2.7e-14, a random walk's √K). A correction
+// that did not cancel (an impulse of m w Δλ on one side only) would show as 1e-3 kg m/s. The rigid
+// attachment holds them together: the gap at the end is the sweep's residual (both sides move).
+TEST(XpbdPhysics, AttachedBodiesKeepTheirMomentumInFreeFlight) {
+  SoftBodyWorld w = conform::attached_tet_world(0);
+  w.physics.gravity = Vec3d::Zero();
+  for (int i = 0; i < 4; ++i) {
+    w.inv_mass[static_cast<std::size_t>(i)] = w.inv_mass[static_cast<std::size_t>(4 + i)];
+    w.v[static_cast<std::size_t>(i)] = Vec3d(1, 0, 0);
+    w.v[static_cast<std::size_t>(4 + i)] = Vec3d(0, -0.5, 0.25 * i);
+  }
+  const FrameDiagnostics d0 = diagnose(w, SimState{w.x, w.v, 0}, 0, 0);
+  ref::ReferenceSimulation sim(w);
+  for (int f = 1; f <= 60; ++f) {
+    sim.step_frame();
+    const FrameDiagnostics d = diagnose(w, sim.state(), f, f * w.physics.dt);
+    ASSERT_EQ(d.non_finite, 0);
+    double X = 0;
+    for (const Vec3d& x : sim.state().x) X = std::max(X, x.cwiseAbs().maxCoeff());
+    const double h = w.physics.dt / w.physics.substeps, eps = std::ldexp(1.0, -53);
+    const double K = f * w.physics.substeps;
+    EXPECT_LT((d.momentum - d0.momentum).norm(), K * 8 * conform::attached_tet_corner_mass() * 6 * std::sqrt(3.0) * eps * X / h)
+        << "frame " << f;
+  }
+  const FrameDiagnostics d = diagnose(w, sim.state(), 60, 1);
+  std::printf("attached pair in free flight: |dP| %.3g kg m/s of %.3g, gap %.3g m, strain %.3g\n",
+              (d.momentum - d0.momentum).norm(), d0.momentum.norm(), d.max_attachment_gap, d.max_edge_strain);
+  EXPECT_LT(d.max_attachment_gap, 1e-3);
+}
