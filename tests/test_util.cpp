@@ -302,6 +302,27 @@ const std::vector<std::string>& keyframe_scene_keys() {
   return keys;
 }
 
+std::string mutated_attach_scene(const std::string& key, const std::string& value) {
+  nlohmann::json scene = nlohmann::json::parse(R"({
+    "bodies": [{"mesh": "", "translate": [0, 1, 0], "edge_compliance": 1e-6, "volume_compliance": 0, "pin": [5]},
+               {"mesh": "", "translate": [0, 1, 0], "scale": 0.3, "edge_compliance": 1e-6,
+                "attach": {"to": 0, "vertices": [0, 1], "box": {"min": [-0.1, 1, -0.1], "max": [0.1, 1.2, 0.1]},
+                           "compliance": 1e-7}}],
+    "physics": {"dt": 0.016666666666666666, "substeps": 10, "ground": {"height": 0}, "body_contacts": true}})");
+  for (auto& b : scene["bodies"]) b["mesh"] = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/bodies/bunny-coarse.node";
+  scene[nlohmann::json::json_pointer(key)] = nlohmann::json::parse(value);
+  return scene.dump();
+}
+
+const std::vector<std::string>& attach_scene_keys() {
+  static const std::vector<std::string> keys = {
+      "/bodies/1/attach",           "/bodies/1/attach/to",         "/bodies/1/attach/vertices", "/bodies/1/attach/vertices/0",
+      "/bodies/1/attach/box",       "/bodies/1/attach/box/min",    "/bodies/1/attach/box/max/1", "/bodies/1/attach/compliance",
+      "/bodies/1/scale",            "/bodies/1/translate/0",       "/bodies/0/scale",           "/bodies/0/pin",
+      "/physics/solver",            "/physics/body_contacts",      "/physics/substeps"};
+  return keys;
+}
+
 const std::vector<std::string>& xpbd_scene_values() {
   static const std::vector<std::string> values = {"null",   "true",  "\"x\"",   "-1",      "0",     "1",        "-1e308",
                                                   "1e308",  "1e-320", "0.5",    "2.5",     "[]",    "{}",       "[1, 2]",

@@ -141,6 +141,10 @@ const std::vector<std::string>& xpbd_scene_values();
 // translation and a turn, joined smoothly, the second held; and the keys of its pin to mutate (the
 // values as above).
 std::string mutated_keyframe_scene(const std::string& key, const std::string& value);
+// Two bunnies, the second (scale 0.3) inside the first and attached to it by two listed vertices
+// and a box, body contacts on, with `value` (JSON) at `key`; the keys to mutate.
+std::string mutated_attach_scene(const std::string& key, const std::string& value);
+const std::vector<std::string>& attach_scene_keys();
 const std::vector<std::string>& keyframe_scene_keys();
 
 }  // namespace softmarch::test

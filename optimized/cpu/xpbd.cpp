@@ -1781,7 +1781,7 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
     std::vector<int> last(static_cast<std::size_t>(nb), -1);
     for (int a : which)
       for (int c : which) {
-        if (a == c) continue;
+        if (a == c || body_contacts_->tied(a, c)) continue;  // tied by an attachment: no contacts
         const auto& held_a = held_[static_cast<std::size_t>(a)];
         const auto held = held_a.find(c);
         if (Aabb::intersect(boxes[static_cast<std::size_t>(a)], boxes[static_cast<std::size_t>(c)]).empty() &&

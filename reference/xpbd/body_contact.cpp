@@ -259,6 +259,17 @@ BodyContacts::BodyContacts(const SoftBodyWorld& world) {
   const double h = world.physics.dt / world.physics.substeps;
   deep_edge_ = 2 * world.physics.gravity.norm() * h * h;
   const std::vector<SoftBodyRange> ranges = body_ranges(world);
+  auto body_of = [&](int i) {
+    for (std::size_t b = 0; b < ranges.size(); ++b)
+      if (i >= ranges[b].vertex_begin && i < ranges[b].vertex_end) return static_cast<int>(b);
+    return -1;
+  };
+  for (const Attachment& a : world.attachments) {
+    const int p = body_of(a.particle), q = body_of(a.corner[0]);
+    tied_.push_back({std::min(p, q), std::max(p, q)});
+  }
+  std::sort(tied_.begin(), tied_.end());
+  tied_.erase(std::unique(tied_.begin(), tied_.end()), tied_.end());
   for (const SoftBodyRange& r : ranges) {
     Mesh m;
     m.vertex_begin = r.vertex_begin;
@@ -533,7 +544,7 @@ BodyContacts::Overlap BodyContacts::overlap(const Vec3d* x) const {
   for (int a = 0; a < bodies(); ++a)
     for (int b = 0; b < bodies(); ++b) {
       const std::size_t ia = static_cast<std::size_t>(a), ib = static_cast<std::size_t>(b);
-      if (a == b || Aabb::intersect(boxes[ia], boxes[ib]).empty()) continue;
+      if (a == b || tied(a, b) || Aabb::intersect(boxes[ia], boxes[ib]).empty()) continue;
       each_inside(a, b, boxes[ia], boxes[ib], x, Part::Both, [&](const Found& f) {
         if (f.p2 >= 0) {
           ++o.edges;

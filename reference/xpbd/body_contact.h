@@ -4,6 +4,7 @@
 // double and back), so the rule and its order are the same. body_contact.cpp derives it.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <vector>
 
@@ -94,6 +95,12 @@ class BodyContacts {
   Overlap overlap(const Vec3d* x) const;
   // The pair's friction coefficients: the means of bodies a's and b's (μ_s, μ_d).
   std::array<double, 2> friction(int a, int b) const;
+  // Whether an attachment (world.attachments) ties bodies a and b, either way: such a pair overlaps
+  // where it is tied, so it does not collide (every pass and overlap() skip it), as physics
+  // engines leave out the collisions of jointed bodies; each still collides with every other body.
+  bool tied(int a, int b) const {
+    return std::binary_search(tied_.begin(), tied_.end(), std::array<int, 2>{std::min(a, b), std::max(a, b)});
+  }
   // One pass's friction of a contact f pushed out by `depth` (m; the normal correction, w_p +
   // Σ β_k² w_k times its multiplier): the relative tangential motion of f.p against the triangle's
   // point since x_prev is removed when shorter than μ_s depth, else shortened by μ_d depth (the
@@ -177,6 +184,7 @@ class BodyContacts {
     double static_friction = 0, dynamic_friction = 0;
   };
   std::vector<Mesh> meshes_;
+  std::vector<std::array<int, 2>> tied_;  // the tied pairs (a < b), ascending
   double deep_edge_ = 0;
   // The search both share: visit(found) is called for each inside vertex in order and returns the
   // most it moved any vertex of b (0 when it moves nothing), which keeps the triangle culling exact.

@@ -54,7 +54,8 @@
 //        3c. after each sweep's collisions (before 3a and 3b), the attachments between bodies
 //        (the scene's "attach", core/xpbd.h Attachment) in the world's order: the vector constraint
 //        C = x_p − Σ b_k x_{q_k}, its λ accumulated over the substep's sweeps (physics.solver
-//        direct does not take them: build_world refuses)
+//        direct does not take them: build_world refuses). Two bodies tied by one overlap where
+//        they are tied, so 3b leaves that pair out (BodyContacts::tied).
 //     4. velocities:  v = (x − x_prev) / h
 //     5. velocity pass for the particles in contact: restitution 0 (and dynamic friction under the
 //        direct solve, [M20] §3.6)
@@ -529,7 +530,7 @@ void ReferenceSimulation::body_pass(bool last) {
     for (int b = 0; b < nb; ++b) boxes.push_back(body_contacts_->box(b, x_.data()));
     for (int a = 0; a < nb; ++a)
       for (int b = 0; b < nb; ++b) {
-        if (a == b) continue;
+        if (a == b || body_contacts_->tied(a, b)) continue;  // tied by an attachment: no contacts
         const Aabb &ba = boxes[static_cast<std::size_t>(a)], &bb = boxes[static_cast<std::size_t>(b)];
         const auto held = body_held_.find({a, b});
         if (Aabb::intersect(ba, bb).empty() && held == body_held_.end()) continue;

@@ -292,6 +292,27 @@ RC_GTEST_PROP(XpbdWorld, MutatedKeyframeIsRefusedByNameOrGivesAFiniteWorld, ()) 
       });
 }
 
+// The same for the attached bodies' scene (test::mutated_attach_scene): a `to` or an index out of
+// range, a body moved or scaled so that its vertices leave the other, the direct solver. A refusal
+// names the key, or the attach group (a vertex left outside the other body, the direct solver);
+// an accepted world's attachments start closed, weights summing to 1.
+RC_GTEST_PROP(XpbdWorld, MutatedAttachIsRefusedByNameOrGivesAFiniteWorld, ()) {
+  const std::string key = *rc::gen::elementOf(test::attach_scene_keys());
+  const std::string value = *rc::gen::elementOf(test::xpbd_scene_values());
+  RC_LOG() << key << " = " << value << "\n";
+  refused_by_name_or_finite(
+      test::mutated_attach_scene(key, value), key, [&](const std::string& ptr) { return ptr.rfind("/bodies/1/attach", 0) == 0; },
+      [](const SoftBodyWorld& w) {
+        for (const Attachment& a : w.attachments) {
+          RC_ASSERT(std::abs(a.weight[0] + a.weight[1] + a.weight[2] + a.weight[3] - 1) < 1e-9);
+          // Σ b_k x_k rounds at the size of the tet's corners (weights in [0, 1]): a few ε of it.
+          double size = w.x[static_cast<std::size_t>(a.particle)].norm();
+          for (int c : a.corner) size = std::max(size, w.x[static_cast<std::size_t>(c)].norm());
+          RC_ASSERT((attachment_point(a, w.x) - w.x[static_cast<std::size_t>(a.particle)]).norm() <= 1e-9 * (1 + size));
+        }
+      });
+}
+
 // The scene's "pin": vertices by mesh index, or every vertex the placed body has inside a world
 // box, get inverse mass 0 and velocity 0; the other vertices keep their lumped masses.
 TEST(XpbdWorld, PinnedVerticesByIndexAndByBox) {

@@ -430,6 +430,14 @@ RC_GTEST_PROP(XpbdProperty, MutatedKeyframeSceneIsRefusedOrSteppedLikeTheReferen
   refused_or_stepped_like_the_reference(test::mutated_keyframe_scene(key, value));
 }
 
+// The same for the attached bodies' scene (test::mutated_attach_scene).
+RC_GTEST_PROP(XpbdProperty, MutatedAttachSceneIsRefusedOrSteppedLikeTheReference, ()) {
+  const std::string key = *rc::gen::elementOf(test::attach_scene_keys());
+  const std::string value = *rc::gen::elementOf(test::xpbd_scene_values());
+  RC_LOG() << key << " = " << value << "\n";
+  refused_or_stepped_like_the_reference(test::mutated_attach_scene(key, value));
+}
+
 // Found by MutatedSceneIsRefusedOrSteppedLikeTheReference once the scene pinned a vertex: the
 // Neo-Hookean bunny with vertex 0 pinned and every other vertex at 1e20 m/s along x. Unpinned, the
 // body flies off whole and the twin keeps it finite (its positions are relative to the body's

@@ -1138,3 +1138,41 @@ TEST(XpbdTwin, AttachedBodiesMatchTheReferenceWithTheSameBitsOnAnyThreadCount) {
   EXPECT_TRUE(bitwise_equal(results[0], results[1])) << "1 vs 2 threads";
   EXPECT_TRUE(bitwise_equal(results[0], results[2])) << "1 vs 8 threads";
 }
+
+// The same in float (XpbdBodies.TiedBodiesDoNotCollideWithEachOther): the glued bunnies with body
+// contacts on step the same bits as with them off.
+TEST(XpbdTwin, TiedBodiesDoNotCollideWithEachOther) {
+  SoftBodyWorld w = build_world(load_scene(std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/scenes/bunny-glued.json"));
+  SoftBodyWorld with = w;
+  with.physics.body_contacts = true;
+  auto off = opt::make_optimized_simulation(w), on = opt::make_optimized_simulation(with);
+  for (int f = 0; f < 10; ++f) {
+    off->step_frame();
+    on->step_frame();
+  }
+  EXPECT_TRUE(bitwise_equal(off->state(), on->state()));
+}
+
+// Attached bodies never sleep (the attachment pass would move a body the frame does not step):
+// with a sleep speed every particle is below from the first frame (100 m/s, after 1 frame), the
+// glued bunnies step the same bits as without sleeping, while an untied copy of the hung bunny
+// falls asleep and stops.
+TEST(XpbdTwin, AttachedBodiesDoNotSleep) {
+  SoftBodyWorld w = build_world(load_scene(std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/scenes/bunny-glued.json"));
+  SoftBodyWorld sleepy = w;
+  sleepy.physics.sleep_speed = 100;
+  sleepy.physics.sleep_frames = 1;
+  auto awake = opt::make_optimized_simulation(w), dozing = opt::make_optimized_simulation(sleepy);
+  for (int f = 0; f < 10; ++f) {
+    awake->step_frame();
+    dozing->step_frame();
+  }
+  EXPECT_TRUE(bitwise_equal(awake->state(), dozing->state()));
+  sleepy.attachments.clear();
+  auto untied = opt::make_optimized_simulation(sleepy);
+  untied->step_frame();
+  untied->step_frame();
+  const SimState s2 = untied->state();
+  untied->step_frame();
+  EXPECT_EQ(untied->state().x[0], s2.x[0]) << "the untied bunny sleeps";
+}

@@ -12,8 +12,10 @@
 #include <random>
 
 #include "core/io/formats.h"
+#include "core/scene.h"
 #include "core/xpbd.h"
 #include "reference/xpbd/body_contact.h"
+#include "reference/xpbd/xpbd.h"
 #include "test_util.h"
 #include "xpbd_stress.h"
 
@@ -174,6 +176,26 @@ TEST(XpbdBodyContact, EdgeAtAVertexContactIsPushedWhenDeep) {
                             nullptr, held, true, ref::BodyContacts::Part::Both);
       },
       "reference");
+}
+
+// Bodies tied by an attachment overlap where they are tied, so body contacts leave the pair out
+// (BodyContacts::tied): fixtures/scenes/bunny-glued.json with physics.body_contacts on steps the
+// same bits as with it off, and overlap() (the diagnostics' body penetrations) does not count the
+// tied pair, where it counts the half-size bunny's head inside the big one once they are untied.
+TEST(XpbdBodies, TiedBodiesDoNotCollideWithEachOther) {
+  SoftBodyWorld w = build_world(load_scene(std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/scenes/bunny-glued.json"));
+  SoftBodyWorld with = w;
+  with.physics.body_contacts = true;
+  ref::ReferenceSimulation off(w), on(with);
+  for (int f = 0; f < 10; ++f) {
+    off.step_frame();
+    on.step_frame();
+  }
+  for (std::size_t i = 0; i < w.x.size(); ++i) ASSERT_EQ(off.state().x[i], on.state().x[i]) << "particle " << i;
+  EXPECT_EQ(ref::BodyContacts(with).overlap(w.x.data()).vertices, 0);
+  SoftBodyWorld untied = with;
+  untied.attachments.clear();
+  EXPECT_GT(ref::BodyContacts(untied).overlap(w.x.data()).vertices, 0);
 }
 
 }  // namespace softmarch
