@@ -76,6 +76,7 @@ constexpr std::size_t kPadFrom = 4;
 // Body origins are multiples of this (m): a world moved by a multiple of it steps with the same
 // bits relative to its bodies' origins (test XpbdTwin.TranslatedWorldStepsTheSameBits).
 constexpr double kOriginGrid = 1.0 / 1024;
+constexpr std::size_t kParallelIslandTets = 2048;  // an island's bodies in parallel from this mean size (step_island)
 double on_grid(double v) { return std::round(v / kOriginGrid) * kOriginGrid; }
 
 // ---- colouring ------------------------------------------------------------------------------
@@ -1652,7 +1653,20 @@ void OptimizedSimulation::attachment_pass(const std::vector<int>& island, bool f
 }
 
 void OptimizedSimulation::step_island(const std::vector<int>& island) {
+  // Small bodies one after the other: a fork–join over an island's bodies costs more than it
+  // saves below about 2048 tets a body (measured: two coarse bunnies tied by an attachment, one
+  // island on 2 threads, 0.35 ms a frame in parallel against 0.26 ms one after the other; two tied
+  // boxes of 3072 tets 0.56 against 0.59, of 7986 tets 1.13 against 1.50, of 24576 tets 3.2 against
+  // 5.6). Each body's work is its own, so the order changes no bit.
+  std::size_t tets = 0;
+  for (int k : island) tets += bodies_[static_cast<std::size_t>(k)].tets.i0.size();
+  const bool serial = tets < kParallelIslandTets * island.size();
   auto each = [&](auto&& f) {
+    if (serial) {
+      for (int k : island)
+        if (Body& b = bodies_[static_cast<std::size_t>(k)]; !b.asleep) f(b);
+      return;
+    }
     tbb::parallel_for(std::size_t{0}, island.size(), [&](std::size_t j) {
       Body& b = bodies_[static_cast<std::size_t>(island[j])];
       if (!b.asleep) f(b);
@@ -1676,10 +1690,7 @@ void OptimizedSimulation::step_island(const std::vector<int>& island) {
       }
       if (body_contacts_) body_contact_pass(island, last);
     }
-    tbb::parallel_for(std::size_t{0}, island.size(), [&](std::size_t j) {
-      Body& b = bodies_[static_cast<std::size_t>(island[j])];
-      if (!b.asleep) substep_velocities(b);
-    });
+    each([&](Body& b) { substep_velocities(b); });
   }
 }
 
