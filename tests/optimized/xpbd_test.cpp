@@ -1176,3 +1176,44 @@ TEST(XpbdTwin, AttachedBodiesDoNotSleep) {
   untied->step_frame();
   EXPECT_EQ(untied->state().x[0], s2.x[0]) << "the untied bunny sleeps";
 }
+
+// An island of bodies of 2048 tets or more steps them in parallel (step_island; smaller ones one
+// after the other): two slabs of 3456 tets, the lower tied to the upper by the cell layer where
+// they overlap, the upper hung by its top; 1, 2 and 8 threads give the same bits.
+TEST(XpbdTwin, TiedBigBodiesStepInParallelWithTheSameBits) {
+  const TetMesh slab = test::box_tets(12, 4, 12, 0.05);
+  ASSERT_GE(slab.tets.size(), 2048u);
+  SoftBodyWorld w;
+  Body top;
+  top.mesh = "slab";
+  top.edge_compliance = 1e-7;
+  Body::PinGroup hang;
+  hang.box = std::make_pair(Vec3d(-1, -0.01, -1), Vec3d(1, 1, 1));
+  hang.pointer = "/bodies/0/pin";
+  top.pins.push_back(hang);
+  add_body(w, slab, top, "/bodies/0");
+  pin(w, top, "slabs");
+  Body low = top;
+  low.pins.clear();
+  low.translate = Vec3d(0.01, -0.15, 0.01);
+  Body::AttachGroup tie;
+  tie.box = std::make_pair(Vec3d(-1, -0.21, -1), Vec3d(1, 1, 1));
+  tie.pointer = "/bodies/1/attach";
+  tie.to = 0;
+  low.attach.push_back(tie);
+  add_body(w, slab, low, "/bodies/1");
+  attach(w, low, 1, "slabs");
+  ASSERT_GT(w.attachments.size(), 100u);
+  std::vector<SimState> results;
+  for (int threads : {1, 2, 8}) {
+    tbb::task_arena arena(threads);
+    auto sim = opt::make_optimized_simulation(w);
+    arena.execute([&] {
+      for (int f = 0; f < 10; ++f) sim->step_frame();
+    });
+    results.push_back(sim->state());
+  }
+  EXPECT_TRUE(bitwise_equal(results[0], results[1])) << "1 vs 2 threads";
+  EXPECT_TRUE(bitwise_equal(results[0], results[2])) << "1 vs 8 threads";
+  EXPECT_LT(diagnose(w, results[0], 10, 10 * w.physics.dt).max_attachment_gap, 1e-3);
+}
