@@ -101,6 +101,22 @@ bool bitwise_equal(const SimState& a, const SimState& b) {
   return a.contacts == b.contacts;
 }
 
+// The optimized backend's state after `frames` frames of w on 1, 2 and 8 threads, in that order,
+// each checked to be the same bits as the first.
+std::vector<SimState> same_bits_on_1_2_and_8_threads(const SoftBodyWorld& w, int frames) {
+  std::vector<SimState> results;
+  for (int threads : {1, 2, 8}) {
+    tbb::task_arena arena(threads);
+    auto sim = opt::make_optimized_simulation(w);
+    arena.execute([&] {
+      for (int f = 0; f < frames; ++f) sim->step_frame();
+    });
+    results.push_back(sim->state());
+    EXPECT_TRUE(bitwise_equal(results[0], results.back())) << "1 vs " << threads << " threads";
+  }
+  return results;
+}
+
 }  // namespace
 
 // Before any contact the two solve the same equations in the same order (the reference on the
@@ -181,17 +197,7 @@ TEST(XpbdTwin, BitwiseSameForAnyThreadCount) {
     for (int i = r.vertex_begin; i < r.vertex_end; ++i) w.x[static_cast<std::size_t>(i)].x() = 2 * cx - w.x[static_cast<std::size_t>(i)].x();
   }
   EXPECT_GT(diagnose(w, SimState{w.x, w.v, 0}, 0, 0).inverted_tets, 36864);
-  std::vector<SimState> results;
-  for (int threads : {1, 2, 8}) {
-    tbb::task_arena arena(threads);
-    auto sim = opt::make_optimized_simulation(w);
-    arena.execute([&] {
-      for (int f = 0; f < 16; ++f) sim->step_frame();
-    });
-    results.push_back(sim->state());
-  }
-  EXPECT_TRUE(bitwise_equal(results[0], results[1])) << "1 vs 2 threads";
-  EXPECT_TRUE(bitwise_equal(results[0], results[2])) << "1 vs 8 threads";
+  const std::vector<SimState> results = same_bits_on_1_2_and_8_threads(w, 16);
   EXPECT_GT(results[0].contacts, 0);
   std::printf("inverted tets after 16 frames: %d\n", diagnose(w, results[0], 16, 16 * w.physics.dt).inverted_tets);
 }
@@ -909,17 +915,7 @@ double com_y(const SoftBodyWorld& w, const SimState& s, int b) {
 // thresholds, so not a trajectory bound; measured 0.4351 m against 0.4353 m), no inverted tet.
 TEST(XpbdBodies, BunnyOnASlabSameBitsAndTheReferencesOutcome) {
   const SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 0.1);
-  std::vector<SimState> results;
-  for (int threads : {1, 2, 8}) {
-    tbb::task_arena arena(threads);
-    auto sim = opt::make_optimized_simulation(w);
-    arena.execute([&] {
-      for (int f = 0; f < 240; ++f) sim->step_frame();
-    });
-    results.push_back(sim->state());
-  }
-  EXPECT_TRUE(bitwise_equal(results[0], results[1])) << "1 vs 2 threads";
-  EXPECT_TRUE(bitwise_equal(results[0], results[2])) << "1 vs 8 threads";
+  const std::vector<SimState> results = same_bits_on_1_2_and_8_threads(w, 240);
   ref::ReferenceSimulation ref_sim(w);
   for (int f = 0; f < 240; ++f) ref_sim.step_frame();
   const double lift = com_y(w, results[0], 1) - com_y(w, results[0], 0);
@@ -956,17 +952,7 @@ TEST(XpbdBodies, PileOfBunniesSameBitsForAnyThreadCount) {
   for (int k = 2; k <= 3; ++k)
     add_bunny(w, Vec3d(k == 2 ? 0.15 : -0.1, 0.2 + 0.1 + 0.5 + 1.1 * (k - 1), 0.05 * k));
   constexpr int kFrames = 150;
-  std::vector<SimState> results;
-  for (int threads : {1, 2, 8}) {
-    tbb::task_arena arena(threads);
-    auto sim = opt::make_optimized_simulation(w);
-    arena.execute([&] {
-      for (int f = 0; f < kFrames; ++f) sim->step_frame();
-    });
-    results.push_back(sim->state());
-  }
-  EXPECT_TRUE(bitwise_equal(results[0], results[1])) << "1 vs 2 threads";
-  EXPECT_TRUE(bitwise_equal(results[0], results[2])) << "1 vs 8 threads";
+  const std::vector<SimState> results = same_bits_on_1_2_and_8_threads(w, kFrames);
   const FrameDiagnostics d = diagnose(w, results[0], kFrames, 4);
   EXPECT_EQ(d.non_finite, 0);
   EXPECT_GT(d.contacts, 0);
@@ -1126,17 +1112,7 @@ TEST(XpbdTwin, AttachedBodiesMatchTheReferenceWithTheSameBitsOnAnyThreadCount) {
   std::printf("glued bunnies after 5 frames: optimized vs reference %.3g m, gap %.3g / %.3g m\n",
               max_difference(opt_sim->state(), ref_sim.state()), diagnose(w, opt_sim->state(), 5, 0).max_attachment_gap,
               diagnose(w, ref_sim.state(), 5, 0).max_attachment_gap);
-  std::vector<SimState> results;
-  for (int threads : {1, 2, 8}) {
-    tbb::task_arena arena(threads);
-    auto sim = opt::make_optimized_simulation(w);
-    arena.execute([&] {
-      for (int f = 0; f < 20; ++f) sim->step_frame();
-    });
-    results.push_back(sim->state());
-  }
-  EXPECT_TRUE(bitwise_equal(results[0], results[1])) << "1 vs 2 threads";
-  EXPECT_TRUE(bitwise_equal(results[0], results[2])) << "1 vs 8 threads";
+  same_bits_on_1_2_and_8_threads(w, 20);
 }
 
 // The same in float (XpbdBodies.TiedBodiesDoNotCollideWithEachOther): the glued bunnies with body
@@ -1204,16 +1180,6 @@ TEST(XpbdTwin, TiedBigBodiesStepInParallelWithTheSameBits) {
   add_body(w, slab, low, "/bodies/1");
   attach(w, low, 1, "slabs");
   ASSERT_GT(w.attachments.size(), 100u);
-  std::vector<SimState> results;
-  for (int threads : {1, 2, 8}) {
-    tbb::task_arena arena(threads);
-    auto sim = opt::make_optimized_simulation(w);
-    arena.execute([&] {
-      for (int f = 0; f < 10; ++f) sim->step_frame();
-    });
-    results.push_back(sim->state());
-  }
-  EXPECT_TRUE(bitwise_equal(results[0], results[1])) << "1 vs 2 threads";
-  EXPECT_TRUE(bitwise_equal(results[0], results[2])) << "1 vs 8 threads";
+  const std::vector<SimState> results = same_bits_on_1_2_and_8_threads(w, 10);
   EXPECT_LT(diagnose(w, results[0], 10, 10 * w.physics.dt).max_attachment_gap, 1e-3);
 }
