@@ -388,44 +388,59 @@ Vec3d pin_path_velocity(const PinMotion& m, const Vec3d& x0, double t) {
   return v;
 }
 
-void pin(SoftBodyWorld& w, const Body& body, const std::string& source) {
-  const SoftBodyRange& r = w.bodies.back();
+// The vertices (mesh indices) a pin or attach group names: its listed ones in their order, then
+// those of the box not listed, in mesh order, with whether each came from the box. Errors: an
+// index past the mesh, a box that holds none of the body's vertices.
+template <class Group>
+std::pair<std::vector<int>, std::vector<char>> group_vertices(const SoftBodyWorld& w, const SoftBodyRange& r, const std::string& mesh,
+                                                              const Group& g, const std::string& source) {
   const int n = r.vertex_end - r.vertex_begin;
-  std::map<int, std::string> group_of;  // a pinned vertex (mesh index) -> its group's pointer
-  for (const Body::PinGroup& g : body.pins) {
-    std::vector<int> held;  // mesh indices, in the order the group names them
-    for (std::size_t k = 0; k < g.vertices.size(); ++k) {
-      const int i = g.vertices[k];
-      if (i >= n)
-        throw InputError(source, 0, g.vertices_pointer + "/" + std::to_string(k),
-                         "vertex " + std::to_string(i) + " is out of range: the mesh " + body.mesh + " has " + std::to_string(n) +
-                             " vertices (0-based)");
-      held.push_back(i);
-    }
-    if (g.box) {
-      const auto& [lo, hi] = *g.box;
-      std::vector<char> listed(static_cast<std::size_t>(n), 0);
-      for (int i : held) listed[static_cast<std::size_t>(i)] = 1;
-      int inside = 0;
-      Vec3d bmin = Vec3d::Constant(std::numeric_limits<double>::infinity()), bmax = -bmin;
-      for (int i = 0; i < n; ++i) {
-        const Vec3d& x = w.x[static_cast<std::size_t>(r.vertex_begin + i)];
-        bmin = bmin.cwiseMin(x);
-        bmax = bmax.cwiseMax(x);
-        if ((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all()) {
-          ++inside;
-          if (!listed[static_cast<std::size_t>(i)]) held.push_back(i);
+  std::vector<int> named;
+  std::vector<char> from_box;
+  for (std::size_t k = 0; k < g.vertices.size(); ++k) {
+    const int i = g.vertices[k];
+    if (i >= n)
+      throw InputError(source, 0, g.vertices_pointer + "/" + std::to_string(k),
+                       "vertex " + std::to_string(i) + " is out of range: the mesh " + mesh + " has " + std::to_string(n) +
+                           " vertices (0-based)");
+    named.push_back(i);
+    from_box.push_back(0);
+  }
+  if (g.box) {
+    const auto& [lo, hi] = *g.box;
+    std::vector<char> listed(static_cast<std::size_t>(n), 0);
+    for (int i : named) listed[static_cast<std::size_t>(i)] = 1;
+    int inside = 0;
+    Vec3d bmin = Vec3d::Constant(std::numeric_limits<double>::infinity()), bmax = -bmin;
+    for (int i = 0; i < n; ++i) {
+      const Vec3d& x = w.x[static_cast<std::size_t>(r.vertex_begin + i)];
+      bmin = bmin.cwiseMin(x);
+      bmax = bmax.cwiseMax(x);
+      if ((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all()) {
+        ++inside;
+        if (!listed[static_cast<std::size_t>(i)]) {
+          named.push_back(i);
+          from_box.push_back(1);
         }
       }
-      if (inside == 0) {
-        char buf[320];
-        std::snprintf(buf, sizeof buf,
-                      "the box [%.6g, %.6g, %.6g] to [%.6g, %.6g, %.6g] holds none of the body's %d vertices, which the placement puts "
-                      "in [%.6g, %.6g, %.6g] to [%.6g, %.6g, %.6g]",
-                      lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z(), n, bmin.x(), bmin.y(), bmin.z(), bmax.x(), bmax.y(), bmax.z());
-        throw InputError(source, 0, g.pointer + "/box", buf);
-      }
     }
+    if (inside == 0) {
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "the box [%.6g, %.6g, %.6g] to [%.6g, %.6g, %.6g] holds none of the body's %d vertices, which the placement puts "
+                    "in [%.6g, %.6g, %.6g] to [%.6g, %.6g, %.6g]",
+                    lo.x(), lo.y(), lo.z(), hi.x(), hi.y(), hi.z(), n, bmin.x(), bmin.y(), bmin.z(), bmax.x(), bmax.y(), bmax.z());
+      throw InputError(source, 0, g.pointer + "/box", buf);
+    }
+  }
+  return {named, from_box};
+}
+
+void pin(SoftBodyWorld& w, const Body& body, const std::string& source) {
+  const SoftBodyRange& r = w.bodies.back();
+  std::map<int, std::string> group_of;  // a pinned vertex (mesh index) -> its group's pointer
+  for (const Body::PinGroup& g : body.pins) {
+    const std::vector<int> held = group_vertices(w, r, body.mesh, g, source).first;  // mesh indices
     for (int i : held) {
       const auto [it, fresh] = group_of.emplace(i, g.pointer);
       if (!fresh)
@@ -555,7 +570,6 @@ Vec3d attachment_point(const Attachment& a, const std::vector<Vec3d>& x) {
 void attach(SoftBodyWorld& w, const Body& body, int index, const std::string& source) {
   if (body.attach.empty()) return;
   const SoftBodyRange& r = w.bodies[static_cast<std::size_t>(index)];
-  const int n = r.vertex_end - r.vertex_begin;
   std::map<int, std::string> group_of;  // an attached vertex (mesh index) -> its group's pointer
   for (const Body::AttachGroup& g : body.attach) {
     if (w.physics.solver == Physics::Solver::Direct)
@@ -566,33 +580,7 @@ void attach(SoftBodyWorld& w, const Body& body, int index, const std::string& so
                        g.to == index ? "a body cannot be attached to itself"
                                      : "body " + std::to_string(g.to) + " does not exist: the scene has " + std::to_string(w.bodies.size()) +
                                            " bodies (0-based)");
-    std::vector<int> tied;  // mesh indices, in the order the group names them
-    std::vector<char> from_box;  // per entry of tied: found by the box, not listed
-    for (std::size_t k = 0; k < g.vertices.size(); ++k) {
-      if (g.vertices[k] >= n)
-        throw InputError(source, 0, g.vertices_pointer + "/" + std::to_string(k),
-                         "vertex " + std::to_string(g.vertices[k]) + " is out of range: the mesh " + body.mesh + " has " +
-                             std::to_string(n) + " vertices (0-based)");
-      tied.push_back(g.vertices[k]);
-      from_box.push_back(0);
-    }
-    if (g.box) {
-      const auto& [lo, hi] = *g.box;
-      std::vector<char> listed(static_cast<std::size_t>(n), 0);
-      for (int i : tied) listed[static_cast<std::size_t>(i)] = 1;
-      int inside = 0;
-      for (int i = 0; i < n; ++i) {
-        const Vec3d& x = w.x[static_cast<std::size_t>(r.vertex_begin + i)];
-        if ((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all()) {
-          ++inside;
-          if (!listed[static_cast<std::size_t>(i)]) {
-            tied.push_back(i);
-            from_box.push_back(1);
-          }
-        }
-      }
-      if (inside == 0) throw InputError(source, 0, g.pointer + "/box", "the box holds none of the body's " + std::to_string(n) + " vertices");
-    }
+    const auto [tied, from_box] = group_vertices(w, r, body.mesh, g, source);  // mesh indices; found by the box
     std::size_t made = 0;
     const SoftBodyRange& to = w.bodies[static_cast<std::size_t>(g.to)];
     for (std::size_t e = 0; e < tied.size(); ++e) {

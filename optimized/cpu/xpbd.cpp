@@ -77,6 +77,30 @@ constexpr std::size_t kPadFrom = 4;
 // bits relative to its bodies' origins (test XpbdTwin.TranslatedWorldStepsTheSameBits).
 constexpr double kOriginGrid = 1.0 / 1024;
 constexpr std::size_t kParallelIslandTets = 2048;  // an island's bodies in parallel from this mean size (step_island)
+
+// Bodies joined into islands (union–find; each root the island's first body).
+struct Joined {
+  std::vector<std::size_t> parent;
+  explicit Joined(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), std::size_t{0}); }
+  std::size_t root(std::size_t a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  }
+  void join(std::size_t a, std::size_t c) {
+    const std::size_t ra = root(a), rc = root(c);
+    parent[std::max(ra, rc)] = std::min(ra, rc);
+  }
+  // The components in the order of their first body, each in body order; a body alone in its own
+  // is no island.
+  std::vector<std::vector<int>> islands() {
+    std::vector<std::vector<int>> components(parent.size());
+    for (std::size_t a = 0; a < parent.size(); ++a) components[root(a)].push_back(static_cast<int>(a));
+    std::vector<std::vector<int>> out;
+    for (auto& c : components)
+      if (c.size() >= 2) out.push_back(std::move(c));
+    return out;
+  }
+};
 double on_grid(double v) { return std::round(v / kOriginGrid) * kOriginGrid; }
 
 // ---- colouring ------------------------------------------------------------------------------
@@ -1576,47 +1600,20 @@ std::vector<std::vector<int>> OptimizedSimulation::islands_that_may_meet() {
     }
     boxes.push_back(box.expanded(std::sqrt(static_cast<double>(v2)) * dt + g * dt * dt + 1e-2));
   }
-  std::vector<std::size_t> parent(boxes.size());
-  for (std::size_t a = 0; a < parent.size(); ++a) parent[a] = a;
-  auto root = [&](std::size_t a) {
-    while (parent[a] != a) a = parent[a] = parent[parent[a]];
-    return a;
-  };
+  Joined joined(boxes.size());
   for (std::size_t a = 0; a < boxes.size(); ++a)
     for (std::size_t c = a + 1; c < boxes.size(); ++c)
-      if (!Aabb::intersect(boxes[a], boxes[c]).empty()) {
-        const std::size_t ra = root(a), rc = root(c);
-        parent[std::max(ra, rc)] = std::min(ra, rc);  // the root is the island's first body
-      }
-  // The components in the order of their first body; a body alone in its own is no island.
-  std::vector<std::vector<int>> components(boxes.size());
-  for (std::size_t a = 0; a < boxes.size(); ++a) components[root(a)].push_back(static_cast<int>(a));
-  std::vector<std::vector<int>> islands;
-  for (auto& c : components)
-    if (c.size() >= 2) islands.push_back(std::move(c));
-  return islands;
+      if (!Aabb::intersect(boxes[a], boxes[c]).empty()) joined.join(a, c);
+  return joined.islands();
 }
 
 void OptimizedSimulation::join_attached(std::vector<std::vector<int>>& islands) const {
   if (ties_.empty()) return;
-  std::vector<std::size_t> parent(bodies_.size());
-  std::iota(parent.begin(), parent.end(), std::size_t{0});
-  auto root = [&](std::size_t a) {
-    while (parent[a] != a) a = parent[a] = parent[parent[a]];
-    return a;
-  };
-  auto join = [&](std::size_t a, std::size_t c) {
-    const std::size_t ra = root(a), rc = root(c);
-    parent[std::max(ra, rc)] = std::min(ra, rc);
-  };
+  Joined joined(bodies_.size());
   for (const auto& island : islands)
-    for (int k : island) join(static_cast<std::size_t>(island[0]), static_cast<std::size_t>(k));
-  for (const Tie& t : ties_) join(static_cast<std::size_t>(t.body_p), static_cast<std::size_t>(t.body_q));
-  std::vector<std::vector<int>> components(bodies_.size());
-  for (std::size_t a = 0; a < bodies_.size(); ++a) components[root(a)].push_back(static_cast<int>(a));
-  islands.clear();
-  for (auto& c : components)
-    if (c.size() >= 2) islands.push_back(std::move(c));
+    for (int k : island) joined.join(static_cast<std::size_t>(island[0]), static_cast<std::size_t>(k));
+  for (const Tie& t : ties_) joined.join(static_cast<std::size_t>(t.body_p), static_cast<std::size_t>(t.body_q));
+  islands = joined.islands();
 }
 
 // In double, in the contact frame, so that a body's rounding is its own size's (as the body pass).
