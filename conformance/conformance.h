@@ -185,6 +185,12 @@ SoftBodyWorld block_on_incline_world(double tan_theta, int iterations);
 // rest each attachment carries m g alone (tests/reference/xpbd_test.cpp, AttachedTetHangsByAlphaMG).
 SoftBodyWorld attached_tet_world(double alpha);
 double attached_tet_corner_mass();
+// A chain of attachments: attached_tet_world's two tets and a third at the same place, each corner
+// attached to body 1's with the same compliance, its density `ratio` times theirs. At rest body 1's
+// attachments carry (1 + ratio) m g each and body 2's ratio m g: body 1 sags α (1 + ratio) m g
+// below body 0, body 2 α ratio m g below body 1 (tests/reference/xpbd_direct_test.cpp,
+// HeavyTetHungFromALightOneHangsByAlphaMG).
+SoftBodyWorld attached_chain_world(double alpha, double ratio);
 
 // One render case on every selected render backend (the truth is rendered once per case).
 std::vector<Result> run_render_case(const Case& c, const std::vector<const RenderBackend*>& backends,

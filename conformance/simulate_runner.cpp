@@ -67,6 +67,10 @@
 //                         |(x_hung − x_pinned) − (0, −α m g, 0)| over the corners relative to α m g
 //                         (the fixed point of the substep map: tests/reference/xpbd_test.cpp,
 //                         AttachedTetHangsByAlphaMG)
+//   attached_heavy_direct  attached_chain_world: a tet 10⁶ times denser hung by its corners from the
+//                         tet of attached_tet (compliance 1e-9 m/N each), physics.solver direct, damping
+//                         5/s, 10 s: the largest offset of a corner from its closed-form sag, relative to
+//                         it (the sweeps' corrections go almost wholly to the light tet)
 // The recovery error is max(max edge strain, |V/V0 − 1|) at the end, 1 when any tet is still
 // inverted, and infinite when a particle went non-finite or the kinetic energy passed its bound
 // (the energy gravity can supply; the mirror's elastic energy).
@@ -274,6 +278,11 @@ Scenario build(const std::string& name) {
     s.world = attached_tet_world(1e-4);
     s.world.physics.damping = 5;
     s.frames = 600;
+  } else if (name == "attached_heavy_direct") {
+    s.world = attached_chain_world(1e-9, 1e6);
+    s.world.physics.damping = 5;
+    s.world.physics.solver = Physics::Solver::Direct;
+    s.frames = 600;
   } else if (name == "bunny_on_slab") {
     s.world = bunny_on_slab_world(bunny_path(), 0.1);
     s.frames = 180;
@@ -376,6 +385,19 @@ double measure(const std::string& name, const Scenario& s, Simulation& sim) {
       if (!d.allFinite()) return kInf;
       worst = std::max(worst, (d - Vec3d(0, -sag, 0)).norm() / sag);
     }
+    return worst;
+  }
+  if (name == "attached_heavy_direct") {
+    for (int f = 0; f < s.frames; ++f) sim.step_frame();
+    const double alpha = w.attachments[0].compliance, m = attached_tet_corner_mass(), ratio = 1e6;
+    const double sag[2] = {alpha * (1 + ratio) * m * kG, alpha * ratio * m * kG};  // body 1 below 0, body 2 below 1
+    double worst = 0;
+    for (std::size_t b = 0; b < 2; ++b)
+      for (std::size_t k = 0; k < 4; ++k) {
+        const Vec3d d = sim.state().x[4 * (b + 1) + k] - sim.state().x[4 * b + k];
+        if (!d.allFinite()) return kInf;
+        worst = std::max(worst, (d - Vec3d(0, -sag[b], 0)).norm() / sag[b]);
+      }
     return worst;
   }
   if (name == "block_static_friction") {
@@ -549,6 +571,25 @@ SoftBodyWorld attached_tet_world(double alpha) {
 
 double attached_tet_corner_mass() { return 1000 * (0.1 * 0.1 * 0.1 / 6) / 4; }
 
+SoftBodyWorld attached_chain_world(double alpha, double ratio) {
+  SoftBodyWorld w = attached_tet_world(alpha);
+  TetMesh tet;
+  tet.vertices = {w.x[0], w.x[1], w.x[2], w.x[3]};
+  tet.tets = {w.tets[0]};
+  Body heavy;
+  heavy.mesh = "tet";
+  heavy.density = 1000 * ratio;
+  Body::AttachGroup g;
+  g.vertices = {0, 1, 2, 3};
+  g.pointer = "/bodies/2/attach";
+  g.to = 1;
+  g.compliance = alpha;
+  heavy.attach.push_back(g);
+  add_body(w, tet, heavy, "/bodies/2");
+  attach(w, heavy, 2, "attached_chain");
+  return w;
+}
+
 SoftBodyWorld block_on_incline_world(double tan_theta, int iterations) {
   const double theta = std::atan(tan_theta);
   SoftBodyWorld w;
@@ -637,7 +678,7 @@ const std::vector<std::string>& simulate_scenarios() {
                                                  "stiff_neo_hookean_direct", "head_on_collision",
                                                  "block_friction_iterations", "block_static_friction", "pinned_hang",
                                                  "spinning_pins",        "shaken_pins",  "keyframed_pins",
-                                                 "attached_tet"};
+                                                 "attached_tet", "attached_heavy_direct"};
   return names;
 }
 

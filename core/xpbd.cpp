@@ -572,9 +572,6 @@ void attach(SoftBodyWorld& w, const Body& body, int index, const std::string& so
   const SoftBodyRange& r = w.bodies[static_cast<std::size_t>(index)];
   std::map<int, std::string> group_of;  // an attached vertex (mesh index) -> its group's pointer
   for (const Body::AttachGroup& g : body.attach) {
-    if (w.physics.solver == Physics::Solver::Direct)
-      throw InputError(source, 0, g.pointer,
-                       "attachments are solved by the Gauss-Seidel sweeps; physics.solver \"direct\" has no rows for them");
     if (g.to >= static_cast<int>(w.bodies.size()) || g.to == index)
       throw InputError(source, 0, g.pointer + "/to",
                        g.to == index ? "a body cannot be attached to itself"

@@ -145,6 +145,9 @@ foreach(impl reference optimized)
   softmarch_cli(simulate_glued_${impl} 0 "attachments: " simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-glued.json --frames 10 --out ${OUT}/glued-${impl} --impl ${impl})
 endforeach()
 softmarch_cli(simulate_glued_bullet 2 "--impl bullet cannot simulate this scene: the bullet peer has no attachments between bodies" simulate ${PROJECT_SOURCE_DIR}/fixtures/scenes/bunny-glued.json --frames 1 --out ${OUT}/x --impl bullet)
+# The same bunnies under physics.solver direct, the attached one 1000 times denser (its ties are rows
+# of the direct system): it runs and reports its gap.
+softmarch_cli(simulate_glued_direct 0 "attachments: 41, the widest gap over the run" simulate ${ST}/glued_direct.json --frames 3 --out ${OUT}/glued-direct)
 softmarch_cli(simulate_attach_outside 2 "/bodies/1/attach: vertex 7, at (" simulate ${ST}/attach_outside.json --frames 1 --out ${OUT}/x)
 softmarch_cli(simulate_pin_keyframes_smooth 0 "349 particles (2 pinned, 2 of them moving)" simulate ${ST}/pin_keyframes_smooth.json --frames 15 --out ${OUT}/smooth --impl optimized)
 softmarch_cli(simulate_pin_keyframes_backwards 2 "/bodies/0/pin/keyframes/1/time: keyframe times must increase: 0.5 s after 1 s at /bodies/0/pin/keyframes/0" simulate ${ST}/pin_keyframes_backwards.json --frames 1 --out ${OUT}/x)

@@ -94,6 +94,14 @@
 // physics.iterations is the number of these Gauss–Newton steps per substep, λ accumulated across
 // them as across the sweeps. The Neo-Hookean pair is two rows of the same system.
 //
+// Attachments between bodies (the scene's "attach", core/xpbd.h Attachment; the sweeps' step 3c)
+// are three rows each, one per coordinate c of C = x_p − Σ b_k x_{q_k}: ∇_p C_c = e_c,
+// ∇_{q_k} C_c = −b_k e_c, compliance α. They are linear, so the step meets them exactly (to the
+// regularization δ when α = 0), and a heavy body hung from a light one by them holds where the
+// sweeps' corrections go almost wholly to the light side (test
+// XpbdDirect.HeavyTetHungFromALightOneHangsByAlphaMG: mass ratio 10⁶). The tied pairs get no
+// body-contact rows (BodyContacts::tied), as in the sweeps.
+//
 // Geometric stiffness. XPBD's update is a Newton step on M (x − x̃) = ∇Cᵀ λ, C + α̃ λ = 0 that drops
 // the term −Σ λ_j ∇²C_j from the matrix ([M16] eq. 11 to 12). For edges and volumes λ is small
 // unless loaded; the Neo-Hookean pair is under tension at rest (C_D = ‖F‖ = √3, C_H = −μ/λ', their
@@ -156,13 +164,14 @@ enum class RowKind { Constraint, Contact, Stick, Body };
 
 struct Row {
   int n = 0;
-  int idx[4] = {0, 0, 0, 0};
-  Vec3d g[4];
+  int idx[5] = {0, 0, 0, 0, 0};  // at most 5: an attachment's particle and the 4 corners it is tied to
+  Vec3d g[5];
   double C = 0, alpha_tilde = 0;
   double* lambda = nullptr;  // the multiplier this row accumulates over the substep's iterations
   RowKind kind = RowKind::Constraint;
   // A Constraint row's source, to evaluate C again after the step (the merit test below): edge e
-  // (what 0), tet t's volume (1), its deviatoric (2) or hydrostatic (3) Neo-Hookean row.
+  // (what 0), tet t's volume (1), its deviatoric (2) or hydrostatic (3) Neo-Hookean row, or
+  // coordinate c of attachment j's vector constraint (4 + c).
   int src = -1, what = 0;
   int normal_row = -1;  // a Stick row: its contact's row
   double mu_s = 0;      // a Stick row: the static friction coefficient it is held to
@@ -267,6 +276,19 @@ void ReferenceSimulation::solve_direct(double h, bool first, bool last) {
              t, 1);
     }
   }
+  // Attachments between bodies (the sweeps' step 3c): the vector constraint C = x_p − Σ b_k x_{q_k}
+  // as three rows, one a coordinate c, ∇_p C_c = e_c, ∇_{q_k} C_c = −b_k e_c, compliance α (m/N).
+  for (std::size_t j = 0; j < w_.attachments.size(); ++j) {
+    const Attachment& a = w_.attachments[j];
+    const Vec3d C = x_[static_cast<std::size_t>(a.particle)] - attachment_point(a, x_);
+    const int idx[5] = {a.particle, a.corner[0], a.corner[1], a.corner[2], a.corner[3]};
+    for (int c = 0; c < 3; ++c) {
+      Vec3d g[5];
+      g[0] = Vec3d::Unit(c);
+      for (std::size_t k = 0; k < 4; ++k) g[k + 1] = -a.weight[k] * Vec3d::Unit(c);
+      source(add(C[c], g, idx, 5, a.compliance / h2, lambda_attach_[j].data() + c, RowKind::Constraint), j, 4 + c);
+    }
+  }
   // Contacts at the linearization, each with its static friction rows. A contact is a row C + n·Δx
   // ≥ 0 on one particle; has_row tells which particles have one (ground: bit 1, SDF world: bit 2),
   // so that a particle the solve moves inside is given one in the active set below.
@@ -368,7 +390,7 @@ void ReferenceSimulation::solve_direct(double h, bool first, bool last) {
       for (int b = 0; b < nb; ++b) {
         const Aabb& ba = boxes[static_cast<std::size_t>(a)];
         const Aabb& bb = boxes[static_cast<std::size_t>(b)];
-        if (a == b || Aabb::intersect(ba, bb).empty()) continue;
+        if (a == b || body_contacts_->tied(a, b) || Aabb::intersect(ba, bb).empty()) continue;  // tied: no contacts
         for (const BodyContacts::Found& f : body_contacts_->find(a, b, ba, bb, at.data())) fn(f, b);
       }
   };
@@ -426,7 +448,7 @@ void ReferenceSimulation::solve_direct(double h, bool first, bool last) {
         each_block(r, [&](int i, int j, double v) { trip.emplace_back(i, j, v); });
       else if (r.kind == RowKind::Body)
         each_block(r, [&](int i, int j, double) { trip.emplace_back(i, j, 0.0); });
-      if (r.kind != RowKind::Constraint || r.what < 2) continue;
+      if (r.kind != RowKind::Constraint || (r.what != 2 && r.what != 3)) continue;
       // The Neo-Hookean row's geometric stiffness −λ ∇²C (the header), λ the row's multiplier: the
       // previous substep's last in the substep's first iteration, where it is still 0.
       const auto t = static_cast<std::size_t>(r.src);
@@ -667,6 +689,9 @@ void ReferenceSimulation::solve_direct(double h, bool first, bool last) {
         } else if (r.what == 1) {
           Vec3d g[4];
           C1 = volume_gradients(t, g) - w_.tet_rest_volume[t];
+        } else if (r.what >= 4) {
+          const Attachment& a = w_.attachments[t];
+          C1 = (x_[static_cast<std::size_t>(a.particle)] - attachment_point(a, x_))[r.what - 4];
         } else {
           double CD = 0, CH = 0;
           Vec3d gD[4], gH[4];

@@ -53,9 +53,9 @@
 //        deeper than 2 |g| h² are pushed, without friction: direct_edge_pass)
 //        3c. after each sweep's collisions (before 3a and 3b), the attachments between bodies
 //        (the scene's "attach", core/xpbd.h Attachment) in the world's order: the vector constraint
-//        C = x_p − Σ b_k x_{q_k}, its λ accumulated over the substep's sweeps (physics.solver
-//        direct does not take them: build_world refuses). Two bodies tied by one overlap where
-//        they are tied, so 3b leaves that pair out (BodyContacts::tied).
+//        C = x_p − Σ b_k x_{q_k}, its λ accumulated over the substep's sweeps (under
+//        physics.solver direct, three rows of its system, direct.cpp). Two bodies tied by one
+//        overlap where they are tied, so 3b leaves that pair out (BodyContacts::tied).
 //     4. velocities:  v = (x − x_prev) / h
 //     5. velocity pass for the particles in contact: restitution 0 (and dynamic friction under the
 //        direct solve, [M20] §3.6)
@@ -132,8 +132,6 @@ ReferenceSimulation::ReferenceSimulation(const SoftBodyWorld& world, XpbdOptions
   lambda_sdf_.assign(x_.size(), 0.0);
   lambda_stick_.assign(x_.size(), {0.0, 0.0, 0.0, 0.0});
   lambda_attach_.assign(w_.attachments.size(), Vec3d::Zero());
-  if (!w_.attachments.empty() && w_.physics.solver == Physics::Solver::Direct)
-    throw std::invalid_argument("attachments are solved by the Gauss-Seidel sweeps; physics.solver direct has no rows for them");
   if (opts_.pbd && w_.physics.solver == Physics::Solver::Direct)
     throw std::invalid_argument("the PBD comparison option applies to Gauss-Seidel sweeps, not to physics.solver direct");
   contact_.assign(x_.size(), Contact{});
@@ -512,7 +510,7 @@ void ReferenceSimulation::direct_edge_pass() {
     }
     for (int b = 0; b < nb; ++b) {
       const Aabb &ba = boxes[static_cast<std::size_t>(a)], &bb = boxes[static_cast<std::size_t>(b)];
-      if (a == b || Aabb::intersect(ba, bb).empty()) continue;
+      if (a == b || body_contacts_->tied(a, b) || Aabb::intersect(ba, bb).empty()) continue;  // tied: no contacts
       BodyContacts::HeldList list = held;  // the pass adds its edge contacts to it
       body_contacts_->resolve(a, b, ba, bb, x_.data(), w_.inv_mass.data(), touched_.data(), nullptr, &list, true,
                               BodyContacts::Part::Edges);

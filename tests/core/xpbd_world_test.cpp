@@ -294,7 +294,7 @@ RC_GTEST_PROP(XpbdWorld, MutatedKeyframeIsRefusedByNameOrGivesAFiniteWorld, ()) 
 
 // The same for the attached bodies' scene (test::mutated_attach_scene): a `to` or an index out of
 // range, a body moved or scaled so that its vertices leave the other, the direct solver. A refusal
-// names the key, or the attach group (a vertex left outside the other body, the direct solver);
+// names the key, or the attach group (a vertex left outside the other body);
 // an accepted world's attachments start closed, weights summing to 1.
 RC_GTEST_PROP(XpbdWorld, MutatedAttachIsRefusedByNameOrGivesAFiniteWorld, ()) {
   const std::string key = *rc::gen::elementOf(test::attach_scene_keys());
@@ -914,7 +914,7 @@ TEST(XpbdWorld, AttachErrorsNameTheirPointer) {
   expect(R"({"to": 0, "box": {"min": [5, 5, 5], "max": [6, 6, 6]}})", "/bodies/1/attach/box", "holds none of the body's 349 vertices");
   expect(R"([])", "/bodies/1/attach", "expected an attach group object or a non-empty array");
   expect(R"([{"to": 0, "vertices": [0]}, 3])", "/bodies/1/attach/1", "expected an attach group");
-  expect(R"({"to": 0, "vertices": [0]})", "/bodies/1/attach", "physics.solver \"direct\" has no rows", R"({"solver": "direct"})");
+  expect(R"({"to": 0, "vertices": [0]})", "(accepted)", "", R"({"solver": "direct"})");  // three rows each of its system
   // Body 1 moved out of body 0: a listed vertex outside is refused, a box with none inside too.
   const std::string apart = R"(", "scale": 0.3, "translate": [3, 0, 0], "attach": )";
   auto apart_refusal = [&](const std::string& attach) -> std::pair<std::string, std::string> {

@@ -7,6 +7,7 @@
 
 #include "conformance/conformance.h"
 #include "core/io/formats.h"
+#include "core/scene.h"
 #include "core/xpbd.h"
 #include "reference/xpbd/xpbd.h"
 #include "test_util.h"
@@ -481,4 +482,74 @@ TEST(XpbdDirect, CrossedEdgesDoNotPassThrough) {
         return std::make_unique<ref::ReferenceSimulation>(d);
       },
       "direct");
+}
+
+// Attachments as rows (direct.cpp, "Attachments between bodies"): conform::attached_chain_world, a
+// tet 10⁶ times denser (corner mass M = 4.2e4 kg) hung by its corners from a light tet (m = 0.042
+// kg), itself hung from a pinned one, every attachment of compliance α = 1e-9 m/N, damping 5/s,
+// 10 s at 10 substeps. At rest the light tet's attachments carry (m + M) g and the heavy one's M g,
+// so the sags are α (m + M) g and α M g (4.1e-4 m), with no h in them: the rows are linear, so a
+// Gauss–Newton step is implicit Euler exactly, whose static state is the physical one (as the chain
+// of HangingChainHasNoLag), and α̃ = α/h² = 3.6e-4 is above the floor δ (w_p + w_corner) = 2.4e-8.
+// The tets' own rigid rows carry no load at rest (every corner hangs alike). Left after 10 s at
+// 5/s: e^-25 of 4e-4 m, 5e-15 m; each solve's rounding, cond · u · |Δx| ≈ 4e10 · 1.1e-16 · g h² =
+// 1.2e-10 m before the iterative refinement, is not carried from substep to substep at rest: asserted
+// to 1e-9 m. The sweeps on the same world hand the heavy tet's corrections almost wholly to the
+// light one (w_M / (w_M + w_m) = 1e-6), so they settle where the heavy tet has fallen a long way
+// past its sag (asserted: more than 1000 times the two sags; measured 13.9 m, the light tet's
+// attachments stretched by the lag of MassRatioMillionChain, w_m M g h² a substep).
+TEST(XpbdDirect, HeavyTetHungFromALightOneHangsByAlphaMG) {
+  const double alpha = 1e-9, ratio = 1e6, m = conform::attached_tet_corner_mass(), M = ratio * m;
+  SoftBodyWorld w = conform::attached_chain_world(alpha, ratio);
+  w.physics.damping = 5;
+  ASSERT_EQ(w.attachments.size(), 8u);
+  const double sag[2] = {alpha * (m + M) * kG, alpha * M * kG};
+  auto offsets = [&](const SoftBodyWorld& world) {
+    ref::ReferenceSimulation sim(world);
+    for (int f = 0; f < 600; ++f) sim.step_frame();
+    const SimState s = sim.state();
+    std::array<Vec3d, 8> d;
+    for (std::size_t b = 0; b < 2; ++b)
+      for (std::size_t k = 0; k < 4; ++k) d[4 * b + k] = s.x[4 * (b + 1) + k] - s.x[4 * b + k];
+    return d;
+  };
+  const std::array<Vec3d, 8> got = offsets(direct(w));
+  double worst = 0;
+  for (std::size_t j = 0; j < 8; ++j) {
+    const Vec3d want(0, -sag[j / 4], 0);
+    EXPECT_NEAR((got[j] - want).norm(), 0, 1e-9) << "body " << j / 4 + 1 << ", corner " << j % 4;
+    worst = std::max(worst, (got[j] - want).norm());
+  }
+  const std::array<Vec3d, 8> swept = offsets(w);
+  EXPECT_GT(-(swept[0] + swept[4]).y(), 1000 * (sag[0] + sag[1])) << "the sweeps' lag";
+  std::printf("direct, heavy tet hung by attachments: worst offset from alpha M g %.3g m (sag %.3g m); the sweeps: %.3g m, %.3g m\n",
+              worst, sag[1], -swept[0].y(), -swept[4].y());
+}
+
+// Found with tests/apps/simulate/glued_direct.json (a half-size bunny 1000 times denser attached by
+// its head inside a bunny hung by its ears, physics.solver direct, body contacts): the edge pass
+// after the solve (direct_edge_pass) took the tied pair, which overlaps where it is tied, and pushed
+// its edges apart against the attachment rows. 7 of the first frame's 10 solves then raised their
+// rows' residual (trouble() from frame 1), and the sweeps that took those substeps again tore the
+// bunnies (over 3 frames: widest gap 0.035 m, edge strain 7.3; at equal densities 4.8e3 J and edge
+// strain 14.6 within 60 frames). The pass now leaves tied pairs out, as the rows' search and the
+// sweeps' pass do: no trouble, and the ties hold (measured over 3 frames: widest gap 9.4e-9 m,
+// worst edge strain 0.0048; asserted below 1e-6 m and 0.05).
+TEST(XpbdDirect, TiedBodiesGetNoEdgeContacts) {
+  const SoftBodyWorld w = build_world(load_scene(std::string(SOFTMARCH_SOURCE_DIR) + "/tests/apps/simulate/glued_direct.json"));
+  ASSERT_EQ(w.physics.solver, Physics::Solver::Direct);
+  ASSERT_TRUE(w.physics.body_contacts && w.physics.edge_contacts);
+  ASSERT_EQ(w.attachments.size(), 41u);
+  ref::ReferenceSimulation sim(w);
+  double gap = 0, strain = 0;
+  for (int f = 1; f <= 3; ++f) {
+    sim.step_frame();
+    EXPECT_EQ(sim.trouble(), "") << "frame " << f;
+    const FrameDiagnostics d = diagnose(w, sim.state(), f, f * w.physics.dt);
+    gap = std::max(gap, d.max_attachment_gap);
+    strain = std::max(strain, d.max_edge_strain);
+  }
+  EXPECT_LT(gap, 1e-6);
+  EXPECT_LT(strain, 0.05);
+  std::printf("glued bunnies under the direct solve, 3 frames: widest gap %.3g m, worst edge strain %.3g\n", gap, strain);
 }
