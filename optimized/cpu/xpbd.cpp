@@ -31,7 +31,7 @@
 //   - a body without edges, tets, friction, ground or SDF in reach skips that work entirely;
 //   - sleeping (physics.sleep_speed > 0; the reference never sleeps): a body whose particles all
 //     moved slower than sleep_speed for sleep_frames frames is no longer stepped, velocities 0,
-//     until a body contact touches it;
+//     until a body contact touches it; bodies tied by attachments sleep and wake together;
 //   - body against body (physics.body_contacts): the reference's rule
 //     (reference/xpbd/body_contact.h, in double on the two bodies of each pair, converted from
 //     float and back), in the same place and order, its contacts found by per-body box
@@ -536,7 +536,7 @@ struct Body {
     Vec3d x0;  // its position at t = 0
   };
   std::vector<Driven> driven;
-  bool attached = false;  // in an attachment (world.attachments), either side: it never sleeps
+  bool attached = false;  // in an attachment (world.attachments), either side: it sleeps and wakes with its tie group
   EdgeSoA edges;
   TetSoA tets;
   // sdf_collisions' scratch, kept so that a sweep allocates nothing: the SDF parts near the
@@ -627,6 +627,15 @@ class OptimizedSimulation final : public Simulation {
   };
   std::vector<Tie> ties_;
   std::vector<Vec3d> lambda_tie_;
+  // The bodies the attachments tie together (the connected components, each ascending, in the order
+  // of their first body), and each body's component (−1: tied to none). A group sleeps when all its
+  // bodies have been calm for sleep_frames frames and wakes as one: a tie between a sleeping body
+  // and a stepped one would move a body the frame does not step.
+  std::vector<std::vector<int>> tie_groups_;
+  std::vector<int> tie_group_of_;
+  // Wakes the tie groups of the listed bodies that a contact woke (after the body pass, so that a
+  // pass's parallel pairs touch only their own two bodies).
+  void wake_tie_groups(const std::vector<int>& which);
   // The reference's body pass over the listed bodies (ascending), once; `last_pass` after the
   // substep's last sweep (kinetic friction).
   void body_contact_pass(const std::vector<int>& which, bool last_pass);
@@ -978,6 +987,14 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     ties_.push_back(t);
   }
   lambda_tie_.assign(ties_.size(), Vec3d::Zero());
+  tie_group_of_.assign(bodies_.size(), -1);
+  if (!ties_.empty()) {
+    Joined joined(bodies_.size());
+    for (const Tie& t : ties_) joined.join(static_cast<std::size_t>(t.body_p), static_cast<std::size_t>(t.body_q));
+    tie_groups_ = joined.islands();
+    for (std::size_t g = 0; g < tie_groups_.size(); ++g)
+      for (int k : tie_groups_[g]) tie_group_of_[static_cast<std::size_t>(k)] = static_cast<int>(g);
+  }
   if (w.physics.body_contacts && bodies_.size() >= 2) {
     body_contacts_.emplace(w);
     if (body_contacts_->bodies() != static_cast<int>(bodies_.size()))
@@ -1624,6 +1641,7 @@ void OptimizedSimulation::attachment_pass(const std::vector<int>& island, bool f
     if (!std::binary_search(island.begin(), island.end(), t.body_p)) continue;  // another island's
     if (first_sweep) lambda_tie_[j] = Vec3d::Zero();
     const Body &P = bodies_[static_cast<std::size_t>(t.body_p)], &Q = bodies_[static_cast<std::size_t>(t.body_q)];
+    if (P.asleep || Q.asleep) continue;  // its tie group sleeps (it sleeps and wakes as one)
     double denom = t.w_p;
     for (std::size_t k = 0; k < 4; ++k) denom += t.weight[k] * t.weight[k] * t.w_corner[k];
     const double alpha = t.compliance / (h * h);
@@ -1809,6 +1827,26 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
                         [&](std::size_t k) { process(round[k].first, round[k].second, part); });
     }
   }
+  wake_tie_groups(which);
+}
+
+void OptimizedSimulation::wake_tie_groups(const std::vector<int>& which) {
+  for (int k : which) {
+    const int g = tie_group_of_[static_cast<std::size_t>(k)];
+    if (g < 0 || bodies_[static_cast<std::size_t>(k)].asleep) continue;
+    for (int m : tie_groups_[static_cast<std::size_t>(g)]) {
+      Body& b = bodies_[static_cast<std::size_t>(m)];
+      if (!b.asleep) continue;
+      // Not stepped since it fell asleep: its previous positions are its positions (velocity 0).
+      for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
+        p_.px[i] = p_.x[i];
+        p_.py[i] = p_.y[i];
+        p_.pz[i] = p_.z[i];
+      }
+      b.asleep = false;
+      b.calm_frames = 0;
+    }
+  }
 }
 
 void OptimizedSimulation::step_frame() {
@@ -1889,22 +1927,39 @@ void OptimizedSimulation::step_frame() {
     }
     watch_escape_ = false;
   }
-  if (ph_.sleep_speed > 0)
+  if (ph_.sleep_speed > 0) {
+    // Sleep: every particle of the body slower than sleep_speed for sleep_frames frames (a body on
+    // a moving pin never); a tie group all at once, when every body of it is calm.
+    const float v2 = static_cast<float>(ph_.sleep_speed * ph_.sleep_speed);
+    auto calm = [&](const Body& b) {
+      if (!b.driven.empty()) return false;
+      for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i)
+        if (!(p_.vx[i] * p_.vx[i] + p_.vy[i] * p_.vy[i] + p_.vz[i] * p_.vz[i] < v2)) return false;
+      return true;
+    };
+    auto fall_asleep = [&](Body& b) {
+      b.asleep = true;
+      for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i)
+        p_.vx[i] = p_.vy[i] = p_.vz[i] = 0;
+    };
     tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) {
       Body& b = bodies_[k];
-      if (b.asleep || !b.driven.empty() || b.attached) return;
-      // Sleep: every particle of the body slower than sleep_speed for sleep_frames frames.
-      const float v2 = static_cast<float>(ph_.sleep_speed * ph_.sleep_speed);
-      bool calm = true;
-      for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end) && calm; ++i)
-        calm = p_.vx[i] * p_.vx[i] + p_.vy[i] * p_.vy[i] + p_.vz[i] * p_.vz[i] < v2;
-      b.calm_frames = calm ? b.calm_frames + 1 : 0;
-      if (b.calm_frames >= ph_.sleep_frames) {
-        b.asleep = true;
-        for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i)
-          p_.vx[i] = p_.vy[i] = p_.vz[i] = 0;
-      }
+      if (b.asleep || b.attached) return;
+      b.calm_frames = calm(b) ? b.calm_frames + 1 : 0;
+      if (b.calm_frames >= ph_.sleep_frames) fall_asleep(b);
     });
+    for (const auto& group : tie_groups_) {
+      if (bodies_[static_cast<std::size_t>(group[0])].asleep) continue;  // all of it (it sleeps and wakes as one)
+      bool all = true;
+      for (int k : group) all = all && calm(bodies_[static_cast<std::size_t>(k)]);
+      for (int k : group) {
+        Body& b = bodies_[static_cast<std::size_t>(k)];
+        b.calm_frames = all ? b.calm_frames + 1 : 0;
+      }
+      if (bodies_[static_cast<std::size_t>(group[0])].calm_frames >= ph_.sleep_frames)
+        for (int k : group) fall_asleep(bodies_[static_cast<std::size_t>(k)]);
+    }
+  }
   int c = 0;
   for (char t : touched_) c += t;
   contacts_ = c;

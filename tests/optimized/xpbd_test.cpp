@@ -1129,28 +1129,78 @@ TEST(XpbdTwin, TiedBodiesDoNotCollideWithEachOther) {
   EXPECT_TRUE(bitwise_equal(off->state(), on->state()));
 }
 
-// Attached bodies never sleep (the attachment pass would move a body the frame does not step):
-// with a sleep speed every particle is below from the first frame (100 m/s, after 1 frame), the
-// glued bunnies step the same bits as without sleeping, while an untied copy of the hung bunny
-// falls asleep and stops.
-TEST(XpbdTwin, AttachedBodiesDoNotSleep) {
+// Attached bodies sleep as one tie group (a tie between a sleeping body and a stepped one would move
+// a body the frame does not step): with a sleep speed every particle is below from the first frame
+// (100 m/s, after 1 frame), the glued bunnies step the first frame as without sleeping, then both
+// fall asleep together and nothing moves, velocities exactly 0.
+TEST(XpbdTwin, AttachedBodiesSleepTogether) {
   SoftBodyWorld w = build_world(load_scene(std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/scenes/bunny-glued.json"));
   SoftBodyWorld sleepy = w;
   sleepy.physics.sleep_speed = 100;
   sleepy.physics.sleep_frames = 1;
   auto awake = opt::make_optimized_simulation(w), dozing = opt::make_optimized_simulation(sleepy);
-  for (int f = 0; f < 10; ++f) {
-    awake->step_frame();
-    dozing->step_frame();
+  awake->step_frame();
+  dozing->step_frame();
+  const SimState s1 = dozing->state();
+  EXPECT_EQ(max_difference(awake->state(), s1), 0.0) << "the first frame is stepped as without sleeping";
+  for (const Vec3d& v : s1.v) ASSERT_TRUE(v.isZero(0)) << "both asleep after it";
+  for (int f = 0; f < 3; ++f) dozing->step_frame();
+  EXPECT_TRUE(bitwise_equal(dozing->state(), s1)) << "asleep: nothing moves";
+}
+
+// ... and wake together. The slab of bunny_on_slab_world (on the ground) with a 0.1 m block tied
+// inside it by its 8 vertices (compliance 0), the bunny falling from 1.5 m: the slab and the block
+// settle and fall asleep in the same frame, the bunny's arrival wakes the slab and the block with
+// it (in no frame is one still while the other moves), and the bunny ends resting on the slab as
+// without sleeping (lift within 1 cm, as SleepingBodyIsWokenByAContact). Before tie groups slept,
+// the block and the slab never did. Measured: asleep at frame 13, woken at 58, lift 0.4356 m.
+TEST(XpbdBodies, TiedBodiesSleepAndWakeTogether) {
+  SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 1.5);
+  w.physics.damping = 5;
+  w.physics.sleep_speed = 1e-2;
+  w.physics.sleep_frames = 10;
+  Body block;
+  block.mesh = "block";
+  block.translate = Vec3d(0.4, 0.15, 0.4);  // y in [0.05, 0.15]: inside the slab (x, z in [-0.6, 0.6], y in [0, 0.2])
+  block.edge_compliance = 1e-6;
+  block.volume_compliance = 0;
+  Body::AttachGroup glue;
+  glue.vertices = {0, 1, 2, 3, 4, 5, 6, 7};
+  glue.pointer = "/bodies/2/attach";
+  glue.to = 0;
+  block.attach.push_back(glue);
+  add_body(w, grid_tet_mesh(1, 1, 1, 0.1), block, "/bodies/2");
+  attach(w, block, 2, "tied block");
+  ASSERT_EQ(w.attachments.size(), 8u);
+  auto still = [&](const SimState& s, int body) {
+    for (int i = w.bodies[static_cast<std::size_t>(body)].vertex_begin; i < w.bodies[static_cast<std::size_t>(body)].vertex_end; ++i)
+      if (!s.v[static_cast<std::size_t>(i)].isZero(0)) return false;
+    return true;
+  };
+  auto sim = opt::make_optimized_simulation(w);
+  int asleep_at = -1, woken_at = -1;
+  for (int f = 1; f <= 240; ++f) {
+    sim->step_frame();
+    const bool slab = still(sim->state(), 0), tied = still(sim->state(), 2);
+    ASSERT_EQ(slab, tied) << "frame " << f << ": the slab " << (slab ? "still" : "moving") << ", the block tied to it "
+                          << (tied ? "still" : "moving");
+    if (slab && asleep_at < 0) asleep_at = f;
+    if (!slab && asleep_at > 0 && woken_at < 0) woken_at = f;
   }
-  EXPECT_TRUE(bitwise_equal(awake->state(), dozing->state()));
-  sleepy.attachments.clear();
-  auto untied = opt::make_optimized_simulation(sleepy);
-  untied->step_frame();
-  untied->step_frame();
-  const SimState s2 = untied->state();
-  untied->step_frame();
-  EXPECT_EQ(untied->state().x[0], s2.x[0]) << "the untied bunny sleeps";
+  EXPECT_GT(asleep_at, 0) << "the slab and its block should fall asleep";
+  EXPECT_GT(woken_at, asleep_at) << "and be woken by the bunny";
+  SoftBodyWorld awake = w;
+  awake.physics.sleep_speed = 0;
+  auto sim2 = opt::make_optimized_simulation(awake);
+  for (int f = 0; f < 240; ++f) sim2->step_frame();
+  const double lift = com_y(w, sim->state(), 1) - com_y(w, sim->state(), 0);
+  const double lift_awake = com_y(w, sim2->state(), 1) - com_y(w, sim2->state(), 0);
+  EXPECT_NEAR(lift, lift_awake, 0.01);
+  std::printf("tied sleep: asleep at frame %d, woken at frame %d; lift %.4f m (never sleeping: %.4f m)\n", asleep_at, woken_at,
+              lift, lift_awake);
+  // The group's wake comes after the pass's parallel rounds: 1, 2 and 8 threads give the same bits
+  // through the sleep and the wake.
+  same_bits_on_1_2_and_8_threads(w, woken_at + 2);
 }
 
 // An island of bodies of 2048 tets or more steps them in parallel (step_island; smaller ones one
