@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "conformance/conformance.h"
 #include "core/io/formats.h"
@@ -552,4 +554,40 @@ TEST(XpbdDirect, TiedBodiesGetNoEdgeContacts) {
   EXPECT_LT(gap, 1e-6);
   EXPECT_LT(strain, 0.05);
   std::printf("glued bunnies under the direct solve, 3 frames: widest gap %.3g m, worst edge strain %.3g\n", gap, strain);
+}
+
+// A body hung by two vertices: fixtures/scenes/bunny-glued.json with the small bunny 15 cm lower, so
+// that only 2 of its ear-tip vertices lie inside the hung bunny and are tied (compliance 0). Those
+// two carry its whole weight M g through the edges around them. The sweeps hand each substep's
+// gravity step to the ties one sweep late, and the lag piles up along the body (the mass-ratio
+// chain's): its edge strain passes 1 within 8 frames (measured 1.005 at frame 8, 5.8 by frame 20).
+// The direct solve has no lag: an edge can at most carry the whole weight, suddenly applied, so its
+// strain is below 2 α M g / l_min (α the edge compliance, l_min the shortest rest length; twice the
+// static stretch, the overshoot of a suddenly loaded undamped spring). Measured 0.0034 over 8 frames.
+TEST(XpbdDirect, BodyHungByTwoVerticesKeepsItsShape) {
+  nlohmann::json scene = nlohmann::json::parse(std::ifstream(std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/scenes/bunny-glued.json"));
+  scene["bodies"][1]["translate"] = {0, 0.5, 0};
+  for (auto& b : scene["bodies"]) b["mesh"] = std::string(SOFTMARCH_SOURCE_DIR) + "/fixtures/bodies/bunny-coarse.node";
+  SoftBodyWorld w = build_world(parse_scene(scene.dump(), "few.json"));
+  ASSERT_EQ(w.attachments.size(), 2u);
+  const SoftBodyRange& hung = w.bodies[1];
+  double M = 0, l_min = kInf;
+  for (int i = hung.vertex_begin; i < hung.vertex_end; ++i) M += 1 / w.inv_mass[static_cast<std::size_t>(i)];
+  for (int e = hung.edge_begin; e < hung.edge_end; ++e) l_min = std::min(l_min, w.edge_rest[static_cast<std::size_t>(e)]);
+  const double bound = 2 * w.edge_compliance[static_cast<std::size_t>(hung.edge_begin)] * M * kG / l_min;
+  auto worst_strain = [&](const SoftBodyWorld& world) {
+    ref::ReferenceSimulation sim(world);
+    double worst = 0;
+    for (int f = 1; f <= 8; ++f) {
+      sim.step_frame();
+      worst = std::max(worst, diagnose(world, sim.state(), f, f * world.physics.dt).max_edge_strain);
+    }
+    return worst;
+  };
+  const double direct_strain = worst_strain(direct(w)), swept = worst_strain(w);
+  EXPECT_LT(direct_strain, bound);
+  EXPECT_GT(swept, 0.5) << "the sweeps' lag";
+  std::printf("body hung by 2 vertices, 8 frames: worst edge strain %.3g under the direct solve (bound %.3g: M %.3g kg, "
+              "l_min %.3g m), %.3g under the sweeps\n",
+              direct_strain, bound, M, l_min, swept);
 }
