@@ -2,6 +2,8 @@
 // solved together. Against the closed forms the Gauss–Seidel sweeps miss by their lag, and on the
 // stress cases of mass ratio 10⁶ the sweeps cannot carry. Every tolerance is derived beside it.
 #include <gtest/gtest.h>
+#include <rapidcheck.h>
+#include <rapidcheck/gtest.h>
 
 #include <cmath>
 #include <fstream>
@@ -590,4 +592,41 @@ TEST(XpbdDirect, BodyHungByTwoVerticesKeepsItsShape) {
   std::printf("body hung by 2 vertices, 8 frames: worst edge strain %.3g under the direct solve (bound %.3g: M %.3g kg, "
               "l_min %.3g m), %.3g under the sweeps\n",
               direct_strain, bound, M, l_min, swept);
+}
+
+// HeavyTetHungFromALightOneHangsByAlphaMG over random mass ratios, compliances and substeps: the
+// chain of attached_chain_world with body 2 `ratio` times denser (10⁻⁶ … 10⁶), each attachment's
+// compliance either 0 or the one that gives the upper tie a sag s of 1e-5 … 1e-3 m, 5, 10 or 20
+// substeps, 1 or 2 iterations, damping 20/s, 2 s. The static state is the closed form with each
+// row's effective compliance α_eff = h² max(α/h², δ Σ w |∇C|²) (direct.cpp's floor, δ = 1e-9;
+// Σ w |∇C|² = w_m for body 1's ties, w_M + w_m for body 2's): α_eff (m + M) g and α_eff M g. Left
+// after 2 s at 20/s: e^-20 of the sag (2e-12 m at most, less with implicit Euler's own damping);
+// each solve's rounding, cond · u · g h² (cond ≤ 4e10 as in the unit test, h ≤ 1/300 s) ≤ 5e-10 m,
+// not carried from substep to substep at rest: asserted to 1e-9 m plus 1e-6 of the sag (the floor's
+// own rounding).
+RC_GTEST_PROP(XpbdDirect, AttachedChainSettlesAtItsClosedFormForAnyMassRatio, ()) {
+  const double ratio = *rc::gen::element(1e-6, 1e-3, 1.0, 1e3, 1e6);
+  const bool rigid = *rc::gen::element(false, true);
+  const double s = *rc::gen::element(1e-5, 1e-4, 1e-3);
+  const int substeps = *rc::gen::element(5, 10, 20), iterations = *rc::gen::element(1, 2);
+  const double m = conform::attached_tet_corner_mass(), M = ratio * m;
+  const double alpha = rigid ? 0.0 : s / ((m + M) * kG);  // body 1's sag s, body 2's s M / (m + M)
+  RC_LOG() << "ratio " << ratio << ", alpha " << alpha << ", " << substeps << " x " << iterations << "\n";
+  SoftBodyWorld w = direct(conform::attached_chain_world(alpha, ratio));
+  w.physics.damping = 20;
+  w.physics.substeps = substeps;
+  w.physics.iterations = iterations;
+  const double h = w.physics.dt / substeps;
+  auto effective = [&](double W) { return h * h * std::max(alpha / (h * h), 1e-9 * W); };
+  const double sag[2] = {effective(1 / m) * (m + M) * kG, effective(1 / M + 1 / m) * M * kG};
+  ref::ReferenceSimulation sim(w);
+  for (int f = 0; f < 120; ++f) sim.step_frame();
+  RC_ASSERT(sim.trouble().empty());
+  const SimState st = sim.state();
+  for (std::size_t b = 0; b < 2; ++b)
+    for (std::size_t k = 0; k < 4; ++k) {
+      const Vec3d d = st.x[4 * (b + 1) + k] - st.x[4 * b + k];
+      RC_LOG() << "body " << b + 1 << " corner " << k << ": " << d.transpose() << " against sag " << sag[b] << "\n";
+      RC_ASSERT((d - Vec3d(0, -sag[b], 0)).norm() <= 1e-9 + 1e-6 * sag[b]);
+    }
 }
