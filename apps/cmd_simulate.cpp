@@ -191,8 +191,11 @@ int cmd_simulate(const std::vector<std::string>& args) {
   int trouble_frames = 0, first_trouble = 0;
   std::string trouble;
   const auto t0 = std::chrono::steady_clock::now();
+  double stepping = 0;  // of it in step_frame (the rest: state, diagnostics, CSV, VTK)
   for (int f = 1; f <= frames; ++f) {
+    const auto s0 = std::chrono::steady_clock::now();
     sim->step_frame();
+    stepping += std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count();
     s = sim->state();
     d = diagnose_frame(s, f);
     if (std::string t = sim->trouble(); !t.empty()) {
@@ -238,7 +241,8 @@ int cmd_simulate(const std::vector<std::string>& args) {
               "backend %s\n",
               world.bodies.size(), world.x.size(), pinned_note.c_str(), world.edges.size(), world.tets.size(), done,
               world.physics.substeps, world.physics.iterations, impl.c_str());
-  std::printf("  time %.3f s (%.3f ms per frame)\n", seconds, 1e3 * seconds / done);
+  std::printf("  time %.3f s (%.3f ms per frame; stepping %.3f ms, the diagnostics and output the rest)\n", seconds,
+              1e3 * seconds / done, 1e3 * stepping / done);
   std::printf("  last frame: volume ratio %.6f, kinetic energy %.6g J, contacts %d, inverted tets %d\n", d.volume_ratio,
               d.kinetic_energy, d.contacts, d.inverted_tets);
   std::printf("  worst over the run: |V-V0|/V0 %.3g, edge strain %.3g, inverted tets %d\n", worst.max_abs_volume_error,

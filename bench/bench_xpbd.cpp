@@ -263,6 +263,8 @@ BENCHMARK(BM_Landscape<0>)->Name("BM_XpbdReference")->Arg(1000)->Iterations(1)->
 BENCHMARK(BM_Landscape<1>)
     ->Name("BM_XpbdOptimized")
     ->Arg(1)
+    ->Arg(2)
+    ->Arg(4)
     ->Arg(10)
     ->Arg(100)
     ->Arg(1000)

@@ -263,7 +263,15 @@ inline V3<T> cross(const V3<T>& a, const V3<T>& b) {
 // Particle storage, float SoA.
 struct Particles {
   std::vector<float> x, y, z, px, py, pz, vx, vy, vz, w;
-  std::vector<float> q;  // the positions during the sweeps, (x, y, z, 0) per particle
+  // The positions during the sweeps, (x, y, z, 0) per particle: each body's in a region of its own
+  // (Body::q_start), starting on a cache line and followed by a line of its own for the body's
+  // dummy particle, so that two bodies swept at once on two cores share no cache line of it
+  // (adjacent bodies did: a body's last particles and the next one's first, and one dummy for
+  // all). BM_XpbdOptimized/2, A/B alternated twice, medians of 5: 0.178 / 0.172 → 0.152 / 0.150
+  // ms; /4 0.221 / 0.220 → 0.210 / 0.210; /1 and /10 unchanged. The same bits (addresses only).
+  std::vector<float> q;
+  std::size_t q_align = 0;  // floats from q.data() to the first 64-byte boundary
+  float* q_at(std::size_t particle) { return q.data() + q_align + 4 * particle; }
 };
 
 // Loads lane values of the particles at q offsets off[0..L) into T (L = 1, 8 or 16). The sweeps
@@ -520,6 +528,7 @@ bool cpu_has_avx512() { return false; }
 struct Body {
   int index = 0;  // in the world's bodies
   int v_begin = 0, v_end = 0;
+  std::size_t q_start = 0;  // its region in the sweeps' q, in particles (Particles::q)
   // The body's origin (world, m): its particles' float positions are held relative to it
   // (world = o + x), so their rounding is that of the body's size, not of its distance from the
   // world's origin. A multiple of kOriginGrid, moved by one at a frame's start when the body has
@@ -848,7 +857,19 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
   }
   if (n >= static_cast<std::size_t>(std::numeric_limits<int>::max() / 4))
     throw std::invalid_argument("optimized xpbd: " + std::to_string(n) + " particles: more than its int offsets address");
-  p_.q.assign(4 * (n + 1), 0.0f);  // and the dummy particle n
+  // The sweeps' q (Particles::q): each body's region from a multiple of 4 particles (64 bytes),
+  // its dummy on the line after its particles, the next body on the line after that.
+  const std::vector<BodyOrder> orders = plan(w);
+  std::vector<std::size_t> q_start(orders.size());
+  std::size_t q_end = 0;
+  for (std::size_t k = 0; k < orders.size(); ++k) {
+    q_start[k] = q_end;
+    q_end += (static_cast<std::size_t>(orders[k].v_end - orders[k].v_begin) + 3) / 4 * 4 + 4;
+  }
+  if (q_end >= static_cast<std::size_t>(std::numeric_limits<int>::max() / 4))
+    throw std::invalid_argument("optimized xpbd: " + std::to_string(n) + " particles: more than its int offsets address");
+  p_.q.assign(4 * q_end + 16, 0.0f);
+  p_.q_align = (64 - reinterpret_cast<std::uintptr_t>(p_.q.data()) % 64) % 64 / sizeof(float);
   active_.assign(n, 0);
   touched_.assign(n, 0);
   nx_.assign(n, 0);
@@ -868,16 +889,20 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
   // Each active edge's slot in its body's EdgeSoA (−1: inactive). One array for every body: a
   // body writes and reads only its own edges (its tets' edges are its own).
   std::vector<int> slot_of_edge(w.edges.size(), -1);
-  for (const BodyOrder& o : plan(w)) {
+  for (const BodyOrder& o : orders) {
     Body b;
     b.v_begin = o.v_begin;
     b.v_end = o.v_end;
+    b.q_start = q_start[bodies_.size()];
     b.mu_s = static_cast<float>(o.mu_s);
     b.mu_d = static_cast<float>(o.mu_d);
     // A colour whose last group of 8 would have kPadFrom lanes or more is padded to a full
-    // group with constraints on the dummy particle n (inverse mass 0, at the origin), which
-    // move nothing: their lanes cost less than that many single-lane solves.
-    const int dummy = static_cast<int>(n);
+    // group with constraints on the body's dummy particle (inverse mass 0, at the origin of
+    // q, on the line after the body's particles), which move nothing: their lanes cost less than
+    // that many single-lane solves. The constraints name their particles by offsets in the
+    // body's q region (4 × (particle − v_begin)).
+    const int dummy = (o.v_end - o.v_begin + 3) / 4 * 4;
+    const int local = o.v_begin;
     auto pad = [](std::size_t count) { return count % kLanes >= kPadFrom ? kLanes - count % kLanes : 0; };
     b.edges.starts.assign(1, 0);
     for (std::size_t c = 0; c + 1 < o.edge_starts.size(); ++c) {
@@ -885,8 +910,8 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
       for (std::size_t k = cb; k < ce; ++k) {
         const auto u = static_cast<std::size_t>(o.edges[k]);
         slot_of_edge[u] = static_cast<int>(b.edges.a.size());
-        b.edges.a.push_back(4 * w.edges[u][0]);
-        b.edges.b.push_back(4 * w.edges[u][1]);
+        b.edges.a.push_back(4 * (w.edges[u][0] - local));
+        b.edges.b.push_back(4 * (w.edges[u][1] - local));
         b.edges.rest.push_back(static_cast<float>(w.edge_rest[u]));
         b.edges.alpha.push_back(static_cast<float>(w.edge_compliance[u] / (h * h)));
         b.edges.wa.push_back(p_.w[static_cast<std::size_t>(w.edges[u][0])]);
@@ -910,10 +935,10 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
       const auto cb = static_cast<std::size_t>(o.tet_starts[c]), ce = static_cast<std::size_t>(o.tet_starts[c + 1]);
       for (std::size_t k = cb; k < ce; ++k) {
         const auto u = static_cast<std::size_t>(o.tets[k]);
-        b.tets.i0.push_back(4 * w.tets[u][0]);
-        b.tets.i1.push_back(4 * w.tets[u][1]);
-        b.tets.i2.push_back(4 * w.tets[u][2]);
-        b.tets.i3.push_back(4 * w.tets[u][3]);
+        b.tets.i0.push_back(4 * (w.tets[u][0] - local));
+        b.tets.i1.push_back(4 * (w.tets[u][1] - local));
+        b.tets.i2.push_back(4 * (w.tets[u][2] - local));
+        b.tets.i3.push_back(4 * (w.tets[u][3] - local));
         for (int q = 0; q < 4; ++q) b.tets.w[q].push_back(p_.w[static_cast<std::size_t>(w.tets[u][static_cast<std::size_t>(q)])]);
         b.tets.rest.push_back(static_cast<float>(w.tet_rest_volume[u]));
         const bool nh = w.nh_mu[u] > 0;
@@ -1481,27 +1506,27 @@ void OptimizedSimulation::sweep(Body& b, bool first) {
   const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
   const double hd = ph_.dt / ph_.substeps;
   const float inv_h2 = static_cast<float>(1.0 / (hd * hd));
-  float* q = p_.q.data();
+  float* q = p_.q_at(b.q_start);  // the body's region: particle i at q + 4 (i − lo)
   std::size_t i = lo;
   for (; i + kLanes <= hi; i += kLanes)
-    simd::store_xyz0(q + 4 * i, F8::load(&p_.x[i]), F8::load(&p_.y[i]), F8::load(&p_.z[i]));
+    simd::store_xyz0(q + 4 * (i - lo), F8::load(&p_.x[i]), F8::load(&p_.y[i]), F8::load(&p_.z[i]));
   for (; i < hi; ++i) {
-    q[4 * i] = p_.x[i];
-    q[4 * i + 1] = p_.y[i];
-    q[4 * i + 2] = p_.z[i];
+    q[4 * (i - lo)] = p_.x[i];
+    q[4 * (i - lo) + 1] = p_.y[i];
+    q[4 * (i - lo) + 2] = p_.z[i];
   }
   (avx512_ ? solve_colours_avx512 : solve_colours)(q, b.edges, b.tets, inv_h2, first);
   for (i = lo; i + kLanes <= hi; i += kLanes) {
     F8 x, y, z;
-    simd::load_xyz(q + 4 * i, &x, &y, &z);
+    simd::load_xyz(q + 4 * (i - lo), &x, &y, &z);
     x.store(&p_.x[i]);
     y.store(&p_.y[i]);
     z.store(&p_.z[i]);
   }
   for (; i < hi; ++i) {
-    p_.x[i] = q[4 * i];
-    p_.y[i] = q[4 * i + 1];
-    p_.z[i] = q[4 * i + 2];
+    p_.x[i] = q[4 * (i - lo)];
+    p_.y[i] = q[4 * (i - lo) + 1];
+    p_.z[i] = q[4 * (i - lo) + 2];
   }
   if (ph_.ground_height.has_value() || has_sdf_) collisions(b);
 }
