@@ -541,6 +541,21 @@ SoftBodyWorld lifted_slab_world(const std::string& bunny) {
   return w;
 }
 
+namespace {
+// A one-tet body whose four corners are attached to body `to` with compliance `alpha`.
+Body tet_tied_by_its_corners(int to, double alpha, const std::string& pointer) {
+  Body b;
+  b.mesh = "tet";
+  Body::AttachGroup g;
+  g.vertices = {0, 1, 2, 3};
+  g.pointer = pointer + "/attach";
+  g.to = to;
+  g.compliance = alpha;
+  b.attach.push_back(g);
+  return b;
+}
+}  // namespace
+
 SoftBodyWorld attached_tet_world(double alpha) {
   TetMesh tet;
   tet.vertices = {Vec3d(0, 0, 0), Vec3d(0.1, 0, 0), Vec3d(0, 0.1, 0), Vec3d(0, 0, 0.1)};
@@ -555,14 +570,7 @@ SoftBodyWorld attached_tet_world(double alpha) {
   fixed.pins.push_back(all);
   add_body(w, tet, fixed, "/bodies/0");
   pin(w, fixed, "attached_tet");
-  Body hung;
-  hung.mesh = "tet";
-  Body::AttachGroup g;
-  g.vertices = {0, 1, 2, 3};
-  g.pointer = "/bodies/1/attach";
-  g.to = 0;
-  g.compliance = alpha;
-  hung.attach.push_back(g);
+  const Body hung = tet_tied_by_its_corners(0, alpha, "/bodies/1");
   add_body(w, tet, hung, "/bodies/1");
   attach(w, fixed, 0, "attached_tet");
   attach(w, hung, 1, "attached_tet");
@@ -576,15 +584,8 @@ SoftBodyWorld attached_chain_world(double alpha, double ratio) {
   TetMesh tet;
   tet.vertices = {w.x[0], w.x[1], w.x[2], w.x[3]};
   tet.tets = {w.tets[0]};
-  Body heavy;
-  heavy.mesh = "tet";
+  Body heavy = tet_tied_by_its_corners(1, alpha, "/bodies/2");
   heavy.density = 1000 * ratio;
-  Body::AttachGroup g;
-  g.vertices = {0, 1, 2, 3};
-  g.pointer = "/bodies/2/attach";
-  g.to = 1;
-  g.compliance = alpha;
-  heavy.attach.push_back(g);
   add_body(w, tet, heavy, "/bodies/2");
   attach(w, heavy, 2, "attached_chain");
   return w;

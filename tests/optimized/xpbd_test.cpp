@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <cstring>
 #include <fstream>
 #include <limits>
@@ -907,6 +908,48 @@ double com_y(const SoftBodyWorld& w, const SimState& s, int b) {
   return y / m;
 }
 
+// Whether every particle of body b has velocity exactly 0 (asleep).
+bool still(const SoftBodyWorld& w, const SimState& s, int b) {
+  const SoftBodyRange& r = w.bodies[static_cast<std::size_t>(b)];
+  for (int i = r.vertex_begin; i < r.vertex_end; ++i)
+    if (!s.v[static_cast<std::size_t>(i)].isZero(0)) return false;
+  return true;
+}
+
+// The world of bunny_on_slab_world (the bunny dropped from 1.5 m, damping 5/s, sleep below 1 cm/s
+// for 10 frames) stepped 240 frames: the first frame the slab (body 0) is still, the first after it
+// that it moves again (−1: none), and the bunny's lift over the slab at the end, with sleeping and
+// without. `each` sees every frame's state.
+struct SleepAndWake {
+  int asleep_at = -1, woken_at = -1;
+  double lift = 0, lift_awake = 0;
+};
+SleepAndWake sleep_and_wake(const SoftBodyWorld& w, const std::function<void(int, const SimState&)>& each) {
+  SleepAndWake r;
+  auto sim = opt::make_optimized_simulation(w);
+  for (int f = 1; f <= 240; ++f) {
+    sim->step_frame();
+    each(f, sim->state());
+    const bool slab = still(w, sim->state(), 0);
+    if (slab && r.asleep_at < 0) r.asleep_at = f;
+    if (!slab && r.asleep_at > 0 && r.woken_at < 0) r.woken_at = f;
+  }
+  SoftBodyWorld awake = w;
+  awake.physics.sleep_speed = 0;
+  auto sim2 = opt::make_optimized_simulation(awake);
+  for (int f = 0; f < 240; ++f) sim2->step_frame();
+  r.lift = com_y(w, sim->state(), 1) - com_y(w, sim->state(), 0);
+  r.lift_awake = com_y(w, sim2->state(), 1) - com_y(w, sim2->state(), 0);
+  return r;
+}
+SoftBodyWorld sleepy_bunny_over_a_slab() {
+  SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 1.5);
+  w.physics.damping = 5;
+  w.physics.sleep_speed = 1e-2;
+  w.physics.sleep_frames = 10;
+  return w;
+}
+
 }  // namespace
 
 // The same bits for 1, 2 and 8 threads with bodies in contact (the contact pass is serial, in body
@@ -1030,35 +1073,12 @@ TEST(XpbdBodies, ContactSearchGivesTheReferenceSearchsBits) {
 // longer 0), and the bunny ends resting on it as without sleeping (lift within 1 cm of the run
 // with sleeping off). Measured: asleep at frame 13, woken at frame 58, lift 0.4352 m both ways.
 TEST(XpbdBodies, SleepingBodyIsWokenByAContact) {
-  SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 1.5);
-  w.physics.damping = 5;
-  w.physics.sleep_speed = 1e-2;
-  w.physics.sleep_frames = 10;
-  const SoftBodyRange bottom = w.bodies[0];
-  auto bottom_still = [&](const SimState& s) {
-    for (int i = bottom.vertex_begin; i < bottom.vertex_end; ++i)
-      if (!s.v[static_cast<std::size_t>(i)].isZero(0)) return false;
-    return true;
-  };
-  auto sim = opt::make_optimized_simulation(w);
-  int asleep_at = -1, woken_at = -1;
-  for (int f = 1; f <= 240; ++f) {
-    sim->step_frame();
-    const bool still = bottom_still(sim->state());
-    if (still && asleep_at < 0) asleep_at = f;
-    if (!still && asleep_at > 0 && woken_at < 0) woken_at = f;
-  }
-  EXPECT_GT(asleep_at, 0) << "the bottom bunny should fall asleep";
-  EXPECT_GT(woken_at, asleep_at) << "and be woken by the top one";
-  SoftBodyWorld awake = w;
-  awake.physics.sleep_speed = 0;
-  auto sim2 = opt::make_optimized_simulation(awake);
-  for (int f = 0; f < 240; ++f) sim2->step_frame();
-  const double lift = com_y(w, sim->state(), 1) - com_y(w, sim->state(), 0);
-  const double lift_awake = com_y(w, sim2->state(), 1) - com_y(w, sim2->state(), 0);
-  EXPECT_NEAR(lift, lift_awake, 0.01);
-  std::printf("sleep: asleep at frame %d, woken at frame %d; lift %.4f m (never sleeping: %.4f m)\n", asleep_at, woken_at,
-              lift, lift_awake);
+  const SleepAndWake r = sleep_and_wake(sleepy_bunny_over_a_slab(), [](int, const SimState&) {});
+  EXPECT_GT(r.asleep_at, 0) << "the bottom bunny should fall asleep";
+  EXPECT_GT(r.woken_at, r.asleep_at) << "and be woken by the top one";
+  EXPECT_NEAR(r.lift, r.lift_awake, 0.01);
+  std::printf("sleep: asleep at frame %d, woken at frame %d; lift %.4f m (never sleeping: %.4f m)\n", r.asleep_at, r.woken_at,
+              r.lift, r.lift_awake);
 }
 
 // The attached tet of XpbdPhysics.AttachedTetHangsByAlphaMG in float: its sag α m g is carried by
@@ -1155,10 +1175,7 @@ TEST(XpbdTwin, AttachedBodiesSleepTogether) {
 // without sleeping (lift within 1 cm, as SleepingBodyIsWokenByAContact). Before tie groups slept,
 // the block and the slab never did. Measured: asleep at frame 13, woken at 58, lift 0.4356 m.
 TEST(XpbdBodies, TiedBodiesSleepAndWakeTogether) {
-  SoftBodyWorld w = conform::bunny_on_slab_world(kBunny, 1.5);
-  w.physics.damping = 5;
-  w.physics.sleep_speed = 1e-2;
-  w.physics.sleep_frames = 10;
+  SoftBodyWorld w = sleepy_bunny_over_a_slab();
   Body block;
   block.mesh = "block";
   block.translate = Vec3d(0.4, 0.15, 0.4);  // y in [0.05, 0.15]: inside the slab (x, z in [-0.6, 0.6], y in [0, 0.2])
@@ -1172,35 +1189,19 @@ TEST(XpbdBodies, TiedBodiesSleepAndWakeTogether) {
   add_body(w, grid_tet_mesh(1, 1, 1, 0.1), block, "/bodies/2");
   attach(w, block, 2, "tied block");
   ASSERT_EQ(w.attachments.size(), 8u);
-  auto still = [&](const SimState& s, int body) {
-    for (int i = w.bodies[static_cast<std::size_t>(body)].vertex_begin; i < w.bodies[static_cast<std::size_t>(body)].vertex_end; ++i)
-      if (!s.v[static_cast<std::size_t>(i)].isZero(0)) return false;
-    return true;
-  };
-  auto sim = opt::make_optimized_simulation(w);
-  int asleep_at = -1, woken_at = -1;
-  for (int f = 1; f <= 240; ++f) {
-    sim->step_frame();
-    const bool slab = still(sim->state(), 0), tied = still(sim->state(), 2);
-    ASSERT_EQ(slab, tied) << "frame " << f << ": the slab " << (slab ? "still" : "moving") << ", the block tied to it "
+  const SleepAndWake r = sleep_and_wake(w, [&](int f, const SimState& s) {
+    const bool slab = still(w, s, 0), tied = still(w, s, 2);
+    EXPECT_EQ(slab, tied) << "frame " << f << ": the slab " << (slab ? "still" : "moving") << ", the block tied to it "
                           << (tied ? "still" : "moving");
-    if (slab && asleep_at < 0) asleep_at = f;
-    if (!slab && asleep_at > 0 && woken_at < 0) woken_at = f;
-  }
-  EXPECT_GT(asleep_at, 0) << "the slab and its block should fall asleep";
-  EXPECT_GT(woken_at, asleep_at) << "and be woken by the bunny";
-  SoftBodyWorld awake = w;
-  awake.physics.sleep_speed = 0;
-  auto sim2 = opt::make_optimized_simulation(awake);
-  for (int f = 0; f < 240; ++f) sim2->step_frame();
-  const double lift = com_y(w, sim->state(), 1) - com_y(w, sim->state(), 0);
-  const double lift_awake = com_y(w, sim2->state(), 1) - com_y(w, sim2->state(), 0);
-  EXPECT_NEAR(lift, lift_awake, 0.01);
-  std::printf("tied sleep: asleep at frame %d, woken at frame %d; lift %.4f m (never sleeping: %.4f m)\n", asleep_at, woken_at,
-              lift, lift_awake);
+  });
+  EXPECT_GT(r.asleep_at, 0) << "the slab and its block should fall asleep";
+  EXPECT_GT(r.woken_at, r.asleep_at) << "and be woken by the bunny";
+  EXPECT_NEAR(r.lift, r.lift_awake, 0.01);
+  std::printf("tied sleep: asleep at frame %d, woken at frame %d; lift %.4f m (never sleeping: %.4f m)\n", r.asleep_at, r.woken_at,
+              r.lift, r.lift_awake);
   // The group's wake comes after the pass's parallel rounds: 1, 2 and 8 threads give the same bits
   // through the sleep and the wake.
-  same_bits_on_1_2_and_8_threads(w, woken_at + 2);
+  same_bits_on_1_2_and_8_threads(w, r.woken_at + 2);
 }
 
 // An island of bodies of 2048 tets or more steps them in parallel (step_island; smaller ones one
