@@ -855,8 +855,6 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     p_.vz[i] = static_cast<float>(w.v[i].z());
     p_.w[i] = static_cast<float>(w.inv_mass[i]);
   }
-  if (n >= static_cast<std::size_t>(std::numeric_limits<int>::max() / 4))
-    throw std::invalid_argument("optimized xpbd: " + std::to_string(n) + " particles: more than its int offsets address");
   // The sweeps' q (Particles::q): each body's region from a multiple of 4 particles (64 bytes),
   // its dummy on the line after its particles, the next body on the line after that.
   const std::vector<BodyOrder> orders = plan(w);
@@ -866,7 +864,7 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     q_start[k] = q_end;
     q_end += (static_cast<std::size_t>(orders[k].v_end - orders[k].v_begin) + 3) / 4 * 4 + 4;
   }
-  if (q_end >= static_cast<std::size_t>(std::numeric_limits<int>::max() / 4))
+  if (std::max(n, q_end) >= static_cast<std::size_t>(std::numeric_limits<int>::max() / 4))
     throw std::invalid_argument("optimized xpbd: " + std::to_string(n) + " particles: more than its int offsets address");
   p_.q.assign(4 * q_end + 16, 0.0f);
   p_.q_align = (64 - reinterpret_cast<std::uintptr_t>(p_.q.data()) % 64) % 64 / sizeof(float);
