@@ -6,6 +6,7 @@
 // it, compares the metric with the tolerance, and records PASS, FAIL or SKIP (with the reason).
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <map>
 #include <memory>
@@ -191,6 +192,9 @@ double attached_tet_corner_mass();
 // below body 0, body 2 α ratio m g below body 1 (tests/reference/xpbd_direct_test.cpp,
 // HeavyTetHungFromALightOneHangsByAlphaMG).
 SoftBodyWorld attached_chain_world(double alpha, double ratio);
+// Its corners' offsets in state s: [4 b + k] is corner k of body b + 1 less the same corner of body
+// b (b = 0, 1), to be compared with (0, −sag_b, 0).
+std::array<Vec3d, 8> attached_chain_offsets(const SimState& s);
 
 // One render case on every selected render backend (the truth is rendered once per case).
 std::vector<Result> run_render_case(const Case& c, const std::vector<const RenderBackend*>& backends,

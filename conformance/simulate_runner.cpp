@@ -392,12 +392,11 @@ double measure(const std::string& name, const Scenario& s, Simulation& sim) {
     const double alpha = w.attachments[0].compliance, m = attached_tet_corner_mass(), ratio = 1e6;
     const double sag[2] = {alpha * (1 + ratio) * m * kG, alpha * ratio * m * kG};  // body 1 below 0, body 2 below 1
     double worst = 0;
-    for (std::size_t b = 0; b < 2; ++b)
-      for (std::size_t k = 0; k < 4; ++k) {
-        const Vec3d d = sim.state().x[4 * (b + 1) + k] - sim.state().x[4 * b + k];
-        if (!d.allFinite()) return kInf;
-        worst = std::max(worst, (d - Vec3d(0, -sag[b], 0)).norm() / sag[b]);
-      }
+    const std::array<Vec3d, 8> d = attached_chain_offsets(sim.state());
+    for (std::size_t j = 0; j < 8; ++j) {
+      if (!d[j].allFinite()) return kInf;
+      worst = std::max(worst, (d[j] - Vec3d(0, -sag[j / 4], 0)).norm() / sag[j / 4]);
+    }
     return worst;
   }
   if (name == "block_static_friction") {
@@ -578,6 +577,13 @@ SoftBodyWorld attached_tet_world(double alpha) {
 }
 
 double attached_tet_corner_mass() { return 1000 * (0.1 * 0.1 * 0.1 / 6) / 4; }
+
+std::array<Vec3d, 8> attached_chain_offsets(const SimState& s) {
+  std::array<Vec3d, 8> d;
+  for (std::size_t b = 0; b < 2; ++b)
+    for (std::size_t k = 0; k < 4; ++k) d[4 * b + k] = s.x[4 * (b + 1) + k] - s.x[4 * b + k];
+  return d;
+}
 
 SoftBodyWorld attached_chain_world(double alpha, double ratio) {
   SoftBodyWorld w = attached_tet_world(alpha);

@@ -511,11 +511,7 @@ TEST(XpbdDirect, HeavyTetHungFromALightOneHangsByAlphaMG) {
   auto offsets = [&](const SoftBodyWorld& world) {
     ref::ReferenceSimulation sim(world);
     for (int f = 0; f < 600; ++f) sim.step_frame();
-    const SimState s = sim.state();
-    std::array<Vec3d, 8> d;
-    for (std::size_t b = 0; b < 2; ++b)
-      for (std::size_t k = 0; k < 4; ++k) d[4 * b + k] = s.x[4 * (b + 1) + k] - s.x[4 * b + k];
-    return d;
+    return conform::attached_chain_offsets(sim.state());
   };
   const std::array<Vec3d, 8> got = offsets(direct(w));
   double worst = 0;
@@ -622,11 +618,9 @@ RC_GTEST_PROP(XpbdDirect, AttachedChainSettlesAtItsClosedFormForAnyMassRatio, ()
   ref::ReferenceSimulation sim(w);
   for (int f = 0; f < 120; ++f) sim.step_frame();
   RC_ASSERT(sim.trouble().empty());
-  const SimState st = sim.state();
-  for (std::size_t b = 0; b < 2; ++b)
-    for (std::size_t k = 0; k < 4; ++k) {
-      const Vec3d d = st.x[4 * (b + 1) + k] - st.x[4 * b + k];
-      RC_LOG() << "body " << b + 1 << " corner " << k << ": " << d.transpose() << " against sag " << sag[b] << "\n";
-      RC_ASSERT((d - Vec3d(0, -sag[b], 0)).norm() <= 1e-9 + 1e-6 * sag[b]);
-    }
+  const std::array<Vec3d, 8> d = conform::attached_chain_offsets(sim.state());
+  for (std::size_t j = 0; j < 8; ++j) {
+    RC_LOG() << "body " << j / 4 + 1 << " corner " << j % 4 << ": " << d[j].transpose() << " against sag " << sag[j / 4] << "\n";
+    RC_ASSERT((d[j] - Vec3d(0, -sag[j / 4], 0)).norm() <= 1e-9 + 1e-6 * sag[j / 4]);
+  }
 }
