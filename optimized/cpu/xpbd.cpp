@@ -73,6 +73,15 @@ using simd::F8;
 using simd::kLanes;
 constexpr float kInfF = std::numeric_limits<float>::infinity();
 constexpr std::size_t kPadFrom = 4;
+// The room left between two bodies' particles in the per-particle arrays (slots) and in the
+// sweeps' q (particles), so that two bodies stepped at once on two cores neither share a cache line
+// nor sit close enough for one core's prefetches to take the other's lines: 256 slots (1 KiB of a
+// float array) and 64 particles of q (1 KiB), or the body's own size where it is smaller (so the
+// room at most doubles a small body's arrays). BM_XpbdOptimized/2, medians of 20 (gaps in slots,
+// q particles): 1 line each (16, 4) 0.149 ms; (16, 64) 0.126; (64, 64) 0.121; (128, 64) 0.110;
+// (256, 16) 0.117-0.119; (256, 64) 0.103-0.104; (1024, 1024) 0.102; one bunny alone 0.095.
+constexpr std::size_t kSlotGap = 256, kQGap = 64;
+std::size_t gap_for(std::size_t particles, std::size_t most) { return std::min(most, (particles + 15) / 16 * 16); }
 // Body origins are multiples of this (m): a world moved by a multiple of it steps with the same
 // bits relative to its bodies' origins (test XpbdTwin.TranslatedWorldStepsTheSameBits).
 constexpr double kOriginGrid = 1.0 / 1024;
@@ -260,7 +269,8 @@ inline V3<T> cross(const V3<T>& a, const V3<T>& b) {
   return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }
 
-// Particle storage, float SoA.
+// Particle storage, float SoA, indexed by slot (OptimizedSimulation::slot_of_: each body's
+// particles in world order, with room between bodies, kSlotGap).
 struct Particles {
   std::vector<float> x, y, z, px, py, pz, vx, vy, vz, w;
   // The positions during the sweeps, (x, y, z, 0) per particle: each body's in a region of its own
@@ -269,6 +279,7 @@ struct Particles {
   // (adjacent bodies did: a body's last particles and the next one's first, and one dummy for
   // all). BM_XpbdOptimized/2, A/B alternated twice, medians of 5: 0.178 / 0.172 → 0.152 / 0.150
   // ms; /4 0.221 / 0.220 → 0.210 / 0.210; /1 and /10 unchanged. The same bits (addresses only).
+  // The bodies' regions are now also apart by the room of kQGap.
   std::vector<float> q;
   std::size_t q_align = 0;  // floats from q.data() to the first 64-byte boundary
   float* q_at(std::size_t particle) { return q.data() + q_align + 4 * particle; }
@@ -525,9 +536,11 @@ void solve_colours_avx512(float* q, EdgeSoA& edges, TetSoA& tets, float inv_h2, 
 bool cpu_has_avx512() { return false; }
 #endif
 
-struct Body {
+struct alignas(64) Body {
   int index = 0;  // in the world's bodies
-  int v_begin = 0, v_end = 0;
+  // Its particles' slots in the per-particle arrays, [v_begin, v_end), and the world index of its
+  // first particle less v_begin: world index = slot − shift (OptimizedSimulation::slot_of_).
+  int v_begin = 0, v_end = 0, shift = 0;
   std::size_t q_start = 0;  // its region in the sweeps' q, in particles (Particles::q)
   // The body's origin (world, m): its particles' float positions are held relative to it
   // (world = o + x), so their rounding is that of the body's size, not of its distance from the
@@ -629,7 +642,7 @@ class OptimizedSimulation final : public Simulation {
   // contact frame (each attachment's five particles converted from float and rounded back).
   void attachment_pass(const std::vector<int>& island, bool first_sweep);
   struct Tie {  // an attachment (core/xpbd.h), with its particles' bodies and inverse masses
-    int p, body_p, body_q;
+    int p, body_p, body_q;  // p and corner: slots
     std::array<int, 4> corner;
     std::array<double, 4> weight, w_corner;
     double w_p, compliance;
@@ -654,6 +667,7 @@ class OptimizedSimulation final : public Simulation {
   const Physics ph_;
   const float h_;
   Particles p_;
+  std::vector<int> slot_of_;  // world particle index -> its slot in p_ and the per-particle arrays below
   std::vector<Body> bodies_;
   // Contacts, per particle.
   std::vector<char> active_, touched_;
@@ -845,43 +859,56 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
       avx512_(opts.avx512 && avx512_sweeps_available()), lockstep_all_(opts.lockstep_all),
       reference_contact_search_(opts.reference_contact_search) {
   const std::size_t n = w.x.size();
-  for (auto* a : {&p_.x, &p_.y, &p_.z, &p_.px, &p_.py, &p_.pz, &p_.vx, &p_.vy, &p_.vz, &p_.w}) a->resize(n);
+  const std::vector<BodyOrder> orders = plan(w);
+  // The per-particle arrays' slots: each body's particles in world order, then room (gap_for) before
+  // the next body's, then any particle in no body (slot_of_).
+  slot_of_.assign(n, -1);
+  std::size_t n_slots = 0;
+  for (std::size_t k = 0; k < orders.size(); ++k) {
+    const BodyOrder& o = orders[k];
+    for (int i = o.v_begin; i < o.v_end; ++i) slot_of_[static_cast<std::size_t>(i)] = static_cast<int>(n_slots++);
+    n_slots += gap_for(static_cast<std::size_t>(o.v_end - o.v_begin), kSlotGap);
+  }
+  for (std::size_t i = 0; i < n; ++i)
+    if (slot_of_[i] < 0) slot_of_[i] = static_cast<int>(n_slots++);
+  for (auto* a : {&p_.x, &p_.y, &p_.z, &p_.px, &p_.py, &p_.pz, &p_.vx, &p_.vy, &p_.vz, &p_.w}) a->assign(n_slots, 0.0f);
   for (std::size_t i = 0; i < n; ++i) {
-    p_.x[i] = static_cast<float>(w.x[i].x());
-    p_.y[i] = static_cast<float>(w.x[i].y());
-    p_.z[i] = static_cast<float>(w.x[i].z());
-    p_.vx[i] = static_cast<float>(w.v[i].x());
-    p_.vy[i] = static_cast<float>(w.v[i].y());
-    p_.vz[i] = static_cast<float>(w.v[i].z());
-    p_.w[i] = static_cast<float>(w.inv_mass[i]);
+    const auto k = static_cast<std::size_t>(slot_of_[i]);
+    p_.x[k] = static_cast<float>(w.x[i].x());
+    p_.y[k] = static_cast<float>(w.x[i].y());
+    p_.z[k] = static_cast<float>(w.x[i].z());
+    p_.vx[k] = static_cast<float>(w.v[i].x());
+    p_.vy[k] = static_cast<float>(w.v[i].y());
+    p_.vz[k] = static_cast<float>(w.v[i].z());
+    p_.w[k] = static_cast<float>(w.inv_mass[i]);
   }
   // The sweeps' q (Particles::q): each body's region from a multiple of 4 particles (64 bytes),
-  // its dummy on the line after its particles, the next body on the line after that.
-  const std::vector<BodyOrder> orders = plan(w);
+  // its dummy on the line after its particles, the next body after the room gap_for leaves.
   std::vector<std::size_t> q_start(orders.size());
   std::size_t q_end = 0;
   for (std::size_t k = 0; k < orders.size(); ++k) {
     q_start[k] = q_end;
-    q_end += (static_cast<std::size_t>(orders[k].v_end - orders[k].v_begin) + 3) / 4 * 4 + 4;
+    const auto count = static_cast<std::size_t>(orders[k].v_end - orders[k].v_begin);
+    q_end += (count + 3) / 4 * 4 + 4 + (k + 1 < orders.size() ? gap_for(count, kQGap) : 0);
   }
-  if (std::max(n, q_end) >= static_cast<std::size_t>(std::numeric_limits<int>::max() / 4))
+  if (std::max(n_slots, q_end) >= static_cast<std::size_t>(std::numeric_limits<int>::max() / 4))
     throw std::invalid_argument("optimized xpbd: " + std::to_string(n) + " particles: more than its int offsets address");
   p_.q.assign(4 * q_end + 16, 0.0f);
   p_.q_align = (64 - reinterpret_cast<std::uintptr_t>(p_.q.data()) % 64) % 64 / sizeof(float);
-  active_.assign(n, 0);
-  touched_.assign(n, 0);
-  nx_.assign(n, 0);
-  ny_.assign(n, 0);
-  nz_.assign(n, 0);
-  depth_.assign(n, 0);
-  ground_depth_.assign(n, 0);
-  sdf_depth_.assign(n, 0);
-  ground_friction_.assign(n, {0, 0, 0});
-  sdf_friction_.assign(n, {0, 0, 0});
-  sdf_nx_.assign(n, 0);
-  sdf_ny_.assign(n, 0);
-  sdf_nz_.assign(n, 0);
-  sdf_hit_.assign(n, 0);
+  active_.assign(n_slots, 0);
+  touched_.assign(n, 0);  // world-indexed (the body pass writes it)
+  nx_.assign(n_slots, 0);
+  ny_.assign(n_slots, 0);
+  nz_.assign(n_slots, 0);
+  depth_.assign(n_slots, 0);
+  ground_depth_.assign(n_slots, 0);
+  sdf_depth_.assign(n_slots, 0);
+  ground_friction_.assign(n_slots, {0, 0, 0});
+  sdf_friction_.assign(n_slots, {0, 0, 0});
+  sdf_nx_.assign(n_slots, 0);
+  sdf_ny_.assign(n_slots, 0);
+  sdf_nz_.assign(n_slots, 0);
+  sdf_hit_.assign(n_slots, 0);
   const double h = w.physics.dt / w.physics.substeps;
   const std::vector<std::array<int, 6>> tet_edges = tet_edge_indices(w);
   // Each active edge's slot in its body's EdgeSoA (−1: inactive). One array for every body: a
@@ -889,8 +916,9 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
   std::vector<int> slot_of_edge(w.edges.size(), -1);
   for (const BodyOrder& o : orders) {
     Body b;
-    b.v_begin = o.v_begin;
-    b.v_end = o.v_end;
+    b.v_begin = o.v_begin == o.v_end ? 0 : slot_of_[static_cast<std::size_t>(o.v_begin)];
+    b.v_end = b.v_begin + (o.v_end - o.v_begin);
+    b.shift = b.v_begin - o.v_begin;
     b.q_start = q_start[bodies_.size()];
     b.mu_s = static_cast<float>(o.mu_s);
     b.mu_d = static_cast<float>(o.mu_d);
@@ -912,8 +940,8 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
         b.edges.b.push_back(4 * (w.edges[u][1] - local));
         b.edges.rest.push_back(static_cast<float>(w.edge_rest[u]));
         b.edges.alpha.push_back(static_cast<float>(w.edge_compliance[u] / (h * h)));
-        b.edges.wa.push_back(p_.w[static_cast<std::size_t>(w.edges[u][0])]);
-        b.edges.wb.push_back(p_.w[static_cast<std::size_t>(w.edges[u][1])]);
+        b.edges.wa.push_back(static_cast<float>(w.inv_mass[static_cast<std::size_t>(w.edges[u][0])]));
+        b.edges.wb.push_back(static_cast<float>(w.inv_mass[static_cast<std::size_t>(w.edges[u][1])]));
       }
       for (std::size_t k = pad(ce - cb); k > 0; --k) {  // l = 0: skipped as coincident
         b.edges.a.push_back(4 * dummy);
@@ -937,7 +965,7 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
         b.tets.i1.push_back(4 * (w.tets[u][1] - local));
         b.tets.i2.push_back(4 * (w.tets[u][2] - local));
         b.tets.i3.push_back(4 * (w.tets[u][3] - local));
-        for (int q = 0; q < 4; ++q) b.tets.w[q].push_back(p_.w[static_cast<std::size_t>(w.tets[u][static_cast<std::size_t>(q)])]);
+        for (int q = 0; q < 4; ++q) b.tets.w[q].push_back(static_cast<float>(w.inv_mass[static_cast<std::size_t>(w.tets[u][static_cast<std::size_t>(q)])]));
         b.tets.rest.push_back(static_cast<float>(w.tet_rest_volume[u]));
         const bool nh = w.nh_mu[u] > 0;
         std::array<int, 6> slots;
@@ -981,13 +1009,13 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     b.index = static_cast<int>(bodies_.size());
     for (std::size_t m = 0; m < w.pin_motions.size(); ++m)
       for (int i : w.pin_motions[m].particles)
-        if (i >= b.v_begin && i < b.v_end) b.driven.push_back({i, static_cast<int>(m), w.x[static_cast<std::size_t>(i)]});
+        if (i >= o.v_begin && i < o.v_end) b.driven.push_back({i + b.shift, static_cast<int>(m), w.x[static_cast<std::size_t>(i)]});
     bodies_.push_back(std::move(b));
   }
   // Each body's origin: its box's centre rounded to kOriginGrid (a body of no particle keeps 0).
   for (Body& b : bodies_) {
     Aabb box;
-    for (int i = b.v_begin; i < b.v_end; ++i) box.extend(w.x[static_cast<std::size_t>(i)]);
+    for (int i = b.v_begin; i < b.v_end; ++i) box.extend(w.x[static_cast<std::size_t>(i - b.shift)]);
     set_origin(b, box.empty() ? Vec3d::Zero() : Vec3d(on_grid(box.center().x()), on_grid(box.center().y()), on_grid(box.center().z())),
                &w.x);
   }
@@ -996,13 +1024,14 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
   for (const Attachment& a : w.attachments) {
     auto body_of = [&](int i) {
       for (const Body& b : bodies_)
-        if (i >= b.v_begin && i < b.v_end) return b.index;
+        if (i >= b.v_begin - b.shift && i < b.v_end - b.shift) return b.index;
       throw std::invalid_argument("optimized xpbd: an attachment's particle is in no body");
     };
-    Tie t{a.particle, body_of(a.particle), body_of(a.corner[0]), a.corner, a.weight, {}, w.inv_mass[static_cast<std::size_t>(a.particle)],
-          a.compliance};
+    Tie t{slot_of_[static_cast<std::size_t>(a.particle)], body_of(a.particle), body_of(a.corner[0]), {}, a.weight, {},
+          w.inv_mass[static_cast<std::size_t>(a.particle)], a.compliance};
     for (std::size_t k = 0; k < 4; ++k) {
       if (body_of(a.corner[k]) != t.body_q) throw std::invalid_argument("optimized xpbd: an attachment's tet spans two bodies");
+      t.corner[k] = slot_of_[static_cast<std::size_t>(a.corner[k])];
       t.w_corner[k] = w.inv_mass[static_cast<std::size_t>(a.corner[k])];
     }
     if (t.body_p == t.body_q) throw std::invalid_argument("optimized xpbd: an attachment ties a body to itself");
@@ -1030,7 +1059,7 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
     wd_.resize(n);
     loaded_.assign(bodies_.size(), 0);
     held_.resize(bodies_.size());
-    for (std::size_t i = 0; i < n; ++i) wd_[i] = p_.w[i];
+    for (std::size_t i = 0; i < n; ++i) wd_[i] = static_cast<float>(w.inv_mass[i]);
   }
   if (w.sdf) {
     has_sdf_ = true;
@@ -1066,7 +1095,7 @@ OptimizedSimulation::OptimizedSimulation(const SoftBodyWorld& w, const Optimized
 
 void OptimizedSimulation::set_origin(Body& b, const Vec3d& o, const std::vector<Vec3d>* x_world) {
   for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
-    const Vec3d x = x_world ? (*x_world)[i] : world(b, i);
+    const Vec3d x = x_world ? (*x_world)[i - static_cast<std::size_t>(b.shift)] : world(b, i);
     p_.x[i] = static_cast<float>(x.x() - o.x());
     p_.y[i] = static_cast<float>(x.y() - o.y());
     p_.z[i] = static_cast<float>(x.z() - o.z());
@@ -1585,7 +1614,7 @@ void OptimizedSimulation::substep_velocities(Body& b) {
           continue;
         }
         for (int l = 0; l < kLanes; ++l)
-          if (act >> l & 1) touched_[i + static_cast<std::size_t>(l)] = 1;
+          if (act >> l & 1) touched_[i + static_cast<std::size_t>(l) - static_cast<std::size_t>(b.shift)] = 1;
         const F8 nx = F8::load(&nx_[i]), ny = F8::load(&ny_[i]), nz = F8::load(&nz_[i]);
         const F8 vn = vx * nx + vy * ny + vz * nz;
         const simd::M8 remove = simd::from_bits(act) && (vn < zero);
@@ -1603,7 +1632,7 @@ void OptimizedSimulation::substep_velocities(Body& b) {
     if (collide)
       for (i = rest; i < hi; ++i) {
         if (!active_[i]) continue;
-        touched_[i] = 1;
+        touched_[i - static_cast<std::size_t>(b.shift)] = 1;
         const float vn = p_.vx[i] * nx_[i] + p_.vy[i] * ny_[i] + p_.vz[i] * nz_[i];
         if (vn < 0) {  // restitution 0 (friction acted on the positions, kinetic_friction)
           p_.vx[i] -= vn * nx_[i];
@@ -1757,18 +1786,20 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
     if (loaded_[static_cast<std::size_t>(k)]) return;
     const Body& b = bodies_[static_cast<std::size_t>(k)];
     for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
-      xd_[i] = framed(b, i);
-      xpd_[i] = framed(b, p_.px[i], p_.py[i], p_.pz[i]);  // the substep's start, for friction
+      const std::size_t j = i - static_cast<std::size_t>(b.shift);  // xd_, xpd_: world-indexed
+      xd_[j] = framed(b, i);
+      xpd_[j] = framed(b, p_.px[i], p_.py[i], p_.pz[i]);  // the substep's start, for friction
     }
     loaded_[static_cast<std::size_t>(k)] = 1;
   };
   auto store = [&](const Body& b) {
     const Vec3d o = offset(b);
     for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
-      p_.x[i] = static_cast<float>(xd_[i].x() - o.x());
-      p_.y[i] = static_cast<float>(xd_[i].y() - o.y());
-      p_.z[i] = static_cast<float>(xd_[i].z() - o.z());
-      xd_[i] = framed(b, i);
+      const std::size_t j = i - static_cast<std::size_t>(b.shift);
+      p_.x[i] = static_cast<float>(xd_[j].x() - o.x());
+      p_.y[i] = static_cast<float>(xd_[j].y() - o.y());
+      p_.z[i] = static_cast<float>(xd_[j].z() - o.z());
+      xd_[j] = framed(b, i);
     }
   };
   // Its previous positions were set before the push (below), so the push enters its velocity.
@@ -1790,7 +1821,7 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
     if (!region.empty())
       for (std::size_t k = 0; k < body_contacts_->boundary_vertices(a).size() && !any; ++k) {
         const auto u = static_cast<std::size_t>(body_contacts_->boundary_vertices(a)[k]);
-        any = region.contains(framed(A, u));
+        any = region.contains(framed(A, u + static_cast<std::size_t>(A.shift)));
       }
     if (!any) return;
     if (!holds) held = held_[static_cast<std::size_t>(a)].try_emplace(c).first;  // only this pair's task touches held_[a]
@@ -1874,7 +1905,12 @@ void OptimizedSimulation::wake_tie_groups(const std::vector<int>& which) {
 
 void OptimizedSimulation::step_frame() {
   std::fill(touched_.begin(), touched_.end(), 0);
-  tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) { recentre(bodies_[k]); });
+  // Recentring first where the islands are measured (body contacts); otherwise in the task that
+  // steps the body (below), so that a body's particles are read by no other thread than the one
+  // that steps it: BM_XpbdOptimized/4 0.218 / 0.219 -> 0.207 / 0.210 ms, /10 0.532 / 0.531 ->
+  // 0.514 / 0.514 ms (alternated, medians of 7). A body's recentring reads and writes only its
+  // own particles, so where it runs changes no bit.
+  if (body_contacts_) tbb::parallel_for(std::size_t{0}, bodies_.size(), [&](std::size_t k) { recentre(bodies_[k]); });
   // The bodies that cannot touch another this frame step their whole frame as one task each (a
   // body's substeps read and write only its own particles); each island of those that may touch
   // one (islands_that_may_meet) steps its frame as one task, substep by substep with the body
@@ -1898,8 +1934,15 @@ void OptimizedSimulation::step_frame() {
     for (std::size_t k = 0; k < bodies_.size(); ++k)
       if (!in_island[k] && !bodies_[k].asleep) alone.push_back(k);
     tbb::parallel_for(std::size_t{0}, alone.size() + islands.size(), [&](std::size_t j) {
-      if (j < alone.size()) step_body(bodies_[alone[j]]);
-      else step_island(islands[j - alone.size()]);
+      if (j < alone.size()) {
+        Body& b = bodies_[alone[j]];
+        if (!body_contacts_) recentre(b);
+        step_body(b);
+        return;
+      }
+      if (!body_contacts_)
+        for (int k : islands[j - alone.size()]) recentre(bodies_[static_cast<std::size_t>(k)]);
+      step_island(islands[j - alone.size()]);
     });
   };
   // With body contacts, unless every body already steps in one island, the frame's start is kept
@@ -1991,13 +2034,17 @@ void OptimizedSimulation::step_frame() {
 
 SimState OptimizedSimulation::state() const {
   SimState s;
-  const std::size_t n = p_.x.size();
+  const std::size_t n = slot_of_.size();
   s.x.resize(n);
   s.v.resize(n);
-  for (std::size_t i = 0; i < n; ++i) s.v[i] = Vec3d(p_.vx[i], p_.vy[i], p_.vz[i]);
-  for (std::size_t i = 0; i < n; ++i) s.x[i] = Vec3d(p_.x[i], p_.y[i], p_.z[i]);  // a particle in no body
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(slot_of_[i]);
+    s.v[i] = Vec3d(p_.vx[k], p_.vy[k], p_.vz[k]);
+    s.x[i] = Vec3d(p_.x[k], p_.y[k], p_.z[k]);  // a particle in no body
+  }
   for (const Body& b : bodies_)
-    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) s.x[i] = world(b, i);
+    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i)
+      s.x[i - static_cast<std::size_t>(b.shift)] = world(b, i);
   s.contacts = contacts_;
   return s;
 }

@@ -203,6 +203,90 @@ TEST(XpbdTwin, BitwiseSameForAnyThreadCount) {
   std::printf("inverted tets after 16 frames: %d\n", diagnose(w, results[0], 16, 16 * w.physics.dt).inverted_tets);
 }
 
+// Without body contacts a body's steps read and write only its own particles, so in a world of
+// many it steps to the bits it steps to alone. The backend keeps each body's particles in slots of
+// its own, with room between bodies (kSlotGap, kQGap, at most the body's own size): here bodies of
+// 4, 27, 349 and 125 particles, two of them smaller than the room, and a body with a moving pin,
+// on 2 threads. A slot mapped to the wrong particle, or a body reading another's room, shows as
+// a difference from the body alone (or as a world order different from the scene's).
+TEST(XpbdTwin, EachBodyOfAWorldStepsToTheBitsItStepsToAlone) {
+  const SoftBodyWorld w1 = bunnies(1, false, 1, 0.5);
+  std::vector<SoftBodyWorld> alone;
+  std::vector<std::pair<TetMesh, Body>> parts;
+  Body tet;
+  tet.mesh = "tet";
+  tet.translate = Vec3d(-1.5, 0.4, 0);
+  tet.edge_compliance = 1e-6;
+  tet.volume_compliance = 0;
+  TetMesh one;
+  one.vertices = {Vec3d(0, 0, 0), Vec3d(0.1, 0, 0), Vec3d(0, 0.1, 0), Vec3d(0, 0, 0.1)};
+  one.tets = {{0, 1, 2, 3}};
+  parts.emplace_back(one, tet);
+  Body cube = tet;
+  cube.mesh = "cube";
+  cube.translate = Vec3d(-0.8, 0.5, 0.3);
+  parts.emplace_back(test::box_tets(2, 2, 2, 0.1), cube);
+  Body bunny = tet;
+  bunny.mesh = kBunny;
+  bunny.translate = Vec3d(0, 0.6, 0);
+  bunny.static_friction = 0.5;
+  bunny.dynamic_friction = 0.25;
+  parts.emplace_back(io::read_tetgen(kBunny), bunny);
+  Body soft = cube;
+  soft.translate = Vec3d(1.5, 0.3, 0);
+  soft.young_modulus = 1e5;
+  soft.poisson_ratio = 0.3;
+  parts.emplace_back(test::box_tets(4, 4, 4, 0.05), soft);
+  SoftBodyWorld all;
+  all.physics = w1.physics;
+  all.sdf = w1.sdf;
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    add_body(all, parts[k].first, parts[k].second, "/bodies/" + std::to_string(k));
+    SoftBodyWorld w;
+    w.physics = w1.physics;
+    w.sdf = w1.sdf;
+    add_body(w, parts[k].first, parts[k].second, "/bodies/0");
+    alone.push_back(w);
+  }
+  // The cube's first vertex on a pin that moves along x at 0.1 m/s.
+  auto pin = [](SoftBodyWorld& w, int particle) {
+    PinMotion m;
+    m.particles = {particle};
+    m.velocity = Vec3d(0.1, 0, 0);
+    w.pin_motions.push_back(m);
+    w.inv_mass[static_cast<std::size_t>(particle)] = 0;
+  };
+  pin(all, all.bodies[1].vertex_begin);
+  pin(alone[1], 0);
+  ASSERT_EQ(all.bodies[0].vertex_end - all.bodies[0].vertex_begin, 4);
+  ASSERT_EQ(all.bodies[1].vertex_end - all.bodies[1].vertex_begin, 27);
+  ASSERT_EQ(all.bodies[2].vertex_end - all.bodies[2].vertex_begin, 349);
+  ASSERT_EQ(all.bodies[3].vertex_end - all.bodies[3].vertex_begin, 125);
+  constexpr int kFrames = 40;
+  tbb::task_arena arena(2);
+  auto sim = opt::make_optimized_simulation(all);
+  arena.execute([&] {
+    for (int f = 0; f < kFrames; ++f) sim->step_frame();
+  });
+  const SimState s = sim->state();
+  int contacts = 0;
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    auto one_sim = opt::make_optimized_simulation(alone[k]);
+    for (int f = 0; f < kFrames; ++f) one_sim->step_frame();
+    SimState part = one_sim->state();
+    contacts += part.contacts;
+    const SoftBodyRange& r = all.bodies[k];
+    SimState mine;
+    mine.x.assign(s.x.begin() + r.vertex_begin, s.x.begin() + r.vertex_end);
+    mine.v.assign(s.v.begin() + r.vertex_begin, s.v.begin() + r.vertex_end);
+    mine.contacts = part.contacts;
+    EXPECT_TRUE(bitwise_equal(part, mine)) << "body " << k;
+    EXPECT_GT(max_difference(SimState{alone[k].x, alone[k].v, 0}, part), 0.05) << "body " << k << " moved";
+  }
+  EXPECT_EQ(s.contacts, contacts);
+  EXPECT_GT(contacts, 0);
+}
+
 // The reference's closed forms, in float. Chain: α g m N(N+1)/2 plus the one-sweep lag
 // g h² N(N−1)/2 (tests/reference/xpbd_test.cpp). In float the step that carries gravity,
 // x += h v with h v ≈ h² g = 2.7e-5 m, is rounded at |x| ≤ X = 1 m by up to u X = 6e-8 m, the
