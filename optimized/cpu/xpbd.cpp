@@ -48,6 +48,8 @@
 #include "optimized/cpu/xpbd.h"
 
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+#include <tbb/task_group.h>
 
 #include <algorithm>
 #include <atomic>
@@ -58,6 +60,7 @@
 #include <map>
 #include <numeric>
 #include <optional>
+#include <thread>
 
 #include "optimized/cpu/body_contact.h"
 #include "optimized/cpu/sdf_program.h"
@@ -634,7 +637,7 @@ class OptimizedSimulation final : public Simulation {
   void note_escape(const Body& b, const Aabb& box);
   void note_escape(const Body& b);
   // One frame of an island, substep by substep with the body pass after each sweep.
-  void step_island(const std::vector<int>& island);
+  void step_island(const std::vector<int>& island, bool helped);
   // The islands with the bodies that attachments tie together joined (and any such bodies that are
   // in none joined into one), in the order of their first body.
   void join_attached(std::vector<std::vector<int>>& islands) const;
@@ -1719,46 +1722,87 @@ void OptimizedSimulation::attachment_pass(const std::vector<int>& island, bool f
   }
 }
 
-void OptimizedSimulation::step_island(const std::vector<int>& island) {
-  // Small bodies one after the other: a fork–join over an island's bodies costs more than it
-  // saves below about 2048 tets a body (measured: two coarse bunnies tied by an attachment, one
-  // island on 2 threads, 0.35 ms a frame in parallel against 0.26 ms one after the other; two tied
-  // boxes of 3072 tets 0.56 against 0.59, of 7986 tets 1.13 against 1.50, of 24576 tets 3.2 against
-  // 5.6). Each body's work is its own, so the order changes no bit.
+void OptimizedSimulation::step_island(const std::vector<int>& island, bool helped) {
+  // The island's frame as a list of jobs in order: per substep s and sweep it, one job per body
+  // (its velocities of the substep before, where it = 0 and s > 0; its held contacts cleared and
+  // its predict, where it = 0; the sweep; its kinetic friction after the last sweep where no
+  // attachment comes between), then one job for what joins the bodies (the attachment pass and
+  // the body pass, and with attachments the kinetic friction after them); then a last job per body
+  // (its last velocities). Each job is numbered (a ticket), the jobs of one phase (a body phase,
+  // or a joining job alone) touch only their own body, and a job starts only when every job of the
+  // phases before it is done. Any number of threads may take tickets: one takes them all in order,
+  // which is the serial order, and the jobs of a phase commute, so the bits are those of the
+  // serial order for any thread count. Where the frame has fewer tasks than threads (`helped`:
+  // one island alone, say two tied bunnies), or the island's bodies are big (kParallelIslandTets
+  // tets a body and more), helper tasks take tickets too (up to one a thread or a body); each
+  // waits at each phase for the others (a spin: a fork–join per phase cost more than it saved
+  // below about 2048 tets a body).
+  // Whichever thread takes the lowest ticket not done has nothing to wait for, so there is no
+  // deadlock, and a helper that starts late finds no tickets left and returns.
   std::size_t tets = 0;
   for (int k : island) tets += bodies_[static_cast<std::size_t>(k)].tets.i0.size();
-  const bool serial = tets < kParallelIslandTets * island.size();
-  auto each = [&](auto&& f) {
-    if (serial) {
-      for (int k : island)
-        if (Body& b = bodies_[static_cast<std::size_t>(k)]; !b.asleep) f(b);
+  const bool ties = std::any_of(island.begin(), island.end(), [&](int k) { return bodies_[static_cast<std::size_t>(k)].attached; });
+  const auto S = static_cast<std::size_t>(ph_.substeps), K = static_cast<std::size_t>(ph_.iterations), nb = island.size();
+  const std::size_t round = nb + 1;  // the tickets of one sweep: nb body jobs, then the joining job
+  const std::size_t total = S * K * round + nb;
+  auto escaped = [&] { return watch_escape_ && escaped_.load(std::memory_order_relaxed); };  // the frame is stepped again
+  auto run = [&](std::size_t t) {
+    if (escaped()) return;
+    const std::size_t r = t / round, j = t % round;
+    if (r == S * K) {  // the last velocities
+      Body& b = bodies_[static_cast<std::size_t>(island[j])];
+      if (!b.asleep) substep_velocities(b);
       return;
     }
-    tbb::parallel_for(std::size_t{0}, island.size(), [&](std::size_t j) {
-      Body& b = bodies_[static_cast<std::size_t>(island[j])];
-      if (!b.asleep) f(b);
-    });
-  };
-  const bool ties = std::any_of(island.begin(), island.end(), [&](int k) { return bodies_[static_cast<std::size_t>(k)].attached; });
-  for (int s = 0; s < ph_.substeps; ++s) {
-    if (watch_escape_ && escaped_.load(std::memory_order_relaxed)) return;  // the frame is stepped again
-    if (body_contacts_)
-      for (int k : island) held_[static_cast<std::size_t>(k)].clear();  // the substep's contacts
-    each([&](Body& b) { begin_substep(b, s); });
-    for (int it = 0; it < ph_.iterations; ++it) {
-      const bool last = it + 1 == ph_.iterations;
-      each([&](Body& b) {
-        sweep(b, it == 0);
-        if (last && !ties) end_sweeps(b);  // before the last pass, as the reference
-      });
-      if (ties) {  // the reference's 3c, between the sweeps' collisions and 3a
-        attachment_pass(island, it == 0);
-        if (last) each([&](Body& b) { end_sweeps(b); });
+    const auto s = static_cast<int>(r / K), it = static_cast<int>(r % K);
+    const bool last = it + 1 == ph_.iterations;
+    if (j < nb) {
+      const int k = island[j];
+      Body& b = bodies_[static_cast<std::size_t>(k)];
+      if (it == 0 && body_contacts_) held_[static_cast<std::size_t>(k)].clear();  // the substep's contacts
+      if (b.asleep) return;
+      if (it == 0) {
+        if (s > 0) substep_velocities(b);
+        begin_substep(b, s);
       }
-      if (body_contacts_) body_contact_pass(island, last);
+      sweep(b, it == 0);
+      if (last && !ties) end_sweeps(b);  // before the last pass, as the reference
+      return;
     }
-    each([&](Body& b) { substep_velocities(b); });
+    if (ties) {  // the reference's 3c, between the sweeps' collisions and 3a
+      attachment_pass(island, it == 0);
+      if (last)
+        for (int k : island)
+          if (Body& b = bodies_[static_cast<std::size_t>(k)]; !b.asleep) end_sweeps(b);
+    }
+    if (body_contacts_) body_contact_pass(island, last);
+  };
+  std::atomic<std::size_t> next{0}, done{0};
+  auto work = [&] {
+    for (;;) {
+      const std::size_t t = next.fetch_add(1, std::memory_order_relaxed);
+      if (t >= total) return;
+      // The first ticket of t's phase: every ticket before it is done once `done` reaches it (no
+      // ticket at or after it finishes sooner).
+      const std::size_t r = t / round, j = t % round;
+      const std::size_t first = r * round + (j < nb || r == S * K ? 0 : nb);
+      for (int spins = 0; done.load(std::memory_order_acquire) < first; ++spins)
+        if (spins > 4096) std::this_thread::yield();
+      // Isolated: while a job waits on its own parallel work (a big colour, the body pass's
+      // rounds), its thread must not take up a helper's task, whose tickets would wait on it.
+      tbb::this_task_arena::isolate([&] { run(t); });
+      done.fetch_add(1, std::memory_order_release);
+    }
+  };
+  if (nb < 2 || !(helped || tets >= kParallelIslandTets * nb)) {
+    work();
+    return;
   }
+  tbb::task_group helpers;
+  const auto threads = static_cast<std::size_t>(tbb::this_task_arena::max_concurrency());
+  for (std::size_t h = 1; h < std::min(nb, threads); ++h) helpers.run(work);
+  work();
+  helpers.wait();
 }
 
 // The reference's pass (its step 3b) on the float state: each ordered pair whose boxes overlap, in
@@ -1933,6 +1977,8 @@ void OptimizedSimulation::step_frame() {
     std::vector<std::size_t> alone;
     for (std::size_t k = 0; k < bodies_.size(); ++k)
       if (!in_island[k] && !bodies_[k].asleep) alone.push_back(k);
+    // Fewer tasks than threads: an island's task takes a helper (step_island).
+    const bool helped = alone.size() + islands.size() < static_cast<std::size_t>(tbb::this_task_arena::max_concurrency());
     tbb::parallel_for(std::size_t{0}, alone.size() + islands.size(), [&](std::size_t j) {
       if (j < alone.size()) {
         Body& b = bodies_[alone[j]];
@@ -1942,7 +1988,7 @@ void OptimizedSimulation::step_frame() {
       }
       if (!body_contacts_)
         for (int k : islands[j - alone.size()]) recentre(bodies_[static_cast<std::size_t>(k)]);
-      step_island(islands[j - alone.size()]);
+      step_island(islands[j - alone.size()], helped);
     });
   };
   // With body contacts, unless every body already steps in one island, the frame's start is kept
