@@ -249,15 +249,15 @@ TEST(XpbdTwin, EachBodyOfAWorldStepsToTheBitsItStepsToAlone) {
     alone.push_back(w);
   }
   // The cube's first vertex on a pin that moves along x at 0.1 m/s.
-  auto pin = [](SoftBodyWorld& w, int particle) {
+  auto drive = [](SoftBodyWorld& w, int particle) {
     PinMotion m;
     m.particles = {particle};
     m.velocity = Vec3d(0.1, 0, 0);
     w.pin_motions.push_back(m);
     w.inv_mass[static_cast<std::size_t>(particle)] = 0;
   };
-  pin(all, all.bodies[1].vertex_begin);
-  pin(alone[1], 0);
+  drive(all, all.bodies[1].vertex_begin);
+  drive(alone[1], 0);
   ASSERT_EQ(all.bodies[0].vertex_end - all.bodies[0].vertex_begin, 4);
   ASSERT_EQ(all.bodies[1].vertex_end - all.bodies[1].vertex_begin, 27);
   ASSERT_EQ(all.bodies[2].vertex_end - all.bodies[2].vertex_begin, 349);
@@ -1317,4 +1317,38 @@ TEST(XpbdTwin, TiedBigBodiesStepInParallelWithTheSameBits) {
   ASSERT_GT(w.attachments.size(), 100u);
   const std::vector<SimState> results = same_bits_on_1_2_and_8_threads(w, 10);
   EXPECT_LT(diagnose(w, results[0], 10, 10 * w.physics.dt).max_attachment_gap, 1e-3);
+}
+
+// Two tied boxes whose edge colours hold 2048 edges and more (3848 here), so that each body's
+// sweep solves colours in parallel (for_colour) inside the island's jobs, which helper tasks take
+// too (step_island): the same bits on 1, 2 and 8 threads. (A thread waiting on such a colour must
+// not take up a helper task whose jobs would wait on the job it is in, so step_island runs each
+// job isolated; with the isolation removed this test still passed here, the workers taking the
+// helper first, so it does not show that hazard.)
+TEST(XpbdTwin, TiedBodiesWithBigColoursStepWithTheSameBitsOnAnyThreadCount) {
+  const TetMesh slab = test::box_tets(20, 18, 20, 0.02);
+  SoftBodyWorld w;
+  Body top;
+  top.mesh = "block";
+  top.edge_compliance = 1e-7;
+  Body::PinGroup hang;
+  hang.box = std::make_pair(Vec3d(-1, -0.01, -1), Vec3d(1, 1, 1));  // its top face (it spans y in [-0.36, 0])
+  hang.pointer = "/bodies/0/pin";
+  top.pins.push_back(hang);
+  add_body(w, slab, top, "/bodies/0");
+  pin(w, top, "blocks");
+  Body low = top;
+  low.pins.clear();
+  low.translate = Vec3d(0.005, -0.35, 0.005);
+  Body::AttachGroup tie;
+  tie.box = std::make_pair(Vec3d(-1, -0.355, -1), Vec3d(1, 1, 1));  // its top face, inside the top block
+  tie.pointer = "/bodies/1/attach";
+  tie.to = 0;
+  low.attach.push_back(tie);
+  add_body(w, slab, low, "/bodies/1");
+  attach(w, low, 1, "blocks");
+  ASSERT_GT(w.attachments.size(), 100u);
+  ASSERT_GE(w.edges.size() / 2, 24u * 2048u) << "the colours must reach for_colour's parallel size";
+  const std::vector<SimState> results = same_bits_on_1_2_and_8_threads(w, 2);
+  EXPECT_LT(diagnose(w, results[0], 2, 2 * w.physics.dt).max_attachment_gap, 1e-3);
 }
