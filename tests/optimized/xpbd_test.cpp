@@ -206,8 +206,8 @@ TEST(XpbdTwin, BitwiseSameForAnyThreadCount) {
 // Without body contacts a body's steps read and write only its own particles, so in a world of
 // many it steps to the bits it steps to alone. The backend keeps each body's particles in slots of
 // its own, with room between bodies (kSlotGap, kQGap, at most the body's own size): here bodies of
-// 4, 27, 349 and 125 particles, two of them smaller than the room, and a body with a moving pin,
-// on 2 threads. A slot mapped to the wrong particle, or a body reading another's room, shows as
+// 4, 27, 349 and 125 particles, two of them smaller than the room, one with a moving pin, and a
+// particle in no body after them, on 2 threads. A slot mapped to the wrong particle, or a body reading another's room, shows as
 // a difference from the body alone (or as a world order different from the scene's).
 TEST(XpbdTwin, EachBodyOfAWorldStepsToTheBitsItStepsToAlone) {
   const SoftBodyWorld w1 = bunnies(1, false, 1, 0.5);
@@ -262,6 +262,11 @@ TEST(XpbdTwin, EachBodyOfAWorldStepsToTheBitsItStepsToAlone) {
   ASSERT_EQ(all.bodies[1].vertex_end - all.bodies[1].vertex_begin, 27);
   ASSERT_EQ(all.bodies[2].vertex_end - all.bodies[2].vertex_begin, 349);
   ASSERT_EQ(all.bodies[3].vertex_end - all.bodies[3].vertex_begin, 125);
+  // And a particle in no body, after them: never stepped, it stays where it is.
+  const Vec3d loose(0.25, 2.5, -0.75);
+  all.x.push_back(loose);
+  all.v.push_back(Vec3d(1, 0, 0));
+  all.inv_mass.push_back(1);
   constexpr int kFrames = 40;
   tbb::task_arena arena(2);
   auto sim = opt::make_optimized_simulation(all);
@@ -285,6 +290,9 @@ TEST(XpbdTwin, EachBodyOfAWorldStepsToTheBitsItStepsToAlone) {
   }
   EXPECT_EQ(s.contacts, contacts);
   EXPECT_GT(contacts, 0);
+  ASSERT_EQ(s.x.size(), all.x.size());
+  EXPECT_EQ(s.x.back(), loose);
+  EXPECT_EQ(s.v.back(), Vec3d(1, 0, 0));
 }
 
 // The reference's closed forms, in float. Chain: α g m N(N+1)/2 plus the one-sweep lag
