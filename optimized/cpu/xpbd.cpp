@@ -1778,6 +1778,7 @@ void OptimizedSimulation::step_island(const std::vector<int>& island, bool helpe
     if (body_contacts_) body_contact_pass(island, last);
   };
   std::atomic<std::size_t> next{0}, done{0};
+  const bool helpers_join = nb >= 2 && (helped || tets >= kParallelIslandTets * nb);
   auto work = [&] {
     for (;;) {
       const std::size_t t = next.fetch_add(1, std::memory_order_relaxed);
@@ -1788,13 +1789,15 @@ void OptimizedSimulation::step_island(const std::vector<int>& island, bool helpe
       const std::size_t first = r * round + (j < nb || r == S * K ? 0 : nb);
       for (int spins = 0; done.load(std::memory_order_acquire) < first; ++spins)
         if (spins > 4096) std::this_thread::yield();
-      // Isolated: while a job waits on its own parallel work (a big colour, the body pass's
-      // rounds), its thread must not take up a helper's task, whose tickets would wait on it.
-      tbb::this_task_arena::isolate([&] { run(t); });
+      // Isolated where helpers join: while a job waits on its own parallel work (a big colour,
+      // the body pass's rounds), its thread must not take up a helper's task, whose tickets would
+      // wait on it.
+      if (helpers_join) tbb::this_task_arena::isolate([&] { run(t); });
+      else run(t);
       done.fetch_add(1, std::memory_order_release);
     }
   };
-  if (nb < 2 || !(helped || tets >= kParallelIslandTets * nb)) {
+  if (!helpers_join) {
     work();
     return;
   }
