@@ -53,6 +53,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -60,7 +61,6 @@
 #include <map>
 #include <numeric>
 #include <optional>
-#include <thread>
 
 #include "optimized/cpu/body_contact.h"
 #include "optimized/cpu/sdf_program.h"
@@ -88,6 +88,10 @@ std::size_t gap_for(std::size_t particles, std::size_t most) { return std::min(m
 // Body origins are multiples of this (m): a world moved by a multiple of it steps with the same
 // bits relative to its bodies' origins (test XpbdTwin.TranslatedWorldStepsTheSameBits).
 constexpr double kOriginGrid = 1.0 / 1024;
+// A wait for a phase of an island's jobs (step_island): spun for at least kSpinWait; a helper
+// whose last job took less than kBlockFrom leaves rather than block.
+using Clock = std::chrono::steady_clock;
+constexpr Clock::duration kSpinWait = std::chrono::microseconds(30), kBlockFrom = std::chrono::microseconds(200);
 constexpr std::size_t kParallelIslandTets = 2048;  // an island's bodies in parallel from this mean size (step_island)
 
 // Bodies joined into islands (union–find; each root the island's first body).
@@ -1734,11 +1738,12 @@ void OptimizedSimulation::step_island(const std::vector<int>& island, bool helpe
   // which is the serial order, and the jobs of a phase commute, so the bits are those of the
   // serial order for any thread count. Where the frame has fewer tasks than threads (`helped`:
   // one island alone, say two tied bunnies), or the island's bodies are big (kParallelIslandTets
-  // tets a body and more), helper tasks take tickets too (up to one a thread or a body); each
-  // waits at each phase for the others (a spin: a fork–join per phase cost more than it saved
-  // below about 2048 tets a body).
-  // Whichever thread takes the lowest ticket not done has nothing to wait for, so there is no
-  // deadlock, and a helper that starts late finds no tickets left and returns.
+  // tets a body and more), helper tasks take tickets too (up to one a thread or a body), each
+  // preferring its own body's jobs; each waits at each phase for the others (a spin, then a
+  // helper leaves or blocks: the wait below; a TBB fork–join per phase cost more than it saved
+  // below about 2048 tets a body). A thread takes a ticket only once its phase is open, and
+  // runs it at once, so every ticket taken finishes and there is no deadlock; a helper that
+  // starts late finds its tickets taken and returns.
   std::size_t tets = 0;
   for (int k : island) tets += bodies_[static_cast<std::size_t>(k)].tets.i0.size();
   const bool ties = std::any_of(island.begin(), island.end(), [&](int k) { return bodies_[static_cast<std::size_t>(k)].attached; });
@@ -1777,24 +1782,55 @@ void OptimizedSimulation::step_island(const std::vector<int>& island, bool helpe
     }
     if (body_contacts_) body_contact_pass(island, last);
   };
-  std::atomic<std::size_t> next{0}, done{0};
   const bool helpers_join = nb >= 2 && (helped || tets >= kParallelIslandTets * nb);
+  // Per ticket, whether a thread has taken it; and how many are done.
+  std::vector<std::atomic<unsigned char>> taken(helpers_join ? total : 0);
+  std::atomic<std::size_t> done{0};
+  std::atomic<std::size_t> slots{0};
   auto work = [&] {
-    for (;;) {
-      const std::size_t t = next.fetch_add(1, std::memory_order_relaxed);
-      if (t >= total) return;
-      // The first ticket of t's phase: every ticket before it is done once `done` reaches it (no
-      // ticket at or after it finishes sooner).
-      const std::size_t r = t / round, j = t % round;
-      const std::size_t first = r * round + (j < nb || r == S * K ? 0 : nb);
-      for (int spins = 0; done.load(std::memory_order_acquire) < first; ++spins)
-        if (spins > 4096) std::this_thread::yield();
-      // Isolated where helpers join: while a job waits on its own parallel work (a big colour,
-      // the body pass's rounds), its thread must not take up a helper's task, whose tickets would
-      // wait on it.
-      if (helpers_join) tbb::this_task_arena::isolate([&] { run(t); });
-      else run(t);
-      done.fetch_add(1, std::memory_order_release);
+    // Each thread takes the jobs of a phase from its own slot's body on (the main task body 0, the
+    // first helper body 1, ...), so that a body's data stays in one core's caches from phase to
+    // phase; the jobs it finds taken, another thread has.
+    const std::size_t slot = slots.fetch_add(1, std::memory_order_relaxed);
+    Clock::duration last_job{};
+    for (std::size_t begin = 0; begin < total;) {
+      const std::size_t r = begin / round;
+      const bool body_phase = begin % round == 0;
+      const std::size_t end = body_phase ? begin + nb : begin + 1;
+      // Every job before the phase is done once `done` reaches its first ticket (no later one
+      // finishes sooner). A thread takes a job only once its phase is open and runs it at once,
+      // so one descheduled while it waits holds none. The wait is spun for as long as the
+      // thread's last job took, and at least kSpinWait; longer (the phase before is long, a body
+      // pass, or a thread was descheduled: a machine busy with other work), a helper whose jobs
+      // are short leaves the rest of the frame to the others, and otherwise the thread blocks
+      // until the next job is done (waking costs less than such a job).
+      if (done.load(std::memory_order_acquire) < begin) {
+        const auto limit = std::max(kSpinWait, last_job);
+        for (auto since = Clock::now();;) {
+          const std::size_t d = done.load(std::memory_order_acquire);
+          if (d >= begin) break;
+          if (Clock::now() - since < limit) continue;
+          if (slot != 0 && last_job < kBlockFrom) return;
+          done.wait(d, std::memory_order_acquire);
+        }
+      }
+      const std::size_t n = end - begin;
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::size_t t = begin + (slot + i) % n;
+        if (!helpers_join) {
+          run(t);
+        } else {
+          if (taken[t].exchange(1, std::memory_order_relaxed) != 0) continue;
+          // Isolated: while a job waits on its own parallel work (a big colour, the body pass's
+          // rounds), its thread must not take up a helper's task, whose jobs would wait on it.
+          const auto t0 = Clock::now();
+          tbb::this_task_arena::isolate([&] { run(t); });
+          last_job = Clock::now() - t0;
+        }
+        done.fetch_add(1, std::memory_order_release);
+        if (helpers_join) done.notify_all();
+      }
+      begin = r == S * K ? total : end;
     }
   };
   if (!helpers_join) {
