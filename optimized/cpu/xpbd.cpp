@@ -543,6 +543,9 @@ void solve_colours_avx512(float* q, EdgeSoA& edges, TetSoA& tets, float inv_h2, 
 bool cpu_has_avx512() { return false; }
 #endif
 
+// On cache lines of its own: the task that steps a body writes its fields (in_contact, the scratch
+// lists) while another reads its neighbour's (measured alone, no change: BM_XpbdOptimized/2 0.151
+// / 0.151 ms; kept as it costs nothing).
 struct alignas(64) Body {
   int index = 0;  // in the world's bodies
   // Its particles' slots in the per-particle arrays, [v_begin, v_end), and the world index of its

@@ -1296,32 +1296,44 @@ TEST(XpbdBodies, TiedBodiesSleepAndWakeTogether) {
   same_bits_on_1_2_and_8_threads(w, r.woken_at + 2);
 }
 
-// An island of bodies of 2048 tets or more steps them in parallel (step_island; smaller ones one
-// after the other): two slabs of 3456 tets, the lower tied to the upper by the cell layer where
-// they overlap, the upper hung by its top; 1, 2 and 8 threads give the same bits.
-TEST(XpbdTwin, TiedBigBodiesStepInParallelWithTheSameBits) {
-  const TetMesh slab = test::box_tets(12, 4, 12, 0.05);
-  ASSERT_GE(slab.tets.size(), 2048u);
+namespace {
+
+// Two copies of `block`, the lower moved by `offset` from the upper and tied to it by its vertices
+// above y = tie_from (where they overlap), the upper hung by its vertices above y = pin_from.
+SoftBodyWorld tied_blocks(const TetMesh& block, const Vec3d& offset, double pin_from, double tie_from, const std::string& source) {
   SoftBodyWorld w;
   Body top;
-  top.mesh = "slab";
+  top.mesh = source;
   top.edge_compliance = 1e-7;
   Body::PinGroup hang;
-  hang.box = std::make_pair(Vec3d(-1, -0.01, -1), Vec3d(1, 1, 1));
+  hang.box = std::make_pair(Vec3d(-1, pin_from, -1), Vec3d(1, 1, 1));
   hang.pointer = "/bodies/0/pin";
   top.pins.push_back(hang);
-  add_body(w, slab, top, "/bodies/0");
-  pin(w, top, "slabs");
+  add_body(w, block, top, "/bodies/0");
+  pin(w, top, source);
   Body low = top;
   low.pins.clear();
-  low.translate = Vec3d(0.01, -0.15, 0.01);
+  low.translate = offset;
   Body::AttachGroup tie;
-  tie.box = std::make_pair(Vec3d(-1, -0.21, -1), Vec3d(1, 1, 1));
+  tie.box = std::make_pair(Vec3d(-1, tie_from, -1), Vec3d(1, 1, 1));
   tie.pointer = "/bodies/1/attach";
   tie.to = 0;
   low.attach.push_back(tie);
-  add_body(w, slab, low, "/bodies/1");
-  attach(w, low, 1, "slabs");
+  add_body(w, block, low, "/bodies/1");
+  attach(w, low, 1, source);
+  return w;
+}
+
+}  // namespace
+
+// An island of bodies of 2048 tets or more steps them in parallel (step_island's helpers; smaller
+// ones too where the frame has fewer tasks than threads): two slabs of 3456 tets, the lower tied
+// to the upper by the cell layer where they overlap, the upper hung by its top; 1, 2 and 8 threads
+// give the same bits.
+TEST(XpbdTwin, TiedBigBodiesStepInParallelWithTheSameBits) {
+  const TetMesh slab = test::box_tets(12, 4, 12, 0.05);
+  ASSERT_GE(slab.tets.size(), 2048u);
+  const SoftBodyWorld w = tied_blocks(slab, Vec3d(0.01, -0.15, 0.01), -0.01, -0.21, "slabs");
   ASSERT_GT(w.attachments.size(), 100u);
   const std::vector<SimState> results = same_bits_on_1_2_and_8_threads(w, 10);
   EXPECT_LT(diagnose(w, results[0], 10, 10 * w.physics.dt).max_attachment_gap, 1e-3);
@@ -1334,27 +1346,9 @@ TEST(XpbdTwin, TiedBigBodiesStepInParallelWithTheSameBits) {
 // job isolated; with the isolation removed this test still passed here, the workers taking the
 // helper first, so it does not show that hazard.)
 TEST(XpbdTwin, TiedBodiesWithBigColoursStepWithTheSameBitsOnAnyThreadCount) {
-  const TetMesh slab = test::box_tets(20, 18, 20, 0.02);
-  SoftBodyWorld w;
-  Body top;
-  top.mesh = "block";
-  top.edge_compliance = 1e-7;
-  Body::PinGroup hang;
-  hang.box = std::make_pair(Vec3d(-1, -0.01, -1), Vec3d(1, 1, 1));  // its top face (it spans y in [-0.36, 0])
-  hang.pointer = "/bodies/0/pin";
-  top.pins.push_back(hang);
-  add_body(w, slab, top, "/bodies/0");
-  pin(w, top, "blocks");
-  Body low = top;
-  low.pins.clear();
-  low.translate = Vec3d(0.005, -0.35, 0.005);
-  Body::AttachGroup tie;
-  tie.box = std::make_pair(Vec3d(-1, -0.355, -1), Vec3d(1, 1, 1));  // its top face, inside the top block
-  tie.pointer = "/bodies/1/attach";
-  tie.to = 0;
-  low.attach.push_back(tie);
-  add_body(w, slab, low, "/bodies/1");
-  attach(w, low, 1, "blocks");
+  // Blocks spanning y in [-0.36, 0]: the upper hung by its top face, the lower (0.35 m down)
+  // tied by its top face, which lies inside the upper block.
+  const SoftBodyWorld w = tied_blocks(test::box_tets(20, 18, 20, 0.02), Vec3d(0.005, -0.35, 0.005), -0.01, -0.355, "blocks");
   ASSERT_GT(w.attachments.size(), 100u);
   ASSERT_GE(w.edges.size() / 2, 24u * 2048u) << "the colours must reach for_colour's parallel size";
   const std::vector<SimState> results = same_bits_on_1_2_and_8_threads(w, 2);
