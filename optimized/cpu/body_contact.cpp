@@ -97,10 +97,51 @@ void build(std::vector<int>& item, std::vector<std::vector<Aabb>>& level, const 
   }
 }
 
+// With AVX2 a box's three lo and three hi bounds are taken as one vector each (load3: the fourth
+// lane 0, never stored): the same minima and maxima, of
+// finite positions (measure() hands a body with a non-finite one to the reference first).
+#if SOFTMARCH_SIMD_AVX2
+[[gnu::always_inline]] inline __m256d load3(const double* p) {  // p[0..3), 0
+  return _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(p)), _mm_load_sd(p + 2), 1);
+}
+[[gnu::always_inline]] inline void store_box(Aabb& box, __m256d lo, __m256d hi) {
+  static_assert(sizeof(Aabb) == 6 * sizeof(double), "an Aabb is lo x, y, z then hi x, y, z");
+  double* d = &box.lo[0];
+  _mm256_storeu_pd(d, lo);  // lo, and a lane over hi.x, written next
+  _mm_storeu_pd(d + 3, _mm256_castpd256_pd128(hi));
+  _mm_store_sd(d + 5, _mm256_extractf128_pd(hi, 1));
+}
+#endif
+
 template <std::size_t K>
 void refit(const std::vector<int>& item, std::vector<std::vector<Aabb>>& level, const std::vector<std::array<int, K>>& items,
            const Vec3d* x) {
   std::vector<Aabb>& leaves = level[0];
+#if SOFTMARCH_SIMD_AVX2
+  static_assert(sizeof(Vec3d) == 3 * sizeof(double), "a Vec3d is x, y, z");
+  for (std::size_t s = 0; s < leaves.size(); ++s) {
+    const auto& it = items[static_cast<std::size_t>(item[s])];
+    __m256d lo = load3(x[it[0]].data()), hi = lo;
+    for (std::size_t c = 1; c < K; ++c) {
+      const __m256d v = load3(x[it[c]].data());
+      lo = _mm256_min_pd(lo, v);
+      hi = _mm256_max_pd(hi, v);
+    }
+    store_box(leaves[s], lo, hi);
+  }
+  for (std::size_t l = 1; l < level.size(); ++l) {
+    const std::vector<Aabb>& below = level[l - 1];
+    for (std::size_t j = 0; j < level[l].size(); ++j) {
+      const std::size_t first = j * kFan, end = std::min(below.size(), (j + 1) * kFan);
+      __m256d lo = load3(&below[first].lo[0]), hi = load3(&below[first].hi[0]);
+      for (std::size_t c = first + 1; c < end; ++c) {
+        lo = _mm256_min_pd(lo, load3(&below[c].lo[0]));
+        hi = _mm256_max_pd(hi, load3(&below[c].hi[0]));
+      }
+      store_box(level[l][j], lo, hi);
+    }
+  }
+#else
   for (std::size_t s = 0; s < leaves.size(); ++s) {
     Aabb box;
     for (int v : items[static_cast<std::size_t>(item[s])]) box.extend(x[v]);
@@ -114,6 +155,7 @@ void refit(const std::vector<int>& item, std::vector<std::vector<Aabb>>& level, 
       level[l][j] = box;
     }
   }
+#endif
 }
 
 // The float copy of a tree's boxes (Tree::cull), lo rounded down and hi up, so that a float box
@@ -508,10 +550,33 @@ void ContactSearch::crossings(int b, const Vec3d& p, const Vec3d& q, const Vec3d
   const simd::F8 h[3] = {simd::F8(up(hi.x() + s + widen)), simd::F8(up(hi.y() + s + widen)), simd::F8(up(hi.z() + s + widen))};
   const simd::F8 l[3] = {simd::F8(down(lo.x() - s - widen)), simd::F8(down(lo.y() - s - widen)),
                          simd::F8(down(lo.z() - s - widen))};
+  // A leaf is then tested as segment_may_cross tests it (the segment against the leaf's box grown
+  // by s and its margin, slab by slab), with the divisions by the segment's direction taken once
+  // as reciprocals: that test only skips a leaf whose triangle the segment cannot cross (the
+  // margin, 1e-9 of the box's coordinates, is about 10⁷ times the reciprocal's added rounding), so
+  // the crossings found by segment_crossing are the same.
+  const Vec3d dir = qs - ps;
+  const Vec3d inv(dir.x() != 0 ? 1 / dir.x() : 0, dir.y() != 0 ? 1 / dir.y() : 0, dir.z() != 0 ? 1 / dir.z() : 0);
+  auto may_cross = [&](const Aabb& box) {
+    double t0 = 0, t1 = 1;  // the part of the segment inside the slabs so far
+    for (int d = 0; d < 3; ++d) {
+      const double margin = s + 1e-9 * (1 + std::max(std::abs(box.lo[d]), std::abs(box.hi[d])));
+      const double blo = box.lo[d] - margin, bhi = box.hi[d] + margin;
+      if (dir[d] == 0) {
+        if (ps[d] < blo || ps[d] > bhi) return false;
+        continue;
+      }
+      double ta = (blo - ps[d]) * inv[d], tb = (bhi - ps[d]) * inv[d];
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta);
+      t1 = std::min(t1, tb);
+      if (t0 > t1) return false;
+    }
+    return true;
+  };
   visit_cull(T.cull, T.cull_group, T.level.size(), l, h, [&](std::size_t j) {
     double t;
-    if (ref::BodyContacts::segment_may_cross(ps, qs, T.level[0][j], s) &&
-        ref::BodyContacts::segment_crossing(p, q, surface[static_cast<std::size_t>(T.item[j])], x, &t))
+    if (may_cross(T.level[0][j]) && ref::BodyContacts::segment_crossing(p, q, surface[static_cast<std::size_t>(T.item[j])], x, &t))
       ts.push_back(t);
     return false;
   });

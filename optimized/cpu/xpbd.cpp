@@ -357,9 +357,15 @@ struct EdgeSoA {
   // 1 / (w_a + w_b + α̃) (0 where that is 0): the constraint's denominator, |∇C|² being 1, taken
   // once a substep's α̃ is known (set_denominators) instead of in every sweep.
   std::vector<float> inv_denom;
+  // 8 at a time (a lane's 1 / d where d ≤ 0 is selected away: the same bits).
   void set_denominators() {
     inv_denom.resize(alpha.size());
-    for (std::size_t k = 0; k < alpha.size(); ++k) {
+    std::size_t k = 0;
+    for (; k + kLanes <= alpha.size(); k += kLanes) {
+      const F8 d = (F8::load(&wa[k]) + F8::load(&wb[k])) + F8::load(&alpha[k]);
+      simd::select(d > F8(0.0f), F8(1.0f) / d, F8(0.0f)).store(&inv_denom[k]);
+    }
+    for (; k < alpha.size(); ++k) {
       const float d = wa[k] + wb[k] + alpha[k];
       inv_denom[k] = d > 0.0f ? 1.0f / d : 0.0f;
     }
@@ -724,8 +730,26 @@ class OptimizedSimulation final : public Simulation {
   // largest half-extent takes the centre (rounded to kOriginGrid) as its origin.
   void recentre(Body& b);
   // The box of b's float positions (relative to its origin), 8 particles at a time; min and max
-  // are exact, so it is the box one particle at a time would give (a NaN is skipped).
-  void float_box(const Body& b, float blo[3], float bhi[3]) const;
+  // are exact, so it is the box one particle at a time would give (a NaN is skipped; *nan, when
+  // given, says whether there was one).
+  void float_box(const Body& b, float blo[3], float bhi[3], bool* nan = nullptr) const;
+  // The box of b's positions in the contact frame, as extending an Aabb by framed(b, i) for each
+  // of its particles gives it: framed adds the exact double of a float to the body's offset, and
+  // a rounded sum is monotone in its addend, so the box of the framed positions is the framed box
+  // of the float positions (float_box). Where a position is NaN, the particles one by one.
+  Aabb framed_box(const Body& b) const;
+  // Whether region (in the contact frame) contains framed(b, ·) of one of the particles (world
+  // indices): the particles are first tested in float against the region relative to b's offset,
+  // widened by 1e-6 of its coordinates' size (more than the float and double roundings between the
+  // two tests), and those inside then by region.contains itself.
+  bool any_vertex_in(const Body& b, const std::vector<int>& particles, const Aabb& region) const;
+  // out[i − b.shift] = framed(b, x[i], y[i], z[i]) for the body's slots i (out world-indexed), 4
+  // particles at a time with AVX2: the same additions of the same doubles.
+  void framed_positions(const Body& b, const float* x, const float* y, const float* z, Vec3d* out) const;
+  // After a push: b's float positions from xd_ (rounded to float relative to its offset), and xd_
+  // set to their framed values, so that the two stay equal; 4 particles at a time with AVX2 (the
+  // same subtraction, rounding and addition).
+  void store_framed(const Body& b);
   bool cull_sdf_ = true;
   bool avx512_ = false;  // the sweeps' AVX-512 build (solve_colours_avx512)
   bool lockstep_all_ = false;
@@ -1118,16 +1142,19 @@ void OptimizedSimulation::set_origin(Body& b, const Vec3d& o, const std::vector<
   b.ground = ph_.ground_height ? static_cast<float>(*ph_.ground_height - b.oy) : 0.0f;
 }
 
-void OptimizedSimulation::float_box(const Body& b, float blo[3], float bhi[3]) const {
+void OptimizedSimulation::float_box(const Body& b, float blo[3], float bhi[3], bool* nan) const {
   const auto lo = static_cast<std::size_t>(b.v_begin), hi = static_cast<std::size_t>(b.v_end);
   F8 lo8[3] = {F8(kInfF), F8(kInfF), F8(kInfF)}, hi8[3] = {F8(-kInfF), F8(-kInfF), F8(-kInfF)};
   const float* c[3] = {p_.x.data(), p_.y.data(), p_.z.data()};
+  simd::M8 ordered = F8(0.0f) == F8(0.0f);
+  bool scalar_ordered = true;
   std::size_t i = lo;
   for (; i + kLanes <= hi; i += kLanes)
     for (int k = 0; k < 3; ++k) {
       const F8 v = F8::load(c[k] + i);
       lo8[k] = simd::min(v, lo8[k]);  // v < lo ? v : lo, as std::min(lo, v)
       hi8[k] = simd::max(v, hi8[k]);
+      ordered = ordered && (v == v);
     }
   for (int k = 0; k < 3; ++k) {
     alignas(32) float l8[kLanes], h8[kLanes];
@@ -1144,7 +1171,99 @@ void OptimizedSimulation::float_box(const Body& b, float blo[3], float bhi[3]) c
     for (int k = 0; k < 3; ++k) {
       blo[k] = std::min(blo[k], c[k][i]);
       bhi[k] = std::max(bhi[k], c[k][i]);
+      scalar_ordered = scalar_ordered && c[k][i] == c[k][i];
     }
+  if (nan != nullptr) *nan = !(scalar_ordered && simd::bits(ordered) == (1 << kLanes) - 1);
+}
+
+Aabb OptimizedSimulation::framed_box(const Body& b) const {
+  Aabb box;
+  if (b.v_begin == b.v_end) return box;
+  float lo[3], hi[3];
+  bool nan = false;
+  float_box(b, lo, hi, &nan);
+  if (nan) {
+    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) box.extend(framed(b, i));
+    return box;
+  }
+  box.lo = framed(b, lo[0], lo[1], lo[2]);
+  box.hi = framed(b, hi[0], hi[1], hi[2]);
+  return box;
+}
+
+void OptimizedSimulation::store_framed(const Body& b) {
+  const Vec3d o = offset(b);
+  auto i = static_cast<std::size_t>(b.v_begin);
+  const auto end = static_cast<std::size_t>(b.v_end);
+  const auto shift = static_cast<std::size_t>(b.shift);
+#if SOFTMARCH_SIMD_AVX2
+  const __m256d ox = _mm256_set1_pd(o.x()), oy = _mm256_set1_pd(o.y()), oz = _mm256_set1_pd(o.z());
+  for (; i + 4 <= end; i += 4) {
+    double* d = xd_[i - shift].data();
+    const __m256d d0 = _mm256_loadu_pd(d), d1 = _mm256_loadu_pd(d + 4), d2 = _mm256_loadu_pd(d + 8);
+    const __m256d t0 = _mm256_permute2f128_pd(d0, d1, 0x30);  // x0 y0 x2 y2
+    const __m256d t1 = _mm256_permute2f128_pd(d1, d2, 0x30);  // y1 z1 y3 z3
+    const __m256d t2 = _mm256_permute2f128_pd(d0, d2, 0x21);  // z0 x1 z2 x3
+    const __m128 fx = _mm256_cvtpd_ps(_mm256_sub_pd(_mm256_blend_pd(t0, t2, 0b1010), ox));
+    const __m128 fy = _mm256_cvtpd_ps(_mm256_sub_pd(_mm256_shuffle_pd(t0, t1, 0b0101), oy));
+    const __m128 fz = _mm256_cvtpd_ps(_mm256_sub_pd(_mm256_blend_pd(t2, t1, 0b1010), oz));
+    _mm_storeu_ps(&p_.x[i], fx);
+    _mm_storeu_ps(&p_.y[i], fy);
+    _mm_storeu_ps(&p_.z[i], fz);
+  }
+#endif
+  for (; i < end; ++i) {
+    const std::size_t j = i - shift;
+    p_.x[i] = static_cast<float>(xd_[j].x() - o.x());
+    p_.y[i] = static_cast<float>(xd_[j].y() - o.y());
+    p_.z[i] = static_cast<float>(xd_[j].z() - o.z());
+  }
+  framed_positions(b, p_.x.data(), p_.y.data(), p_.z.data(), xd_.data());
+}
+
+bool OptimizedSimulation::any_vertex_in(const Body& b, const std::vector<int>& particles, const Aabb& region) const {
+  const Vec3d o = offset(b);
+  float lo[3], hi[3];
+  bool finite = region.bounded();
+  for (int d = 0; d < 3 && finite; ++d) {
+    const double m = 1e-6 * (1 + std::abs(region.lo[d]) + std::abs(region.hi[d]) + std::abs(o[d]));
+    const double l = region.lo[d] - o[d] - m, h = region.hi[d] - o[d] + m;
+    constexpr double kMax = std::numeric_limits<float>::max();
+    lo[d] = l < -kMax ? -kInfF : l > kMax ? std::numeric_limits<float>::max() : static_cast<float>(l);
+    hi[d] = h > kMax ? kInfF : h < -kMax ? -std::numeric_limits<float>::max() : static_cast<float>(h);
+  }
+  for (int u : particles) {
+    const std::size_t i = static_cast<std::size_t>(u) + static_cast<std::size_t>(b.shift);
+    if (finite && (p_.x[i] < lo[0] || p_.x[i] > hi[0] || p_.y[i] < lo[1] || p_.y[i] > hi[1] || p_.z[i] < lo[2] ||
+                   p_.z[i] > hi[2]))
+      continue;
+    if (region.contains(framed(b, i))) return true;
+  }
+  return false;
+}
+
+void OptimizedSimulation::framed_positions(const Body& b, const float* x, const float* y, const float* z, Vec3d* out) const {
+  auto i = static_cast<std::size_t>(b.v_begin);
+  const auto end = static_cast<std::size_t>(b.v_end);
+  const std::size_t shift = static_cast<std::size_t>(b.shift);
+#if SOFTMARCH_SIMD_AVX2
+  static_assert(sizeof(Vec3d) == 3 * sizeof(double), "a Vec3d is x, y, z");
+  const Vec3d o = offset(b);
+  const __m256d ox = _mm256_set1_pd(o.x()), oy = _mm256_set1_pd(o.y()), oz = _mm256_set1_pd(o.z());
+  for (; i + 4 <= end; i += 4) {
+    const __m256d X = _mm256_add_pd(ox, _mm256_cvtps_pd(_mm_loadu_ps(x + i)));
+    const __m256d Y = _mm256_add_pd(oy, _mm256_cvtps_pd(_mm_loadu_ps(y + i)));
+    const __m256d Z = _mm256_add_pd(oz, _mm256_cvtps_pd(_mm_loadu_ps(z + i)));
+    const __m256d t0 = _mm256_unpacklo_pd(X, Y);         // x0 y0 x2 y2
+    const __m256d t1 = _mm256_unpackhi_pd(Y, Z);         // y1 z1 y3 z3
+    const __m256d t2 = _mm256_blend_pd(Z, X, 0b1010);    // z0 x1 z2 x3
+    double* d = out[i - shift].data();
+    _mm256_storeu_pd(d, _mm256_permute2f128_pd(t0, t2, 0x20));      // x0 y0 z0 x1
+    _mm256_storeu_pd(d + 4, _mm256_permute2f128_pd(t1, t0, 0x30));  // y1 z1 x2 y2
+    _mm256_storeu_pd(d + 8, _mm256_permute2f128_pd(t2, t1, 0x31));  // z2 x3 y3 z3
+  }
+#endif
+  for (; i < end; ++i) out[i - shift] = framed(b, x[i], y[i], z[i]);
 }
 
 void OptimizedSimulation::recentre(Body& b) {
@@ -1858,8 +1977,7 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
   auto take_boxes = [&] {
     for (int k : which) {
       const Body& b = bodies_[static_cast<std::size_t>(k)];
-      Aabb box;
-      for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) box.extend(framed(b, i));
+      const Aabb box = framed_box(b);
       boxes[static_cast<std::size_t>(k)] = box;
       note_escape(b, box);
     }
@@ -1871,23 +1989,11 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
   auto load = [&](int k) {
     if (loaded_[static_cast<std::size_t>(k)]) return;
     const Body& b = bodies_[static_cast<std::size_t>(k)];
-    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
-      const std::size_t j = i - static_cast<std::size_t>(b.shift);  // xd_, xpd_: world-indexed
-      xd_[j] = framed(b, i);
-      xpd_[j] = framed(b, p_.px[i], p_.py[i], p_.pz[i]);  // the substep's start, for friction
-    }
+    framed_positions(b, p_.x.data(), p_.y.data(), p_.z.data(), xd_.data());     // xd_, xpd_: world-indexed
+    framed_positions(b, p_.px.data(), p_.py.data(), p_.pz.data(), xpd_.data());  // the substep's start, for friction
     loaded_[static_cast<std::size_t>(k)] = 1;
   };
-  auto store = [&](const Body& b) {
-    const Vec3d o = offset(b);
-    for (auto i = static_cast<std::size_t>(b.v_begin); i < static_cast<std::size_t>(b.v_end); ++i) {
-      const std::size_t j = i - static_cast<std::size_t>(b.shift);
-      p_.x[i] = static_cast<float>(xd_[j].x() - o.x());
-      p_.y[i] = static_cast<float>(xd_[j].y() - o.y());
-      p_.z[i] = static_cast<float>(xd_[j].z() - o.z());
-      xd_[j] = framed(b, i);
-    }
-  };
+  auto store = [&](const Body& b) { store_framed(b); };
   // Its previous positions were set before the push (below), so the push enters its velocity.
   auto wake = [&](Body& b) {
     b.asleep = false;
@@ -1904,11 +2010,7 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
     const bool holds = held != held_[static_cast<std::size_t>(a)].end() && !held->second.empty();
     const Aabb region = Aabb::intersect(box_a, box_c);
     bool any = holds || (part == Part::Edges && !region.empty());
-    if (!region.empty())
-      for (std::size_t k = 0; k < body_contacts_->boundary_vertices(a).size() && !any; ++k) {
-        const auto u = static_cast<std::size_t>(body_contacts_->boundary_vertices(a)[k]);
-        any = region.contains(framed(A, u + static_cast<std::size_t>(A.shift)));
-      }
+    if (!region.empty() && !any) any = any_vertex_in(A, body_contacts_->boundary_vertices(a), region);
     if (!any) return;
     if (!holds) held = held_[static_cast<std::size_t>(a)].try_emplace(c).first;  // only this pair's task touches held_[a]
     // A sleeping body's previous positions are its positions before anything moves it.
