@@ -272,21 +272,34 @@ bool visit_cull(const std::vector<float>& cull, const std::vector<std::size_t>& 
                 const simd::F8 (&lo)[3], const simd::F8 (&hi)[3], Leaf&& leaf, int stop = 0) {
   struct Group {  // the children kFan·g .. kFan·g + kFan − 1 of level l + 1, which are nodes of level l
     int level, group;
+    const float* c;  // their float boxes
   };
   std::array<Group, 16 * kFan> stack;  // at most kFan a level: 16 levels is 8^16 items
   std::size_t sp = 0;
-  stack[sp++] = {static_cast<int>(levels) - 1, 0};
+  auto boxes_of = [&](int level, std::size_t group) {
+    return &cull[(cull_group[static_cast<std::size_t>(level)] + group) * 6 * kFan];
+  };
+  stack[sp++] = {static_cast<int>(levels) - 1, 0, boxes_of(static_cast<int>(levels) - 1, 0)};
   while (sp > 0) {
     const Group g = stack[--sp];
     const std::size_t at = static_cast<std::size_t>(g.group) * kFan;
-    const float* c = &cull[(cull_group[static_cast<std::size_t>(g.level)] + static_cast<std::size_t>(g.group)) * 6 * kFan];
+    const float* c = g.c;
     const simd::M8 m = (simd::F8::load(c) <= hi[0]) && (simd::F8::load(c + kFan) <= hi[1]) &&
                        (simd::F8::load(c + 2 * kFan) <= hi[2]) && (simd::F8::load(c + 3 * kFan) >= lo[0]) &&
                        (simd::F8::load(c + 4 * kFan) >= lo[1]) && (simd::F8::load(c + 5 * kFan) >= lo[2]);
     for (int bits = simd::bits(m); bits != 0; bits &= bits - 1) {
       const std::size_t j = at + static_cast<std::size_t>(__builtin_ctz(static_cast<unsigned>(bits)));
-      if (g.level > stop) stack[sp++] = {g.level - 1, static_cast<int>(j)};
-      else if (leaf(j)) return true;
+      if (g.level > stop) {
+        // The children's boxes are fetched while the groups pushed after them are tested: the
+        // traversal waited on these loads (perf: the compares on them and the pop).
+        const float* cj = boxes_of(g.level - 1, j);
+        __builtin_prefetch(cj);
+        __builtin_prefetch(cj + 16);
+        __builtin_prefetch(cj + 32);
+        stack[sp++] = {g.level - 1, static_cast<int>(j), cj};
+      } else if (leaf(j)) {
+        return true;
+      }
     }
   }
   return false;
