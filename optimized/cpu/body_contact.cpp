@@ -201,6 +201,16 @@ void outward(const Aabb& b, double g, simd::F8 (&lo)[3], simd::F8 (&hi)[3]) {
 
 namespace detail {
 
+bool float_interval_of_sum(double lo, double hi, double o, float* flo, float* fhi) {
+  if (!std::isfinite(lo) || !std::isfinite(hi) || !std::isfinite(o)) return false;
+  const double m = 1e-6 * (1 + std::abs(lo) + std::abs(hi) + std::abs(o));
+  const double l = lo - o - m, h = hi - o + m;
+  const float inf = std::numeric_limits<float>::infinity(), fmax = std::numeric_limits<float>::max();
+  *flo = l < -kFloatMax ? -inf : l > kFloatMax ? fmax : static_cast<float>(l);
+  *fhi = h > kFloatMax ? inf : h < -kFloatMax ? -fmax : static_cast<float>(h);
+  return true;
+}
+
 void cull_group_scalar(const Aabb* boxes, std::size_t n, float* g) {
   const float inf = std::numeric_limits<float>::infinity();
   for (std::size_t j = 0; j < kFan; ++j)

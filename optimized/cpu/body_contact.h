@@ -98,6 +98,12 @@ namespace detail {
 void cull_group_scalar(const Aabb* boxes, std::size_t n, float* g);
 void cull_group_avx512(const Aabb* boxes, std::size_t n, float* g);
 bool cull_group_avx512_available();
+// The floats x for which the double sum o + x, rounded, lies in [lo, hi] all lie in [*flo, *fhi]:
+// [lo − o, hi − o] widened by 1e-6 of the numbers' size, more than the roundings of that sum, of
+// these differences and of their rounding to float (to nearest; beyond float's range the
+// infinity or largest float on the safe side). False, and nothing set, where lo, hi or o is not
+// finite. The body pass tests a body's float positions so before its double test (any_vertex_in).
+bool float_interval_of_sum(double lo, double hi, double o, float* flo, float* fhi);
 }  // namespace detail
 
 }  // namespace softmarch::opt

@@ -740,8 +740,8 @@ class OptimizedSimulation final : public Simulation {
   Aabb framed_box(const Body& b) const;
   // Whether region (in the contact frame) contains framed(b, ·) of one of the particles (world
   // indices): the particles are first tested in float against the region relative to b's offset,
-  // widened by 1e-6 of its coordinates' size (more than the float and double roundings between the
-  // two tests), and those inside then by region.contains itself.
+  // widened by 1e-6 of its coordinates' size (detail::float_interval_of_sum: more than the float
+  // and double roundings between the two tests), and those inside then by region.contains itself.
   bool any_vertex_in(const Body& b, const std::vector<int>& particles, const Aabb& region) const;
   // out[i − b.shift] = framed(b, x[i], y[i], z[i]) for the body's slots i (out world-indexed), 4
   // particles at a time with AVX2: the same additions of the same doubles.
@@ -1224,14 +1224,8 @@ void OptimizedSimulation::store_framed(const Body& b) {
 bool OptimizedSimulation::any_vertex_in(const Body& b, const std::vector<int>& particles, const Aabb& region) const {
   const Vec3d o = offset(b);
   float lo[3], hi[3];
-  bool finite = region.bounded();
-  for (int d = 0; d < 3 && finite; ++d) {
-    const double m = 1e-6 * (1 + std::abs(region.lo[d]) + std::abs(region.hi[d]) + std::abs(o[d]));
-    const double l = region.lo[d] - o[d] - m, h = region.hi[d] - o[d] + m;
-    constexpr double kMax = std::numeric_limits<float>::max();
-    lo[d] = l < -kMax ? -kInfF : l > kMax ? std::numeric_limits<float>::max() : static_cast<float>(l);
-    hi[d] = h > kMax ? kInfF : h < -kMax ? -std::numeric_limits<float>::max() : static_cast<float>(h);
-  }
+  bool finite = true;
+  for (int d = 0; d < 3 && finite; ++d) finite = detail::float_interval_of_sum(region.lo[d], region.hi[d], o[d], &lo[d], &hi[d]);
   for (int u : particles) {
     const std::size_t i = static_cast<std::size_t>(u) + static_cast<std::size_t>(b.shift);
     if (finite && (p_.x[i] < lo[0] || p_.x[i] > hi[0] || p_.y[i] < lo[1] || p_.y[i] > hi[1] || p_.z[i] < lo[2] ||

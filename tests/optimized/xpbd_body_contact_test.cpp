@@ -309,4 +309,45 @@ TEST(XpbdBodyContact, CullBoundsOfBothWaysAgree) {
   std::printf("%d bounds compared\n", compared);
 }
 
+// The body pass's float test of a vertex against a pair's region (any_vertex_in) before its double
+// test: every float x whose double sum o + x lies in [lo, hi] passes it. Random offsets and regions
+// over magnitudes 1e-3 to 1e4 m (and regions across the offset), with the floats at and within 4
+// ulps of each end of [lo − o, hi − o]. Rounding to the nearest float alone keeps every float at or
+// beyond a rounded end; what it misses are the floats that vanish in the sum: without the widening
+// (m = 0) the test failed at round 1 (o = lo = 1395.82…, x = −4 · 2⁻¹⁴⁹: o + x is o).
+TEST(XpbdBodyContact, FloatIntervalOfASumHoldsEveryFloatInside) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> unit(-1, 1);
+  std::uniform_int_distribution<int> ex(-10, 14);
+  const float inf = std::numeric_limits<float>::infinity();
+  long inside = 0;
+  for (int round = 0; round < 20000; ++round) {
+    const double o = std::ldexp(unit(rng), ex(rng));
+    const double c = (round % 2 == 0 ? o : 0.0) + std::ldexp(unit(rng), ex(rng));
+    const double half = std::abs(std::ldexp(unit(rng), ex(rng) - 4));
+    // Every fourth region starts at o itself: the floats near 0 then add nothing to o (o + x
+    // rounds to o), and those below 0 are inside too.
+    const double lo = round % 4 == 1 ? o : c - half, hi = round % 4 == 1 ? o + half : c + half;
+    float flo = 0, fhi = 0;
+    ASSERT_TRUE(opt::detail::float_interval_of_sum(lo, hi, o, &flo, &fhi));
+    for (const double end : {lo - o, hi - o}) {
+      float x = static_cast<float>(end);
+      for (int k = 0; k < 4; ++k) x = std::nextafter(x, -inf);
+      for (int k = 0; k < 9; ++k, x = std::nextafter(x, inf)) {
+        const double sum = o + static_cast<double>(x);
+        if (!(lo <= sum && sum <= hi)) continue;
+        ++inside;
+        ASSERT_TRUE(flo <= x && x <= fhi) << "round " << round << ", seed 11: o " << o << ", [" << lo << ", " << hi
+                                          << "], x " << x << " outside [" << flo << ", " << fhi << "]";
+      }
+    }
+  }
+  EXPECT_GT(inside, 100000);  // the ends' floats were mostly inside: the test tested something
+  float a = 0, b = 0;
+  EXPECT_FALSE(opt::detail::float_interval_of_sum(0, std::numeric_limits<double>::infinity(), 0, &a, &b));
+  ASSERT_TRUE(opt::detail::float_interval_of_sum(-1e300, 1e300, 0, &a, &b));  // beyond float's range
+  EXPECT_EQ(a, -inf);
+  EXPECT_EQ(b, inf);
+}
+
 }  // namespace softmarch
