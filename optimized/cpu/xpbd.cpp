@@ -736,7 +736,8 @@ class OptimizedSimulation final : public Simulation {
   // The box of b's positions in the contact frame, as extending an Aabb by framed(b, i) for each
   // of its particles gives it: framed adds the exact double of a float to the body's offset, and
   // a rounded sum is monotone in its addend, so the box of the framed positions is the framed box
-  // of the float positions (float_box). Where a position is NaN, the particles one by one.
+  // of the float positions (float_box; the same numbers, a bound of zero's sign aside, which the
+  // pass only compares and subtracts from). Where a position is NaN, the particles one by one.
   Aabb framed_box(const Body& b) const;
   // Whether region (in the contact frame) contains framed(b, ·) of one of the particles (world
   // indices): the particles are first tested in float against the region relative to b's offset,
@@ -1987,7 +1988,6 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
     framed_positions(b, p_.px.data(), p_.py.data(), p_.pz.data(), xpd_.data());  // the substep's start, for friction
     loaded_[static_cast<std::size_t>(k)] = 1;
   };
-  auto store = [&](const Body& b) { store_framed(b); };
   // Its previous positions were set before the push (below), so the push enters its velocity.
   auto wake = [&](Body& b) {
     b.asleep = false;
@@ -2024,8 +2024,8 @@ void OptimizedSimulation::body_contact_pass(const std::vector<int>& which, bool 
                            : contact_search_->resolve(a, c, box_a, box_c, xd_.data(), wd_.data(), touched_.data(), xpd_.data(), list,
                                                       last_pass, part);
     if (pushed == 0) return;
-    store(A);
-    store(B);
+    store_framed(A);
+    store_framed(B);
     wake(A);
     wake(B);
   };
