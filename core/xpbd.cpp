@@ -21,6 +21,18 @@ double triple(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) {
 
 }  // namespace
 
+double rounding_share_of_volume(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2, const Vec3d& x3) {
+  // ∇_k V: the gradients of V = (x1 − x0) × (x2 − x0) · (x3 − x0) / 6 (x0's is minus the others').
+  const Vec3d g1 = (x2 - x0).cross(x3 - x0) / 6.0, g2 = (x3 - x0).cross(x1 - x0) / 6.0, g3 = (x1 - x0).cross(x2 - x0) / 6.0;
+  const Vec3d g0 = -(g1 + g2 + g3);
+  const double V = g3.dot(x3 - x0);
+  double X = 0;
+  for (const Vec3d* p : {&x0, &x1, &x2, &x3}) X = std::max(X, p->cwiseAbs().maxCoeff());
+  const double u = std::numeric_limits<double>::epsilon() / 2;
+  const double moved = u * X * (g0.lpNorm<1>() + g1.lpNorm<1>() + g2.lpNorm<1>() + g3.lpNorm<1>());
+  return moved / std::abs(V);  // inf for V = 0, NaN for a non-finite corner
+}
+
 Mat3d tet_shape_matrix(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2, const Vec3d& x3) {
   Mat3d m;
   m.col(0) = x1 - x0;
@@ -114,6 +126,28 @@ void add_body(SoftBodyWorld& w, const TetMesh& mesh, const Body& body, const std
                        "tet " + std::to_string(t) + " has rest volume " + std::to_string(V0) +
                            " m^3 after placement; tets must be positively oriented and not flat");
     }
+    // A tet so thin that its volume is mostly the rounding of its coordinates: the first-order
+    // bound on how far a rounding of each coordinate (half an ulp, u |x| ≤ u X) moves its volume,
+    // u X Σ_k ‖∇_k V‖₁, against the volume itself. Past kRoundingShare its rest volume and its
+    // edges' strains are noise that no backend can hold to the physics tests' 0.1% (a sliver 1e-20
+    // m high stepped on to an edge strain of 8.8e15 with no word of why).
+    {
+      const Vec3d* c[4] = {&w.x[static_cast<std::size_t>(g[0])], &w.x[static_cast<std::size_t>(g[1])],
+                           &w.x[static_cast<std::size_t>(g[2])], &w.x[static_cast<std::size_t>(g[3])]};
+      const double share = rounding_share_of_volume(*c[0], *c[1], *c[2], *c[3]);
+      if (!(share <= kRoundingShare)) {
+        Vec3d at0[4];  // the same tet about its first corner: is the shape to blame, or the placement?
+        for (int k = 0; k < 4; ++k) at0[k] = *c[k] - *c[0];
+        const bool shape = !(rounding_share_of_volume(at0[0], at0[1], at0[2], at0[3]) <= kRoundingShare);
+        double far = 0;
+        for (const Vec3d* p : c) far = std::max(far, p->cwiseAbs().maxCoeff());
+        throw InputError(body.mesh, 0, shape ? where : body_ptr + "/translate",
+                         "tet " + std::to_string(t) + " (volume " + g3(V0) + " m^3) is flat within rounding: rounding its coordinates " +
+                             (shape ? "" : "at " + g3(far) + " m from the origin ") + "can change its volume by " + g3(share) +
+                             " of itself, more than " + g3(kRoundingShare) + "; " +
+                             (shape ? "it is too thin for its size (or too long for its width): remesh it" : "place the body nearer the origin"));
+      }
+    }
     w.tets.push_back(g);
     w.tet_rest_volume.push_back(V0);
     w.volume_compliance.push_back(nh ? -1.0 : body.volume_compliance);
@@ -152,7 +186,9 @@ void add_body(SoftBodyWorld& w, const TetMesh& mesh, const Body& body, const std
     // Every tet has a positive finite volume, so its edges have positive lengths; but the length
     // is the square root of a sum of squares, which overflows where coordinates pass about
     // 1.3e154 m (a mesh vertex at 1e300 m kept its tets' volumes finite, and the edge's rest
-    // length became inf; the reference then stepped it to NaN energies).
+    // length became inf; the reference then stepped it to NaN energies). Such a tet is now refused
+    // above as flat within rounding (a finite volume with an edge past 1e154 m is a needle that
+    // rounding dominates), so this only guards the edges should that rule change.
     if (!std::isfinite(l))
       throw InputError(body.mesh, 0, where,
                        "edge (" + std::to_string(i - base) + ", " + std::to_string(j - base) + ") has no finite length after placement: " +

@@ -182,6 +182,14 @@ std::vector<std::array<int, 6>> tet_edge_indices(const SoftBodyWorld& world);
 // D = [x1 − x0, x2 − x0, x3 − x0], the shape matrix of a tet (D_m at rest, D_s deformed).
 Mat3d tet_shape_matrix(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2, const Vec3d& x3);
 
+// How much of a tet's volume a rounding of its coordinates can move: u X Σ_k ‖∇_k V‖₁ / |V|, the
+// first-order bound for every coordinate moved by half an ulp of the largest, X (u = 2⁻⁵³); inf
+// for a flat tet. add_body refuses a tet past kRoundingShare (0.1%, the volume the physics tests
+// hold with zero compliance): its rest volume and edge strains would be mostly rounding. The
+// fixtures and the Ten Minute Physics anchors stay below 1e-11.
+double rounding_share_of_volume(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2, const Vec3d& x3);
+inline constexpr double kRoundingShare = 1e-3;
+
 // The state a backend reports after a frame.
 struct SimState {
   std::vector<Vec3d> x, v;

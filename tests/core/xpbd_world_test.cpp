@@ -5,6 +5,8 @@
 #include <rapidcheck/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
+#include <limits>
 #include <map>
 
 #include "core/error.h"
@@ -731,11 +733,77 @@ TEST(XpbdWorld, OverlappingTetsAreRefusedOrCounted) {
 
 // Found by the same fuzzing: a mesh vertex at 1e300 m kept its tets' volumes finite (about 1e299
 // m³), but its edges' rest lengths overflowed to inf, and the reference stepped the body to NaN
-// energies with exit code 0.
+// energies with exit code 0. It was refused then for its edge (1, 4), whose length has no finite
+// square; since the tets' rounding check (TetFlatWithinRoundingIsRefused), which comes first, it is
+// refused for tet 1, a needle 1e300 m long and about 1 m wide, as is the same needle at 1e150 m,
+// whose edge's square is a double: rounding a coordinate there moves by 1e134 m.
 TEST(XpbdWorld, EdgeLengthBeyondDoublesIsRefused) {
-  const std::string far = refusal_of_two_tets_and({}, Vec3d(1e300, 1, 1));
-  EXPECT_TRUE(says(far, "edge (1, 4) has no finite length after placement")) << far;
-  EXPECT_EQ(refusal_of_two_tets_and({}, Vec3d(1e150, 1, 1)), "");  // its square, 1e300, is a double
+  for (double at : {1e300, 1e150}) {
+    const std::string far = refusal_of_two_tets_and({}, Vec3d(at, 1, 1));
+    EXPECT_TRUE(says(far, "tet 1 (volume ")) << far;
+    EXPECT_TRUE(says(far, "is flat within rounding")) << far;
+    EXPECT_TRUE(says(far, "remesh it")) << far;
+  }
+  EXPECT_EQ(refusal_of_two_tets_and({}, Vec3d(1e3, 1, 1)), "");  // a needle 1000 m long is taken
+}
+
+// rounding_share_of_volume in closed form: the corner tet (0, e_x, e_y, e_z) moved by (0, 0, 10)
+// has V = 1/6 and gradients −(1, 1, 1)/6, e_x/6, e_y/6, e_z/6 (1-norms 1/2 and three of 1/6), and
+// its largest coordinate is X = 11, so the share is u · 11 · 1 / (1/6) = 66 u (u = 2⁻⁵³); a flat
+// tet's is infinite. Scaling the tet about the origin leaves it unchanged (X, the gradients and V
+// scale as s, s² and s³).
+TEST(XpbdWorld, RoundingShareOfVolumeInClosedForm) {
+  const double u = std::numeric_limits<double>::epsilon() / 2;
+  const Vec3d o(0, 0, 10);
+  EXPECT_NEAR(rounding_share_of_volume(o, o + Vec3d(1, 0, 0), o + Vec3d(0, 1, 0), o + Vec3d(0, 0, 1)) / u, 66, 1e-12);
+  EXPECT_NEAR(rounding_share_of_volume(8.0 * o, 8.0 * (o + Vec3d(1, 0, 0)), 8.0 * (o + Vec3d(0, 1, 0)), 8.0 * (o + Vec3d(0, 0, 1))) / u,
+              66, 1e-12);
+  EXPECT_EQ(rounding_share_of_volume(o, o + Vec3d(1, 0, 0), o + Vec3d(0, 1, 0), o + Vec3d(1, 1, 0)),
+            std::numeric_limits<double>::infinity());
+  // The coarse bunny fixture where the benchmark drops it (1 m up): far from kRoundingShare.
+  const TetMesh m = io::read_tetgen(kBunny);
+  double worst = 0;
+  for (const auto& t : m.tets) {
+    Vec3d c[4];
+    for (int k = 0; k < 4; ++k) c[k] = m.vertices[static_cast<std::size_t>(t[static_cast<std::size_t>(k)])] + Vec3d(0, 1, 0);
+    worst = std::max(worst, rounding_share_of_volume(c[0], c[1], c[2], c[3]));
+  }
+  std::printf("coarse bunny at 1 m: worst rounding share of a tet's volume %.3g\n", worst);
+  EXPECT_LT(worst, 1e-11);
+}
+
+// Found by fuzzing `softmarch simulate` with hand-made meshes: a tet 1 m wide and 1e-20 m high at
+// the origin was taken (its volume, 1.7e-21 m³, is positive), and once the body fell its edge of
+// 1e-20 m was rounding: the reference reported an edge strain of 8.8e15 with exit code 0 and no
+// word of why. A tet whose volume a rounding of its coordinates can move by more than 0.1% is now
+// refused: for its shape (the mesh's pointer) or, where the same tet about its first corner would
+// be taken, for where it is placed (translate). The corner tet at 1e13 m: 6 u · 1e13 = 6.66e-3.
+TEST(XpbdWorld, TetFlatWithinRoundingIsRefused) {
+  auto refusal = [](const std::vector<Vec3d>& v, const Vec3d& translate) {
+    TetMesh m;
+    m.vertices = v;
+    m.tets = {{0, 1, 2, 3}};
+    Body b;
+    b.mesh = "thin.node";
+    b.translate = translate;
+    SoftBodyWorld w;
+    try {
+      add_body(w, m, b, "/bodies/0/mesh");
+    } catch (const InputError& e) {
+      return e.pointer() + ": " + e.what();
+    }
+    return std::string();
+  };
+  const std::vector<Vec3d> unit = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  const std::string thin = refusal({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1e-20}}, Vec3d::Zero());
+  EXPECT_TRUE(says(thin, "/bodies/0/mesh: thin.node: /bodies/0/mesh: tet 0 (volume 1.67e-21 m^3) is flat within rounding")) << thin;
+  EXPECT_TRUE(says(thin, "remesh it")) << thin;
+  EXPECT_EQ(refusal({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1e-11}}, Vec3d::Zero()), "");  // 2 u · 1e11 = 2.2e-5 of itself
+  const std::string far = refusal(unit, Vec3d(1e13, 0, 0));
+  EXPECT_TRUE(says(far, "/bodies/0/translate: ")) << far;
+  EXPECT_TRUE(says(far, "at 1e+13 m from the origin can change its volume by 0.00666 of itself")) << far;
+  EXPECT_TRUE(says(far, "place the body nearer the origin")) << far;
+  EXPECT_EQ(refusal(unit, Vec3d(1e11, 0, 0)), "");
 }
 
 // Found by the same fuzzing: physics.dt 1e-300 s made h² 0, α / h² inf, and the reference's first
