@@ -49,8 +49,9 @@ collider) for N frames of physics.dt each, and writes
 A Neo-Hookean body too stiff for the substep (its stiffness number, docs/xpbd.md, above the
 largest measured stable) is warned about on stderr under the Gauss-Seidel sweeps, with the
 substeps it needs (the direct solve, "physics": {"solver": "direct"}, is stable there).
-A frame with a NaN or infinite position stops the run: the diagnostics up to that frame are written,
-the frame is named on stderr, and the exit code is 1.
+A frame with a NaN or infinite position, or whose energies, volumes or strains overflow a double
+while every particle is finite, stops the run: the diagnostics up to that frame are written, the
+frame is named on stderr, and the exit code is 1.
 exit codes: 0 success, 1 numerical failure, 2 bad input or usage (nothing is written then).
 )";
 
@@ -188,6 +189,7 @@ int cmd_simulate(const std::vector<std::string>& args) {
   if (vtk) write_frame_vtk(0, s);
   FrameDiagnostics worst = d;
   int failed_frame = -1;
+  std::string overflowed;  // the diagnostics that overflowed at failed_frame (empty: a non-finite particle)
   int trouble_frames = 0, first_trouble = 0;
   std::string trouble;
   const auto t0 = std::chrono::steady_clock::now();
@@ -214,6 +216,20 @@ int cmd_simulate(const std::vector<std::string>& args) {
     if (vtk && f % vtk_every == 0) write_frame_vtk(f, s);
     if (progress && (f % 10 == 0 || f == frames)) std::fprintf(stderr, "\rframe %d/%d", f, frames);
     if (d.non_finite > 0) {
+      failed_frame = f;
+      break;
+    }
+    // Finite particles whose energies or volumes overflow a double (gravity of 1e300 m/s² gave
+    // kinetic energy inf and total energy NaN with exit code 0): as numerical a failure.
+    overflowed.clear();
+    for (const auto& [name, v] : {std::pair<const char*, double>{"kinetic_energy", d.kinetic_energy},
+                                  {"potential_energy", d.potential_energy},
+                                  {"elastic_energy", d.elastic_energy},
+                                  {"volume_ratio", d.volume_ratio},
+                                  {"max_abs_volume_error", d.max_abs_volume_error},
+                                  {"max_edge_strain", d.max_edge_strain}})
+      if (!std::isfinite(v)) overflowed += std::string(overflowed.empty() ? "" : ", ") + name;
+    if (!overflowed.empty()) {
       failed_frame = f;
       break;
     }
@@ -260,10 +276,20 @@ int cmd_simulate(const std::vector<std::string>& args) {
   if (trouble_frames > 0)
     std::fprintf(stderr, "simulate: warning: numerical trouble in %d frames, the first at frame %d: %s\n", trouble_frames,
                  first_trouble, trouble.c_str());
-  if (failed_frame >= 0) {
+  if (failed_frame >= 0 && d.non_finite > 0) {
     std::fprintf(stderr, "simulate: numerical failure: %d particles have non-finite positions or velocities at frame %d "
                          "(t = %g s); the diagnostics up to that frame are written, final.node is not\n",
                  d.non_finite, failed_frame, failed_frame * world.physics.dt);
+    return 1;
+  }
+  if (failed_frame >= 0) {
+    double fastest = 0, farthest = 0;
+    for (const Vec3d& v : s.v) fastest = std::max(fastest, v.stableNorm());  // |v|² may overflow
+    for (const Vec3d& x : s.x) farthest = std::max(farthest, x.cwiseAbs().maxCoeff());
+    std::fprintf(stderr, "simulate: numerical failure: the particles are finite but %s overflow a double at frame %d (t = %g s): "
+                         "the fastest moves at %.3g m/s, the farthest is %.3g m from the origin; the diagnostics up to that "
+                         "frame are written, final.node is not\n",
+                 overflowed.c_str(), failed_frame, failed_frame * world.physics.dt, fastest, farthest);
     return 1;
   }
   return 0;
