@@ -30,15 +30,22 @@
 //     does (the union's field is the minimum of its objects'). Soft-rigid contacts go through
 //     Bullet's own sparse SDF of each convex shape (fCollision::SDF_RS), not through softmarch's.
 // Not mapped, so create() refuses with the reason: an SDF object Bullet has no shape for (CSG,
-// smooth blends, a torus, ...) and Neo-Hookean bodies (Bullet's deformable world is a different
-// solver).
+// smooth blends, a torus, ...), one whose bounds reach past 2²⁴ mm (16.8 km) from the origin
+// (Bullet's float places its surface no better than its rounding, more than the 1 mm margin
+// there; a sphere of radius 1e10 m crashed it), and Neo-Hookean bodies (Bullet's deformable world
+// is a different solver). Two bodies started in the same place with body contacts on go NaN in
+// Bullet's VF_SS in the first frame (found by hand); `simulate` stops there with exit code 1.
 #include <BulletSoftBody/btDefaultSoftBodySolver.h>
 #include <BulletSoftBody/btSoftBody.h>
 #include <BulletSoftBody/btSoftBodyRigidBodyCollisionConfiguration.h>
 #include <BulletSoftBody/btSoftRigidDynamicsWorld.h>
 #include <btBulletDynamicsCommon.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <memory>
+#include <optional>
 
 #include "oracles/bullet/bullet.h"
 #include "oracles/bullet/shapes.h"
@@ -47,15 +54,37 @@ namespace softmarch::bullet {
 
 namespace {
 
-// The SDF world's objects; an empty string, or why Bullet cannot take it.
+constexpr double kSoftMargin = 0.001;  // m: the soft bodies' collision margin (below)
+
+// The SDF world's objects; an empty string, or why Bullet cannot take it: a shape it has none for,
+// or one so large or so far out that Bullet's float cannot place its surface to within the soft
+// bodies' margin: a float rounds a coordinate X by up to 2⁻²⁴ X, so past X = 2²⁴ · 1 mm (16.8 km)
+// of the shape's bounds from the origin its contacts are rounding. (Found by hand: a sphere of
+// radius 1e10 m under the bunny crashed Bullet, SIGSEGV inside btSoftBody::checkContact, from
+// about 1e10 m on; at 1e8 m it ran, with 2388 J of kinetic energy where the bunny had 7.7 J at 1e6.)
 std::string sdf_objects(const SoftBodyWorld& w, std::vector<const SdfNode*>* objects) {
   if (!w.sdf) return {};
   union_objects(*w.sdf, objects, /*split_coloured=*/true);
-  for (const SdfNode* o : *objects)
-    if (!primitive_shape(*o, PlaneAs::ThickBox))
-      return std::string("the bullet peer has no shape for the SDF world's ") + to_string(o->kind) + " at " +
-             (o->pointer.empty() ? "(root)" : o->pointer) +
+  for (const SdfNode* o : *objects) {
+    const std::string at = o->pointer.empty() ? "(root)" : o->pointer;
+    const std::optional<PlacedShape> ps = primitive_shape(*o, PlaneAs::ThickBox);
+    if (!ps)
+      return std::string("the bullet peer has no shape for the SDF world's ") + to_string(o->kind) + " at " + at +
              " (it takes spheres, boxes, capsules, capped cylinders and planes, and unions of them)";
+    btVector3 lo, hi;
+    ps->shape->getAabb(ps->placement, lo, hi);
+    double far = 0;
+    for (int d = 0; d < 3; ++d) far = std::max({far, std::abs(static_cast<double>(lo[d])), std::abs(static_cast<double>(hi[d]))});
+    if (!(far * 0x1p-24 <= kSoftMargin)) {
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "the SDF world's %s at %s reaches %.3g m from the origin, where Bullet's float rounds a coordinate by "
+                    "up to %.3g m, more than the soft bodies' collision margin of %g m (the bullet peer takes shapes "
+                    "within %.3g m)",
+                    to_string(o->kind), at.c_str(), far, far * 0x1p-24, kSoftMargin, kSoftMargin * 0x1p24);
+      return buf;
+    }
+  }
   return {};
 }
 
@@ -142,7 +171,7 @@ class BulletSimulation final : public Simulation {
       sb->m_cfg.collisions = btSoftBody::fCollision::SDF_RS;
       if (w.physics.body_contacts) sb->m_cfg.collisions |= btSoftBody::fCollision::VF_SS;
       sb->setPose(volume_stiff, false);
-      sb->getCollisionShape()->setMargin(0.001f);
+      sb->getCollisionShape()->setMargin(static_cast<btScalar>(kSoftMargin));
       world_->addSoftBody(sb);
       bodies_.push_back(sb);
       begins_.push_back(r.vertex_begin);

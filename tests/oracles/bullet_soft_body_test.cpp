@@ -169,6 +169,34 @@ TEST(BulletPeer, RefusesWhatItCannotMap) {
   EXPECT_NE(why.find("no attachments between bodies"), std::string::npos) << why;
 }
 
+// Found by hand (`softmarch simulate --impl bullet` on a scene with a sphere of radius 1e10 m whose
+// top is under the bunny): Bullet crashed, SIGSEGV in btSoftBody::checkContact, for radii from about
+// 1e10 m on; at 1e8 m it ran with contacts that were rounding. The peer now refuses a shape whose
+// bounds reach past 2²⁴ soft-body margins (1 mm) from the origin, where a float rounds a coordinate
+// by more than the margin, and names it; one within that is stepped.
+TEST(BulletPeer, RefusesAShapeItsFloatCannotPlace) {
+  SoftBodyWorld w = dropped_bunny();
+  SdfNode sphere;
+  sphere.kind = SdfKind::Sphere;
+  sphere.pointer = "/sdf/children/0";
+  std::string why;
+  for (double r : {1e10, 1e4}) {
+    sphere.radius = r;
+    sphere.transform.translate = Vec3d(0, -r, 0);
+    w.sdf = sphere;
+    EXPECT_EQ(bullet_backend().create(w, &why), nullptr) << r;
+    EXPECT_NE(why.find("the SDF world's sphere at /sdf/children/0 reaches 2e+"), std::string::npos) << why;
+    EXPECT_NE(why.find("more than the soft bodies' collision margin of 0.001 m"), std::string::npos) << why;
+  }
+  sphere.radius = 1e3;  // 2 km from the origin: rounded by 0.12 mm
+  sphere.transform.translate = Vec3d(0, -1e3, 0);
+  w.sdf = sphere;
+  auto peer = bullet_backend().create(w, &why);
+  ASSERT_NE(peer, nullptr) << why;
+  for (int f = 0; f < 30; ++f) peer->step_frame();
+  EXPECT_EQ(diagnose(w, peer->state(), 30, 0.5).non_finite, 0);
+}
+
 // The SDF world as Bullet rigid shapes: a bunny dropped onto a box (turned 30° about y, so the
 // placement's rotation is exercised) lying on a big sphere, no ground, both the peer and the
 // reference, 4 s. The world's objects are primitives, so Bullet sees the same surfaces. Both must
