@@ -328,6 +328,43 @@ SoftBodyWorld build_world(const Scene& scene) {
     pin(w, body, scene.source);
   }
   for (std::size_t b = 0; b < scene.bodies.size(); ++b) attach(w, scene.bodies[b], static_cast<int>(b), scene.source);
+  // The sweeps divide every compliance by h² (α̃ = α / h²) and multiply it by λ, which starts at
+  // 0: an α̃ that overflows a double makes α̃ λ = inf · 0, NaN, in the first sweep (found by hand:
+  // edge_compliance 1e308 m/N at 100 substeps, young_modulus 1e-300 Pa, whose pair's compliances
+  // are 1 / (μ V0) and 1 / (λ' V0), and an attach compliance of 1e308 each stepped every backend
+  // that took them to NaN in frame 1, exit code 1). Refused here, naming the key.
+  const double h = w.physics.dt / w.physics.substeps, h2 = h * h;
+  auto over_h2 = [&](double alpha, const std::string& pointer, const std::string& what) {
+    if (std::isfinite(alpha / h2)) return;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, " over the substep squared (h = %.3g s) overflows a double; XPBD solves with compliance / h^2", h);
+    throw InputError(scene.source, 0, pointer, what + buf);
+  };
+  auto g3 = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.3g", v);
+    return std::string(buf);
+  };
+  for (std::size_t b = 0; b < scene.bodies.size(); ++b) {
+    const Body& body = scene.bodies[b];
+    const std::string at = "/bodies/" + std::to_string(b);
+    const SoftBodyRange& r = w.bodies[b];
+    if (body.young_modulus) {  // the pair's compliances 1 / (μ V0) and 1 / (λ' V0), per tet
+      for (int t = r.tet_begin; t < r.tet_end; ++t) {
+        const auto u = static_cast<std::size_t>(t);
+        for (double stiffness : {w.nh_mu[u], w.nh_lambda[u]})
+          over_h2(1 / (stiffness * w.tet_rest_volume[u]), at + "/young_modulus",
+                  "young_modulus " + g3(*body.young_modulus) + " Pa gives tet " + std::to_string(t - r.tet_begin) +
+                      " (volume " + g3(w.tet_rest_volume[u]) + " m^3) a compliance of " + g3(1 / (stiffness * w.tet_rest_volume[u])) +
+                      " 1/(Pa m^3), which");
+      }
+    } else {
+      over_h2(body.edge_compliance, at + "/edge_compliance", "edge_compliance " + g3(body.edge_compliance) + " m/N");
+      over_h2(body.volume_compliance, at + "/volume_compliance", "volume_compliance " + g3(body.volume_compliance) + " m^3/N");
+    }
+    for (const Body::AttachGroup& g : body.attach)
+      over_h2(g.compliance, g.pointer + "/compliance", "compliance " + g3(g.compliance) + " m/N");
+  }
   return w;
 }
 

@@ -841,6 +841,33 @@ TEST(XpbdWorld, ComplianceWithoutAFiniteStiffnessIsRefused) {
   }
 }
 
+// Found by hand (`softmarch simulate` on extreme scenes): an edge or volume compliance of 1e308 m/N,
+// a young_modulus of 1e-300 Pa (its pair's compliances 1 / (μ V0) and 1 / (λ' V0)) and an attach
+// compliance of 1e308 were each taken, and every backend that took them stepped to NaN in frame 1
+// (exit code 1): over h² they overflow a double, and the sweeps' α̃ λ is then inf · 0. Refused
+// now, naming the key; 1e300 over h² = 2.8e-6 s² is 3.6e305, a double, and taken.
+TEST(XpbdWorld, ComplianceOverTheSubstepSquaredMustBeADouble) {
+  auto refusal = [](const std::string& scene) {
+    try {
+      build_world(parse_scene(scene, "s.json"));
+    } catch (const InputError& e) {
+      return e.pointer() + ": " + e.what();
+    }
+    return std::string("(accepted)");
+  };
+  for (const char* key : {"/bodies/0/edge_compliance", "/bodies/0/volume_compliance", "/bodies/1/attach/compliance"}) {
+    const std::string no = refusal(test::mutated_attach_scene(key, "1e308"));
+    EXPECT_EQ(no.rfind(std::string(key) + ": ", 0), 0u) << no;
+    EXPECT_TRUE(says(no, "1e+308 m")) << no;
+    EXPECT_TRUE(says(no, "over the substep squared (h = 0.00167 s) overflows a double")) << no;
+    EXPECT_EQ(refusal(test::mutated_attach_scene(key, "1e300")), "(accepted)") << key;
+  }
+  const std::string soft = refusal(test::mutated_xpbd_scene("/bodies/0/young_modulus", "1e-300"));
+  EXPECT_EQ(soft.rfind("/bodies/0/young_modulus: ", 0), 0u) << soft;
+  EXPECT_TRUE(says(soft, "young_modulus 1e-300 Pa gives tet 0 (volume ")) << soft;
+  EXPECT_EQ(refusal(test::mutated_xpbd_scene("/bodies/0/young_modulus", "1e-290")), "(accepted)");
+}
+
 // Found by the same fuzzing: the diagnostics' Neo-Hookean energy subtracted μ² / λ', which
 // overflows from μ ≈ 1e154 Pa, so a body of young_modulus 1e300 had a NaN elastic energy at rest.
 TEST(XpbdWorld, StiffNeoHookeanRestEnergyIsFinite) {
