@@ -138,6 +138,49 @@ int cmd_simulate(const std::vector<std::string>& args) {
                  b, r.overlapping_pairs, r.first_overlap[0], r.first_overlap[1], r.first_overlap_face[0], r.first_overlap_face[1],
                  r.first_overlap_face[2]);
   }
+  // The initial state's energies must be doubles, or no frame's diagnostics are (found by hand: an
+  // initial velocity of 1e300 m/s, and gravity of 1e308 m/s², each wrote inf at frame 0 and ran to
+  // exit code 0). Bad input: refused before anything is written, naming the body.
+  {
+    SimState s0;
+    s0.x = world.x;
+    s0.v = world.v;
+    const FrameDiagnostics d0 = diagnose(world, s0, 0, 0);
+    if (!std::isfinite(d0.kinetic_energy) || !std::isfinite(d0.potential_energy) || !std::isfinite(d0.elastic_energy)) {
+      const Vec3d& g = world.physics.gravity;
+      for (std::size_t b = 0; b < world.bodies.size(); ++b) {
+        const SoftBodyRange& r = world.bodies[b];
+        double ke = 0, pe = 0, fastest = 0, heaviest = 0, farthest = 0;
+        for (int i = r.vertex_begin; i < r.vertex_end; ++i) {
+          const auto u = static_cast<std::size_t>(i);
+          if (world.inv_mass[u] == 0) continue;
+          const double m = 1.0 / world.inv_mass[u];
+          ke += 0.5 * m * world.v[u].squaredNorm();
+          pe -= m * g.dot(world.x[u]);
+          fastest = std::max(fastest, world.v[u].stableNorm());
+          heaviest = std::max(heaviest, m);
+          farthest = std::max(farthest, world.x[u].cwiseAbs().maxCoeff());
+        }
+        char buf[300];
+        const std::string at = "/bodies/" + std::to_string(b);
+        if (!std::isfinite(ke)) {
+          std::snprintf(buf, sizeof buf,
+                        "the body's initial kinetic energy overflows a double (particles of up to %.3g kg at up to %.3g m/s), "
+                        "so would every frame's diagnostics",
+                        heaviest, fastest);
+          throw InputError(scene_path, 0, at + "/velocity", buf);
+        }
+        if (!std::isfinite(pe)) {
+          std::snprintf(buf, sizeof buf,
+                        "the body's initial potential energy overflows a double (particles of up to %.3g kg up to %.3g m from "
+                        "the origin, gravity %.3g m/s^2), so would every frame's diagnostics",
+                        heaviest, farthest, g.stableNorm());
+          throw InputError(scene_path, 0, at, buf);
+        }
+      }
+      throw InputError(scene_path, 0, "/bodies", "the bodies' initial energies overflow a double together, so would every frame's diagnostics");
+    }
+  }
   std::string why;
   std::unique_ptr<Simulation> sim = backend.create(world, &why);
   if (!sim) throw UsageError("--impl " + impl + " cannot simulate this scene: " + why);
@@ -286,10 +329,11 @@ int cmd_simulate(const std::vector<std::string>& args) {
     double fastest = 0, farthest = 0;
     for (const Vec3d& v : s.v) fastest = std::max(fastest, v.stableNorm());  // |v|² may overflow
     for (const Vec3d& x : s.x) farthest = std::max(farthest, x.cwiseAbs().maxCoeff());
-    std::fprintf(stderr, "simulate: numerical failure: the particles are finite but %s overflow a double at frame %d (t = %g s): "
+    const bool one = overflowed.find(',') == std::string::npos;
+    std::fprintf(stderr, "simulate: numerical failure: the particles are finite but %s overflow%s a double at frame %d (t = %g s): "
                          "the fastest moves at %.3g m/s, the farthest is %.3g m from the origin; the diagnostics up to that "
                          "frame are written, final.node is not\n",
-                 overflowed.c_str(), failed_frame, failed_frame * world.physics.dt, fastest, farthest);
+                 overflowed.c_str(), one ? "s" : "", failed_frame, failed_frame * world.physics.dt, fastest, farthest);
     return 1;
   }
   return 0;

@@ -161,6 +161,8 @@ softmarch_cli(simulate_nan_mesh 2 "nan.node:4" simulate ${ST}/nan_mesh.json --fr
 softmarch_cli(simulate_sliver 2 "sliver.node: /bodies/0/mesh: tet 0 (volume 1.67e-21 m^3) is flat within rounding" simulate ${ST}/sliver.json --frames 1 --out ${OUT}/x)
 # Gravity of 1e300 m/s²: the particles stay finite, their kinetic and potential energies overflow.
 softmarch_cli(simulate_energy_overflow 1 "the particles are finite but kinetic_energy, potential_energy overflow a double at frame 1" simulate ${ST}/huge_gravity.json --frames 3 --out ${OUT}/huge_gravity)
+# An initial velocity of 1e300 m/s: the kinetic energy of frame 0 overflows; bad input, nothing written.
+softmarch_cli(simulate_initial_energy_overflow 2 "/bodies/0/velocity: the body's initial kinetic energy overflows a double" simulate ${ST}/huge_velocity.json --frames 3 --out ${OUT}/huge_velocity)
 softmarch_cli(simulate_bad_density 2 "/bodies/0/density" simulate ${ST}/bad_density.json --frames 1 --out ${OUT}/x)
 softmarch_cli(simulate_direct 0 "wrote ${OUT}/direct/diagnostics.csv" simulate ${ST}/direct_solver.json --frames 3 --out ${OUT}/direct)
 softmarch_cli(simulate_direct_optimized 2 "is built in the reference backend only" simulate ${ST}/direct_solver.json --frames 1 --out ${OUT}/x --impl optimized)
