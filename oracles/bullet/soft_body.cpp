@@ -32,8 +32,9 @@
 // Not mapped, so create() refuses with the reason: an SDF object Bullet has no shape for (CSG,
 // smooth blends, a torus, ...), one whose bounds reach past 2²⁴ mm (16.8 km) from the origin
 // (Bullet's float places its surface no better than its rounding, more than the 1 mm margin
-// there; a sphere of radius 1e10 m crashed it), and Neo-Hookean bodies (Bullet's deformable world
-// is a different solver). Two bodies started in the same place with body contacts on go NaN in
+// there; a sphere of radius 1e10 m crashed it), a number a float cannot hold or an edge shorter
+// than float's rounding where it starts (float_range), and Neo-Hookean bodies (Bullet's deformable
+// world is a different solver). Two bodies started in the same place with body contacts on go NaN in
 // Bullet's VF_SS in the first frame (found by hand); `simulate` stops there with exit code 1.
 #include <BulletSoftBody/btDefaultSoftBodySolver.h>
 #include <BulletSoftBody/btSoftBody.h>
@@ -44,6 +45,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <optional>
 
@@ -85,6 +87,59 @@ std::string sdf_objects(const SoftBodyWorld& w, std::vector<const SdfNode*>* obj
       return buf;
     }
   }
+  return {};
+}
+
+// Bullet's soft bodies here are its float build's: every number the peer hands it must be a float
+// (finite; normal where it divides: 1.2e-38 to 3.4e38), and every edge's rest length longer than
+// a float's rounding of its ends' coordinates where they start (2⁻²⁴ of the largest). An empty
+// string, or why not. (Found by a
+// random-scene fuzzer: an initial velocity of 1e100 m/s, gravity of 1e300 m/s² and a bunny scaled
+// by 1e-9, whose edges of 1e-10 m float's rounding at 0.5 m swamps, each went NaN in frame 1,
+// where the reference and the optimized twin, which refuses the first two and recentres each body,
+// stepped them.)
+std::string float_range(const SoftBodyWorld& w) {
+  constexpr double kMax = std::numeric_limits<float>::max(), kMin = std::numeric_limits<float>::min();
+  auto finite = [&](double v) { return std::isfinite(v) && std::abs(v) <= kMax; };
+  auto normal = [&](double v) { return finite(v) && std::abs(v) >= kMin; };
+  auto no = [](const std::string& what, double v) {
+    char num[32];
+    std::snprintf(num, sizeof num, "%.3g", v);
+    return "the bullet peer works in float: " + what + " is " + num +
+           ", which a float cannot hold (finite, normal where it divides: 1.2e-38 to 3.4e38); the reference backend takes it in double";
+  };
+  const std::vector<SoftBodyRange> ranges = body_ranges(w);
+  for (std::size_t b = 0; b < ranges.size(); ++b) {
+    const SoftBodyRange& r = ranges[b];
+    for (int i = r.vertex_begin; i < r.vertex_end; ++i) {
+      const auto u = static_cast<std::size_t>(i);
+      const std::string who = "particle " + std::to_string(i - r.vertex_begin) + " of body " + std::to_string(b);
+      for (int k = 0; k < 3; ++k) {
+        if (!finite(w.x[u][k])) return no("the position of " + who, w.x[u][k]);
+        if (!finite(w.v[u][k])) return no("the velocity of " + who, w.v[u][k]);
+      }
+      if (w.inv_mass[u] != 0 && !normal(1 / w.inv_mass[u])) return no("the mass of " + who, 1 / w.inv_mass[u]);
+    }
+    for (int e = r.edge_begin; e < r.edge_end; ++e) {
+      const auto u = static_cast<std::size_t>(e);
+      const double far = std::max(w.x[static_cast<std::size_t>(w.edges[u][0])].cwiseAbs().maxCoeff(),
+                                  w.x[static_cast<std::size_t>(w.edges[u][1])].cwiseAbs().maxCoeff());
+      if (!(far * 0x1p-24 < w.edge_rest[u])) {
+        char buf[400];
+        std::snprintf(buf, sizeof buf,
+                      "the bullet peer works in float: edge %d of body %d is %.3g m long at rest, no longer than a float's "
+                      "rounding of its ends' coordinates (%.3g m at %.3g m from the origin), so Bullet cannot resolve it "
+                      "(the reference and the optimized twin, which holds each body about its own origin, take it)",
+                      e - r.edge_begin, static_cast<int>(b), w.edge_rest[u], far * 0x1p-24, far);
+        return buf;
+      }
+    }
+  }
+  const double h = w.physics.dt / w.physics.substeps;
+  if (!normal(h)) return no("the substep dt / substeps", h);
+  for (int k = 0; k < 3; ++k)
+    if (!finite(w.physics.gravity[k])) return no("gravity", w.physics.gravity[k]);
+  if (w.physics.ground_height && !finite(*w.physics.ground_height)) return no("the ground height", *w.physics.ground_height);
   return {};
 }
 
@@ -272,6 +327,10 @@ class BulletBackend final : public SimulateBackend {
     }
     for (double mu : world.nh_mu)
       if (mu > 0) return refuse("the bullet peer has no Neo-Hookean bodies (Bullet's deformable world is another solver)");
+    if (const std::string no = float_range(world); !no.empty()) {
+      if (why) *why = no;
+      return nullptr;
+    }
     return std::make_unique<BulletSimulation>(world);
   }
 };

@@ -197,6 +197,44 @@ TEST(BulletPeer, RefusesAShapeItsFloatCannotPlace) {
   EXPECT_EQ(diagnose(w, peer->state(), 30, 0.5).non_finite, 0);
 }
 
+// Found by a random-scene fuzzer (`softmarch simulate --impl bullet`): an initial velocity of 1e100
+// m/s, gravity of 1e300 m/s² and a bunny scaled by 1e-9 (edges of 1e-10 m at 0.5 m from the
+// origin, where a float rounds by 3e-8 m) each went NaN in Bullet's first frame, where the
+// reference stepped them. Refused now with the number and where (an edge no longer than float's
+// rounding of its ends' coordinates, 2⁻²⁴ of the largest, where they start); a bunny scaled by
+// 1e-3 (edges of 10 µm or more against 30 nm) is taken, as are the benchmark's 1000 bunnies (checked
+// by hand: building them takes 6 s; bench_xpbd's Bullet rows would throw on a refusal). (A
+// stressed start, flattened or collapsed, keeps its rest lengths: RandomWorldsAreRefusedWithAReason
+// OrStepped failed at once when the first version measured the tets' volumes where they start.)
+TEST(BulletPeer, RefusesWhatAFloatCannotHold) {
+  std::string why;
+  SoftBodyWorld fast = dropped_bunny();
+  fast.v[3] = Vec3d(1e100, 0, 0);
+  EXPECT_EQ(bullet_backend().create(fast, &why), nullptr);
+  EXPECT_NE(why.find("the bullet peer works in float: the velocity of particle 3 of body 0 is 1e+100"), std::string::npos) << why;
+  SoftBodyWorld heavy = dropped_bunny();
+  heavy.physics.gravity = Vec3d(0, -1e300, 0);
+  EXPECT_EQ(bullet_backend().create(heavy, &why), nullptr);
+  EXPECT_NE(why.find("gravity is -1e+300, which a float cannot hold"), std::string::npos) << why;
+  for (double scale : {1e-9, 1e-3}) {
+    SoftBodyWorld w;
+    Body b;
+    b.mesh = kBunny;
+    b.translate = Vec3d(0, 0.5, 0);
+    b.scale = scale;
+    add_body(w, io::read_tetgen(kBunny), b, "/bodies/0");
+    auto peer = bullet_backend().create(w, &why);
+    if (scale < 1e-6) {
+      EXPECT_EQ(peer, nullptr);
+      EXPECT_NE(why.find("m long at rest, no longer than a float's rounding of its ends' coordinates"), std::string::npos) << why;
+    } else {
+      ASSERT_NE(peer, nullptr) << why;
+      peer->step_frame();
+      EXPECT_EQ(diagnose(w, peer->state(), 1, w.physics.dt).non_finite, 0);
+    }
+  }
+}
+
 // The SDF world as Bullet rigid shapes: a bunny dropped onto a box (turned 30° about y, so the
 // placement's rotation is exercised) lying on a big sphere, no ground, both the peer and the
 // reference, 4 s. The world's objects are primitives, so Bullet sees the same surfaces. Both must
