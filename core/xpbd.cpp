@@ -19,6 +19,12 @@ double triple(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& d) {
   return (b - a).cross(c - a).dot(d - a) / 6.0;
 }
 
+std::string g3(double v) {  // %.3g, for messages
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return std::string(buf);
+}
+
 }  // namespace
 
 double rounding_share_of_volume(const Vec3d& x0, const Vec3d& x1, const Vec3d& x2, const Vec3d& x3) {
@@ -53,11 +59,6 @@ std::vector<SoftBodyRange> body_ranges(const SoftBodyWorld& w) {
 void add_body(SoftBodyWorld& w, const TetMesh& mesh, const Body& body, const std::string& where) {
   if (mesh.tets.empty()) throw InputError(body.mesh, 0, where, "the tet mesh has no tets");
   // The body's own pointer (where names its mesh key): errors of placement and density name theirs.
-  auto g3 = [](double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.3g", v);
-    return std::string(buf);
-  };
   const std::string body_ptr = where.size() > 5 && where.compare(where.size() - 5, 5, "/mesh") == 0 ? where.substr(0, where.size() - 5) : where;
   const int base = static_cast<int>(w.x.size());
   const int n = static_cast<int>(mesh.vertices.size());
@@ -339,11 +340,6 @@ SoftBodyWorld build_world(const Scene& scene) {
     char buf[160];
     std::snprintf(buf, sizeof buf, " over the substep squared (h = %.3g s) overflows a double; XPBD solves with compliance / h^2", h);
     throw InputError(scene.source, 0, pointer, what + buf);
-  };
-  auto g3 = [](double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.3g", v);
-    return std::string(buf);
   };
   for (std::size_t b = 0; b < scene.bodies.size(); ++b) {
     const Body& body = scene.bodies[b];
