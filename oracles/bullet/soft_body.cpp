@@ -93,11 +93,10 @@ std::string sdf_objects(const SoftBodyWorld& w, std::vector<const SdfNode*>* obj
 // Bullet's soft bodies here are its float build's: every number the peer hands it must be a float
 // (finite; normal where it divides: 1.2e-38 to 3.4e38), and every edge's rest length longer than
 // a float's rounding of its ends' coordinates where they start (2⁻²⁴ of the largest). An empty
-// string, or why not. (Found by a
-// random-scene fuzzer: an initial velocity of 1e100 m/s, gravity of 1e300 m/s² and a bunny scaled
-// by 1e-9, whose edges of 1e-10 m float's rounding at 0.5 m swamps, each went NaN in frame 1,
-// where the reference and the optimized twin, which refuses the first two and recentres each body,
-// stepped them.)
+// string, or why not. (Found by a random-scene fuzzer: an initial velocity of 1e100 m/s, gravity
+// of 1e300 m/s² and a bunny scaled by 1e-9, whose edges of 1e-10 m float's rounding at 0.5 m
+// swamps, each went NaN in Bullet's frame 1. The reference stepped all three; the optimized twin
+// refuses the first two, as here, and steps the third about the body's own origin.)
 std::string float_range(const SoftBodyWorld& w) {
   constexpr double kMax = std::numeric_limits<float>::max(), kMin = std::numeric_limits<float>::min();
   auto finite = [&](double v) { return std::isfinite(v) && std::abs(v) <= kMax; };
